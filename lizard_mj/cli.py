@@ -1,0 +1,240 @@
+"""``lizard-mj``: a thin command line over the library.
+
+Every error in the input comes out as one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from pathlib import Path
+
+from lizard_mj.errors import LizardInputError
+
+HELP_THEORY = """\
+Three-link theoretical model (paper section 2, appendix A1): find the waist and tail
+undulation J_d,i = a_i sin(2 pi t/Tp + b_i) (Eq 1) that minimises the squared joint torque
+F = integral of Tbw^2 + Tbt^2 over one period (Eq 2) with SLSQP, while the pelvis yaw
+follows q2 = 20 deg sin(2 pi t/Tp), Tp = 0.092 s, and the ground pushes with the sine forces
+of Fig 4. Writes OUT/theory.json, OUT/series.npz and the figures (Fig 5 snapshots, Fig 6
+phase comparison, torques). With --variant all, one sub-folder per variant and a summary.
+
+Angles: amplitudes in degrees, phases in radians relative to the pelvis sine, both joints
+counter-clockwise seen from above, relative to the posterior body."""
+
+
+def _finite(kind: str):
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
+        return v
+
+    return parse
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``lizard-mj``."""
+    p = argparse.ArgumentParser(
+        prog="lizard-mj",
+        description="MuJoCo testbed for the biomechanics of bipedal running lizards "
+        "(Kim, Kim, Park & Seo, PLOS ONE 2020).",
+    )
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    t = sub.add_parser(
+        "theory",
+        help="three-link model: SQP minimisation of the waist and tail torques (Figs 5, 6)",
+        description=HELP_THEORY,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    t.add_argument("--variant", default="a",
+                   help="Fig 5 morphology a, b, c, d, e, or 'all' for every one (default: a)")
+    t.add_argument("--out", type=Path, default=Path("results/theory"),
+                   help="output folder (default: results/theory)")
+    t.add_argument("--lengths", nargs=3, type=_finite("length"), metavar=("L1", "L2", "L3"),
+                   help="override anterior, posterior, tail length (mm)")
+    t.add_argument("--masses", nargs=3, type=_finite("mass"), metavar=("M1", "M2", "M3"),
+                   help="override anterior, posterior, tail mass (g)")
+    t.add_argument("--widths", nargs=3, type=_finite("width"), metavar=("W1", "W2", "W3"),
+                   help="override anterior, posterior, tail width (mm); default 16.5 13 4.5")
+    t.add_argument("--evaluate", nargs=4, type=_finite("undulation value"),
+                   metavar=("A1_DEG", "B1_RAD", "A2_DEG", "B2_RAD"),
+                   help="evaluate this waist amplitude (deg), waist phase (rad), tail "
+                        "amplitude (deg), tail phase (rad) instead of optimising")
+    t.add_argument("--start", nargs=4, type=_finite("start value"), action="append",
+                   metavar=("A1_DEG", "B1_RAD", "A2_DEG", "B2_RAD"),
+                   help="SLSQP start (repeatable); default: 15 deg with every in/anti-phase "
+                        "pairing of waist and tail (4 starts)")
+    t.add_argument("--grm-max", default="rigid",
+                   help="bound on the peak ground reaction moment |M_z|: 'rigid' (the unbent "
+                        "body's peak, default), 'min' (5%% above the smallest reachable peak), "
+                        "'none', or a value in N m")
+    t.add_argument("--first-stance", choices=("left", "right"), default="left",
+                   help="foot in mid-stance at t = 0 of the pelvis sine (default: left, as the "
+                        "paper's section 2B implies; 'right' for a sensitivity check)")
+    t.add_argument("--integrator", default="RK4",
+                   help="MuJoCo integrator: RK4 (the paper's, default), Euler, implicit, "
+                        "implicitfast")
+    t.add_argument("--timestep", type=_finite("timestep"), default=None,
+                   help="integration step (s); must divide Tp = 0.092 s (default 2.5e-5)")
+    t.add_argument("--warmup-periods", type=int, default=1,
+                   help="periods simulated before the measured one (default: 1)")
+    t.add_argument("--threads", type=int, default=None,
+                   help="threads for the batched rollouts (default: all cores)")
+    t.add_argument("--no-integrator-check", action="store_true",
+                   help="skip re-evaluating the optimum under every MuJoCo integrator")
+    t.add_argument("--no-figures", action="store_true", help="write no figures")
+    t.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    return p
+
+
+def _writable(out: Path) -> Path:
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write_test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise LizardInputError(f"cannot write to output folder {out}: {exc.strerror}") from None
+    return out
+
+
+def _morphology(args, base):
+    from lizard_mj.three_link.model import Morphology
+
+    lengths = tuple(v * 1e-3 for v in args.lengths) if args.lengths else base.lengths
+    masses = tuple(v * 1e-3 for v in args.masses) if args.masses else base.masses
+    widths = tuple(v * 1e-3 for v in args.widths) if args.widths else base.widths
+    return Morphology(lengths=lengths, masses=masses, widths=widths).validate()
+
+
+def _grm(text: str):
+    if text in ("rigid", "min", "none"):
+        return text
+    try:
+        v = float(text)
+    except ValueError:
+        raise LizardInputError(f"--grm-max must be rigid, min, none or a number (N m), got {text!r}")
+    if not (math.isfinite(v) and v > 0):
+        raise LizardInputError(f"--grm-max must be a positive finite moment (N m), got {text}")
+    return v
+
+
+def _deg_vector(v):
+    from lizard_mj.three_link.sim import Undulation
+
+    return Undulation.from_degrees(*v).vector()
+
+
+TABLE_KEYS = (
+    ("variant", "{}"),
+    ("waist_amplitude_deg", "{:.1f}"),
+    ("waist_phase_rad", "{:+.3f}"),
+    ("tail_amplitude_deg", "{:.1f}"),
+    ("tail_phase_rad", "{:+.3f}"),
+    ("cost", "{:.3e}"),
+    ("cost_ratio_vs_rigid", "{:.2e}"),
+    ("grm_peak_Nm", "{:.4f}"),
+    ("s_shape", "{}"),
+    ("phase_error_waist_T", "{:.3f}"),
+    ("phase_error_tail_T", "{:.3f}"),
+    ("converged", "{}"),
+)
+
+
+def format_table(records: list[dict]) -> str:
+    """Markdown table of the key results, one row per variant."""
+    head = "| " + " | ".join(k for k, _ in TABLE_KEYS) + " |"
+    rule = "|" + "---|" * len(TABLE_KEYS)
+    rows = []
+    for r in records:
+        cells = []
+        for k, fmt in TABLE_KEYS:
+            v = r.get(k)
+            cells.append("n/a" if v is None else fmt.format(v))
+        rows.append("| " + " | ".join(cells) + " |")
+    return "\n".join([head, rule, *rows])
+
+
+def cmd_theory(args) -> int:
+    """Run ``lizard-mj theory``."""
+    from tqdm import tqdm
+
+    from lizard_mj.three_link import model, optimize, study
+    from lizard_mj.three_link.sim import TheoryConfig
+
+    names = list(model.VARIANTS) if args.variant == "all" else [args.variant]
+    bases = {n: model.variant(n) for n in names}
+    custom = bool(args.lengths or args.masses or args.widths)
+    morphs = {n: _morphology(args, b) for n, b in bases.items()}
+    grm = _grm(args.grm_max)
+    evaluate = _deg_vector(args.evaluate) if args.evaluate else None
+    starts = (
+        tuple(tuple(_deg_vector(s)) for s in args.start) if args.start else optimize.DEFAULT_STARTS
+    )
+    if args.warmup_periods < 0:
+        raise LizardInputError(f"--warmup-periods must be >= 0, got {args.warmup_periods}")
+    if args.threads is not None and args.threads < 1:
+        raise LizardInputError(f"--threads must be >= 1, got {args.threads}")
+    cfg = TheoryConfig(first_stance=args.first_stance, warmup_periods=args.warmup_periods)
+    out = _writable(args.out)
+
+    records = []
+    total = len(names) * (1 if evaluate is not None else len(starts))
+    with tqdm(total=total, desc="theory", unit="start", disable=args.quiet, file=sys.stderr) as bar:
+        for n in names:
+            bar.set_postfix_str(f"variant {n}")
+            folder = out / n if len(names) > 1 else out
+            rec = study.run_theory(
+                n + (" (custom)" if custom else ""),
+                morphs[n],
+                cfg,
+                grm_max=grm,
+                evaluate_only=evaluate,
+                starts=starts,
+                integrator=args.integrator,
+                timestep=args.timestep,
+                nthread=args.threads,
+                check_integrators=not args.no_integrator_check,
+                out_dir=folder,
+                figures=not args.no_figures,
+                progress=bar.update,
+            )
+            if evaluate is not None:
+                bar.update(1)
+            records.append(rec)
+    table = format_table(records)
+    if len(names) > 1:
+        (out / "summary.json").write_text(json.dumps(records, indent=2, default=study._json))
+        (out / "summary.md").write_text(table + "\n")
+    if not args.quiet:
+        print(table)
+        print(f"\nwrote {out}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``lizard-mj`` console script."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "theory":
+            return cmd_theory(args)
+    except LizardInputError as exc:
+        print(f"lizard-mj: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("lizard-mj: interrupted", file=sys.stderr)
+        return 130
+    parser.error(f"unknown command {args.command}")
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,163 @@
+"""The three-link model (paper section 2A, appendix A1) and its Fig 5 variants.
+
+The base model is ``mjcf/three_link.xml`` (Fig 5a). Every variant is made from it by one pure
+function, :func:`make_spec`, that edits a :class:`mujoco.MjSpec` by name: link lengths move the
+geoms and the joint bodies, masses are set on the geoms, and MuJoCo computes each link's
+inertia as that of a homogeneous cylinder (the paper's assumption).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import mujoco
+
+from lizard_mj.errors import LizardInputError
+from lizard_mj.paths import mjcf_path
+
+LINKS = ("anterior", "posterior", "tail")
+JOINTS = ("root_x", "root_y", "root_yaw", "waist", "tail")
+ACTUATORS = ("waist", "tail", "root_yaw")
+
+
+@dataclass(frozen=True)
+class Morphology:
+    """Link sizes and masses of the three-link lizard (SI units).
+
+    Attributes:
+        lengths: Anterior, posterior, tail length l1, l2, l3 (m).
+        masses: Anterior, posterior, tail mass m1, m2, m3 (kg).
+        widths: Anterior, posterior, tail width (cylinder diameter) w1, w2, w3 (m).
+    """
+
+    lengths: tuple[float, float, float] = (0.066, 0.042, 0.084)
+    masses: tuple[float, float, float] = (0.004, 0.004, 0.002)
+    widths: tuple[float, float, float] = (0.0165, 0.013, 0.0045)
+
+    def validate(self) -> Morphology:
+        """Check every value is finite and positive; raise :class:`LizardInputError` if not."""
+        for label, values, unit, scale in (
+            ("length", self.lengths, "mm", 1e3),
+            ("mass", self.masses, "g", 1e3),
+            ("width", self.widths, "mm", 1e3),
+        ):
+            if len(values) != 3:
+                raise LizardInputError(f"{label}s: need 3 values (anterior posterior tail)")
+            for link, v in zip(LINKS, values, strict=True):
+                if not (math.isfinite(v) and v > 0):
+                    raise LizardInputError(
+                        f"{link} {label} must be a finite positive number, got {v * scale:g} {unit}"
+                    )
+        return self
+
+    def cylinder_yaw_inertia(self) -> tuple[float, float, float]:
+        """Yaw moment of inertia of each link about its centre of mass (kg m^2).
+
+        A homogeneous solid cylinder of length l, radius r = w/2 and mass m lying in the
+        horizontal plane has I = m (3 r^2 + l^2) / 12 about a vertical axis through its centre.
+        """
+        return tuple(
+            m * (3 * (w / 2) ** 2 + l**2) / 12
+            for l, m, w in zip(self.lengths, self.masses, self.widths, strict=True)
+        )
+
+    def as_dict(self) -> dict:
+        """Lengths and widths in mm, masses in g (the paper's units), for reports."""
+        d = asdict(self)
+        return {
+            "lengths_mm": [round(v * 1e3, 6) for v in d["lengths"]],
+            "masses_g": [round(v * 1e3, 6) for v in d["masses"]],
+            "widths_mm": [round(v * 1e3, 6) for v in d["widths"]],
+        }
+
+
+def _mm_g(l1: float, l2: float, l3: float, m1: float, m2: float, m3: float) -> Morphology:
+    return Morphology(lengths=(l1 * 1e-3, l2 * 1e-3, l3 * 1e-3), masses=(m1 * 1e-3, m2 * 1e-3, m3 * 1e-3))
+
+
+#: The five morphologies of Fig 5 (a)-(e), lengths in mm and masses in g in the caption.
+VARIANTS: dict[str, Morphology] = {
+    "a": _mm_g(66, 42, 84, 4.0, 4.0, 2.0),
+    "b": _mm_g(60, 40, 92, 4.0, 4.0, 2.0),
+    "c": _mm_g(72, 42, 78, 4.0, 4.0, 2.0),
+    "d": _mm_g(66, 42, 84, 4.2, 4.0, 1.8),
+    "e": _mm_g(66, 42, 84, 3.8, 4.0, 2.2),
+}
+
+
+def variant(name: str) -> Morphology:
+    """Morphology of a Fig 5 variant by its letter (``"a"`` .. ``"e"``)."""
+    try:
+        return VARIANTS[name]
+    except KeyError:
+        raise LizardInputError(
+            f"unknown variant {name!r}: choose one of {', '.join(VARIANTS)} (Fig 5 a-e) or 'all'"
+        ) from None
+
+
+def make_spec(morph: Morphology = VARIANTS["a"]) -> mujoco.MjSpec:
+    """Build the model spec for a morphology by editing ``mjcf/three_link.xml``.
+
+    Pure: reads the base file, returns a new spec, changes nothing else.
+
+    Args:
+        morph: Link lengths, masses and widths.
+
+    Returns:
+        An uncompiled :class:`mujoco.MjSpec` (angles in radians).
+    """
+    morph.validate()
+    spec = mujoco.MjSpec.from_file(str(mjcf_path("three_link.xml")))
+    spec.compiler.degree = False
+    (l1, l2, l3), (m1, m2, m3), (w1, w2, w3) = morph.lengths, morph.masses, morph.widths
+
+    geoms = {g: spec.geom(g) for g in LINKS}
+    geoms["posterior"].fromto = [-l2 / 2, 0, 0, l2 / 2, 0, 0]
+    geoms["anterior"].fromto = [0, 0, 0, l1, 0, 0]
+    geoms["tail"].fromto = [0, 0, 0, -l3, 0, 0]
+    for g, m, w in zip(LINKS, (m1, m2, m3), (w1, w2, w3), strict=True):
+        geoms[g].mass = m
+        geoms[g].size = [w / 2, 0, 0]
+    spec.body("anterior").pos = [l2 / 2, 0, 0]
+    spec.body("tail").pos = [-l2 / 2, 0, 0]
+    spec.site("waist_site").pos = [l2 / 2, 0, 0]
+    spec.site("tail_site").pos = [-l2 / 2, 0, 0]
+    return spec
+
+
+def compile_model(
+    morph: Morphology = VARIANTS["a"],
+    *,
+    integrator: str = "RK4",
+    timestep: float | None = None,
+) -> mujoco.MjModel:
+    """Compile a morphology into an :class:`mujoco.MjModel`.
+
+    Args:
+        morph: Link lengths, masses and widths.
+        integrator: MuJoCo integrator name: ``RK4`` (the paper's), ``Euler``, ``implicit``
+            or ``implicitfast``.
+        timestep: Step size (s); the file's 1e-4 s when None.
+
+    Returns:
+        The compiled model.
+    """
+    spec = make_spec(morph)
+    names = {
+        "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+        "euler": mujoco.mjtIntegrator.mjINT_EULER,
+        "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+        "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    }
+    try:
+        spec.option.integrator = names[integrator.lower()]
+    except KeyError:
+        raise LizardInputError(
+            f"unknown integrator {integrator!r}: choose RK4, Euler, implicit or implicitfast"
+        ) from None
+    if timestep is not None:
+        if not (math.isfinite(timestep) and 0 < timestep <= 1e-3):
+            raise LizardInputError(f"timestep must be in (0, 1e-3] s, got {timestep:g}")
+        spec.option.timestep = timestep
+    return spec.compile()

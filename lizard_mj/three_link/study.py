@@ -1,0 +1,309 @@
+"""The three-link study end to end: optimise, measure, compare with the paper, save.
+
+:func:`run_theory` is the library entry point behind ``lizard-mj theory``; it returns the
+``theory.json`` record and writes the figures when given a folder.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import asdict, replace
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import scipy
+from scipy.optimize import minimize
+
+import lizard_mj
+from lizard_mj import reference
+from lizard_mj.errors import LizardInputError
+from lizard_mj.three_link.model import Morphology
+from lizard_mj.three_link.optimize import (
+    AMPLITUDE_BOUNDS,
+    DEFAULT_STARTS,
+    PHASE_BOUNDS,
+    optimize,
+    wrap_phases,
+)
+from lizard_mj.three_link.sim import Evaluation, TheoryConfig, ThreeLinkSim
+
+INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
+
+
+def versions() -> dict[str, str]:
+    """Versions of everything that can change a number."""
+    return {
+        "lizard_mj": lizard_mj.__version__,
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "python": platform.python_version(),
+    }
+
+
+def s_shape_fraction(ev: Evaluation) -> float:
+    """Share of the period in which the body is S-shaped.
+
+    With both joint angles counter-clockwise relative to the posterior body, the anterior
+    body and the tail lie on opposite sides of the pelvis axis (an S) when the waist and
+    tail angles have the same sign, and on the same side (a C) when their signs differ.
+    """
+    w, t = ev.series["waist"], ev.series["tail"]
+    return float(np.mean(w * t > 0))
+
+
+def motion_phases(sim: ThreeLinkSim, ev: Evaluation) -> dict[str, tuple[float, float]]:
+    """Sine fit (amplitude rad, phase rad at the pelvis origin) of the simulated angles."""
+    p = sim.omega * ev.t
+    return {k: reference.sine_phase(p, ev.series[k]) for k in ("yaw", "waist", "tail")}
+
+
+def grm_min(sim: ThreeLinkSim, starts=DEFAULT_STARTS) -> tuple[float, np.ndarray]:
+    """Smallest peak |M_z| (N m) the undulation can reach, and where (SLSQP, several starts)."""
+    best = (math.inf, np.zeros(4))
+    cache: dict[bytes, float] = {}
+
+    def g(x: np.ndarray) -> float:
+        k = x.tobytes()
+        if k not in cache:
+            cache[k] = sim.evaluate(x[None])[0].grm_peak
+        return cache[k]
+
+    for x0 in starts:
+        r = minimize(
+            g,
+            np.array(x0),
+            method="SLSQP",
+            bounds=[AMPLITUDE_BOUNDS, PHASE_BOUNDS] * 2,
+            options={"maxiter": 60},
+        )
+        if r.fun < best[0]:
+            best = (float(r.fun), wrap_phases(r.x))
+    return best
+
+
+def integrator_check(
+    morph: Morphology, cfg: TheoryConfig, x: np.ndarray, timestep: float | None
+) -> dict[str, dict[str, float]]:
+    """Cost and GRM at ``x`` under each MuJoCo integrator and under RK4 at half the step."""
+    out = {}
+    runs = [(name, name, timestep) for name in INTEGRATORS]
+    base_dt = ThreeLinkSim(morph, cfg, timestep=timestep, nthread=1).dt
+    runs.append(("RK4_half_timestep", "RK4", base_dt / 2))
+    for label, integ, dt in runs:
+        sim = ThreeLinkSim(morph, cfg, integrator=integ, timestep=dt, nthread=1)
+        ev = sim.evaluate(x[None])[0]
+        out[label] = {
+            "timestep_s": sim.dt,
+            "cost": ev.cost,
+            "grm_peak_Nm": ev.grm_peak,
+            "warnings": sum(ev.warnings.values()),
+        }
+    ref = out["RK4"]["cost"]
+    for v in out.values():
+        v["cost_rel_diff_vs_RK4"] = (v["cost"] - ref) / ref if ref else float("nan")
+    return out
+
+
+def phase_error_T(ours: float, theirs: float) -> float:
+    """|ours - theirs| wrapped to half a period, in periods T."""
+    return abs(reference.wrap(ours - theirs)) / (2 * math.pi)
+
+
+def compare_fig6(phases: dict[str, tuple[float, float]]) -> dict:
+    """Phase errors against Fig 6 (real lizard and the paper's model), or why there are none."""
+    try:
+        ref = reference.fig6_phases()
+    except reference.ReferenceDataMissing as exc:
+        return {"reference_available": False, "reference_message": str(exc)}
+    ours = {j: phases[j][1] for j in ("waist", "tail")}
+    rel = {
+        "ours": reference.wrap(ours["tail"] - ours["waist"]) / (2 * math.pi),
+        "real_lizard": reference.wrap(ref["tail"]["real_lizard"] - ref["waist"]["real_lizard"])
+        / (2 * math.pi),
+        "paper_model": reference.wrap(ref["tail"]["paper_model"] - ref["waist"]["paper_model"])
+        / (2 * math.pi),
+    }
+    return {
+        "reference_available": True,
+        "phase_error_waist_T": phase_error_T(ours["waist"], ref["waist"]["real_lizard"]),
+        "phase_error_tail_T": phase_error_T(ours["tail"], ref["tail"]["real_lizard"]),
+        "phase_error_waist_vs_paper_model_T": phase_error_T(
+            ours["waist"], ref["waist"]["paper_model"]
+        ),
+        "phase_error_tail_vs_paper_model_T": phase_error_T(
+            ours["tail"], ref["tail"]["paper_model"]
+        ),
+        "paper_model_phase_error_waist_T": phase_error_T(
+            ref["waist"]["paper_model"], ref["waist"]["real_lizard"]
+        ),
+        "paper_model_phase_error_tail_T": phase_error_T(
+            ref["tail"]["paper_model"], ref["tail"]["real_lizard"]
+        ),
+        "fig6_phases_rad": ref,
+        "tail_minus_waist_phase_T": rel,
+        "relative_phase_error_T": abs(rel["ours"] - rel["real_lizard"]),
+    }
+
+
+def run_theory(
+    variant_name: str,
+    morph: Morphology,
+    cfg: TheoryConfig | None = None,
+    *,
+    grm_max: str | float = "rigid",
+    evaluate_only: np.ndarray | None = None,
+    starts: tuple[tuple[float, float, float, float], ...] = DEFAULT_STARTS,
+    integrator: str = "RK4",
+    timestep: float | None = None,
+    nthread: int | None = None,
+    check_integrators: bool = True,
+    out_dir: Path | None = None,
+    figures: bool = True,
+    progress: Callable[[int], None] | None = None,
+) -> dict:
+    """Optimise (or evaluate) the three-link undulation of one morphology and report it.
+
+    Args:
+        variant_name: Label for the report (``a``..``e`` or ``custom``).
+        morph: Link sizes and masses.
+        cfg: Gait settings; :class:`TheoryConfig` defaults when None.
+        grm_max: Bound on peak |M_z|: ``"rigid"`` (the unbent body's peak: undulation may not
+            make the ground work harder than a stiff body), ``"min"`` (5 % above the smallest
+            peak any undulation reaches: the paper's "GRM set to a minimum value"),
+            ``"none"``, or a number (N m).
+        evaluate_only: Evaluate this ``[a1, b1, a2, b2]`` (rad) instead of optimising.
+        starts: SLSQP starts (rad).
+        integrator: MuJoCo integrator.
+        timestep: Step (s), None for the model's.
+        nthread: Rollout threads.
+        check_integrators: Re-evaluate the result under every integrator.
+        out_dir: Folder for ``theory.json`` and the figures; None writes nothing.
+        figures: Write the Fig 5 and Fig 6 figures (needs ``out_dir``).
+        progress: Called with 1 per finished SLSQP start.
+
+    Returns:
+        The ``theory.json`` record.
+    """
+    t0 = time.perf_counter()
+    cfg = (cfg or TheoryConfig()).validate()
+    sim = ThreeLinkSim(morph, cfg, integrator=integrator, timestep=timestep, nthread=nthread)
+    rigid = sim.evaluate(np.zeros((1, 4)))[0]
+
+    grm_info: dict = {"mode": str(grm_max)}
+    if isinstance(grm_max, str) and grm_max == "none":
+        bound = None
+    elif isinstance(grm_max, str) and grm_max == "rigid":
+        bound = rigid.grm_peak
+    elif isinstance(grm_max, str) and grm_max == "min":
+        gmin, xmin = grm_min(sim)
+        bound = 1.05 * gmin
+        grm_info.update(min_reachable_Nm=gmin, min_at=[float(v) for v in xmin])
+        starts = (*starts, tuple(float(v) for v in xmin))
+    else:
+        bound = float(grm_max)
+        if not (math.isfinite(bound) and bound > 0):
+            raise LizardInputError(f"--grm-max must be rigid, min, none or > 0 N m, got {grm_max}")
+        grm_info["mode"] = "value"
+
+    if evaluate_only is not None:
+        x = wrap_phases(np.asarray(evaluate_only, dtype=float))
+        ev = sim.evaluate(x[None])[0]
+        converged, message, runs, nfev = None, "evaluated, not optimised", [], 2
+    else:
+        res = optimize(sim, starts=starts, grm_bound=bound, progress=progress)
+        x, ev, converged, message, runs, nfev = (
+            res.x,
+            res.evaluation,
+            res.converged,
+            res.message,
+            res.runs,
+            res.nfev + 1,
+        )
+
+    # Periodic steady state: run once more with one extra warm-up period and compare.
+    longer = replace(cfg, warmup_periods=cfg.warmup_periods + 1)
+    sim_long = ThreeLinkSim(morph, longer, integrator=integrator, timestep=timestep, nthread=1)
+    ev_long = sim_long.evaluate(x[None])[0]
+    phases = motion_phases(sim, ev)
+    frac = s_shape_fraction(ev)
+    record: dict = {
+        "variant": variant_name,
+        "morphology": morph.as_dict(),
+        "waist_amplitude_deg": math.degrees(x[0]),
+        "waist_phase_rad": float(x[1]),
+        "tail_amplitude_deg": math.degrees(x[2]),
+        "tail_phase_rad": float(x[3]),
+        "angle_convention": (
+            "joint angles counter-clockwise seen from above, anterior body and tail relative "
+            "to the posterior body; phases relative to the pelvis sine q2 = A sin(2 pi t/Tp) "
+            "(phase 0 at t = 0), wrapped to (-pi, pi]"
+        ),
+        "cost": ev.cost,
+        "cost_units": "N^2 m^2 s (Eq 2 over one period)",
+        "cost_rigid": rigid.cost,
+        "cost_ratio_vs_rigid": ev.cost / rigid.cost if rigid.cost else float("nan"),
+        "grm_peak_Nm": ev.grm_peak,
+        "grm_peak_rigid_Nm": rigid.grm_peak,
+        "grm_bound_Nm": bound,
+        "grm_bound": grm_info,
+        "grm_bound_active": bool(bound is not None and ev.grm_peak >= 0.999 * bound),
+        "s_shape": bool(frac > 0.5),
+        "s_shape_fraction": frac,
+        "waist_phase_actual_rad": phases["waist"][1],
+        "tail_phase_actual_rad": phases["tail"][1],
+        "converged": converged,
+        "optimizer_message": message,
+        "optimizer_runs": runs,
+        "simulations": nfev,
+        "tracking_rms_deg": {
+            k: math.degrees(v) for k, v in zip(("yaw", "waist", "tail"), ev.tracking_rms, strict=True)
+        },
+        "periodicity_rel": ev_long.periodicity,
+        "cost_rel_change_one_more_warmup": (ev_long.cost - ev.cost) / ev.cost if ev.cost else 0.0,
+        "warmup_periods": cfg.warmup_periods,
+        "measure_periods": cfg.measure_periods,
+        "mujoco_warnings": ev.warnings,
+        "integrator": integrator,
+        "timestep_s": sim.dt,
+        "config": {k: v for k, v in asdict(cfg).items()},
+        "versions": versions(),
+    }
+    record.update(compare_fig6(phases))
+    if check_integrators:
+        record["integrator_check"] = integrator_check(morph, cfg, x, timestep)
+    record["wall_s"] = time.perf_counter() - t0
+    record["command"] = " ".join(sys.argv)
+
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        files = []
+        if figures:
+            from lizard_mj.three_link import figures as figs
+
+            files.append(figs.fig5_snapshots(sim, ev, out_dir / "fig5_snapshots.png", variant_name))
+            files.append(figs.fig6_comparison(sim, ev, out_dir / "fig6_phases.png"))
+            files.append(figs.torques(sim, ev, rigid, out_dir / "torques.png"))
+        record["figures"] = [p.name for p in files]
+        save_series(ev, out_dir / "series.npz")
+        (out_dir / "theory.json").write_text(json.dumps(record, indent=2, default=_json))
+    return record
+
+
+def save_series(ev: Evaluation, path: Path) -> None:
+    """Per-step time series of the measured period (``numpy.savez``)."""
+    np.savez_compressed(path, t=ev.t, x=ev.x, **ev.series)
+
+
+def _json(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o))
