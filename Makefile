@@ -21,6 +21,7 @@ run: setup
 	$(BIN)/lizard-mj theory --variant all --out $(OUT)/theory
 
 test: setup
+	$(BIN)/ruff check lizard_mj tests experiments
 	$(BIN)/python -m pytest -q
 
 bench: setup

@@ -52,42 +52,97 @@ def build_parser() -> argparse.ArgumentParser:
         description=HELP_THEORY,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    t.add_argument("--variant", default="a",
-                   help="Fig 5 morphology a, b, c, d, e, or 'all' for every one (default: a)")
-    t.add_argument("--out", type=Path, default=Path("results/theory"),
-                   help="output folder (default: results/theory)")
-    t.add_argument("--lengths", nargs=3, type=_finite("length"), metavar=("L1", "L2", "L3"),
-                   help="override anterior, posterior, tail length (mm)")
-    t.add_argument("--masses", nargs=3, type=_finite("mass"), metavar=("M1", "M2", "M3"),
-                   help="override anterior, posterior, tail mass (g)")
-    t.add_argument("--widths", nargs=3, type=_finite("width"), metavar=("W1", "W2", "W3"),
-                   help="override anterior, posterior, tail width (mm); default 16.5 13 4.5")
-    t.add_argument("--evaluate", nargs=4, type=_finite("undulation value"),
-                   metavar=("A1_DEG", "B1_RAD", "A2_DEG", "B2_RAD"),
-                   help="evaluate this waist amplitude (deg), waist phase (rad), tail "
-                        "amplitude (deg), tail phase (rad) instead of optimising")
-    t.add_argument("--start", nargs=4, type=_finite("start value"), action="append",
-                   metavar=("A1_DEG", "B1_RAD", "A2_DEG", "B2_RAD"),
-                   help="SLSQP start (repeatable); default: 15 deg with every in/anti-phase "
-                        "pairing of waist and tail (4 starts)")
-    t.add_argument("--grm-max", default="rigid",
-                   help="bound on the peak ground reaction moment |M_z|: 'rigid' (the unbent "
-                        "body's peak, default), 'min' (5%% above the smallest reachable peak), "
-                        "'none', or a value in N m")
-    t.add_argument("--first-stance", choices=("left", "right"), default="left",
-                   help="foot in mid-stance at t = 0 of the pelvis sine (default: left, as the "
-                        "paper's section 2B implies; 'right' for a sensitivity check)")
-    t.add_argument("--integrator", default="RK4",
-                   help="MuJoCo integrator: RK4 (the paper's, default), Euler, implicit, "
-                        "implicitfast")
-    t.add_argument("--timestep", type=_finite("timestep"), default=None,
-                   help="integration step (s); must divide Tp = 0.092 s (default 2.5e-5)")
-    t.add_argument("--warmup-periods", type=int, default=1,
-                   help="periods simulated before the measured one (default: 1)")
-    t.add_argument("--threads", type=int, default=None,
-                   help="threads for the batched rollouts (default: all cores)")
-    t.add_argument("--no-integrator-check", action="store_true",
-                   help="skip re-evaluating the optimum under every MuJoCo integrator")
+    t.add_argument(
+        "--variant",
+        default="a",
+        help="Fig 5 morphology a, b, c, d, e, or 'all' for every one (default: a)",
+    )
+    t.add_argument(
+        "--out",
+        type=Path,
+        default=Path("results/theory"),
+        help="output folder (default: results/theory)",
+    )
+    t.add_argument(
+        "--lengths",
+        nargs=3,
+        type=_finite("length"),
+        metavar=("L1", "L2", "L3"),
+        help="override anterior, posterior, tail length (mm)",
+    )
+    t.add_argument(
+        "--masses",
+        nargs=3,
+        type=_finite("mass"),
+        metavar=("M1", "M2", "M3"),
+        help="override anterior, posterior, tail mass (g)",
+    )
+    t.add_argument(
+        "--widths",
+        nargs=3,
+        type=_finite("width"),
+        metavar=("W1", "W2", "W3"),
+        help="override anterior, posterior, tail width (mm); default 16.5 13 4.5",
+    )
+    t.add_argument(
+        "--evaluate",
+        nargs=4,
+        type=_finite("undulation value"),
+        metavar=("A1_DEG", "B1_RAD", "A2_DEG", "B2_RAD"),
+        help="evaluate this waist amplitude (deg), waist phase (rad), tail "
+        "amplitude (deg), tail phase (rad) instead of optimising",
+    )
+    t.add_argument(
+        "--start",
+        nargs=4,
+        type=_finite("start value"),
+        action="append",
+        metavar=("A1_DEG", "B1_RAD", "A2_DEG", "B2_RAD"),
+        help="SLSQP start (repeatable); default: 15 deg with every in/anti-phase "
+        "pairing of waist and tail (4 starts)",
+    )
+    t.add_argument(
+        "--grm-max",
+        default="rigid",
+        help="bound on the peak ground reaction moment |M_z|: 'rigid' (the unbent "
+        "body's peak, default), 'min' (5%% above the smallest reachable peak), "
+        "'none', or a value in N m",
+    )
+    t.add_argument(
+        "--first-stance",
+        choices=("left", "right"),
+        default="left",
+        help="foot in mid-stance at t = 0 of the pelvis sine (default: left, as the "
+        "paper's section 2B implies; 'right' for a sensitivity check)",
+    )
+    t.add_argument(
+        "--integrator",
+        default="RK4",
+        help="MuJoCo integrator: RK4 (the paper's, default), Euler, implicit, implicitfast",
+    )
+    t.add_argument(
+        "--timestep",
+        type=_finite("timestep"),
+        default=None,
+        help="integration step (s); must divide Tp = 0.092 s (default 2.5e-5)",
+    )
+    t.add_argument(
+        "--warmup-periods",
+        type=int,
+        default=1,
+        help="periods simulated before the measured one (default: 1)",
+    )
+    t.add_argument(
+        "--threads",
+        type=int,
+        default=None,
+        help="threads for the batched rollouts (default: all cores)",
+    )
+    t.add_argument(
+        "--no-integrator-check",
+        action="store_true",
+        help="skip re-evaluating the optimum under every MuJoCo integrator",
+    )
     t.add_argument("--no-figures", action="store_true", help="write no figures")
     t.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     return p
@@ -119,7 +174,9 @@ def _grm(text: str):
     try:
         v = float(text)
     except ValueError:
-        raise LizardInputError(f"--grm-max must be rigid, min, none or a number (N m), got {text!r}")
+        raise LizardInputError(
+            f"--grm-max must be rigid, min, none or a number (N m), got {text!r}"
+        ) from None
     if not (math.isfinite(v) and v > 0):
         raise LizardInputError(f"--grm-max must be a positive finite moment (N m), got {text}")
     return v

@@ -8,15 +8,14 @@ from pathlib import Path
 REPO_ROOT = Path(__file__).resolve().parent.parent
 MJCF_DIR = Path(os.environ.get("LIZARD_MJ_MJCF", REPO_ROOT / "mjcf"))
 
+
 def reference_dir() -> Path:
     """Folder of the digitised figure data of the paper (Fig 4, Fig 6).
 
     The data live outside this repository, in ``../shared/reference`` beside the checkout;
     the environment variable ``LIZARD_MJ_REFERENCE`` overrides that (read at each call).
     """
-    return Path(
-        os.environ.get("LIZARD_MJ_REFERENCE", REPO_ROOT.parent / "shared" / "reference")
-    )
+    return Path(os.environ.get("LIZARD_MJ_REFERENCE", REPO_ROOT.parent / "shared" / "reference"))
 
 
 def mjcf_path(name: str) -> Path:

@@ -1,7 +1,7 @@
 """Reference data digitised from the authors' public repository (``../shared/reference``).
 
 The data stay outside this repository; functions here read them from
-:func:`lizard_mj.paths.reference_dir` and raise :class:`ReferenceDataMissing` with a clear
+:func:`lizard_mj.paths.reference_dir` and raise :class:`ReferenceDataMissingError` with a clear
 message when they are absent, so that callers can go on without them.
 """
 
@@ -15,14 +15,14 @@ import numpy as np
 from lizard_mj.paths import reference_dir
 
 
-class ReferenceDataMissing(FileNotFoundError):
+class ReferenceDataMissingError(FileNotFoundError):
     """The shared reference data are not where they are looked for."""
 
 
 def _load_csv(name: str) -> tuple[list[str], np.ndarray]:
     path = reference_dir() / name
     if not path.is_file():
-        raise ReferenceDataMissing(
+        raise ReferenceDataMissingError(
             f"reference data {path} not found: put the shared data beside the checkout "
             "(../shared/reference) or set LIZARD_MJ_REFERENCE; comparisons with the paper "
             "are skipped without it"

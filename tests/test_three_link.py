@@ -51,10 +51,12 @@ def test_model_dimensions_and_names():
 def test_masses_and_inertia_are_homogeneous_cylinders(name):
     morph = model.variant(name)
     m = model.compile_model(morph)
-    for link, mass, I in zip(model.LINKS, morph.masses, morph.cylinder_yaw_inertia(), strict=True):
+    for link, mass, inertia in zip(
+        model.LINKS, morph.masses, morph.cylinder_yaw_inertia(), strict=True
+    ):
         b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, link)
         assert m.body_mass[b] == pytest.approx(mass, rel=1e-12)
-        assert world_yaw_inertia(m, b) == pytest.approx(I, rel=1e-9)
+        assert world_yaw_inertia(m, b) == pytest.approx(inertia, rel=1e-9)
     assert m.body_subtreemass[1] == pytest.approx(sum(morph.masses), rel=1e-12)
 
 
@@ -111,7 +113,7 @@ def test_grf_profile_shape():
 def test_grf_matches_fig4_reference():
     try:
         ref = reference.grf_profile()
-    except reference.ReferenceDataMissing as exc:
+    except reference.ReferenceDataMissingError as exc:
         pytest.skip(str(exc))
     period = 0.092
     # Fig 4's axis: 0.1 units a stride, a right mid-stance at 0 (see lizard_mj/three_link/grf.py).
@@ -148,7 +150,7 @@ def test_deterministic(sim):
 
 def test_unstable_timestep_is_reported_not_returned():
     bad = ThreeLinkSim(timestep=4.6e-4)  # 200 steps a period: the servos' fast mode blows up
-    with pytest.raises(LizardInputError, match="unstable|diverged"):
+    with pytest.raises(LizardInputError, match=r"unstable|diverged"):
         bad.evaluate(X_GENERIC[None])
 
 
@@ -248,8 +250,9 @@ def test_grm_bound_is_respected():
     s = ThreeLinkSim()
     rigid = s.evaluate(np.zeros((1, 4)))[0]
     bound = 0.001
-    res = optimize.optimize(s, starts=((math.radians(28), math.pi, math.radians(28), math.pi),),
-                            grm_bound=bound)
+    res = optimize.optimize(
+        s, starts=((math.radians(28), math.pi, math.radians(28), math.pi),), grm_bound=bound
+    )
     assert res.converged
     assert res.evaluation.grm_peak <= bound * 1.01  # imposed at 184 instants a period
     assert res.evaluation.grm_peak < rigid.grm_peak

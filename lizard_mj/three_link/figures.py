@@ -7,12 +7,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Polygon  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Polygon
 
-from lizard_mj import reference  # noqa: E402
-from lizard_mj.three_link.sim import Evaluation, ThreeLinkSim  # noqa: E402
+from lizard_mj import reference
+from lizard_mj.three_link.sim import Evaluation, ThreeLinkSim
 
 
 def link_outlines(sim: ThreeLinkSim, ev: Evaluation, k: int) -> list[np.ndarray]:
@@ -52,9 +52,10 @@ def fig5_snapshots(sim: ThreeLinkSim, ev: Evaluation, path: Path, label: str = "
     for ax, k in zip(axes.flat, ks, strict=True):
         dx, dy = -s["pelvis_x"][k], -s["pelvis_y"][k]
         ax.axhline(0, color="0.8", lw=0.8, zorder=0)
-        for poly, c in zip(link_outlines(sim, ev, k), ("#7a9a52", "#56703a", "#a3b07a"),
-                           strict=True):
-            ax.add_patch(Polygon(poly + [dx, dy], closed=True, fc=c, ec="k", lw=0.7))
+        for poly, c in zip(
+            link_outlines(sim, ev, k), ("#7a9a52", "#56703a", "#a3b07a"), strict=True
+        ):
+            ax.add_patch(Polygon(poly + np.array([dx, dy]), closed=True, fc=c, ec="k", lw=0.7))
         if s["side"][k] != 0:
             fx, fy = s["foot_x"][k] + dx, s["foot_y"][k] + dy
             ax.plot([0, fx], [0, fy], "--", color="crimson", lw=0.9)
@@ -87,7 +88,7 @@ def fig6_comparison(sim: ThreeLinkSim, ev: Evaluation, path: Path) -> Path:
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharey=True)
     try:
         refs = {j: reference.fig6(j) for j in ("waist", "tail")}
-    except reference.ReferenceDataMissing:
+    except reference.ReferenceDataMissingError:
         refs = None
     for ax, joint in zip(axes, ("waist", "tail"), strict=True):
         y = ev.series[joint]
@@ -125,8 +126,16 @@ def torques(sim: ThreeLinkSim, ev: Evaluation, rigid: Evaluation, path: Path) ->
     ax.plot(tt, 1e3 * ev.series["grm"], label="GRM M_z, optimum")
     ax.plot(tt, 1e3 * rigid.series["grm"], ":", label="GRM M_z, unbent body")
     stance = ev.series["side"] != 0
-    ax.fill_between(tt, 0, 1, where=stance, transform=ax.get_xaxis_transform(), alpha=0.1,
-                    color="crimson", label="stance")
+    ax.fill_between(
+        tt,
+        0,
+        1,
+        where=stance,
+        transform=ax.get_xaxis_transform(),
+        alpha=0.1,
+        color="crimson",
+        label="stance",
+    )
     ax.set_ylabel("ground reaction moment (mN m)")
     for ax in axes:
         ax.set_xlabel("t / Tp")

@@ -58,8 +58,8 @@ class Morphology:
         horizontal plane has I = m (3 r^2 + l^2) / 12 about a vertical axis through its centre.
         """
         return tuple(
-            m * (3 * (w / 2) ** 2 + l**2) / 12
-            for l, m, w in zip(self.lengths, self.masses, self.widths, strict=True)
+            m * (3 * (w / 2) ** 2 + length**2) / 12
+            for length, m, w in zip(self.lengths, self.masses, self.widths, strict=True)
         )
 
     def as_dict(self) -> dict:
@@ -73,7 +73,9 @@ class Morphology:
 
 
 def _mm_g(l1: float, l2: float, l3: float, m1: float, m2: float, m3: float) -> Morphology:
-    return Morphology(lengths=(l1 * 1e-3, l2 * 1e-3, l3 * 1e-3), masses=(m1 * 1e-3, m2 * 1e-3, m3 * 1e-3))
+    return Morphology(
+        lengths=(l1 * 1e-3, l2 * 1e-3, l3 * 1e-3), masses=(m1 * 1e-3, m2 * 1e-3, m3 * 1e-3)
+    )
 
 
 #: The five morphologies of Fig 5 (a)-(e), lengths in mm and masses in g in the caption.

@@ -42,7 +42,9 @@ def to_cartesian(x: np.ndarray) -> np.ndarray:
 def from_cartesian(z: np.ndarray) -> np.ndarray:
     """Inverse of :func:`to_cartesian`; phases in (-pi, pi]."""
     p1, q1, p2, q2 = z
-    return np.array([math.hypot(p1, q1), math.atan2(q1, p1), math.hypot(p2, q2), math.atan2(q2, p2)])
+    return np.array(
+        [math.hypot(p1, q1), math.atan2(q1, p1), math.hypot(p2, q2), math.atan2(q2, p2)]
+    )
 
 
 @dataclass
@@ -80,8 +82,9 @@ class _Problem:
         self._cache: dict[bytes, tuple] = {}
         self.nfev = 0
         n = sim.n_period * sim.cfg.measure_periods
-        self._samples = np.linspace(0, n, GRM_SAMPLES * sim.cfg.measure_periods, endpoint=False,
-                                    dtype=int)
+        self._samples = np.linspace(
+            0, n, GRM_SAMPLES * sim.cfg.measure_periods, endpoint=False, dtype=int
+        )
 
     def _point(self, z: np.ndarray) -> tuple:
         key = np.asarray(z, dtype=float).tobytes()
@@ -92,8 +95,13 @@ class _Problem:
             c = np.array([e.cost for e in ev]) / self.scale
             g = np.array([e.series["grm"][self._samples] for e in ev])
             peak = ev[0].grm_peak
-            self._cache[key] = (c[0], (c[1:] - c[0]) / self.h, g[0], (g[1:] - g[0]).T / self.h,
-                                peak)
+            self._cache[key] = (
+                c[0],
+                (c[1:] - c[0]) / self.h,
+                g[0],
+                (g[1:] - g[0]).T / self.h,
+                peak,
+            )
         return self._cache[key]
 
     def f(self, z: np.ndarray) -> float:
@@ -149,13 +157,12 @@ def optimize(
     rigid = sim.evaluate(np.zeros((1, 4)))[0]
     problem = _Problem(sim, grm_bound, max(rigid.cost, 1e-300), fd_step)
     bounds = [(-COEFFICIENT_BOUND, COEFFICIENT_BOUND)] * 4
-    constraints = (
-        [{"type": "ineq", "fun": problem.con, "jac": problem.dcon}] if grm_bound else []
-    )
+    constraints = [{"type": "ineq", "fun": problem.con, "jac": problem.dcon}] if grm_bound else []
     runs, best = [], None
     for x0 in starts:
-        z0 = np.clip(to_cartesian(np.asarray(x0, dtype=float)), -COEFFICIENT_BOUND,
-                     COEFFICIENT_BOUND)
+        z0 = np.clip(
+            to_cartesian(np.asarray(x0, dtype=float)), -COEFFICIENT_BOUND, COEFFICIENT_BOUND
+        )
         r = minimize(
             problem.f,
             z0,

@@ -227,9 +227,7 @@ class ThreeLinkSim:
 
         # Inputs sampled at the middle of each step.
         tm = self.t + 0.5 * self.dt
-        fx, fy, side, tau = grf_mod.grf(
-            tm, c.period, c.duty, c.fx_peak, c.fy_peak, c.first_stance
-        )
+        fx, fy, side, tau = grf_mod.grf(tm, c.period, c.duty, c.fx_peak, c.fy_peak, c.first_stance)
         self.fx, self.fy, self.side, self.tau = fx, fy, side, tau
         self._xfrc = np.zeros((self.nstep, 6 * m.nbody))
         b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "posterior")
@@ -308,7 +306,7 @@ class ThreeLinkSim:
             self.model, datas, init, ctrl, control_spec=CONTROL_SPEC, nstep=self.nstep
         )
         warnings = warning_counts(datas)
-        if not np.all(np.isfinite(state)):
+        if not np.all(np.isfinite(state)) or "BADQACC" in warnings:
             raise LizardInputError(
                 "the simulation diverged (non-finite state); reduce the timestep or amplitudes"
             )
@@ -351,7 +349,10 @@ class ThreeLinkSim:
             qa, da = m.jnt_qposadr[j], m.jnt_dofadr[j]
             gain, bias = m.actuator_gainprm[i, 0], m.actuator_biasprm[i, :3]
             force = (
-                gain * ctrl[:, i] + bias[0] + bias[1] * gear * qpos[:, qa] + bias[2] * gear * qvel[:, da]
+                gain * ctrl[:, i]
+                + bias[0]
+                + bias[1] * gear * qpos[:, qa]
+                + bias[2] * gear * qvel[:, da]
             )
             end[:, col] = force * gear
         return 0.5 * (start + end)

@@ -89,29 +89,57 @@ def grm_min(sim: ThreeLinkSim, starts=DEFAULT_STARTS) -> tuple[float, np.ndarray
 
 
 def integrator_check(
-    morph: Morphology, cfg: TheoryConfig, x: np.ndarray, timestep: float | None
-) -> dict[str, dict[str, float]]:
-    """Cost and GRM at ``x`` under each MuJoCo integrator and under RK4 at half the step."""
-    out = {}
-    runs = [(name, name, timestep) for name in INTEGRATORS]
+    morph: Morphology,
+    cfg: TheoryConfig,
+    x: np.ndarray,
+    timestep: float | None,
+    grm_bound: float | None = None,
+) -> dict[str, dict]:
+    """Does the integrator change the answer? Re-evaluate and re-optimise under each one.
+
+    For every MuJoCo integrator at the same step, and for RK4 at half the step: the cost and
+    GRM of the given optimum ``x``, and the optimum SLSQP finds from ``x`` with that
+    integrator.
+    """
+    out: dict[str, dict] = {}
     base_dt = ThreeLinkSim(morph, cfg, timestep=timestep, nthread=1).dt
+    runs = [(name, name, timestep) for name in INTEGRATORS]
     runs.append(("RK4_half_timestep", "RK4", base_dt / 2))
     for label, integ, dt in runs:
-        sim = ThreeLinkSim(morph, cfg, integrator=integ, timestep=dt, nthread=1)
+        sim = ThreeLinkSim(morph, cfg, integrator=integ, timestep=dt)
         ev = sim.evaluate(x[None])[0]
+        res = optimize(sim, starts=(tuple(x),), grm_bound=grm_bound)
+        xo = res.x
         out[label] = {
             "timestep_s": sim.dt,
-            "cost": ev.cost,
-            "grm_peak_Nm": ev.grm_peak,
-            "warnings": sum(ev.warnings.values()),
+            "cost_at_given": ev.cost,
+            "grm_peak_Nm_at_given": ev.grm_peak,
+            "warnings": sum(ev.warnings.values()) + sum(res.evaluation.warnings.values()),
+            "optimum": {
+                "waist_amplitude_deg": math.degrees(xo[0]),
+                "waist_phase_rad": float(xo[1]),
+                "tail_amplitude_deg": math.degrees(xo[2]),
+                "tail_phase_rad": float(xo[3]),
+                "cost": res.evaluation.cost,
+                "converged": res.converged,
+            },
         }
-    ref = out["RK4"]["cost"]
+    ref = out["RK4"]["optimum"]
     for v in out.values():
-        v["cost_rel_diff_vs_RK4"] = (v["cost"] - ref) / ref if ref else float("nan")
+        o = v["optimum"]
+        v["optimum_shift_vs_RK4"] = {
+            "waist_amplitude_deg": o["waist_amplitude_deg"] - ref["waist_amplitude_deg"],
+            "waist_phase_T": reference.wrap(o["waist_phase_rad"] - ref["waist_phase_rad"])
+            / (2 * math.pi),
+            "tail_amplitude_deg": o["tail_amplitude_deg"] - ref["tail_amplitude_deg"],
+            "tail_phase_T": reference.wrap(o["tail_phase_rad"] - ref["tail_phase_rad"])
+            / (2 * math.pi),
+            "cost_rel": (o["cost"] - ref["cost"]) / ref["cost"] if ref["cost"] else float("nan"),
+        }
     return out
 
 
-def phase_error_T(ours: float, theirs: float) -> float:
+def phase_error_periods(ours: float, theirs: float) -> float:
     """|ours - theirs| wrapped to half a period, in periods T."""
     return abs(reference.wrap(ours - theirs)) / (2 * math.pi)
 
@@ -120,7 +148,7 @@ def compare_fig6(phases: dict[str, tuple[float, float]]) -> dict:
     """Phase errors against Fig 6 (real lizard and the paper's model), or why there are none."""
     try:
         ref = reference.fig6_phases()
-    except reference.ReferenceDataMissing as exc:
+    except reference.ReferenceDataMissingError as exc:
         return {"reference_available": False, "reference_message": str(exc)}
     ours = {j: phases[j][1] for j in ("waist", "tail")}
     rel = {
@@ -132,18 +160,18 @@ def compare_fig6(phases: dict[str, tuple[float, float]]) -> dict:
     }
     return {
         "reference_available": True,
-        "phase_error_waist_T": phase_error_T(ours["waist"], ref["waist"]["real_lizard"]),
-        "phase_error_tail_T": phase_error_T(ours["tail"], ref["tail"]["real_lizard"]),
-        "phase_error_waist_vs_paper_model_T": phase_error_T(
+        "phase_error_waist_T": phase_error_periods(ours["waist"], ref["waist"]["real_lizard"]),
+        "phase_error_tail_T": phase_error_periods(ours["tail"], ref["tail"]["real_lizard"]),
+        "phase_error_waist_vs_paper_model_T": phase_error_periods(
             ours["waist"], ref["waist"]["paper_model"]
         ),
-        "phase_error_tail_vs_paper_model_T": phase_error_T(
+        "phase_error_tail_vs_paper_model_T": phase_error_periods(
             ours["tail"], ref["tail"]["paper_model"]
         ),
-        "paper_model_phase_error_waist_T": phase_error_T(
+        "paper_model_phase_error_waist_T": phase_error_periods(
             ref["waist"]["paper_model"], ref["waist"]["real_lizard"]
         ),
-        "paper_model_phase_error_tail_T": phase_error_T(
+        "paper_model_phase_error_tail_T": phase_error_periods(
             ref["tail"]["paper_model"], ref["tail"]["real_lizard"]
         ),
         "fig6_phases_rad": ref,
@@ -263,7 +291,8 @@ def run_theory(
         "optimizer_runs": runs,
         "simulations": nfev,
         "tracking_rms_deg": {
-            k: math.degrees(v) for k, v in zip(("yaw", "waist", "tail"), ev.tracking_rms, strict=True)
+            k: math.degrees(v)
+            for k, v in zip(("yaw", "waist", "tail"), ev.tracking_rms, strict=True)
         },
         "periodicity_rel": ev_long.periodicity,
         "cost_rel_change_one_more_warmup": (ev_long.cost - ev.cost) / ev.cost if ev.cost else 0.0,
@@ -277,7 +306,7 @@ def run_theory(
     }
     record.update(compare_fig6(phases))
     if check_integrators:
-        record["integrator_check"] = integrator_check(morph, cfg, x, timestep)
+        record["integrator_check"] = integrator_check(morph, cfg, x, timestep, bound)
     record["wall_s"] = time.perf_counter() - t0
     record["command"] = " ".join(sys.argv)
 
