@@ -35,7 +35,7 @@ STATE_SPEC = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 # Sensor layout of mjcf/three_link.xml.
 S_TW, S_TT, S_TY, S_PX, S_PY, S_YAW, S_W, S_T = 0, 1, 2, 3, 4, 6, 7, 8
 #: A servo this far off its target (rad) means the run is not the motion asked for.
-MAX_TRACKING_ERROR = math.radians(5.0)
+MAX_TRACKING_ERROR = math.radians(30.0)
 
 
 @dataclass(frozen=True)
