@@ -17,7 +17,9 @@ import numpy as np
 
 from lizard_mj.three_link.model import compile_model
 
-p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+p = argparse.ArgumentParser(
+    description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+)
 p.add_argument("--omega", type=float, default=300.0, help="servo bandwidth w (rad/s), default 300")
 p.add_argument("--zeta", type=float, default=1.0, help="damping ratio, default 1 (critical)")
 p.add_argument("--timestep", type=float, default=2.5e-5, help="integration step (s)")
@@ -33,11 +35,18 @@ Me = C - B.T @ np.linalg.solve(A, B)
 names = ("root_yaw", "waist", "tail")
 kp = a.omega**2 * np.diag(Me)
 kv = 2 * a.zeta * a.omega * np.diag(Me)
-print(f"gait angular frequency 2 pi / 0.092 s = {2 * np.pi / 0.092:.1f} rad/s; servo w = {a.omega:g}")
+print(
+    f"gait angular frequency 2 pi / 0.092 s = {2 * np.pi / 0.092:.1f} rad/s; servo w = {a.omega:g}"
+)
 for n, mi, p_, v_ in zip(names, np.diag(Me), kp, kv, strict=True):
     print(f"  {n:9s} M_ii = {mi:.4e} kg m^2   kp = {p_:.4g} N m/rad   kv = {v_:.4g} N m s/rad")
-print("  in the file:", {n: (float(m.actuator_gainprm[i, 0]), float(-m.actuator_biasprm[i, 2]))
-                         for i, n in enumerate(("waist", "tail", "root_yaw"))})
+print(
+    "  in the file:",
+    {
+        n: (float(m.actuator_gainprm[i, 0]), float(-m.actuator_biasprm[i, 2]))
+        for i, n in enumerate(("waist", "tail", "root_yaw"))
+    },
+)
 K, D = np.diag(kp), np.diag(kv)
 S = np.block([[np.zeros((3, 3)), np.eye(3)], [-np.linalg.solve(Me, K), -np.linalg.solve(Me, D)]])
 ev = np.linalg.eigvals(S)
@@ -67,5 +76,7 @@ print("max waist-torque error near the optimum vs a 3.125e-6 s reference:")
 for omega in sorted({a.omega, 1000.0}):
     ref = waist_torque(omega, 3.125e-6)
     err = np.abs(waist_torque(omega, a.timestep) - ref).max()
-    print(f"  w = {omega:6.0f} rad/s, dt = {a.timestep:g} s: {err:.2e} N m "
-          f"(peak torque there {np.abs(ref).max():.2e} N m)")
+    print(
+        f"  w = {omega:6.0f} rad/s, dt = {a.timestep:g} s: {err:.2e} N m "
+        f"(peak torque there {np.abs(ref).max():.2e} N m)"
+    )

@@ -22,7 +22,9 @@ from lizard_mj.three_link.model import VARIANTS
 from lizard_mj.three_link.sim import TheoryConfig
 from lizard_mj.three_link.study import run_theory
 
-p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+p = argparse.ArgumentParser(
+    description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+)
 p.add_argument("--out", type=Path, default=Path("results/sensitivity"), help="output folder")
 args = p.parse_args()
 args.out.mkdir(parents=True, exist_ok=True)
@@ -41,20 +43,44 @@ cases = {
 rows = []
 for name, (cfg, grm, integ) in tqdm(cases.items(), desc="cases"):
     r = run_theory("a", VARIANTS["a"], cfg, grm_max=grm, integrator=integ, check_integrators=False)
-    rows.append({"case": name, **{k: r.get(k) for k in (
-        "waist_amplitude_deg", "waist_phase_rad", "tail_amplitude_deg", "tail_phase_rad",
-        "cost", "cost_ratio_vs_rigid", "grm_peak_Nm", "grm_peak_rigid_Nm", "s_shape",
-        "phase_error_waist_T", "phase_error_tail_T", "relative_phase_error_T", "converged")}})
-fmt = "| {case} | {waist_amplitude_deg:.1f} | {waist_phase_rad:+.3f} | {tail_amplitude_deg:.1f} | " \
-      "{tail_phase_rad:+.3f} | {cost_ratio_vs_rigid:.1e} | {grm_peak_Nm:.4f} | {grm_peak_rigid_Nm:.4f} | " \
-      "{s_shape} | {phase_error_waist_T:.3f} | {phase_error_tail_T:.3f} | {relative_phase_error_T:.3f} |"
-table = "\n".join([
-    "| case | waist amp (deg) | waist phase (rad) | tail amp (deg) | tail phase (rad) | "
-    "cost / unbent | GRM peak (N m) | unbent GRM peak (N m) | S-shape | waist err (T) | "
-    "tail err (T) | tail-waist err (T) |",
-    "|" + "---|" * 13,
-    *(fmt.format(**r) for r in rows),
-])
+    rows.append(
+        {
+            "case": name,
+            **{
+                k: r.get(k)
+                for k in (
+                    "waist_amplitude_deg",
+                    "waist_phase_rad",
+                    "tail_amplitude_deg",
+                    "tail_phase_rad",
+                    "cost",
+                    "cost_ratio_vs_rigid",
+                    "grm_peak_Nm",
+                    "grm_peak_rigid_Nm",
+                    "s_shape",
+                    "phase_error_waist_T",
+                    "phase_error_tail_T",
+                    "relative_phase_error_T",
+                    "converged",
+                )
+            },
+        }
+    )
+fmt = (
+    "| {case} | {waist_amplitude_deg:.1f} | {waist_phase_rad:+.3f} | {tail_amplitude_deg:.1f} | "
+    "{tail_phase_rad:+.3f} | {cost_ratio_vs_rigid:.1e} | {grm_peak_Nm:.4f} | "
+    "{grm_peak_rigid_Nm:.4f} | {s_shape} | {phase_error_waist_T:.3f} | "
+    "{phase_error_tail_T:.3f} | {relative_phase_error_T:.3f} |"
+)
+table = "\n".join(
+    [
+        "| case | waist amp (deg) | waist phase (rad) | tail amp (deg) | tail phase (rad) | "
+        "cost / unbent | GRM peak (N m) | unbent GRM peak (N m) | S-shape | waist err (T) | "
+        "tail err (T) | tail-waist err (T) |",
+        "|" + "---|" * 13,
+        *(fmt.format(**r) for r in rows),
+    ]
+)
 (args.out / "sensitivity.json").write_text(json.dumps(rows, indent=2))
 (args.out / "sensitivity.md").write_text(table + "\n")
 print(table)
