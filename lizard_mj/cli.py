@@ -23,7 +23,13 @@ of Fig 4. Writes OUT/theory.json, OUT/series.npz and the figures (Fig 5 snapshot
 phase comparison, torques). With --variant all, one sub-folder per variant and a summary.
 
 Angles: amplitudes in degrees, phases in radians relative to the pelvis sine, both joints
-counter-clockwise seen from above, relative to the posterior body."""
+counter-clockwise seen from above, relative to the posterior body.
+
+examples:
+  lizard-mj theory --variant a --out results/theory/a
+  lizard-mj theory --variant all --out results/theory
+  lizard-mj theory --evaluate 28 -3.12 28 3.12 --out results/eval --no-integrator-check
+  lizard-mj theory --lengths 70 42 90 --masses 4 4 2.5 --grm-max min --out results/custom"""
 
 
 def _finite(kind: str):
@@ -54,11 +60,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     t.add_argument(
         "--variant",
+        metavar="{a,b,c,d,e,all}",
         default="a",
         help="Fig 5 morphology a, b, c, d, e, or 'all' for every one (default: a)",
     )
     t.add_argument(
         "--out",
+        metavar="DIR",
         type=Path,
         default=Path("results/theory"),
         help="output folder (default: results/theory)",
@@ -103,6 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     t.add_argument(
         "--grm-max",
+        metavar="{rigid,min,none,N_M}",
         default="rigid",
         help="bound on the peak ground reaction moment |M_z|: 'rigid' (the unbent "
         "body's peak, default), 'min' (5%% above the smallest reachable peak), "
@@ -117,23 +126,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     t.add_argument(
         "--integrator",
+        metavar="{RK4,Euler,implicit,implicitfast}",
         default="RK4",
         help="MuJoCo integrator: RK4 (the paper's, default), Euler, implicit, implicitfast",
     )
     t.add_argument(
         "--timestep",
+        metavar="S",
         type=_finite("timestep"),
         default=None,
         help="integration step (s); must divide Tp = 0.092 s (default 2.5e-5)",
     )
     t.add_argument(
         "--warmup-periods",
+        metavar="N",
         type=int,
         default=1,
         help="periods simulated before the measured one (default: 1)",
     )
     t.add_argument(
         "--threads",
+        metavar="N",
         type=int,
         default=None,
         help="threads for the batched rollouts (default: all cores)",
@@ -242,8 +255,11 @@ def cmd_theory(args) -> int:
     out = _writable(args.out)
 
     records = []
-    total = len(names) * (1 if evaluate is not None else len(starts))
-    with tqdm(total=total, desc="theory", unit="start", disable=args.quiet, file=sys.stderr) as bar:
+    per_variant = (1 if evaluate is not None else len(starts)) + (
+        0 if args.no_integrator_check else len(study.INTEGRATORS) + 1
+    )
+    total = len(names) * per_variant
+    with tqdm(total=total, desc="theory", unit="run", disable=args.quiet, file=sys.stderr) as bar:
         for n in names:
             bar.set_postfix_str(f"variant {n}")
             folder = out / n if len(names) > 1 else out

@@ -54,7 +54,8 @@ class OptimumResult:
     Attributes:
         x: Optimal ``[a1, b1, a2, b2]`` (rad), phases wrapped to (-pi, pi].
         evaluation: Evaluation at ``x``.
-        converged: SLSQP reported success and the GRM bound holds.
+        converged: The GRM bound holds and some start ended in an SLSQP success within 1e-6
+            of the best cost.
         message: SLSQP's message for the best run.
         runs: One record per start (start, end, cost, success, iterations).
         nfev: Forward simulations spent, all starts together.
@@ -192,13 +193,18 @@ def optimize(
         if progress:
             progress(1)
     assert best is not None
-    _, r, feasible = best
+    (_, best_cost), r, feasible = best
     x = from_cartesian(r.x)
     evaluation = sim.evaluate(x[None])[0]
+    # Converged: some start ended in a feasible SLSQP success at (or within 1e-6 of) the best
+    # cost, so the best point is a verified stationary point, not an iteration-limit stop.
+    converged = feasible and any(
+        run["success"] and run["feasible"] and run["cost"] <= best_cost * (1 + 1e-6) for run in runs
+    )
     return OptimumResult(
         x=x,
         evaluation=evaluation,
-        converged=bool(r.success and feasible),
+        converged=bool(converged),
         message=str(r.message),
         runs=runs,
         nfev=problem.nfev + 2,

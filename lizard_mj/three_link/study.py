@@ -94,6 +94,7 @@ def integrator_check(
     x: np.ndarray,
     timestep: float | None,
     grm_bound: float | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> dict[str, dict]:
     """Does the integrator change the answer? Re-evaluate and re-optimise under each one.
 
@@ -124,6 +125,8 @@ def integrator_check(
                 "converged": res.converged,
             },
         }
+        if progress:
+            progress(1)
     ref = out["RK4"]["optimum"]
     for v in out.values():
         o = v["optimum"]
@@ -214,7 +217,7 @@ def run_theory(
         check_integrators: Re-evaluate the result under every integrator.
         out_dir: Folder for ``theory.json`` and the figures; None writes nothing.
         figures: Write the Fig 5 and Fig 6 figures (needs ``out_dir``).
-        progress: Called with 1 per finished SLSQP start.
+        progress: Called with 1 per finished SLSQP start and per integrator checked.
 
     Returns:
         The ``theory.json`` record.
@@ -306,7 +309,9 @@ def run_theory(
     }
     record.update(compare_fig6(phases))
     if check_integrators:
-        record["integrator_check"] = integrator_check(morph, cfg, x, timestep, bound)
+        record["integrator_check"] = integrator_check(
+            morph, cfg, x, timestep, bound, progress=progress
+        )
     record["wall_s"] = time.perf_counter() - t0
     record["command"] = " ".join(sys.argv)
 
