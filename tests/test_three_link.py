@@ -11,7 +11,7 @@ import pytest
 
 from lizard_mj import reference
 from lizard_mj.errors import LizardInputError
-from lizard_mj.three_link import grf, model, optimize, study
+from lizard_mj.three_link import appendix_a1, grf, model, optimize, study
 from lizard_mj.three_link.sim import TheoryConfig, ThreeLinkSim, Undulation
 
 # Near the optimum of variant (a) (lizard-mj theory --variant a) and a generic gait.
@@ -195,6 +195,17 @@ def test_inverse_dynamics_reproduces_forward_forces_rk4(sim):
     # The unactuated root slides carry exactly the applied GRF, nothing else.
     grf_xy = np.column_stack([sim.fx, sim.fy])
     assert np.abs(inv[:, :2] - grf_xy).max() < 1e-3 * 0.03
+
+
+@pytest.mark.parametrize("x", [X_GENERIC, X_NEAR_OPT, np.zeros(4)])
+def test_paper_appendix_a1_equations_reproduce_mujoco(sim, x):
+    """The paper's own Newton-Euler equations (Eqs 22-36), solved independently of MuJoCo on
+    the trajectory MuJoCo produced, give the same waist and tail torques and the same GRM."""
+    err = appendix_a1.compare_with_mujoco(sim, x)
+    # Relative to each signal's own peak. Near the optimum the torques are only ~4e-4 N m and
+    # the 1e-5 N m discretisation floor (mjcf/README.md) is a few per cent of them.
+    tol = 5e-2 if x is X_NEAR_OPT else 5e-3
+    assert max(err.values()) < tol, err
 
 
 def test_inverse_dynamics_exact_with_euler_invdiscrete():

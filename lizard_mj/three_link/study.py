@@ -22,6 +22,7 @@ from scipy.optimize import minimize
 
 import lizard_mj
 from lizard_mj import reference
+from lizard_mj.three_link import appendix_a1
 from lizard_mj.errors import LizardInputError
 from lizard_mj.three_link.model import Morphology
 from lizard_mj.three_link.optimize import (
@@ -308,6 +309,11 @@ def run_theory(
         "versions": versions(),
     }
     record.update(compare_fig6(phases))
+    record["appendix_a1_check"] = {
+        "what": "max |paper's Eqs 22-36 - MuJoCo| / peak, over the measured period",
+        "at_result": appendix_a1.compare_with_mujoco(sim, x),
+        "at_unbent_body": appendix_a1.compare_with_mujoco(sim, np.zeros(4)),
+    }
     if check_integrators:
         record["integrator_check"] = integrator_check(
             morph, cfg, x, timestep, bound, progress=progress
