@@ -166,11 +166,7 @@ def compare_with_mujoco(sim, x: np.ndarray) -> dict[str, float]:
     """
     state, sens, _ = sim.rollout(np.asarray(x, dtype=float)[None])
     state, sens = state[0], sens[0]
-    m = sim.model
-    s0 = sim.initial_state(x)
-    nq = m.nq
-    Q = np.vstack([s0[1 : 1 + nq], state[:, 1 : 1 + nq]])
-    V = np.vstack([s0[1 + nq : 1 + 2 * nq], state[:, 1 + nq : 1 + 2 * nq]])
+    Q, V = sim.trajectory(x, state)
     qm, vm, am = 0.5 * (Q[:-1] + Q[1:]), 0.5 * (V[:-1] + V[1:]), (V[1:] - V[:-1]) / sim.dt
     foot_x, foot_y = sim._foot_positions(sens)
     # The posterior body's origin is its centre of mass and sits on the root slides.

@@ -357,6 +357,18 @@ class ThreeLinkSim:
             end[:, col] = force * gear
         return 0.5 * (start + end)
 
+    def trajectory(self, x: np.ndarray, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and velocities at every step boundary, (nstep + 1, nq) and (nstep + 1, nv).
+
+        Args:
+            x: Design vector the run started from (its initial state is row 0).
+            state: Rollout state (nstep, nstate) after each step.
+        """
+        m = self.model
+        s0 = self.initial_state(x)
+        qs, vs = slice(1, 1 + m.nq), slice(1 + m.nq, 1 + m.nq + m.nv)
+        return np.vstack([s0[qs], state[:, qs]]), np.vstack([s0[vs], state[:, vs]])
+
     def inverse_dynamics(self, x: np.ndarray, state: np.ndarray) -> np.ndarray:
         """Generalised forces that produced a recorded trajectory, by :func:`mujoco.mj_inverse`.
 
@@ -375,13 +387,10 @@ class ThreeLinkSim:
             the applied GRF mapped to the root DOFs.
         """
         m = self.model
-        nq, nv = m.nq, m.nv
-        s0 = self.initial_state(x)
-        Q = np.vstack([s0[1 : 1 + nq], state[:, 1 : 1 + nq]])
-        V = np.vstack([s0[1 + nq : 1 + nq + nv], state[:, 1 + nq : 1 + nq + nv]])
+        Q, V = self.trajectory(x, state)
         xfrc = self._xfrc.reshape(self.nstep, m.nbody, 6)
         d = mujoco.MjData(m)
-        out = np.empty((self.nstep, nv))
+        out = np.empty((self.nstep, m.nv))
         for k in range(self.nstep):
             d.qpos[:] = 0.5 * (Q[k] + Q[k + 1])
             d.qvel[:] = 0.5 * (V[k] + V[k + 1])

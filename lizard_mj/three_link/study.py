@@ -22,8 +22,8 @@ from scipy.optimize import minimize
 
 import lizard_mj
 from lizard_mj import reference
-from lizard_mj.three_link import appendix_a1
 from lizard_mj.errors import LizardInputError
+from lizard_mj.three_link import appendix_a1
 from lizard_mj.three_link.model import Morphology
 from lizard_mj.three_link.optimize import (
     AMPLITUDE_BOUNDS,
