@@ -67,7 +67,8 @@ ax.plot(best[1], best[3], "r*", ms=14, label="optimum")
 ax.set_xlabel("waist phase b1 (rad, not wrapped)")
 ax.set_ylabel("tail phase b2 (rad, not wrapped)")
 ax.set_title(
-    f"amplitudes {np.degrees(best[0]):.0f} / {np.degrees(best[2]):.0f} deg; dashed: S / C boundary"
+    f"amplitudes {np.degrees(best[0]):.0f} / {np.degrees(best[2]):.0f} deg; "
+    "S-shaped inside the dashed band"
 )
 fig.colorbar(im, ax=ax, label="log10 cost / unbent body's")
 ax.legend(loc="lower left", fontsize=8)
