@@ -32,7 +32,14 @@ examples:
   lizard-mj theory --lengths 70 42 90 --masses 4 4 2.5 --grm-max min --out results/custom"""
 
 
-def _finite(kind: str):
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line: ``lizard-mj: error: ...``, exit 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"lizard-mj: error: {message} (see {self.prog} --help)\n")
+
+
+def _number(kind: str):
     def parse(text: str) -> float:
         try:
             v = float(text)
@@ -45,7 +52,7 @@ def _finite(kind: str):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``lizard-mj``."""
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="lizard-mj",
         description="MuJoCo testbed for the biomechanics of bipedal running lizards "
         "(Kim, Kim, Park & Seo, PLOS ONE 2020).",
@@ -74,28 +81,28 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument(
         "--lengths",
         nargs=3,
-        type=_finite("length"),
+        type=_number("length"),
         metavar=("L1", "L2", "L3"),
         help="override anterior, posterior, tail length (mm)",
     )
     t.add_argument(
         "--masses",
         nargs=3,
-        type=_finite("mass"),
+        type=_number("mass"),
         metavar=("M1", "M2", "M3"),
         help="override anterior, posterior, tail mass (g)",
     )
     t.add_argument(
         "--widths",
         nargs=3,
-        type=_finite("width"),
+        type=_number("width"),
         metavar=("W1", "W2", "W3"),
         help="override anterior, posterior, tail width (mm); default 16.5 13 4.5",
     )
     t.add_argument(
         "--evaluate",
         nargs=4,
-        type=_finite("undulation value"),
+        type=_number("undulation value"),
         metavar=("A1_DEG", "B1_RAD", "A2_DEG", "B2_RAD"),
         help="evaluate this waist amplitude (deg), waist phase (rad), tail "
         "amplitude (deg), tail phase (rad) instead of optimising",
@@ -103,7 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument(
         "--start",
         nargs=4,
-        type=_finite("start value"),
+        type=_number("start value"),
         action="append",
         metavar=("A1_DEG", "B1_RAD", "A2_DEG", "B2_RAD"),
         help="SLSQP start (repeatable); default: 15 deg with every in/anti-phase "
@@ -133,7 +140,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument(
         "--timestep",
         metavar="S",
-        type=_finite("timestep"),
+        type=_number("timestep"),
         default=None,
         help="integration step (s); must divide Tp = 0.092 s (default 2.5e-5)",
     )

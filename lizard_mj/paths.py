@@ -31,8 +31,3 @@ def mjcf_path(name: str) -> Path:
     if not path.is_file():
         raise FileNotFoundError(f"model file {path} not found (set LIZARD_MJ_MJCF to its folder)")
     return path
-
-
-def reference_available() -> bool:
-    """Whether the shared reference data (``../shared/reference``) is present."""
-    return (reference_dir() / "fig6a_waist_angle.csv").is_file()

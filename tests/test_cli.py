@@ -109,6 +109,9 @@ def test_theory_without_reference_data(tmp_path):
         (["--grm-max", "-1"], "--grm-max must be a positive"),
         (["--integrator", "leapfrog"], "unknown integrator"),
         (["--timestep", "3e-5"], "must divide the period"),
+        (["--lengths", "abc", "42", "84"], "length must be a number, got 'abc'"),
+        (["--first-stance", "middle"], "invalid choice: 'middle'"),
+        (["--no-such-option"], "unrecognized arguments"),
     ],
 )
 def test_bad_input_is_one_clear_line(tmp_path, args, needle):
