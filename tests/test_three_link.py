@@ -275,3 +275,22 @@ def test_first_stance_flip_is_a_mirror_in_time():
     b = ThreeLinkSim(cfg=replace(TheoryConfig(), first_stance="right")).evaluate(X_GENERIC[None])[0]
     assert a.cost == pytest.approx(b.cost, rel=0.05)
     assert a.cost != b.cost
+
+
+def test_grm_min_mode_bounds_at_the_smallest_reachable_peak():
+    s = ThreeLinkSim()
+    gmin, xmin = study.grm_min(s, starts=((math.radians(30), math.pi, math.radians(30), math.pi),))
+    rigid = s.evaluate(np.zeros((1, 4)))[0]
+    assert gmin < 0.05 * rigid.grm_peak  # the S-shape nearly cancels the ground moment
+    assert s.evaluate(xmin[None])[0].grm_peak == pytest.approx(gmin, rel=1e-9)
+
+
+def test_integrator_check_reports_every_integrator():
+    check = study.integrator_check(model.variant("a"), TheoryConfig(), X_NEAR_OPT, None)
+    assert set(check) == {*study.INTEGRATORS, "RK4_half_timestep"}
+    assert check["RK4_half_timestep"]["timestep_s"] == pytest.approx(1.25e-5)
+    for v in check.values():
+        assert v["warnings"] == 0 and v["optimum"]["converged"]
+        # The integrator does not change the answer (README "Integrators").
+        assert abs(v["optimum_shift_vs_RK4"]["waist_phase_T"]) < 0.01
+        assert abs(v["optimum_shift_vs_RK4"]["waist_amplitude_deg"]) < 1.0
