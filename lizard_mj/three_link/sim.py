@@ -274,14 +274,18 @@ class ThreeLinkSim:
         mujoco.mj_getState(m, d, state, STATE_SPEC)
         return state
 
-    def controls(self, x: np.ndarray) -> np.ndarray:
-        """Open-loop control sequence (nstep, nu + 6 nbody): servo targets, then xfrc_applied."""
+    def servo_targets(self, x: np.ndarray) -> np.ndarray:
+        """Servo ``ctrl`` for every step (nstep, nu): q_d + (kv/kp) qdot_d at mid-step."""
         q, qd = self.desired(x, self.t + 0.5 * self.dt)
         ctrl = np.empty((self.nstep, self.model.nu))
         for col, name in enumerate(("root_yaw", "waist", "tail")):
             i = self.act[name]
             ctrl[:, i] = q[:, col] + self._lead[i] * qd[:, col]
-        return np.hstack([ctrl, self._xfrc])
+        return ctrl
+
+    def controls(self, x: np.ndarray) -> np.ndarray:
+        """Open-loop control sequence (nstep, nu + 6 nbody): servo targets, then xfrc_applied."""
+        return np.hstack([self.servo_targets(x), self._xfrc])
 
     # ------------------------------------------------------------------- running
     def rollout(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
@@ -337,7 +341,7 @@ class ThreeLinkSim:
         both against the step's target, is the force the step integrated, to second order.
         """
         m = self.model
-        ctrl = self.controls(x)[:, : m.nu]
+        ctrl = self.servo_targets(x)
         qpos = state[:, 1 : 1 + m.nq]
         qvel = state[:, 1 + m.nq : 1 + m.nq + m.nv]
         start = s[:, [S_TW, S_TT, S_TY]]
