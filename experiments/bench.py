@@ -58,7 +58,7 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     p.add_argument("--batch", type=int, default=8, help="evaluations per batch (default 8)")
-    p.add_argument("--repeats", type=int, default=5, help="timing repeats, best kept (default 5)")
+    p.add_argument("--repeats", type=int, default=15, help="timing repeats, best kept (default 15)")
     p.add_argument("--threads", type=int, default=None, help="rollout threads (default: all cores)")
     p.add_argument("--out", type=Path, default=ROOT / "bench.json", help="output JSON file")
     p.add_argument("--skip-slsqp", action="store_true", help="skip the SLSQP timing")

@@ -234,6 +234,12 @@ class ThreeLinkSim:
         self._xfrc[:, 6 * b] = fx
         self._xfrc[:, 6 * b + 1] = fy
 
+        # sin and cos of the phase at step starts and mid-steps, for the desired motion.
+        self._grid = {
+            "start": (np.sin(self.omega * self.t), np.cos(self.omega * self.t)),
+            "mid": (np.sin(self.omega * tm), np.cos(self.omega * tm)),
+        }
+
         # Initial lateral COM velocity that makes the mean lateral velocity zero (straight run).
         impulse = np.cumsum(fy[: self.n_period]) * self.dt
         self.vy0 = -float(np.mean(impulse)) / self.total_mass
@@ -257,6 +263,20 @@ class ThreeLinkSim:
         arg = w * np.asarray(t)[:, None] + ph
         return amp * np.sin(arg), amp * w * np.cos(arg)
 
+    def _desired_on_grid(self, x: np.ndarray, where: str) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`desired` on the step grid (``"start"`` or ``"mid"``), without new sines.
+
+        A sin(wt + b) = A cos b sin wt + A sin b cos wt.
+        """
+        s, c = self._grid[where]
+        a1, b1, a2, b2 = x
+        amp = np.array([self.cfg.pelvis_amplitude, a1, a2])
+        ph = np.array([0.0, b1, b2])
+        ca, sa = amp * np.cos(ph), amp * np.sin(ph)
+        q = np.outer(s, ca) + np.outer(c, sa)
+        qd = self.omega * (np.outer(c, ca) - np.outer(s, sa))
+        return q, qd
+
     def initial_state(self, x: np.ndarray) -> np.ndarray:
         """Full physics state at t = 0: on the desired motion, COM at (V0, vy0) m/s."""
         m, d = self.model, self.datas[0]
@@ -276,7 +296,7 @@ class ThreeLinkSim:
 
     def servo_targets(self, x: np.ndarray) -> np.ndarray:
         """Servo ``ctrl`` for every step (nstep, nu): q_d + (kv/kp) qdot_d at mid-step."""
-        q, qd = self.desired(x, self.t + 0.5 * self.dt)
+        q, qd = self._desired_on_grid(x, "mid")
         ctrl = np.empty((self.nstep, self.model.nu))
         for col, name in enumerate(("root_yaw", "waist", "tail")):
             i = self.act[name]
@@ -438,7 +458,7 @@ class ThreeLinkSim:
         nper = self.cfg.measure_periods
         cost = float(np.sum(tw[w] ** 2 + tt[w] ** 2) * dt / nper)
 
-        q_des, _ = self.desired(x, self.t)
+        q_des, _ = self._desired_on_grid(x, "start")
         q_act = s[:, [S_YAW, S_W, S_T]]
         err = q_act[w] - q_des[w]
         tracking = np.sqrt(np.mean(err**2, axis=0))
