@@ -17,9 +17,6 @@ from scipy.optimize import minimize
 
 from lizard_mj.three_link.sim import Evaluation, ThreeLinkSim
 
-#: Amplitude bounds (rad) used by the searches that work in (a, b) directly.
-AMPLITUDE_BOUNDS = (0.0, math.radians(80.0))
-PHASE_BOUNDS = (-2.5 * math.pi, 2.5 * math.pi)
 #: Bound (rad) on each Cartesian coefficient p = a cos b, q = a sin b of the SLSQP search.
 COEFFICIENT_BOUND = math.radians(60.0)
 #: Samples per period of the GRM bound, each |M_z(t_j)| <= bound a constraint of its own.

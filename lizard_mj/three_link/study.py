@@ -24,14 +24,9 @@ import lizard_mj
 from lizard_mj import reference
 from lizard_mj.errors import LizardInputError
 from lizard_mj.three_link import appendix_a1
+from lizard_mj.three_link import optimize as optimize_mod
 from lizard_mj.three_link.model import Morphology
-from lizard_mj.three_link.optimize import (
-    AMPLITUDE_BOUNDS,
-    DEFAULT_STARTS,
-    PHASE_BOUNDS,
-    optimize,
-    wrap_phases,
-)
+from lizard_mj.three_link.optimize import DEFAULT_STARTS, optimize, wrap_phases
 from lizard_mj.three_link.sim import Evaluation, TheoryConfig, ThreeLinkSim
 
 INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
@@ -66,26 +61,21 @@ def motion_phases(sim: ThreeLinkSim, ev: Evaluation) -> dict[str, tuple[float, f
 
 
 def grm_min(sim: ThreeLinkSim, starts=DEFAULT_STARTS) -> tuple[float, np.ndarray]:
-    """Smallest peak |M_z| (N m) the undulation can reach, and where (SLSQP, several starts)."""
-    best = (math.inf, np.zeros(4))
-    cache: dict[bytes, float] = {}
+    """Smallest peak |M_z| (N m) the undulation can reach, and where (SLSQP, several starts).
 
-    def g(x: np.ndarray) -> float:
-        k = x.tobytes()
-        if k not in cache:
-            cache[k] = sim.evaluate(x[None])[0].grm_peak
-        return cache[k]
+    Searches the same Cartesian coefficients as :func:`optimize.optimize`.
+    """
+    best = (math.inf, np.zeros(4))
+    bound = optimize_mod.COEFFICIENT_BOUND
+
+    def g(z: np.ndarray) -> float:
+        return sim.evaluate(optimize_mod.from_cartesian(z)[None])[0].grm_peak
 
     for x0 in starts:
-        r = minimize(
-            g,
-            np.array(x0),
-            method="SLSQP",
-            bounds=[AMPLITUDE_BOUNDS, PHASE_BOUNDS] * 2,
-            options={"maxiter": 60},
-        )
+        z0 = np.clip(optimize_mod.to_cartesian(np.asarray(x0, dtype=float)), -bound, bound)
+        r = minimize(g, z0, method="SLSQP", bounds=[(-bound, bound)] * 4, options={"maxiter": 60})
         if r.fun < best[0]:
-            best = (float(r.fun), wrap_phases(r.x))
+            best = (float(r.fun), optimize_mod.from_cartesian(r.x))
     return best
 
 
