@@ -10,6 +10,7 @@
   Variants (Fig 5 b-e) are made from this file by lizard_mj.three_link.model.make_spec, which
   edits it with mujoco.MjSpec; do not copy this file to change a number.
   Derivation of every number, including the actuator gains: mjcf/README.md.
+  This file holds the body only; three_link_scene.xml adds the ground, lights and cameras.
 -->
 <mujoco model="lizard_three_link">
   <compiler angle="radian" autolimits="true" inertiafromgeom="true"/>
@@ -19,17 +20,7 @@
     <flag contact="disable"/>
   </option>
 
-  <statistic center="0 0 0.03" extent="0.25"/>
-
-  <visual>
-    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
-    <global offwidth="1280" offheight="720"/>
-  </visual>
-
   <asset>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.76 0.62" rgb2="0.74 0.68 0.55"
-             width="300" height="300" mark="edge" markrgb="0.6 0.55 0.45"/>
-    <material name="sand" texture="grid" texrepeat="40 40" reflectance="0.05"/>
     <material name="skin" rgba="0.55 0.62 0.40 1"/>
     <material name="pelvis" rgba="0.45 0.52 0.33 1"/>
     <material name="tail" rgba="0.62 0.66 0.45 1"/>
@@ -58,10 +49,6 @@
   </default>
 
   <worldbody>
-    <light name="sun" pos="0 0 1.5" dir="0 0 -1" directional="true"/>
-    <geom name="floor" type="plane" size="0 0 0.05" material="sand" contype="0" conaffinity="0"/>
-    <camera name="top" mode="trackcom" pos="0 0 0.45" xyaxes="1 0 0 0 1 0"/>
-
     <body name="posterior" pos="0 0 0.03" childclass="three_link">
       <joint name="root_x" class="root_slide" axis="1 0 0"/>
       <joint name="root_y" class="root_slide" axis="0 1 0"/>

@@ -1,6 +1,7 @@
 """The three-link model (paper section 2A, appendix A1) and its Fig 5 variants.
 
-The base model is ``mjcf/three_link.xml`` (Fig 5a). Every variant is made from it by one pure
+The base model is ``mjcf/three_link.xml`` (Fig 5a), loaded through its scene
+``mjcf/three_link_scene.xml``. Every variant is made from it by one pure
 function, :func:`make_spec`, that edits a :class:`mujoco.MjSpec` by name: link lengths move the
 geoms and the joint bodies, masses are set on the geoms, and MuJoCo computes each link's
 inertia as that of a homogeneous cylinder (the paper's assumption).
@@ -110,7 +111,7 @@ def make_spec(morph: Morphology = VARIANTS["a"]) -> mujoco.MjSpec:
         An uncompiled :class:`mujoco.MjSpec` (angles in radians).
     """
     morph.validate()
-    spec = mujoco.MjSpec.from_file(str(mjcf_path("three_link.xml")))
+    spec = mujoco.MjSpec.from_file(str(mjcf_path("three_link_scene.xml")))
     spec.compiler.degree = False
     (l1, l2, l3), (m1, m2, m3), (w1, w2, w3) = morph.lengths, morph.masses, morph.widths
 
