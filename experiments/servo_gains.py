@@ -15,7 +15,7 @@ import argparse
 import mujoco
 import numpy as np
 
-from lizard_mj.three_link.model import compile_model
+from lizard_mj.three_link.model import compile_model, servo_inertia
 
 p = argparse.ArgumentParser(
     description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -31,8 +31,9 @@ mujoco.mj_forward(m, d)
 M = np.zeros((m.nv, m.nv))
 mujoco.mj_fullM(m, d, M)
 A, B, C = M[:2, :2], M[:2, 2:], M[2:, 2:]
-Me = C - B.T @ np.linalg.solve(A, B)
+Me = C - B.T @ np.linalg.solve(A, B)  # full matrix, for the closed-loop eigenvalues
 names = ("root_yaw", "waist", "tail")
+assert np.allclose(np.diag(Me), [servo_inertia(m)[n] for n in names])
 kp = a.omega**2 * np.diag(Me)
 kv = 2 * a.zeta * a.omega * np.diag(Me)
 print(
@@ -41,7 +42,7 @@ print(
 for n, mi, p_, v_ in zip(names, np.diag(Me), kp, kv, strict=True):
     print(f"  {n:9s} M_ii = {mi:.4e} kg m^2   kp = {p_:.4g} N m/rad   kv = {v_:.4g} N m s/rad")
 print(
-    "  in the file:",
+    "  compiled (make_spec derives them per morphology):",
     {
         n: (float(m.actuator_gainprm[i, 0]), float(-m.actuator_biasprm[i, 2]))
         for i, n in enumerate(("waist", "tail", "root_yaw"))

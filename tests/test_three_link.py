@@ -60,6 +60,17 @@ def test_masses_and_inertia_are_homogeneous_cylinders(name):
     assert m.body_subtreemass[1] == pytest.approx(sum(morph.masses), rel=1e-12)
 
 
+@pytest.mark.parametrize("name", list(model.VARIANTS))
+def test_servo_gains_follow_the_morphology(name):
+    """kp = w^2 M_ii and kv = 2 zeta w M_ii for each variant's own inertia (mjcf/README.md)."""
+    m = model.compile_model(model.variant(name))
+    inertia = model.servo_inertia(m)
+    w = model.SERVO_BANDWIDTH
+    for i, act in enumerate(model.ACTUATORS):
+        assert m.actuator_gainprm[i, 0] == pytest.approx(w**2 * inertia[act], rel=1e-9)
+        assert -m.actuator_biasprm[i, 2] == pytest.approx(2 * w * inertia[act], rel=1e-9)
+
+
 FIG5 = {  # caption of Fig 5: l1, l2, l3 (mm), m1, m2, m3 (g)
     "a": (66, 42, 84, 4.0, 4.0, 2.0),
     "b": (60, 40, 92, 4.0, 4.0, 2.0),

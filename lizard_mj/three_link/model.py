@@ -13,6 +13,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import mujoco
+import numpy as np
 
 from lizard_mj.errors import LizardInputError
 from lizard_mj.paths import mjcf_path
@@ -99,13 +100,42 @@ def variant(name: str) -> Morphology:
         ) from None
 
 
-def make_spec(morph: Morphology = VARIANTS["a"]) -> mujoco.MjSpec:
+#: Servo bandwidth (rad/s) and damping ratio of the PD servos: see mjcf/README.md.
+SERVO_BANDWIDTH = 300.0
+SERVO_DAMPING = 1.0
+
+
+def servo_inertia(model: mujoco.MjModel) -> dict[str, float]:
+    """Inertia (kg m^2) each servo drives.
+
+    The diagonal of the (root_yaw, waist, tail) mass matrix once the free root slides are
+    eliminated (a Schur complement), at the straight pose.
+    """
+    d = mujoco.MjData(model)
+    mujoco.mj_forward(model, d)
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, d, M)
+    A, B, C = M[:2, :2], M[:2, 2:], M[2:, 2:]
+    diag = np.diag(C - B.T @ np.linalg.solve(A, B))
+    return dict(zip(("root_yaw", "waist", "tail"), (float(v) for v in diag), strict=True))
+
+
+def make_spec(
+    morph: Morphology = VARIANTS["a"],
+    *,
+    servo_bandwidth: float = SERVO_BANDWIDTH,
+    servo_damping: float = SERVO_DAMPING,
+) -> mujoco.MjSpec:
     """Build the model spec for a morphology by editing ``mjcf/three_link.xml``.
 
-    Pure: reads the base file, returns a new spec, changes nothing else.
+    Pure: reads the base file, returns a new spec, changes nothing else. The servo gains are
+    re-derived for the morphology, kp = w^2 M_ii and kv = 2 zeta w M_ii (the file's values
+    are these for Fig 5a, rounded), so every morphology tracks with the same bandwidth.
 
     Args:
         morph: Link lengths, masses and widths.
+        servo_bandwidth: Servo bandwidth w (rad/s).
+        servo_damping: Servo damping ratio zeta.
 
     Returns:
         An uncompiled :class:`mujoco.MjSpec` (angles in radians).
@@ -126,6 +156,15 @@ def make_spec(morph: Morphology = VARIANTS["a"]) -> mujoco.MjSpec:
     spec.body("tail").pos = [-l2 / 2, 0, 0]
     spec.site("waist_site").pos = [l2 / 2, 0, 0]
     spec.site("tail_site").pos = [-l2 / 2, 0, 0]
+    if not (math.isfinite(servo_bandwidth) and servo_bandwidth > 0):
+        raise LizardInputError(f"servo bandwidth must be > 0 rad/s, got {servo_bandwidth}")
+    for name, inertia in servo_inertia(spec.compile()).items():
+        kp = servo_bandwidth**2 * inertia
+        kv = 2 * servo_damping * servo_bandwidth * inertia
+        act = spec.actuator(name)
+        act.gainprm[0] = kp
+        act.biasprm[1] = -kp
+        act.biasprm[2] = -kv
     return spec
 
 
