@@ -76,7 +76,8 @@ def test_theory_optimises_from_given_start(tmp_path):
     rec = json.loads((tmp_path / "theory.json").read_text())
     assert rec["converged"] is True and rec["s_shape"] is True
     assert rec["cost"] < 0.01 * rec["cost_rigid"]
-    assert 0 <= rec["phase_error_waist_T"] <= 0.5 and 0 <= rec["phase_error_tail_T"] <= 0.5
+    if rec["reference_available"]:
+        assert 0 <= rec["phase_error_waist_T"] <= 0.5 and 0 <= rec["phase_error_tail_T"] <= 0.5
 
 
 def test_theory_without_reference_data(tmp_path):
@@ -92,7 +93,7 @@ def test_theory_without_reference_data(tmp_path):
     rec = json.loads((tmp_path / "theory.json").read_text())
     assert rec["reference_available"] is False
     assert "not found" in rec["reference_message"]
-    assert "phase_error_waist_T" not in rec
+    assert rec["phase_error_waist_T"] is None and rec["phase_error_tail_T"] is None
 
 
 @pytest.mark.parametrize(

@@ -143,7 +143,13 @@ def compare_fig6(phases: dict[str, tuple[float, float]]) -> dict:
     try:
         ref = reference.fig6_phases()
     except reference.ReferenceDataMissingError as exc:
-        return {"reference_available": False, "reference_message": str(exc)}
+        # Keep the keys of the theory.json contract; their values are unknown without the data.
+        return {
+            "reference_available": False,
+            "reference_message": str(exc),
+            "phase_error_waist_T": None,
+            "phase_error_tail_T": None,
+        }
     ours = {j: phases[j][1] for j in ("waist", "tail")}
     rel = {
         "ours": reference.wrap(ours["tail"] - ours["waist"]) / (2 * math.pi),
