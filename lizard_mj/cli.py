@@ -265,6 +265,8 @@ def cmd_theory(args) -> int:
     per_variant = (1 if evaluate is not None else len(starts)) + (
         0 if args.no_integrator_check else len(study.INTEGRATORS) + 1
     )
+    if grm == "min":  # the search for the smallest GRM, and one more start from its point
+        per_variant += len(optimize.DEFAULT_STARTS) + (0 if evaluate is not None else 1)
     total = len(names) * per_variant
     with tqdm(total=total, desc="theory", unit="run", disable=args.quiet, file=sys.stderr) as bar:
         for n in names:

@@ -280,8 +280,8 @@ def test_grm_bound_is_respected():
     assert res.evaluation.grm_peak < rigid.grm_peak
 
 
-def test_first_stance_flip_is_a_mirror_in_time():
-    """Swapping which foot lands first changes only the GRF timing, never the mechanics' size."""
+def test_first_stance_flip_changes_little():
+    """Swapping which foot is down at t = 0 moves only the small GRF: the cost barely moves."""
     a = ThreeLinkSim(cfg=TheoryConfig()).evaluate(X_GENERIC[None])[0]
     b = ThreeLinkSim(cfg=replace(TheoryConfig(), first_stance="right")).evaluate(X_GENERIC[None])[0]
     assert a.cost == pytest.approx(b.cost, rel=0.05)

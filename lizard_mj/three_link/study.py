@@ -60,7 +60,11 @@ def motion_phases(sim: ThreeLinkSim, ev: Evaluation) -> dict[str, tuple[float, f
     return {k: reference.sine_phase(p, ev.series[k]) for k in ("yaw", "waist", "tail")}
 
 
-def grm_min(sim: ThreeLinkSim, starts=DEFAULT_STARTS) -> tuple[float, np.ndarray]:
+def grm_min(
+    sim: ThreeLinkSim,
+    starts=DEFAULT_STARTS,
+    progress: Callable[[int], None] | None = None,
+) -> tuple[float, np.ndarray]:
     """Smallest peak |M_z| (N m) the undulation can reach, and where (SLSQP, several starts).
 
     Searches the same Cartesian coefficients as :func:`optimize.optimize`.
@@ -76,6 +80,8 @@ def grm_min(sim: ThreeLinkSim, starts=DEFAULT_STARTS) -> tuple[float, np.ndarray
         r = minimize(g, z0, method="SLSQP", bounds=[(-bound, bound)] * 4, options={"maxiter": 60})
         if r.fun < best[0]:
             best = (float(r.fun), optimize_mod.from_cartesian(r.x))
+        if progress:
+            progress(1)
     return best
 
 
@@ -230,7 +236,7 @@ def run_theory(
     elif isinstance(grm_max, str) and grm_max == "rigid":
         bound = rigid.grm_peak
     elif isinstance(grm_max, str) and grm_max == "min":
-        gmin, xmin = grm_min(sim)
+        gmin, xmin = grm_min(sim, progress=progress)
         bound = 1.05 * gmin
         grm_info.update(min_reachable_Nm=gmin, min_at=[float(v) for v in xmin])
         starts = (*starts, tuple(float(v) for v in xmin))
