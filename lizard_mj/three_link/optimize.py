@@ -66,7 +66,7 @@ class OptimumResult:
     nfev: int
 
 
-class _Problem:
+class Problem:
     """Objective and GRM constraints in Cartesian coefficients, with batched gradients.
 
     The search runs on z = [p1, q1, p2, q2] (see :func:`to_cartesian`) rather than on
@@ -92,32 +92,42 @@ class _Problem:
             self.nfev += len(Z)
             c = np.array([e.cost for e in ev]) / self.scale
             g = np.array([e.series["grm"][self._samples] for e in ev])
-            peak = ev[0].grm_peak
+            peak = np.array([e.grm_peak for e in ev])
             self._cache[key] = (
                 c[0],
                 (c[1:] - c[0]) / self.h,
                 g[0],
                 (g[1:] - g[0]).T / self.h,
-                peak,
+                peak[0],
+                (peak[1:] - peak[0]) / self.h,
             )
         return self._cache[key]
 
     def f(self, z: np.ndarray) -> float:
+        """Eq (2) cost, scaled by the unbent body's."""
         return self._point(z)[0]
 
     def df(self, z: np.ndarray) -> np.ndarray:
+        """Forward-difference gradient of :meth:`f`."""
         return self._point(z)[1]
 
     def con(self, z: np.ndarray) -> np.ndarray:
+        """GRM bound at the sampled instants, >= 0 where it holds."""
         g = self._point(z)[2]
         return np.concatenate([self.grm_bound - g, self.grm_bound + g]) / self.grm_bound
 
     def dcon(self, z: np.ndarray) -> np.ndarray:
+        """Jacobian of :meth:`con`."""
         dg = self._point(z)[3]
         return np.vstack([-dg, dg]) / self.grm_bound
 
     def grm_peak(self, z: np.ndarray) -> float:
+        """Peak |M_z| over the measured period (N m)."""
         return self._point(z)[4]
+
+    def dgrm_peak(self, z: np.ndarray) -> np.ndarray:
+        """Forward-difference gradient of :meth:`grm_peak`."""
+        return self._point(z)[5]
 
 
 def wrap_phases(x: np.ndarray) -> np.ndarray:
@@ -153,7 +163,7 @@ def optimize(
         The best run; ``converged`` is False if no start ended in a feasible SLSQP success.
     """
     rigid = sim.evaluate(np.zeros((1, 4)))[0]
-    problem = _Problem(sim, grm_bound, max(rigid.cost, 1e-300), fd_step)
+    problem = Problem(sim, grm_bound, max(rigid.cost, 1e-300), fd_step)
     bounds = [(-COEFFICIENT_BOUND, COEFFICIENT_BOUND)] * 4
     constraints = [{"type": "ineq", "fun": problem.con, "jac": problem.dcon}] if grm_bound else []
     runs, best = [], None

@@ -71,13 +71,17 @@ def grm_min(
     """
     best = (math.inf, np.zeros(4))
     bound = optimize_mod.COEFFICIENT_BOUND
-
-    def g(z: np.ndarray) -> float:
-        return sim.evaluate(optimize_mod.from_cartesian(z)[None])[0].grm_peak
-
+    problem = optimize_mod.Problem(sim, None, 1.0, 1e-5)  # batched forward differences
     for x0 in starts:
         z0 = np.clip(optimize_mod.to_cartesian(np.asarray(x0, dtype=float)), -bound, bound)
-        r = minimize(g, z0, method="SLSQP", bounds=[(-bound, bound)] * 4, options={"maxiter": 60})
+        r = minimize(
+            problem.grm_peak,
+            z0,
+            jac=problem.dgrm_peak,
+            method="SLSQP",
+            bounds=[(-bound, bound)] * 4,
+            options={"maxiter": 60},
+        )
         if r.fun < best[0]:
             best = (float(r.fun), optimize_mod.from_cartesian(r.x))
         if progress:
