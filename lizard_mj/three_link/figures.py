@@ -93,6 +93,14 @@ def fig6_comparison(sim: ThreeLinkSim, ev: Evaluation, path: Path) -> Path:
     for ax, joint in zip(axes, ("waist", "tail"), strict=True):
         y = ev.series[joint]
         y = y / np.max(np.abs(y)) if np.max(np.abs(y)) > 0 else y
+        yaw = ev.series["yaw"] / np.max(np.abs(ev.series["yaw"]))
+        ax.plot(
+            np.r_[phase, phase + 360],
+            np.r_[yaw, yaw],
+            color="0.6",
+            lw=1,
+            label="pelvis yaw q2 (phase origin)",
+        )
         ax.plot(np.r_[phase, phase + 360], np.r_[y, y], lw=2.2, label="ours (MuJoCo)")
         if refs:
             r = refs[joint]
