@@ -288,6 +288,12 @@ def test_first_stance_flip_changes_little():
     assert a.cost != b.cost
 
 
+def test_cost_split_adds_up(sim):
+    ev = sim.evaluate(X_GENERIC[None])[0]
+    split = study.cost_split(sim, ev)
+    assert split["sum_part"] + split["difference_part"] == pytest.approx(ev.cost, rel=1e-12)
+
+
 def test_grm_min_mode_bounds_at_the_smallest_reachable_peak():
     s = ThreeLinkSim()
     gmin, xmin = study.grm_min(s, starts=((math.radians(30), math.pi, math.radians(30), math.pi),))

@@ -54,6 +54,20 @@ def s_shape_fraction(ev: Evaluation) -> float:
     return float(np.mean(w * t > 0))
 
 
+def cost_split(sim: ThreeLinkSim, ev: Evaluation) -> dict[str, float]:
+    """Eq (2) split as in section 2C: integrals of (Tbw + Tbt)^2 / 2 and (Tbw - Tbt)^2 / 2.
+
+    ``sum_part`` is the share of the joints' net moment on the posterior body,
+    ``difference_part`` that of their uneven split (N^2 m^2 s, over one period).
+    """
+    w, t = ev.series["waist_torque"], ev.series["tail_torque"]
+    n = sim.cfg.measure_periods
+    return {
+        "sum_part": float(np.sum((w + t) ** 2) / 2 * sim.dt / n),
+        "difference_part": float(np.sum((w - t) ** 2) / 2 * sim.dt / n),
+    }
+
+
 def motion_phases(sim: ThreeLinkSim, ev: Evaluation) -> dict[str, tuple[float, float]]:
     """Sine fit (amplitude rad, phase rad at the pelvis origin) of the simulated angles."""
     p = sim.omega * ev.t
@@ -285,6 +299,10 @@ def run_theory(
         ),
         "cost": ev.cost,
         "cost_units": "N^2 m^2 s (Eq 2 over one period)",
+        # Section 2C: Tbw^2 + Tbt^2 = ((Tbw + Tbt)^2 + (Tbw - Tbt)^2) / 2. With both torques
+        # counter-clockwise on the moving link, -(Tbw + Tbt) is the joints' net moment on the
+        # pelvis and Tbw - Tbt their uneven share.
+        "cost_split": cost_split(sim, ev),
         "cost_rigid": rigid.cost,
         "cost_ratio_vs_rigid": ev.cost / rigid.cost if rigid.cost else float("nan"),
         "grm_peak_Nm": ev.grm_peak,
