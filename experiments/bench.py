@@ -95,12 +95,11 @@ def main() -> None:
             mujoco.mj_step(m, d)
 
     ours(), raw()  # warm up
-    t_raw, t_ours, t_loop = [], [], []
-    for _ in range(args.repeats):  # interleaved
-        t_raw.append(best_of(raw, 1))
-        t_ours.append(best_of(ours, 1))
+    raw_s = ours_s = float("inf")
+    for _ in range(args.repeats):  # interleaved, best of each
+        raw_s = min(raw_s, best_of(raw, 1) / args.batch)
+        ours_s = min(ours_s, best_of(ours, 1) / args.batch)
     t_loop = best_of(loop, max(1, args.repeats // 2))
-    raw_s, ours_s = min(t_raw) / args.batch, min(t_ours) / args.batch
 
     result = {
         "model": "three_link (variant a)",

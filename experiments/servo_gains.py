@@ -12,10 +12,9 @@ from __future__ import annotations
 
 import argparse
 
-import mujoco
 import numpy as np
 
-from lizard_mj.three_link.model import compile_model, servo_inertia
+from lizard_mj.three_link.model import compile_model, servo_inertia_matrix
 
 p = argparse.ArgumentParser(
     description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -26,14 +25,8 @@ p.add_argument("--timestep", type=float, default=2.5e-5, help="integration step 
 a = p.parse_args()
 
 m = compile_model()
-d = mujoco.MjData(m)
-mujoco.mj_forward(m, d)
-M = np.zeros((m.nv, m.nv))
-mujoco.mj_fullM(m, d, M)
-A, B, C = M[:2, :2], M[:2, 2:], M[2:, 2:]
-Me = C - B.T @ np.linalg.solve(A, B)  # full matrix, for the closed-loop eigenvalues
+Me = servo_inertia_matrix(m)  # full matrix, for the closed-loop eigenvalues
 names = ("root_yaw", "waist", "tail")
-assert np.allclose(np.diag(Me), [servo_inertia(m)[n] for n in names])
 kp = a.omega**2 * np.diag(Me)
 kv = 2 * a.zeta * a.omega * np.diag(Me)
 print(
@@ -62,18 +55,11 @@ x = np.array([0.49, -3.1, 0.485, 3.13])  # near the optimum of variant (a)
 
 
 def waist_torque(omega: float, dt: float) -> np.ndarray:
-    sim = ThreeLinkSim(timestep=dt)
-    mm = sim.model
-    for i, n in enumerate(("waist", "tail", "root_yaw")):
-        mi = np.diag(Me)[names.index(n)]
-        k, c = omega**2 * mi, 2 * a.zeta * omega * mi
-        mm.actuator_gainprm[i, 0], mm.actuator_biasprm[i, 1:3] = k, (-k, -c)
-        sim._lead[i] = c / k
-    ev = sim.evaluate(x[None])[0]
+    ev = ThreeLinkSim(timestep=dt, servo_bandwidth=omega).evaluate(x[None])[0]
     return ev.series["waist_torque"][:: round(ev.t.size / 368)][:368]
 
 
-print("max waist-torque error near the optimum vs a 3.125e-6 s reference:")
+print("max waist-torque error near the optimum vs a 3.125e-6 s reference (zeta = 1):")
 for omega in sorted({a.omega, 1000.0}):
     ref = waist_torque(omega, 3.125e-6)
     err = np.abs(waist_torque(omega, a.timestep) - ref).max()

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
 from pathlib import Path
@@ -78,32 +77,24 @@ def build_parser() -> argparse.ArgumentParser:
         default=Path("results/theory"),
         help="output folder (default: results/theory)",
     )
-    t.add_argument(
-        "--lengths",
-        nargs=3,
-        type=_number("length"),
-        metavar=("L1", "L2", "L3"),
-        help="override anterior, posterior, tail length (mm)",
-    )
-    t.add_argument(
-        "--masses",
-        nargs=3,
-        type=_number("mass"),
-        metavar=("M1", "M2", "M3"),
-        help="override anterior, posterior, tail mass (g)",
-    )
-    t.add_argument(
-        "--widths",
-        nargs=3,
-        type=_number("width"),
-        metavar=("W1", "W2", "W3"),
-        help="override anterior, posterior, tail width (mm); default 16.5 13 4.5",
-    )
+    for flag, quantity, letter, unit, extra in (
+        ("--lengths", "length", "L", "mm", ""),
+        ("--masses", "mass", "M", "g", ""),
+        ("--widths", "width", "W", "mm", "; default 16.5 13 4.5"),
+    ):
+        t.add_argument(
+            flag,
+            nargs=3,
+            type=_number(quantity),
+            metavar=tuple(f"{letter}{i}" for i in (1, 2, 3)),
+            help=f"override anterior, posterior, tail {quantity} ({unit}){extra}",
+        )
+    undulation = ("A1_DEG", "B1_RAD", "A2_DEG", "B2_RAD")
     t.add_argument(
         "--evaluate",
         nargs=4,
         type=_number("undulation value"),
-        metavar=("A1_DEG", "B1_RAD", "A2_DEG", "B2_RAD"),
+        metavar=undulation,
         help="evaluate this waist amplitude (deg), waist phase (rad), tail "
         "amplitude (deg), tail phase (rad) instead of optimising",
     )
@@ -112,7 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
         nargs=4,
         type=_number("start value"),
         action="append",
-        metavar=("A1_DEG", "B1_RAD", "A2_DEG", "B2_RAD"),
+        metavar=undulation,
         help="SLSQP start (repeatable); default: 15 deg with every in/anti-phase "
         "pairing of waist and tail (4 starts)",
     )
@@ -188,20 +179,6 @@ def _morphology(args, base):
     return Morphology(lengths=lengths, masses=masses, widths=widths).validate()
 
 
-def _grm(text: str):
-    if text in ("rigid", "min", "none"):
-        return text
-    try:
-        v = float(text)
-    except ValueError:
-        raise LizardInputError(
-            f"--grm-max must be rigid, min, none or a number (N m), got {text!r}"
-        ) from None
-    if not (math.isfinite(v) and v > 0):
-        raise LizardInputError(f"--grm-max must be a positive finite moment (N m), got {text}")
-    return v
-
-
 def _deg_vector(v):
     from lizard_mj.three_link.sim import Undulation
 
@@ -249,7 +226,7 @@ def cmd_theory(args) -> int:
     bases = {n: model.variant(n) for n in names}
     custom = bool(args.lengths or args.masses or args.widths)
     morphs = {n: _morphology(args, b) for n, b in bases.items()}
-    grm = _grm(args.grm_max)
+    grm = study.parse_grm_max(args.grm_max)
     evaluate = _deg_vector(args.evaluate) if args.evaluate else None
     starts = (
         tuple(tuple(_deg_vector(s)) for s in args.start) if args.start else optimize.DEFAULT_STARTS
@@ -292,7 +269,7 @@ def cmd_theory(args) -> int:
             records.append(rec)
     table = format_table(records)
     if len(names) > 1:
-        (out / "summary.json").write_text(json.dumps(records, indent=2, default=study._json))
+        (out / "summary.json").write_text(json.dumps(records, indent=2, default=study.json_default))
         (out / "summary.md").write_text(table + "\n")
     if not args.quiet:
         print(table)

@@ -164,21 +164,19 @@ def compare_with_mujoco(sim, x: np.ndarray) -> dict[str, float]:
         Largest difference over the measured period, relative to the peak of MuJoCo's value,
         for ``waist_torque``, ``tail_torque`` and ``grm``.
     """
-    state, sens, _ = sim.rollout(np.asarray(x, dtype=float)[None])
-    state, sens = state[0], sens[0]
-    Q, V = sim.trajectory(x, state)
-    qm, vm, am = 0.5 * (Q[:-1] + Q[1:]), 0.5 * (V[:-1] + V[1:]), (V[1:] - V[:-1]) / sim.dt
-    foot_x, foot_y = sim._foot_positions(sens)
+    x = np.asarray(x, dtype=float)
+    state, sens, warnings = sim.rollout(x[None])
+    ev = sim._measure(x, state[0], sens[0], warnings)  # what the project reports
+    qm, vm, am = sim.midpoints(x, state[0])
+    foot_x, foot_y = sim._foot_positions(sens[0])
     # The posterior body's origin is its centre of mass and sits on the root slides.
     r = np.nan_to_num(np.column_stack([foot_x - qm[:, 0], foot_y - qm[:, 1]]))
     f = np.column_stack([sim.fx, sim.fy])
     a1 = torques_from_mujoco_angles(
         sim.morph, qm[:, 2], qm[:, 3:5], vm[:, 2], vm[:, 3:5], am[:, 2], am[:, 3:5], f, r
     )
-    tau = sim.step_average_torques(x, state, sens)
-    grm = tau[:, 2] - (r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0])
     w = sim.window
-    out = {}
-    for name, ours in (("waist_torque", tau[:, 0]), ("tail_torque", tau[:, 1]), ("grm", grm)):
-        out[name] = float(np.max(np.abs(a1[name][w] - ours[w])) / np.max(np.abs(ours[w])))
-    return out
+    return {
+        name: float(np.max(np.abs(a1[name][w] - ev.series[name])) / np.max(np.abs(ev.series[name])))
+        for name in ("waist_torque", "tail_torque", "grm")
+    }

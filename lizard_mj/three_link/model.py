@@ -105,18 +105,23 @@ SERVO_BANDWIDTH = 300.0
 SERVO_DAMPING = 1.0
 
 
-def servo_inertia(model: mujoco.MjModel) -> dict[str, float]:
-    """Inertia (kg m^2) each servo drives.
+def servo_inertia_matrix(model: mujoco.MjModel) -> np.ndarray:
+    """Mass matrix (kg m^2) of (root_yaw, waist, tail) with the free root slides eliminated.
 
-    The diagonal of the (root_yaw, waist, tail) mass matrix once the free root slides are
-    eliminated (a Schur complement), at the straight pose.
+    The Schur complement of MuJoCo's mass matrix at the straight pose: the inertia the three
+    servos see while the body translates freely.
     """
     d = mujoco.MjData(model)
     mujoco.mj_forward(model, d)
     M = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, d, M)
     A, B, C = M[:2, :2], M[:2, 2:], M[2:, 2:]
-    diag = np.diag(C - B.T @ np.linalg.solve(A, B))
+    return C - B.T @ np.linalg.solve(A, B)
+
+
+def servo_inertia(model: mujoco.MjModel) -> dict[str, float]:
+    """Inertia (kg m^2) each servo drives: the diagonal of :func:`servo_inertia_matrix`."""
+    diag = np.diag(servo_inertia_matrix(model))
     return dict(zip(("root_yaw", "waist", "tail"), (float(v) for v in diag), strict=True))
 
 
@@ -173,6 +178,7 @@ def compile_model(
     *,
     integrator: str = "RK4",
     timestep: float | None = None,
+    servo_bandwidth: float = SERVO_BANDWIDTH,
 ) -> mujoco.MjModel:
     """Compile a morphology into an :class:`mujoco.MjModel`.
 
@@ -180,12 +186,13 @@ def compile_model(
         morph: Link lengths, masses and widths.
         integrator: MuJoCo integrator name: ``RK4`` (the paper's), ``Euler``, ``implicit``
             or ``implicitfast``.
-        timestep: Step size (s); the file's 1e-4 s when None.
+        timestep: Step size (s); the file's 2.5e-5 s when None.
+        servo_bandwidth: Bandwidth of the PD servos (rad/s), see :func:`make_spec`.
 
     Returns:
         The compiled model.
     """
-    spec = make_spec(morph)
+    spec = make_spec(morph, servo_bandwidth=servo_bandwidth)
     names = {
         "rk4": mujoco.mjtIntegrator.mjINT_RK4,
         "euler": mujoco.mjtIntegrator.mjINT_EULER,

@@ -146,6 +146,7 @@ def optimize(
     maxiter: int = 100,
     ftol: float = 1e-10,
     fd_step: float = 1e-5,
+    cost_scale: float | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> OptimumResult:
     """Minimise Eq (2) from each start with SLSQP and return the best feasible optimum.
@@ -157,13 +158,17 @@ def optimize(
         maxiter: SLSQP iterations per start.
         ftol: SLSQP tolerance on the objective, which is scaled by the unbent body's cost.
         fd_step: Forward-difference step on the Cartesian coefficients (rad).
+        cost_scale: Scale of the objective (N^2 m^2 s); the unbent body's cost when None.
         progress: Called with 1 after each start (e.g. a tqdm bar's ``update``).
 
     Returns:
         The best run; ``converged`` is False if no start ended in a feasible SLSQP success.
     """
-    rigid = sim.evaluate(np.zeros((1, 4)))[0]
-    problem = Problem(sim, grm_bound, max(rigid.cost, 1e-300), fd_step)
+    extra = 1  # the final evaluation at the optimum
+    if cost_scale is None:
+        cost_scale = sim.evaluate(np.zeros((1, 4)))[0].cost
+        extra += 1
+    problem = Problem(sim, grm_bound, max(cost_scale, 1e-300), fd_step)
     bounds = [(-COEFFICIENT_BOUND, COEFFICIENT_BOUND)] * 4
     constraints = [{"type": "ineq", "fun": problem.con, "jac": problem.dcon}] if grm_bound else []
     runs, best = [], None
@@ -214,5 +219,5 @@ def optimize(
         converged=bool(converged),
         message=str(r.message),
         runs=runs,
-        nfev=problem.nfev + 2,
+        nfev=problem.nfev + extra,
     )

@@ -28,7 +28,7 @@ from mujoco import rollout
 
 from lizard_mj.errors import LizardInputError
 from lizard_mj.three_link import grf as grf_mod
-from lizard_mj.three_link.model import VARIANTS, Morphology, compile_model
+from lizard_mj.three_link.model import SERVO_BANDWIDTH, VARIANTS, Morphology, compile_model
 
 CONTROL_SPEC = int(mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED)
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
@@ -188,6 +188,7 @@ class ThreeLinkSim:
             ``implicitfast``).
         timestep: Step size (s); None keeps the file's 2.5e-5 s.
         nthread: Threads for :func:`mujoco.rollout.rollout`; None uses every core.
+        servo_bandwidth: Bandwidth of the PD servos (rad/s); see ``mjcf/README.md``.
     """
 
     def __init__(
@@ -198,11 +199,14 @@ class ThreeLinkSim:
         integrator: str = "RK4",
         timestep: float | None = None,
         nthread: int | None = None,
+        servo_bandwidth: float = SERVO_BANDWIDTH,
     ) -> None:
         self.morph = morph.validate()
         self.cfg = (cfg or TheoryConfig()).validate()
         self.integrator = integrator
-        self.model = compile_model(morph, integrator=integrator, timestep=timestep)
+        self.model = compile_model(
+            morph, integrator=integrator, timestep=timestep, servo_bandwidth=servo_bandwidth
+        )
         m, c = self.model, self.cfg
         self.dt = float(m.opt.timestep)
         steps = c.period / self.dt
@@ -256,19 +260,17 @@ class ThreeLinkSim:
             ``q`` and ``qdot``, each (n, 3): pelvis yaw q2 and joint angles J_d,1, J_d,2 (rad,
             rad/s).
         """
-        a1, b1, a2, b2 = x
-        w = self.omega
-        amp = np.array([self.cfg.pelvis_amplitude, a1, a2])
-        ph = np.array([0.0, b1, b2])
-        arg = w * np.asarray(t)[:, None] + ph
-        return amp * np.sin(arg), amp * w * np.cos(arg)
+        wt = self.omega * np.asarray(t, dtype=float)
+        return self._desired(x, np.sin(wt), np.cos(wt))
 
     def _desired_on_grid(self, x: np.ndarray, where: str) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`desired` on the step grid (``"start"`` or ``"mid"``), without new sines.
+        """:meth:`desired` on the step grid (``"start"`` or ``"mid"``), without new sines."""
+        return self._desired(x, *self._grid[where])
 
-        A sin(wt + b) = A cos b sin wt + A sin b cos wt.
-        """
-        s, c = self._grid[where]
+    def _desired(
+        self, x: np.ndarray, s: np.ndarray, c: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """A sin(wt + b) = A cos b sin wt + A sin b cos wt, from sin wt and cos wt."""
         a1, b1, a2, b2 = x
         amp = np.array([self.cfg.pelvis_amplitude, a1, a2])
         ph = np.array([0.0, b1, b2])
@@ -393,6 +395,18 @@ class ThreeLinkSim:
         qs, vs = slice(1, 1 + m.nq), slice(1 + m.nq, 1 + m.nq + m.nv)
         return np.vstack([s0[qs], state[:, qs]]), np.vstack([s0[vs], state[:, vs]])
 
+    def midpoints(
+        self, x: np.ndarray, state: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each step's midpoint: mean position and velocity of its ends, and dv / dt.
+
+        Returns:
+            ``q`` (nstep, nq), ``qdot`` (nstep, nv) and ``qacc`` (nstep, nv): the state at
+            which the step's average force acts, to second order, whatever the integrator.
+        """
+        Q, V = self.trajectory(x, state)
+        return 0.5 * (Q[:-1] + Q[1:]), 0.5 * (V[:-1] + V[1:]), (V[1:] - V[:-1]) / self.dt
+
     def inverse_dynamics(self, x: np.ndarray, state: np.ndarray) -> np.ndarray:
         """Generalised forces that produced a recorded trajectory, by :func:`mujoco.mj_inverse`.
 
@@ -411,14 +425,14 @@ class ThreeLinkSim:
             the applied GRF mapped to the root DOFs.
         """
         m = self.model
-        Q, V = self.trajectory(x, state)
+        qm, vm, am = self.midpoints(x, state)
         xfrc = self._xfrc.reshape(self.nstep, m.nbody, 6)
         d = mujoco.MjData(m)
         out = np.empty((self.nstep, m.nv))
         for k in range(self.nstep):
-            d.qpos[:] = 0.5 * (Q[k] + Q[k + 1])
-            d.qvel[:] = 0.5 * (V[k] + V[k + 1])
-            d.qacc[:] = (V[k + 1] - V[k]) / self.dt
+            d.qpos[:] = qm[k]
+            d.qvel[:] = vm[k]
+            d.qacc[:] = am[k]
             d.xfrc_applied[:] = xfrc[k]
             mujoco.mj_inverse(m, d)
             out[k] = d.qfrc_inverse

@@ -118,10 +118,10 @@ def integrator_check(
     integrator.
     """
     out: dict[str, dict] = {}
-    base_dt = ThreeLinkSim(morph, cfg, timestep=timestep, nthread=1).dt
-    runs = [(name, name, timestep) for name in INTEGRATORS]
-    runs.append(("RK4_half_timestep", "RK4", base_dt / 2))
-    for label, integ, dt in runs:
+    runs = [(name, name) for name in INTEGRATORS] + [("RK4_half_timestep", "RK4")]
+    for label, integ in runs:
+        # INTEGRATORS starts with RK4 at the given step, which sets the half step.
+        dt = out["RK4"]["timestep_s"] / 2 if label == "RK4_half_timestep" else timestep
         sim = ThreeLinkSim(morph, cfg, integrator=integ, timestep=dt)
         ev = sim.evaluate(x[None])[0]
         res = optimize(sim, starts=(tuple(x),), grm_bound=grm_bound)
@@ -204,6 +204,28 @@ def compare_fig6(phases: dict[str, tuple[float, float]]) -> dict:
     }
 
 
+GRM_MODES = ("rigid", "min", "none")
+
+
+def parse_grm_max(value: str | float) -> str | float:
+    """Check a GRM bound: ``rigid``, ``min``, ``none`` or a positive moment (N m).
+
+    Raises:
+        LizardInputError: For anything else, with the accepted forms in the message.
+    """
+    if isinstance(value, str) and value in GRM_MODES:
+        return value
+    try:
+        v = float(value)
+    except ValueError:
+        raise LizardInputError(
+            f"--grm-max must be rigid, min, none or a number (N m), got {value!r}"
+        ) from None
+    if not (math.isfinite(v) and v > 0):
+        raise LizardInputError(f"--grm-max must be a positive finite moment (N m), got {value}")
+    return v
+
+
 def run_theory(
     variant_name: str,
     morph: Morphology,
@@ -248,28 +270,28 @@ def run_theory(
     sim = ThreeLinkSim(morph, cfg, integrator=integrator, timestep=timestep, nthread=nthread)
     rigid = sim.evaluate(np.zeros((1, 4)))[0]
 
-    grm_info: dict = {"mode": str(grm_max)}
-    if isinstance(grm_max, str) and grm_max == "none":
+    grm_max = parse_grm_max(grm_max)
+    grm_info: dict = {"mode": str(grm_max) if isinstance(grm_max, str) else "value"}
+    if grm_max == "none":
         bound = None
-    elif isinstance(grm_max, str) and grm_max == "rigid":
+    elif grm_max == "rigid":
         bound = rigid.grm_peak
-    elif isinstance(grm_max, str) and grm_max == "min":
+    elif grm_max == "min":
         gmin, xmin = grm_min(sim, progress=progress)
         bound = 1.05 * gmin
         grm_info.update(min_reachable_Nm=gmin, min_at=[float(v) for v in xmin])
         starts = (*starts, tuple(float(v) for v in xmin))
     else:
-        bound = float(grm_max)
-        if not (math.isfinite(bound) and bound > 0):
-            raise LizardInputError(f"--grm-max must be rigid, min, none or > 0 N m, got {grm_max}")
-        grm_info["mode"] = "value"
+        bound = grm_max
 
     if evaluate_only is not None:
         x = wrap_phases(np.asarray(evaluate_only, dtype=float))
         ev = sim.evaluate(x[None])[0]
         converged, message, runs, nfev = None, "evaluated, not optimised", [], 2
     else:
-        res = optimize(sim, starts=starts, grm_bound=bound, progress=progress)
+        res = optimize(
+            sim, starts=starts, grm_bound=bound, cost_scale=rigid.cost, progress=progress
+        )
         x, ev, converged, message, runs, nfev = (
             res.x,
             res.evaluation,
@@ -356,7 +378,7 @@ def run_theory(
             files.append(figs.torques(sim, ev, rigid, out_dir / "torques.png"))
         record["figures"] = [p.name for p in files]
         save_series(ev, out_dir / "series.npz")
-        (out_dir / "theory.json").write_text(json.dumps(record, indent=2, default=_json))
+        (out_dir / "theory.json").write_text(json.dumps(record, indent=2, default=json_default))
     return record
 
 
@@ -365,7 +387,8 @@ def save_series(ev: Evaluation, path: Path) -> None:
     np.savez_compressed(path, t=ev.t, x=ev.x, **ev.series)
 
 
-def _json(o):
+def json_default(o):
+    """``json.dumps`` default for numpy scalars and arrays."""
     if isinstance(o, np.generic):
         return o.item()
     if isinstance(o, np.ndarray):
