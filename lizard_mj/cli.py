@@ -156,7 +156,65 @@ def build_parser() -> argparse.ArgumentParser:
     )
     t.add_argument("--no-figures", action="store_true", help="write no figures")
     t.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+
+    g = sub.add_parser(
+        "gait",
+        help="run the 33-DOF biomechanical model for one gait (Table 5, Fig 12, Eq 21)",
+        description=HELP_GAIT,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    src = g.add_mutually_exclusive_group(required=True)
+    src.add_argument("--preset", help="a named gait: 'authors' (the authors' published optimum)")
+    src.add_argument(
+        "--params",
+        type=Path,
+        metavar="FILE.json",
+        help="JSON file with the nine parameters by name, in radians (flat, or under 'params')",
+    )
+    g.add_argument("--out", type=Path, required=True, help="output folder")
+    g.add_argument(
+        "--morphology",
+        default="paper",
+        help="'paper' (Table 2, default) or 'authors-code' (lengths 55/44/80 mm, masses "
+        "4.4/2.76/2.0 g, shoulder/hip offsets of the authors' code)",
+    )
+    g.add_argument(
+        "--periods", type=int, default=4, help="stride periods to simulate, the last measured "
+        "(default 4; T = 0.03 s each)",
+    )  # fmt: skip
+    g.add_argument(
+        "--timestep", type=_number("timestep"), default=None,
+        help="MuJoCo time step in s (default 3e-5 = T/1000); must divide T",
+    )  # fmt: skip
+    g.add_argument(
+        "--integrator", default="implicitfast",
+        help="MuJoCo integrator: implicitfast (default), implicit or Euler",
+    )  # fmt: skip
+    g.add_argument(
+        "--yaw-hold", choices=("always", "stance"), default="always",
+        help="when the GRM servo holds the pelvis yaw: all stride as the paper prescribes "
+        "(default) or only while a hind foot is on the ground",
+    )  # fmt: skip
+    g.add_argument("--no-figures", action="store_true", help="write no figures")
+    g.add_argument("--quiet", action="store_true", help="print nothing but errors")
     return p
+
+
+HELP_GAIT = """\
+Biomechanical model (paper sections 3-4, appendix A2): 15 bodies, 33 DOFs, run forward in
+MuJoCo with sine joint motions (Eq 3, Table 3), no-slip hind-foot stance and PD servos; the
+joint torques come from mj_inverse. Writes OUT/gait.json (Table 5 quantities, Eq 21 cost,
+physics checks), OUT/series.npz (joint angles and torques in the paper's order q1..q33, toe
+positions, contact flags, reaction forces) and the figures fig12_tiptoe.png and torques.png,
+and prints Table 5 beside the paper's model and the real lizard.
+
+The nine gait parameters (Table 4, radians): waist_amplitude, waist_phase, tail_amplitude,
+tail_phase, hip_z_amplitude, hip_z_offset, hip_x_amplitude, hip_y_amplitude, knee_amplitude.
+
+examples:
+  lizard-mj gait --preset authors --out results/gait
+  lizard-mj gait --preset authors --morphology authors-code --out results/gait-code
+  lizard-mj gait --params my_gait.json --out results/mine"""
 
 
 def _writable(out: Path) -> Path:
@@ -277,6 +335,37 @@ def cmd_theory(args) -> int:
     return 0
 
 
+def cmd_gait(args) -> int:
+    """Run ``lizard-mj gait``."""
+    from lizard_mj.biomech import gait, model, study
+
+    params = gait.preset(args.preset) if args.preset else gait.GaitParams.from_json(args.params)
+    morph = model.morphology(args.morphology)
+    cfg = gait.GaitConfig(periods=args.periods, yaw_hold=args.yaw_hold).validate()
+    out = _writable(args.out)
+    rec = study.run_gait(
+        params,
+        preset=args.preset,
+        morph=morph,
+        cfg=cfg,
+        integrator=args.integrator,
+        timestep=args.timestep,
+        out_dir=out,
+        figures=not args.no_figures,
+        command=["lizard-mj", *sys.argv[1:]],
+    )
+    if not args.quiet:
+        print(f"gait: {args.preset or args.params}, morphology {morph.name}")
+        print(study.table5(rec))
+        print(
+            f"\ncost Eq 21 {rec['cost_eq21']:.4g} N^2 m^2, GRM peak {rec['grm_peak_Nm']:.3g} N m, "
+            f"GRF peak {rec['grf_peak_N']:.3g} N, toe slip {rec['toe_slip_mm_max']:.3f} mm, "
+            f"tracking rms {rec['tracking_rms_deg']:.2f} deg, fwd/inv {rec['fwd_inv_max_rel_err']:.1e}"
+        )
+        print(f"wrote {out / 'gait.json'}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lizard-mj`` console script."""
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -285,6 +374,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "theory":
             return cmd_theory(args)
+        if args.command == "gait":
+            return cmd_gait(args)
     except LizardInputError as exc:
         print(f"lizard-mj: error: {exc}", file=sys.stderr)
         return 2

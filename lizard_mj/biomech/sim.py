@@ -1,0 +1,504 @@
+"""Forward simulation and inverse dynamics of the biomechanical lizard (sections 3B-3C, 4).
+
+One evaluation of a gait:
+
+1. **Plan** (kinematic, as the authors' first period): the sine joint motions
+   (:mod:`.gait`) on the step grid; MuJoCo's forward kinematics gives each hind toe's height
+   with the foot in its swing posture. The ground sits at the lowest hind-toe height plus
+   half the foot's vertical extent, ``min z_toe + L_foot sin(135 deg) / 2`` (section 3B), and
+   the body plane is put at that hip height above the plane z = 0. A hind foot is in stance
+   while its swing-posture toe is at or below the ground; then its ankle angle about y is
+   ``pi - asin((z_ankle - z_ground) / L_foot)`` so the toe stays on the ground (Fig 8). The
+   relative ankle angles that keep each foot's world orientation are found from the tibia's
+   orientation. Contact timing is kinematic; where the foot lands is not.
+2. **Forward** (dynamic): every joint but the root slides is a PD position servo on its
+   planned angle and rate; nothing prescribes the root's x, y. The run goes through
+   :func:`mujoco.rollout.rollout` in chunks between contact switches. At a touch-down the
+   toe's anchor (a mocap body) is put where the toe is, on the ground, the ``connect``
+   equality is switched on, and the landing is a plastic impact: the velocity jump that
+   stops the toe is the rigid-body impulse of the pinned contact,
+   ``dqdot = -M^-1 J^T (J M^-1 J^T)^-1 J qdot`` (the servos carry no impulse). At lift-off
+   the equality goes off. In flight no horizontal force acts, so the centre of mass coasts.
+   The pelvis yaw is held by the ``root_yaw`` servo, the ground-reaction moment (GRM):
+   all stride (``yaw_hold="always"``, the paper's prescription) or in stance only.
+3. **Inverse**: :func:`mujoco.mj_inverse` (``mjENBL_INVDISCRETE``) over the measured period
+   gives every joint torque and the stance toe's reaction force from the recorded
+   qpos, qvel and qacc; it must reproduce the forward actuator forces (Eqs 10-20).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from lizard_mj.biomech.gait import GaitConfig, GaitParams, joint_motion
+from lizard_mj.biomech.model import (
+    ACTUATED,
+    COST_JOINTS,
+    MORPHOLOGIES,
+    SERVO_BANDWIDTH,
+    SIDES,
+    Morphology,
+    compile_model,
+)
+from lizard_mj.errors import LizardInputError
+
+STATE_SPEC = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+CONTROL_SPEC = int(
+    mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_MOCAP_POS | mujoco.mjtState.mjSTATE_EQ_ACTIVE
+)
+#: A joint this far off its planned angle (rad) means the run is not the motion asked for.
+MAX_TRACKING_ERROR = math.radians(20.0)
+
+_WARNINGS = {
+    name.removeprefix("mjWARN_"): int(getattr(mujoco.mjtWarning, name))
+    for name in dir(mujoco.mjtWarning)
+    if name.startswith("mjWARN_")
+}
+
+
+def warning_counts(datas: list[mujoco.MjData]) -> dict[str, int]:
+    """MuJoCo warnings raised in these data since their last reset, by name."""
+    counts: dict[str, int] = {}
+    for d in datas:
+        for name, i in _WARNINGS.items():
+            n = int(d.warning[i].number)
+            if n:
+                counts[name] = counts.get(name, 0) + n
+    return counts
+
+
+def _rz(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _ry(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def zxy_angles(R: np.ndarray) -> np.ndarray:
+    """Angles (a, b, c) with R = Rz(a) Rx(b) Ry(c): the ankle's z, x, y hinges. R: (..., 3, 3)."""
+    b = np.arcsin(np.clip(R[..., 2, 1], -1.0, 1.0))
+    a = np.arctan2(-R[..., 0, 1], R[..., 1, 1])
+    c = np.arctan2(-R[..., 2, 0], R[..., 2, 2])
+    return np.stack([a, b, c], axis=-1)
+
+
+@dataclass
+class Plan:
+    """Kinematic plan of one period on the step grid (section 3B).
+
+    Attributes:
+        q: Planned angle of each actuated joint (nstep_period, nu), actuator order (rad).
+        qd: Planned rate (rad/s).
+        stance: Hind-foot stance flags (nstep_period, 2), left then right.
+        ground: Ground height below the body plane, negative (m).
+        hip_height: Height of the body plane above the ground (m).
+        swing_toe_z: Swing-posture hind toe height relative to the body plane (m), (n, 2).
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    stance: np.ndarray
+    ground: float
+    hip_height: float
+    swing_toe_z: np.ndarray
+
+
+@dataclass
+class GaitRun:
+    """One forward run and its inverse dynamics over the measured (last) period.
+
+    Per-step arrays over the whole run: ``t``, ``qpos``, ``qvel`` (at step starts),
+    ``stance``, ``toe`` (hind toe world positions, (n, 2, 3)), ``com``, ``com_vel``,
+    ``actuator_force`` (forward servo forces, N m), and over the measured window the inverse
+    results ``tau`` (qfrc_inverse, nv), ``grf`` (toe reaction force on each hind foot, world
+    frame, N) and ``window`` (slice of the run's steps).
+    """
+
+    params: GaitParams
+    plan: Plan
+    t: np.ndarray
+    qpos: np.ndarray
+    qvel: np.ndarray
+    qacc: np.ndarray
+    ctrl: np.ndarray
+    stance: np.ndarray
+    anchors: np.ndarray
+    toe: np.ndarray
+    com: np.ndarray
+    com_vel: np.ndarray
+    pelvis: np.ndarray
+    actuator_force: np.ndarray
+    window: slice
+    tau: np.ndarray
+    grf: np.ndarray
+    touchdowns: list[dict] = field(default_factory=list)
+    warnings: dict[str, int] = field(default_factory=dict)
+    wall_s: float = 0.0
+
+
+class GaitSim:
+    """Forward simulator of the biomechanical lizard for one morphology and gait settings.
+
+    Args:
+        morph: Sizes and masses (Table 2 by default).
+        cfg: Gait settings.
+        integrator: ``Euler`` (default), ``implicit`` or ``implicitfast``.
+        timestep: Step (s); None keeps the file's T / 1000 = 3e-5 s.
+        servo_bandwidth: PD servo bandwidth (rad/s), ``mjcf/README.md``.
+    """
+
+    def __init__(
+        self,
+        morph: Morphology = MORPHOLOGIES["paper"],
+        cfg: GaitConfig | None = None,
+        *,
+        integrator: str = "implicitfast",
+        timestep: float | None = None,
+        servo_bandwidth: float = SERVO_BANDWIDTH,
+    ) -> None:
+        self.morph = morph.validate()
+        self.cfg = (cfg or GaitConfig()).validate()
+        self.integrator = integrator
+        self.model = compile_model(
+            morph, integrator=integrator, timestep=timestep, servo_bandwidth=servo_bandwidth
+        )
+        m = self.model
+        m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
+        self.dt = float(m.opt.timestep)
+        steps = self.cfg.period / self.dt
+        if abs(steps - round(steps)) > 1e-6 * steps:
+            raise LizardInputError(
+                f"timestep {self.dt:g} s must divide the period {self.cfg.period:g} s into "
+                "whole steps"
+            )
+        self.n_period = round(steps)
+        self.nstep = self.n_period * self.cfg.periods
+        self.window = slice(self.nstep - self.n_period, self.nstep)
+        self.t = self.dt * np.arange(self.nstep)
+        self.data = mujoco.MjData(m)
+        self.rollout_data = mujoco.MjData(m)
+        self.root = m.body("anterior").id
+        self.act_names = [m.actuator(i).name for i in range(m.nu)]
+        if tuple(sorted(self.act_names)) != tuple(sorted(ACTUATED)):
+            raise RuntimeError("mjcf/lizard.xml actuators do not match the naming scheme")
+        self.act_dof = np.array([m.jnt_dofadr[m.actuator_trnid[a, 0]] for a in range(m.nu)])
+        self.act_qpos = np.array([m.jnt_qposadr[m.actuator_trnid[a, 0]] for a in range(m.nu)])
+        self.slide_dof = np.array([m.jnt_dofadr[m.joint(j).id] for j in ("root_x", "root_y")])
+        kp = m.actuator_gainprm[:, 0]
+        kv = -m.actuator_biasprm[:, 2]
+        self._lead = kv / kp  # ctrl = q_d + (kv/kp) qdot_d: PD on both errors with one input
+        self.toe_site = [m.site(f"hind_{s}_toe").id for s in SIDES]
+        self.eq = [m.equality(f"hind_{s}_stance").id for s in SIDES]
+        self.ankle_dof = [
+            [m.jnt_dofadr[m.joint(f"hind_{s}_ankle_{a}").id] for a in ("z", "x", "y")]
+            for s in SIDES
+        ]
+        self.mocap = [m.body_mocapid[m.body(f"hind_{s}_anchor").id] for s in SIDES]
+        self.foot_len = {
+            limb: self.morph.link(f"{limb}_foot")[0] for limb in ("fore", "hind")
+        }
+        self.yaw_act = self.act_names.index("root_yaw")
+        self.ankle_y_act = [self.act_names.index(f"hind_{s}_ankle_y") for s in SIDES]
+        self._gains = (m.actuator_gainprm.copy(), m.actuator_biasprm.copy())
+        sens = {m.sensor(i).name: (m.sensor_adr[i], m.sensor_dim[i]) for i in range(m.nsensor)}
+        self._s = sens
+        # Control vector layout follows mjtState's bit order: ctrl, eq_active, mocap_pos.
+        self._c_eq = slice(m.nu, m.nu + m.neq)
+        self._c_mocap = slice(m.nu + m.neq, m.nu + m.neq + 3 * m.nmocap)
+
+    # ------------------------------------------------------------------ plan
+    def plan(self, params: GaitParams) -> Plan:
+        """Kinematic plan of one period (section 3B); raises on a joint driven past its range."""
+        m, d, cfg = self.model, self.data, self.cfg
+        n = self.n_period
+        t = self.dt * np.arange(n)
+        motion = joint_motion(params, cfg, t)
+        q = np.zeros((n, m.nu))
+        qd = np.zeros((n, m.nu))
+        for a, name in enumerate(self.act_names):
+            if name in motion:
+                q[:, a], qd[:, a] = motion[name]
+        # Forward kinematics of every sample with the ankles at zero: tibia frames, ankle points.
+        legs = [(limb, side) for limb in ("fore", "hind") for side in SIDES]
+        tib = {leg: np.zeros((n, 3, 3)) for leg in legs}
+        ankle = {leg: np.zeros((n, 3)) for leg in legs}
+        mujoco.mj_resetData(m, d)
+        body_z = float(m.body_pos[self.root][2])
+        ids = {leg: (m.body(f"{leg[0]}_{leg[1]}_tibia").id, m.body(f"{leg[0]}_{leg[1]}_foot").id)
+               for leg in legs}  # fmt: skip
+        for k in range(n):
+            d.qpos[self.act_qpos] = q[k]
+            for leg in legs:
+                for j in ("z", "x", "y"):
+                    d.qpos[m.jnt_qposadr[m.joint(f"{leg[0]}_{leg[1]}_ankle_{j}").id]] = 0.0
+            mujoco.mj_kinematics(m, d)
+            for leg in legs:
+                ti, fo = ids[leg]
+                tib[leg][k] = d.xmat[ti].reshape(3, 3)
+                ankle[leg][k] = d.xpos[fo]
+        heading = _rz(math.pi)  # the authors' world frame in ours (x tailward -> headward)
+        swing_abs = {"fore": heading, "hind": heading @ _ry(cfg.hind_ankle_angle)}
+        lh = self.foot_len["hind"]
+        toe_z = np.zeros((n, 2))
+        for i, side in enumerate(SIDES):
+            direction = swing_abs["hind"] @ np.array([1.0, 0.0, 0.0])
+            toe_z[:, i] = ankle[("hind", side)][:, 2] - body_z + lh * direction[2]
+        ground = float(toe_z.min() + 0.5 * lh * math.sin(cfg.hind_ankle_angle))
+        stance = toe_z <= ground
+        for limb, side in legs:
+            R_abs = np.broadcast_to(swing_abs[limb], (n, 3, 3)).copy()
+            if limb == "hind":
+                i = SIDES.index(side)
+                za = ankle[(limb, side)][:, 2] - body_z
+                s = np.clip((za - ground) / lh, -1.0, 1.0)
+                theta = math.pi - np.arcsin(s)
+                for k in np.flatnonzero(stance[:, i]):
+                    R_abs[k] = heading @ _ry(float(theta[k]))
+            rel = np.einsum("nji,njk->nik", tib[(limb, side)], R_abs)
+            ang = np.unwrap(zxy_angles(rel), axis=0)
+            for j, axis in enumerate(("z", "x", "y")):
+                a = self.act_names.index(f"{limb}_{side}_ankle_{axis}")
+                q[:, a] = ang[:, j]
+                qd[:, a] = (np.roll(ang[:, j], -1) - np.roll(ang[:, j], 1)) / (2 * self.dt)
+        self._check_ranges(q)
+        return Plan(q=q, qd=qd, stance=stance, ground=ground, hip_height=-ground,
+                    swing_toe_z=toe_z)  # fmt: skip
+
+    def _check_ranges(self, q: np.ndarray) -> None:
+        m = self.model
+        for a, name in enumerate(self.act_names):
+            jid = m.actuator_trnid[a, 0]
+            if not m.jnt_limited[jid]:
+                continue
+            lo, hi = m.jnt_range[jid]
+            qmin, qmax = float(q[:, a].min()), float(q[:, a].max())
+            if qmin < lo or qmax > hi:
+                raise LizardInputError(
+                    f"the gait drives {name} to [{math.degrees(qmin):.1f}, "
+                    f"{math.degrees(qmax):.1f}] deg, past its range [{math.degrees(lo):.1f}, "
+                    f"{math.degrees(hi):.1f}] deg"
+                )
+
+    # --------------------------------------------------------------- running
+    def _initial_state(self, plan: Plan) -> None:
+        """Put ``self.data`` on the plan at t = 0, centre of mass moving at ``cfg.speed``."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[self.act_qpos] = plan.q[0]
+        d.qvel[self.act_dof] = plan.qd[0]
+        mujoco.mj_forward(m, d)
+        jac = np.zeros((3, m.nv))
+        mujoco.mj_jacSubtreeCom(m, d, jac, self.root)
+        sx, sy = self.slide_dof
+        others = [i for i in range(m.nv) if i not in (sx, sy)]
+        # Slides move the COM one to one: solve for the slide rates that give the COM velocity.
+        d.qvel[sx] = self.cfg.speed - jac[0, others] @ d.qvel[others]
+        d.qvel[sy] = -jac[1, others] @ d.qvel[others]
+
+    def _impact(self, active: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """Plastic touch-down of the pinned toes ``active`` with braced joints.
+
+        The joints hold their rates through the impact (the servos brace, as the paper's
+        kinematic stance does); the root slides and the landing feet's ankles take the jump
+        that stops each toe: with F those DOFs, ``M_FF dqdot_F = J_F^T lambda`` and
+        ``J dqdot = -J qdot``. Returns the toe impulses lambda (N s, (k, 3)) and the impulse
+        each DOF's joint carries, ``(M dqdot - J^T lambda)`` (N m s; N s on the slides).
+        """
+        m, d = self.model, self.data
+        mujoco.mj_forward(m, d)
+        J = np.zeros((3 * len(active), m.nv))
+        for r, i in enumerate(active):
+            mujoco.mj_jacSite(m, d, J[3 * r : 3 * r + 3], None, self.toe_site[i])
+        free = list(self.slide_dof)
+        for i in active:
+            free += self.ankle_dof[i]
+        M = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M)
+        JF = J[:, free]
+        A = np.linalg.solve(M[np.ix_(free, free)], JF.T)
+        lam = -np.linalg.solve(JF @ A, J @ d.qvel)
+        dq = np.zeros(m.nv)
+        dq[free] = A @ lam
+        d.qvel[:] = d.qvel + dq
+        carried = M @ dq - J.T @ lam
+        return lam.reshape(-1, 3), carried
+
+    def run(self, params: GaitParams, *, inverse: bool = True) -> GaitRun:
+        """Run the gait forward for ``cfg.periods`` periods and invert the last one.
+
+        Raises:
+            LizardInputError: the gait drives a joint past its range, the simulation diverges
+                (MuJoCo warning or non-finite state), or a joint cannot follow its plan.
+        """
+        t0 = time.perf_counter()
+        m, d = self.model, self.data
+        params.validate()
+        plan = self.plan(params)
+        m.body_pos[self.root][2] = plan.hip_height
+        reps = self.cfg.periods
+        q_des = np.tile(plan.q, (reps, 1))
+        qd_des = np.tile(plan.qd, (reps, 1))
+        stance = np.tile(plan.stance, (reps, 1))
+        ctrl = q_des + self._lead * qd_des
+
+        self._initial_state(plan)
+        nstate = mujoco.mj_stateSize(m, STATE_SPEC)
+        start = np.empty((self.nstep, nstate))
+        after = np.empty((self.nstep, nstate))
+        sensor = np.empty((self.nstep, m.nsensordata))
+        anchors = np.zeros((self.nstep, 2, 3))
+        control = np.zeros((self.nstep, m.nu + 3 * m.nmocap + m.neq))
+        control[:, : m.nu] = ctrl
+        switch = np.flatnonzero(np.any(stance[1:] != stance[:-1], axis=1)) + 1
+        bounds = [0, *switch.tolist(), self.nstep]
+        active = [False, False]
+        touchdowns: list[dict] = []
+        rd = self.rollout_data
+        mujoco.mj_resetData(m, rd)
+        for k0, k1 in zip(bounds[:-1], bounds[1:], strict=True):
+            landing = []
+            mujoco.mj_forward(m, d)
+            for i in range(2):
+                if stance[k0, i] and not active[i]:
+                    landing.append(i)
+                    active[i] = True
+                    p = d.site_xpos[self.toe_site[i]].copy()
+                    toe_speed = self._toe_speed(i)
+                    p[2] = 0.0
+                    d.mocap_pos[self.mocap[i]] = p
+                    d.eq_active[self.eq[i]] = 1
+                    touchdowns.append({"foot": SIDES[i], "step": k0, "t": k0 * self.dt,
+                                       "anchor": p.tolist(), "toe_speed_m_s": toe_speed})  # fmt: skip
+                elif not stance[k0, i] and active[i]:
+                    active[i] = False
+                    d.eq_active[self.eq[i]] = 0
+            if landing:
+                lam, carried = self._impact([i for i in range(2) if active[i]])
+                touchdowns[-1]["toe_impulse_Ns"] = lam[-1].tolist()
+                touchdowns[-1]["joint_impulse_Nms"] = {
+                    n: float(carried[self.act_dof[a]]) for a, n in enumerate(self.act_names)
+                }
+            self._set_phase(active)
+            anchors[k0:k1] = d.mocap_pos[self.mocap]
+            control[k0:k1, self._c_eq] = d.eq_active
+            control[k0:k1, self._c_mocap] = d.mocap_pos.reshape(-1)
+            mujoco.mj_getState(m, d, start[k0], STATE_SPEC)
+            st, se = rollout.rollout(
+                m, rd, start[k0], control[k0:k1], control_spec=CONTROL_SPEC,
+                state=after[None, k0:k1], sensordata=sensor[None, k0:k1],
+            )  # fmt: skip
+            start[k0 + 1 : k1] = after[k0 : k1 - 1]
+            mujoco.mj_setState(m, d, after[k1 - 1], STATE_SPEC)
+            d.eq_active[:] = control[k1 - 1, self._c_eq]
+            d.mocap_pos[:] = control[k1 - 1, self._c_mocap].reshape(-1, 3)
+            if not np.all(np.isfinite(after[k1 - 1])):
+                break
+        self._set_phase((False, False))
+        warnings = warning_counts([rd, d])
+        nq, nv = m.nq, m.nv
+        qpos = start[:, 1 : 1 + nq]
+        qvel = start[:, 1 + nq : 1 + nq + nv]
+        qacc = (after[:, 1 + nq : 1 + nq + nv] - qvel) / self.dt
+        if warnings or not (np.all(np.isfinite(after))):
+            raise LizardInputError(
+                "the simulation diverged (MuJoCo warnings: "
+                f"{', '.join(f'{k} x{v}' for k, v in warnings.items()) or 'none'}; "
+                "non-finite state)" if not np.all(np.isfinite(after)) else
+                f"the simulation raised MuJoCo warnings: {warnings}"
+            )  # fmt: skip
+        err = np.abs(qpos[:, self.act_qpos] - q_des)
+        worst = int(np.argmax(err.max(axis=0)))
+        if err[:, worst].max() > MAX_TRACKING_ERROR:
+            raise LizardInputError(
+                f"{self.act_names[worst]} cannot follow the gait: "
+                f"{math.degrees(err[:, worst].max()):.1f} deg off its plan (limit "
+                f"{math.degrees(MAX_TRACKING_ERROR):.0f} deg); the motion is too fast or the "
+                "legs leave their workspace"
+            )
+
+        def sens(name: str) -> np.ndarray:
+            adr, dim = self._s[name]
+            return sensor[:, adr : adr + dim]
+
+        toe = np.stack([sens(f"hind_{s}_toe") for s in SIDES], axis=1)
+        act_force = np.stack([sens(f"{a}_torque")[:, 0] for a in self.act_names], axis=1)
+        out = GaitRun(
+            params=params, plan=plan, t=self.t.copy(), qpos=qpos, qvel=qvel, qacc=qacc,
+            ctrl=ctrl, stance=stance, anchors=anchors, toe=toe, com=sens("com").copy(),
+            com_vel=sens("com_vel").copy(), pelvis=sens("pelvis").copy(),
+            actuator_force=act_force, window=self.window,
+            tau=np.zeros((0, nv)), grf=np.zeros((0, 2, 3)),
+            touchdowns=touchdowns, warnings=warnings,
+        )  # fmt: skip
+        if inverse:
+            out.tau, out.grf = self.inverse(out)
+        out.wall_s = time.perf_counter() - t0
+        return out
+
+    def _toe_speed(self, i: int) -> float:
+        m, d = self.model, self.data
+        v = np.zeros(6)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self.toe_site[i], v, 0)
+        return float(np.linalg.norm(v[3:]))
+
+    def _set_phase(self, stance: tuple[bool, bool] | np.ndarray) -> None:
+        """Servo set-up for a contact phase: which servos act.
+
+        A stance foot's ankle y servo is off (the ankle is passive and the pinned toe sets it,
+        Fig 8b); the GRM servo on root_yaw is off in flight when ``yaw_hold="stance"``.
+        """
+        m = self.model
+        gain, bias = self._gains
+        m.actuator_gainprm[:] = gain
+        m.actuator_biasprm[:] = bias
+        off = []
+        if self.cfg.yaw_hold == "stance" and not any(stance):
+            off.append(self.yaw_act)
+        off += [self.ankle_y_act[i] for i in range(2) if stance[i]]
+        m.actuator_gainprm[off] = 0.0
+        m.actuator_biasprm[off] = 0.0
+
+    # --------------------------------------------------------------- inverse
+    def inverse(self, run: GaitRun) -> tuple[np.ndarray, np.ndarray]:
+        """Inverse dynamics over the measured window (Eqs 10-20) with ``mj_inverse``.
+
+        Returns:
+            ``tau`` (nwindow, nv): generalized forces the joints must supply (N m, N for the
+            slides), and ``grf`` (nwindow, 2, 3): the reaction force on each hind toe (N,
+            world frame; zero in swing).
+        """
+        m, d = self.model, self.data
+        ks = range(run.window.start, run.window.stop)
+        tau = np.zeros((len(ks), m.nv))
+        grf = np.zeros((len(ks), 2, 3))
+        mujoco.mj_resetData(m, d)
+        eq_rows = {}
+        for r, k in enumerate(ks):
+            d.qpos[:] = run.qpos[k]
+            d.qvel[:] = run.qvel[k]
+            d.qacc[:] = run.qacc[k]
+            for i in range(2):
+                on = bool(run.stance[k, i])
+                d.eq_active[self.eq[i]] = on
+                d.mocap_pos[self.mocap[i]] = run.anchors[k, i]
+            self._set_phase(run.stance[k])
+            mujoco.mj_inverse(m, d)
+            tau[r] = d.qfrc_inverse
+            if d.nefc:
+                eq_rows = np.flatnonzero(d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+                for i in range(2):
+                    rows = eq_rows[d.efc_id[eq_rows] == self.eq[i]]
+                    if rows.size:
+                        grf[r, i] = d.efc_force[rows]
+        self._set_phase((False, False))
+        return tau, grf
