@@ -358,9 +358,11 @@ def cmd_gait(args) -> int:
         print(f"gait: {args.preset or args.params}, morphology {morph.name}")
         print(study.table5(rec))
         print(
-            f"\ncost Eq 21 {rec['cost_eq21']:.4g} N^2 m^2, GRM peak {rec['grm_peak_Nm']:.3g} N m, "
+            f"\ncost Eq 21 {rec['cost_eq21']:.4g} N^2 m^2, "
+            f"GRM peak {rec['grm_peak_Nm']:.3g} N m, "
             f"GRF peak {rec['grf_peak_N']:.3g} N, toe slip {rec['toe_slip_mm_max']:.3f} mm, "
-            f"tracking rms {rec['tracking_rms_deg']:.2f} deg, fwd/inv {rec['fwd_inv_max_rel_err']:.1e}"
+            f"tracking rms {rec['tracking_rms_deg']:.2f} deg, "
+            f"fwd/inv {rec['fwd_inv_max_rel_err']:.1e}"
         )
         print(f"wrote {out / 'gait.json'}")
     return 0

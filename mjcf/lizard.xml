@@ -34,9 +34,9 @@
 <mujoco model="lizard">
   <compiler angle="radian" autolimits="true" inertiafromgeom="true"/>
 
-  <!-- T / 1000 per step, as the authors' code (T = 0.03 s). -->
-  <option timestep="3e-5" integrator="implicitfast" gravity="0 0 -9.81">
-    <flag contact="disable" warmstart="enable"/>
+  <!-- T / 2000 per step (T = 0.03 s); the authors used T / 1000 (mjcf/README.md). -->
+  <option timestep="1.5e-5" integrator="implicitfast" gravity="0 0 -9.81">
+    <flag contact="disable"/>
   </option>
 
   <asset>
@@ -75,7 +75,7 @@
         <default class="toe"><site rgba="0.1 0.1 0.1 1"/></default>
       </default>
       <!-- Stance: no slip; a stiff, critically damped constraint (mjcf/README.md). -->
-      <equality solref="0.00006 1" solimp="0.9999 0.9999 0.001 0.5 2"/>
+      <equality solref="0.00003 1" solimp="0.9999 0.9999 0.001 0.5 2"/>
     </default>
   </default>
 

@@ -7,9 +7,9 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from lizard_mj.biomech.sim import GaitRun, GaitSim  # noqa: E402
+from lizard_mj.biomech.sim import GaitRun, GaitSim
 
 
 def tiptoe(sim: GaitSim, run: GaitRun, path: Path) -> None:

@@ -126,10 +126,10 @@ class GaitParams:
 
 #: The authors' published optimum (RunLizard.m, Table 4 order).
 PRESETS: dict[str, GaitParams] = {
-    "authors": GaitParams.from_vector(
-        [0.30188, 1.37730371856547, -0.698124196136074, 3.26143965402836, 0.377165908378455,
-         -0.146235510910942, 0.139626340159546, -0.541222889200813, -0.314159265358979]
-    ),  # fmt: skip
+    "authors": GaitParams.from_vector([
+        0.30188, 1.37730371856547, -0.698124196136074, 3.26143965402836, 0.377165908378455,
+        -0.146235510910942, 0.139626340159546, -0.541222889200813, -0.314159265358979,
+    ]),
 }
 
 
@@ -184,7 +184,7 @@ class GaitConfig:
 
 
 def _sine(a: float, b: float, c: float, wt: np.ndarray, w: float):
-    """a sin(wt + b) + c and its rate."""
+    """A sin(wt + b) + c and its rate."""
     return a * np.sin(wt + b) + c, a * w * np.cos(wt + b)
 
 

@@ -28,8 +28,8 @@ One evaluation of a gait:
 
 from __future__ import annotations
 
+import itertools
 import math
-import os
 import time
 from dataclasses import dataclass, field
 
@@ -40,7 +40,6 @@ from mujoco import rollout
 from lizard_mj.biomech.gait import GaitConfig, GaitParams, joint_motion
 from lizard_mj.biomech.model import (
     ACTUATED,
-    COST_JOINTS,
     MORPHOLOGIES,
     SERVO_BANDWIDTH,
     SIDES,
@@ -50,9 +49,9 @@ from lizard_mj.biomech.model import (
 from lizard_mj.errors import LizardInputError
 
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
-CONTROL_SPEC = int(
-    mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_MOCAP_POS | mujoco.mjtState.mjSTATE_EQ_ACTIVE
-)
+_S = mujoco.mjtState
+CONTROL_SPEC = int(_S.mjSTATE_CTRL | _S.mjSTATE_MOCAP_POS | _S.mjSTATE_EQ_ACTIVE)
+EQUALITY = mujoco.mjtConstraint.mjCNSTR_EQUALITY
 #: A joint this far off its planned angle (rad) means the run is not the motion asked for.
 MAX_TRACKING_ERROR = math.radians(20.0)
 
@@ -365,7 +364,7 @@ class GaitSim:
         touchdowns: list[dict] = []
         rd = self.rollout_data
         mujoco.mj_resetData(m, rd)
-        for k0, k1 in zip(bounds[:-1], bounds[1:], strict=True):
+        for k0, k1 in itertools.pairwise(bounds):
             landing = []
             mujoco.mj_forward(m, d)
             for i in range(2):
@@ -377,8 +376,10 @@ class GaitSim:
                     p[2] = 0.0
                     d.mocap_pos[self.mocap[i]] = p
                     d.eq_active[self.eq[i]] = 1
-                    touchdowns.append({"foot": SIDES[i], "step": k0, "t": k0 * self.dt,
-                                       "anchor": p.tolist(), "toe_speed_m_s": toe_speed})  # fmt: skip
+                    touchdowns.append(
+                        {"foot": SIDES[i], "step": k0, "t": k0 * self.dt,
+                         "anchor": p.tolist(), "toe_speed_m_s": toe_speed}
+                    )
                 elif not stance[k0, i] and active[i]:
                     active[i] = False
                     d.eq_active[self.eq[i]] = 0
@@ -393,7 +394,7 @@ class GaitSim:
             control[k0:k1, self._c_eq] = d.eq_active
             control[k0:k1, self._c_mocap] = d.mocap_pos.reshape(-1)
             mujoco.mj_getState(m, d, start[k0], STATE_SPEC)
-            st, se = rollout.rollout(
+            rollout.rollout(
                 m, rd, start[k0], control[k0:k1], control_spec=CONTROL_SPEC,
                 state=after[None, k0:k1], sensordata=sensor[None, k0:k1],
             )  # fmt: skip
@@ -495,7 +496,7 @@ class GaitSim:
             mujoco.mj_inverse(m, d)
             tau[r] = d.qfrc_inverse
             if d.nefc:
-                eq_rows = np.flatnonzero(d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+                eq_rows = np.flatnonzero(d.efc_type[: d.nefc] == EQUALITY)
                 for i in range(2):
                     rows = eq_rows[d.efc_id[eq_rows] == self.eq[i]]
                     if rows.size:

@@ -41,7 +41,6 @@ def _segments(mask: np.ndarray) -> list[tuple[int, int]]:
 
 def measure(sim: GaitSim, run: GaitRun) -> dict:
     """Every gait metric of ``gait.json`` from one run (see the module doc for the window)."""
-    m = sim.model
     w = run.window
     st = run.stance[w]
     tau_full = run.tau
