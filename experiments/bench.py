@@ -9,6 +9,13 @@ Measures, in one run and interleaved (these machines are noisy, so ratios, best 
 * ``python_loop_wall_s``: the same steps with ``mj_step`` in a Python loop, one evaluation;
 * ``slsqp_wall_s``: one SLSQP optimisation of variant (a) with the default four starts.
 
+and for the 33-DOF biomechanical model (issue 3):
+
+* ``gait_eval_wall_s``: one gait evaluation, ``GaitSim.run`` of the authors' preset: plan,
+  4 periods forward in chunked rollouts with touch-downs, and ``mj_inverse`` of the last period;
+* ``rollout_wall_s`` (top level): one raw ``mujoco.rollout`` call of the same model, initial
+  state and open-loop controls (servo targets, stance switches, anchors) for the same steps.
+
 Writes ``bench.json`` in the repository root (ignored by git) and prints the ratios.
 
 Usage: python experiments/bench.py [--batch N] [--repeats N] [--threads N] [--out FILE]
@@ -27,6 +34,8 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from lizard_mj.biomech import gait as bgait
+from lizard_mj.biomech import sim as bsim
 from lizard_mj.three_link.optimize import optimize
 from lizard_mj.three_link.sim import CONTROL_SPEC, ThreeLinkSim
 from lizard_mj.three_link.study import versions
@@ -53,6 +62,44 @@ def best_of(fn, repeats: int) -> float:
     return min(times)
 
 
+def bench_gait(repeats: int) -> dict:
+    """Time one 33-DOF gait evaluation against a raw rollout of the same steps (one run)."""
+    gs = bsim.GaitSim()
+    params = bgait.preset("authors")
+    gs.run(params)  # warm up, and record the inputs the raw rollout replays
+    init, control = gs.last_inputs
+    m = gs.model
+    m.body_pos[gs.root][2] = gs.plan(params).hip_height
+    d = mujoco.MjData(m)
+
+    def raw() -> None:
+        rollout.rollout(m, d, init[None], control[None], control_spec=bsim.CONTROL_SPEC)
+
+    def ours() -> None:
+        gs.run(params)
+
+    raw()
+    raw_s = ours_s = float("inf")
+    for _ in range(repeats):  # interleaved, best of each
+        raw_s = min(raw_s, best_of(raw, 1))
+        ours_s = min(ours_s, best_of(ours, 1))
+    gs._set_phase((False, False))
+    print(f"33-DOF gait evaluation ({gs.nstep} {gs.integrator} steps, 4 periods + inverse)")
+    print(f"  ours           {1e3 * ours_s:8.2f} ms / evaluation")
+    print(f"  raw rollout    {1e3 * raw_s:8.2f} ms / evaluation   ratio {ours_s / raw_s:.2f}x")
+    return {
+        "gait_eval_wall_s": ours_s,
+        "rollout_wall_s": raw_s,
+        "gait_ratio_vs_rollout": ours_s / raw_s,
+        "steps": gs.nstep,
+        "timestep_s": gs.dt,
+        "integrator": gs.integrator,
+        "mujoco_version": mujoco.__version__,
+        "cpu": cpu_name(),
+        "cores": os.cpu_count(),
+    }
+
+
 def main() -> None:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -62,7 +109,14 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=None, help="rollout threads (default: all cores)")
     p.add_argument("--out", type=Path, default=ROOT / "bench.json", help="output JSON file")
     p.add_argument("--skip-slsqp", action="store_true", help="skip the SLSQP timing")
+    p.add_argument("--only-gait", action="store_true", help="time the 33-DOF gait only")
     args = p.parse_args()
+    previous = json.loads(args.out.read_text()) if args.out.is_file() else {}
+    previous.update(bench_gait(args.repeats))
+    args.out.write_text(json.dumps(previous, indent=2))
+    if args.only_gait:
+        print(f"wrote {args.out}")
+        return
 
     sim = ThreeLinkSim(nthread=args.threads)
     m = sim.model
@@ -125,7 +179,6 @@ def main() -> None:
         result["slsqp_wall_s"] = time.perf_counter() - t
         result["slsqp_simulations"] = res.nfev
 
-    previous = json.loads(args.out.read_text()) if args.out.is_file() else {}
     previous.update({"three_link": result})
     args.out.write_text(json.dumps(previous, indent=2))
     print(

@@ -235,16 +235,18 @@ class GaitSim:
         body_z = float(m.body_pos[self.root][2])
         ids = {leg: (m.body(f"{leg[0]}_{leg[1]}_tibia").id, m.body(f"{leg[0]}_{leg[1]}_foot").id)
                for leg in legs}  # fmt: skip
-        for k in range(n):
+        ti = [ids[leg][0] for leg in legs]
+        fo = [ids[leg][1] for leg in legs]
+        xmat = np.empty((n, len(legs), 9))
+        xpos = np.empty((n, len(legs), 3))
+        for k in range(n):  # the ankle columns of q are still zero here
             d.qpos[self.act_qpos] = q[k]
-            for leg in legs:
-                for j in ("z", "x", "y"):
-                    d.qpos[m.jnt_qposadr[m.joint(f"{leg[0]}_{leg[1]}_ankle_{j}").id]] = 0.0
             mujoco.mj_kinematics(m, d)
-            for leg in legs:
-                ti, fo = ids[leg]
-                tib[leg][k] = d.xmat[ti].reshape(3, 3)
-                ankle[leg][k] = d.xpos[fo]
+            xmat[k] = d.xmat[ti]
+            xpos[k] = d.xpos[fo]
+        for j, leg in enumerate(legs):
+            tib[leg] = xmat[:, j].reshape(n, 3, 3)
+            ankle[leg] = xpos[:, j]
         heading = _rz(math.pi)  # the authors' world frame in ours (x tailward -> headward)
         swing_abs = {"fore": heading, "hind": heading @ _ry(cfg.hind_ankle_angle)}
         lh = self.foot_len["hind"]
@@ -405,6 +407,8 @@ class GaitSim:
             if not np.all(np.isfinite(after[k1 - 1])):
                 break
         self._set_phase((False, False))
+        #: Initial state and the open-loop control sequence of the last run (for benchmarks).
+        self.last_inputs = (start[0].copy(), control.copy())
         warnings = warning_counts([rd, d])
         nq, nv = m.nq, m.nv
         qpos = start[:, 1 : 1 + nq]
@@ -483,16 +487,17 @@ class GaitSim:
         tau = np.zeros((len(ks), m.nv))
         grf = np.zeros((len(ks), 2, 3))
         mujoco.mj_resetData(m, d)
-        eq_rows = {}
+        phase = None
         for r, k in enumerate(ks):
             d.qpos[:] = run.qpos[k]
             d.qvel[:] = run.qvel[k]
             d.qacc[:] = run.qacc[k]
-            for i in range(2):
-                on = bool(run.stance[k, i])
-                d.eq_active[self.eq[i]] = on
-                d.mocap_pos[self.mocap[i]] = run.anchors[k, i]
-            self._set_phase(run.stance[k])
+            st = (bool(run.stance[k, 0]), bool(run.stance[k, 1]))
+            if st != phase:  # servos and equalities change only at contact switches
+                phase = st
+                self._set_phase(st)
+                d.eq_active[self.eq] = st
+                d.mocap_pos[self.mocap] = run.anchors[k]
             mujoco.mj_inverse(m, d)
             tau[r] = d.qfrc_inverse
             if d.nefc:
