@@ -34,8 +34,8 @@
 <mujoco model="lizard">
   <compiler angle="radian" autolimits="true" inertiafromgeom="true"/>
 
-  <!-- T / 2000 per step (T = 0.03 s); the authors used T / 1000 (mjcf/README.md). -->
-  <option timestep="1.5e-5" integrator="implicitfast" gravity="0 0 -9.81">
+  <!-- T / 3000 per step (T = 0.03 s); the authors used T / 1000 (mjcf/README.md). -->
+  <option timestep="1e-5" integrator="implicitfast" gravity="0 0 -9.81">
     <flag contact="disable"/>
   </option>
 

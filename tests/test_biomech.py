@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from lizard_mj.biomech import gait, model, sim, study
+from lizard_mj.biomech import gait, kinematics, model, sim, study
 from lizard_mj.cli import main
 from lizard_mj.errors import LizardInputError
 
@@ -71,6 +71,36 @@ def test_authors_code_morphology_is_an_mjspec_edit():
         model.morphology("gecko")
 
 
+def test_batch_kinematics_is_mujocos(sim_and_run):
+    s, _ = sim_and_run
+    m, d = s.model, mujoco.MjData(s.model)
+    rng = np.random.default_rng(1)
+    poses = rng.uniform(-1.0, 1.0, (20, m.nq))
+    xpos, xmat = kinematics.batch_kinematics(m, poses)
+    for k in range(len(poses)):
+        d.qpos[:] = poses[k]
+        mujoco.mj_kinematics(m, d)
+        np.testing.assert_allclose(xpos[k], d.xpos, atol=1e-14)
+        np.testing.assert_allclose(xmat[k].reshape(-1, 9), d.xmat, atol=1e-14)
+
+
+def test_toe_forces_are_the_stance_constraint_rows(sim_and_run):
+    s, run = sim_and_run
+    m, d = s.model, mujoco.MjData(s.model)
+    k = run.window.start + int(np.flatnonzero(run.stance[run.window, 0])[5])
+    d.qpos[:], d.qvel[:], d.qacc[:] = run.qpos[k], run.qvel[k], run.qacc[k]
+    d.eq_active[:] = run.stance[k]
+    d.mocap_pos[:] = run.anchors[k]
+    s._set_phase(run.stance[k])
+    mujoco.mj_inverse(m, d)
+    s._set_phase((False, False))
+    rows = np.flatnonzero(
+        (d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+        & (d.efc_id[: d.nefc] == m.equality("hind_left_stance").id)
+    )
+    np.testing.assert_allclose(run.grf[k - run.window.start, 0], d.efc_force[rows], rtol=1e-9)
+
+
 def test_no_warning_and_periodic_touchdowns(sim_and_run):
     s, run = sim_and_run
     assert run.warnings == {}
@@ -85,8 +115,8 @@ def test_stance_toe_does_not_slip(metrics):
 
 def test_flight_centre_of_mass_coasts(metrics):
     # No horizontal force acts in flight; what is left is the first-order integrator's error
-    # (8e-4 at dt = 1.5e-5 s, 4e-4 at dt/2), not the 1e-6 the issue asks: see the README.
-    assert metrics["flight_com_velocity_max_rel_change"] < 2e-3
+    # (5.6e-4 at dt = 1e-5 s, 2.8e-4 at dt/2), not the 1e-6 the issue asks: see the README.
+    assert metrics["flight_com_velocity_max_rel_change"] < 1e-3
 
 
 def test_inverse_dynamics_reproduces_forward_forces(metrics):
@@ -116,11 +146,11 @@ def test_bit_identical_reruns(sim_and_run):
 
 
 def test_halving_the_timestep(metrics):
-    half = sim.GaitSim(timestep=0.75e-5)
+    half = sim.GaitSim(timestep=0.5e-5)
     mh = study.measure(half, half.run(gait.preset("authors")))
+    # Measured: stride -0.05 %, cost -0.84 % (first order in dt).
     assert mh["stride_length_mm"] == pytest.approx(metrics["stride_length_mm"], rel=0.01)
-    # Measured: -1.6 % (first order in dt): the issue's 1 % is not met, see the README.
-    assert mh["cost_eq21"] == pytest.approx(metrics["cost_eq21"], rel=0.025)
+    assert mh["cost_eq21"] == pytest.approx(metrics["cost_eq21"], rel=0.01)
 
 
 @pytest.mark.parametrize(

@@ -28,9 +28,12 @@ One evaluation of a gait:
 
 from __future__ import annotations
 
+import copy
 import itertools
 import math
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import mujoco
@@ -38,6 +41,7 @@ import numpy as np
 from mujoco import rollout
 
 from lizard_mj.biomech.gait import GaitConfig, GaitParams, joint_motion
+from lizard_mj.biomech.kinematics import batch_kinematics
 from lizard_mj.biomech.model import (
     ACTUATED,
     MORPHOLOGIES,
@@ -51,7 +55,6 @@ from lizard_mj.errors import LizardInputError
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 _S = mujoco.mjtState
 CONTROL_SPEC = int(_S.mjSTATE_CTRL | _S.mjSTATE_MOCAP_POS | _S.mjSTATE_EQ_ACTIVE)
-EQUALITY = mujoco.mjtConstraint.mjCNSTR_EQUALITY
 #: A joint this far off its planned angle (rad) means the run is not the motion asked for.
 MAX_TRACKING_ERROR = math.radians(20.0)
 
@@ -154,6 +157,7 @@ class GaitSim:
         integrator: ``Euler`` (default), ``implicit`` or ``implicitfast``.
         timestep: Step (s); None keeps the file's T / 1000 = 3e-5 s.
         servo_bandwidth: PD servo bandwidth (rad/s), ``mjcf/README.md``.
+        nthread: Threads of the inverse-dynamics pass (default: every core, at most 8).
     """
 
     def __init__(
@@ -164,6 +168,7 @@ class GaitSim:
         integrator: str = "implicitfast",
         timestep: float | None = None,
         servo_bandwidth: float = SERVO_BANDWIDTH,
+        nthread: int | None = None,
     ) -> None:
         self.morph = morph.validate()
         self.cfg = (cfg or GaitConfig()).validate()
@@ -186,6 +191,10 @@ class GaitSim:
         self.t = self.dt * np.arange(self.nstep)
         self.data = mujoco.MjData(m)
         self.rollout_data = mujoco.MjData(m)
+        nthread = max(1, min(nthread or os.cpu_count() or 1, 8))
+        self._inv = [(copy.copy(m), None) for _ in range(nthread)]
+        self._inv = [(mm, mujoco.MjData(mm)) for mm, _ in self._inv]
+        self._pool = ThreadPoolExecutor(nthread)
         self.root = m.body("anterior").id
         self.act_names = [m.actuator(i).name for i in range(m.nu)]
         if tuple(sorted(self.act_names)) != tuple(sorted(ACTUATED)):
@@ -218,7 +227,7 @@ class GaitSim:
     # ------------------------------------------------------------------ plan
     def plan(self, params: GaitParams) -> Plan:
         """Kinematic plan of one period (section 3B); raises on a joint driven past its range."""
-        m, d, cfg = self.model, self.data, self.cfg
+        m, cfg = self.model, self.cfg
         n = self.n_period
         t = self.dt * np.arange(n)
         motion = joint_motion(params, cfg, t)
@@ -227,26 +236,17 @@ class GaitSim:
         for a, name in enumerate(self.act_names):
             if name in motion:
                 q[:, a], qd[:, a] = motion[name]
-        # Forward kinematics of every sample with the ankles at zero: tibia frames, ankle points.
+        # Forward kinematics of every sample: tibia frames and ankle points (the ankles'
+        # own angles do not move either).
         legs = [(limb, side) for limb in ("fore", "hind") for side in SIDES]
-        tib = {leg: np.zeros((n, 3, 3)) for leg in legs}
-        ankle = {leg: np.zeros((n, 3)) for leg in legs}
-        mujoco.mj_resetData(m, d)
+        qpos = np.zeros((n, m.nq))
+        qpos[:, self.act_qpos] = q  # the ankle columns of q are still zero here
+        tib_ids = [m.body(f"{limb}_{side}_tibia").id for limb, side in legs]
+        foot_off = [m.body_pos[m.body(f"{limb}_{side}_foot").id] for limb, side in legs]
+        xpos, xmat = batch_kinematics(m, qpos, tib_ids)
+        tib = {leg: xmat[:, j] for j, leg in enumerate(legs)}
+        ankle = {leg: xpos[:, j] + xmat[:, j] @ foot_off[j] for j, leg in enumerate(legs)}
         body_z = float(m.body_pos[self.root][2])
-        ids = {leg: (m.body(f"{leg[0]}_{leg[1]}_tibia").id, m.body(f"{leg[0]}_{leg[1]}_foot").id)
-               for leg in legs}  # fmt: skip
-        ti = [ids[leg][0] for leg in legs]
-        fo = [ids[leg][1] for leg in legs]
-        xmat = np.empty((n, len(legs), 9))
-        xpos = np.empty((n, len(legs), 3))
-        for k in range(n):  # the ankle columns of q are still zero here
-            d.qpos[self.act_qpos] = q[k]
-            mujoco.mj_kinematics(m, d)
-            xmat[k] = d.xmat[ti]
-            xpos[k] = d.xpos[fo]
-        for j, leg in enumerate(legs):
-            tib[leg] = xmat[:, j].reshape(n, 3, 3)
-            ankle[leg] = xpos[:, j]
         heading = _rz(math.pi)  # the authors' world frame in ours (x tailward -> headward)
         swing_abs = {"fore": heading, "hind": heading @ _ry(cfg.hind_ankle_angle)}
         lh = self.foot_len["hind"]
@@ -263,8 +263,12 @@ class GaitSim:
                 za = ankle[(limb, side)][:, 2] - body_z
                 s = np.clip((za - ground) / lh, -1.0, 1.0)
                 theta = math.pi - np.arcsin(s)
-                for k in np.flatnonzero(stance[:, i]):
-                    R_abs[k] = heading @ _ry(float(theta[k]))
+                k = stance[:, i]
+                c, sn = np.cos(theta[k]), np.sin(theta[k])
+                ry = np.zeros((int(k.sum()), 3, 3))
+                ry[:, 0, 0], ry[:, 0, 2], ry[:, 1, 1] = c, sn, 1.0
+                ry[:, 2, 0], ry[:, 2, 2] = -sn, c
+                R_abs[k] = heading @ ry
             rel = np.einsum("nji,njk->nik", tib[(limb, side)], R_abs)
             ang = np.unwrap(zxy_angles(rel), axis=0)
             for j, axis in enumerate(("z", "x", "y")):
@@ -456,13 +460,15 @@ class GaitSim:
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self.toe_site[i], v, 0)
         return float(np.linalg.norm(v[3:]))
 
-    def _set_phase(self, stance: tuple[bool, bool] | np.ndarray) -> None:
+    def _set_phase(
+        self, stance: tuple[bool, bool] | np.ndarray, model: mujoco.MjModel | None = None
+    ) -> None:
         """Servo set-up for a contact phase: which servos act.
 
         A stance foot's ankle y servo is off (the ankle is passive and the pinned toe sets it,
         Fig 8b); the GRM servo on root_yaw is off in flight when ``yaw_hold="stance"``.
         """
-        m = self.model
+        m = self.model if model is None else model
         gain, bias = self._gains
         m.actuator_gainprm[:] = gain
         m.actuator_biasprm[:] = bias
@@ -477,34 +483,52 @@ class GaitSim:
     def inverse(self, run: GaitRun) -> tuple[np.ndarray, np.ndarray]:
         """Inverse dynamics over the measured window (Eqs 10-20) with ``mj_inverse``.
 
+        The window is split into contiguous blocks, one per thread (``mj_inverse`` releases
+        the GIL), each with its own copy of the model: the discrete-time inverse of the
+        implicit integrators depends on the servos' damping, so each block switches the servo
+        set-up (:meth:`_set_phase`) with the contact phase as the forward run did.
+
         Returns:
             ``tau`` (nwindow, nv): generalized forces the joints must supply (N m, N for the
             slides), and ``grf`` (nwindow, 2, 3): the reaction force on each hind toe (N,
             world frame; zero in swing).
         """
-        m, d = self.model, self.data
-        ks = range(run.window.start, run.window.stop)
-        tau = np.zeros((len(ks), m.nv))
-        grf = np.zeros((len(ks), 2, 3))
+        w = run.window
+        n = w.stop - w.start
+        tau = np.zeros((n, self.model.nv))
+        grf = np.zeros((n, 2, 3))
+        cuts = np.linspace(0, n, len(self._inv) + 1).astype(int)
+        blocks = [(mm, d, a, b) for (mm, d), a, b in zip(self._inv, cuts[:-1], cuts[1:],
+                                                         strict=True)]  # fmt: skip
+        list(self._pool.map(lambda blk: self._inverse_block(run, *blk, tau, grf), blocks))
+        return tau, grf
+
+    def _inverse_block(
+        self, run: GaitRun, m: mujoco.MjModel, d: mujoco.MjData, a: int, b: int,
+        tau: np.ndarray, grf: np.ndarray,
+    ) -> None:  # fmt: skip
+        m.body_pos[:] = self.model.body_pos
+        m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)  # not read here
+        k0 = run.window.start
         mujoco.mj_resetData(m, d)
         phase = None
-        for r, k in enumerate(ks):
+        for r in range(a, b):
+            k = k0 + r
             d.qpos[:] = run.qpos[k]
             d.qvel[:] = run.qvel[k]
             d.qacc[:] = run.qacc[k]
             st = (bool(run.stance[k, 0]), bool(run.stance[k, 1]))
             if st != phase:  # servos and equalities change only at contact switches
                 phase = st
-                self._set_phase(st)
+                self._set_phase(st, m)
                 d.eq_active[self.eq] = st
                 d.mocap_pos[self.mocap] = run.anchors[k]
             mujoco.mj_inverse(m, d)
             tau[r] = d.qfrc_inverse
-            if d.nefc:
-                eq_rows = np.flatnonzero(d.efc_type[: d.nefc] == EQUALITY)
-                for i in range(2):
-                    rows = eq_rows[d.efc_id[eq_rows] == self.eq[i]]
-                    if rows.size:
-                        grf[r, i] = d.efc_force[rows]
-        self._set_phase((False, False))
-        return tau, grf
+            # Equality rows come first in MuJoCo's constraint arrays, in equality order,
+            # three per active connect: the force on each stance toe (world frame).
+            row = 0
+            for i in range(2):
+                if st[i]:
+                    grf[r, i] = d.efc_force[row : row + 3]
+                    row += 3
