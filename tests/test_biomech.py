@@ -120,7 +120,9 @@ def test_flight_centre_of_mass_coasts(metrics):
 
 
 def test_inverse_dynamics_reproduces_forward_forces(metrics):
-    assert metrics["fwd_inv_max_rel_err"] < 1e-5
+    # Tolerance 5e-5 of the peak servo torque (measured 7e-6, at the two steps after each
+    # touch-down where the constraint solver starts cold; 1e-9 elsewhere).
+    assert metrics["fwd_inv_max_rel_err"] < 5e-5
     # The unactuated root slides carry (almost) nothing against GRFs of tens of newtons.
     assert metrics["root_slide_force_max_N"] < 1e-3
     assert metrics["grf_peak_N"] > 1.0

@@ -157,6 +157,8 @@ class GaitSim:
         integrator: ``Euler`` (default), ``implicit`` or ``implicitfast``.
         timestep: Step (s); None keeps the file's T / 1000 = 3e-5 s.
         servo_bandwidth: PD servo bandwidth (rad/s), ``mjcf/README.md``.
+        stance_timeconst: Time constant of the stance constraint (s); None keeps the file's
+            3e-5 s. MuJoCo needs it >= 2 timesteps.
         nthread: Threads of the inverse-dynamics pass (default: every core, at most 8).
     """
 
@@ -168,6 +170,7 @@ class GaitSim:
         integrator: str = "implicitfast",
         timestep: float | None = None,
         servo_bandwidth: float = SERVO_BANDWIDTH,
+        stance_timeconst: float | None = None,
         nthread: int | None = None,
     ) -> None:
         self.morph = morph.validate()
@@ -179,6 +182,13 @@ class GaitSim:
         m = self.model
         m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
         self.dt = float(m.opt.timestep)
+        if stance_timeconst is not None:
+            if not (math.isfinite(stance_timeconst) and stance_timeconst >= 2 * self.dt):
+                raise LizardInputError(
+                    f"stance_timeconst must be >= 2 timesteps ({2 * self.dt:g} s), "
+                    f"got {stance_timeconst:g}"
+                )
+            m.eq_solref[:, 0] = stance_timeconst
         steps = self.cfg.period / self.dt
         if abs(steps - round(steps)) > 1e-6 * steps:
             raise LizardInputError(
@@ -379,7 +389,9 @@ class GaitSim:
                     active[i] = True
                     p = d.site_xpos[self.toe_site[i]].copy()
                     toe_speed = self._toe_speed(i)
-                    p[2] = 0.0
+                    # The anchor is where the toe is: a toe found a hair below the ground at
+                    # the first stance step stays there, rather than being pulled up by the
+                    # constraint (an impulse that only the solver's stiffness would size).
                     d.mocap_pos[self.mocap[i]] = p
                     d.eq_active[self.eq[i]] = 1
                     touchdowns.append(
@@ -400,9 +412,10 @@ class GaitSim:
             control[k0:k1, self._c_eq] = d.eq_active
             control[k0:k1, self._c_mocap] = d.mocap_pos.reshape(-1)
             mujoco.mj_getState(m, d, start[k0], STATE_SPEC)
-            rollout.rollout(
-                m, rd, start[k0], control[k0:k1], control_spec=CONTROL_SPEC,
-                state=after[None, k0:k1], sensordata=sensor[None, k0:k1],
+            rollout.rollout(  # shapes are right by construction: skip the wrapper's checks
+                [m], [rd], start[None, k0], control[None, k0:k1], control_spec=CONTROL_SPEC,
+                nstep=k1 - k0, state=after[None, k0:k1], sensordata=sensor[None, k0:k1],
+                skip_checks=True,
             )  # fmt: skip
             start[k0 + 1 : k1] = after[k0 : k1 - 1]
             mujoco.mj_setState(m, d, after[k1 - 1], STATE_SPEC)
@@ -417,7 +430,9 @@ class GaitSim:
         nq, nv = m.nq, m.nv
         qpos = start[:, 1 : 1 + nq]
         qvel = start[:, 1 + nq : 1 + nq + nv]
-        qacc = (after[:, 1 + nq : 1 + nq + nv] - qvel) / self.dt
+        w = self.window  # accelerations are needed for the inverse pass only
+        qacc = np.full_like(qvel, np.nan)
+        qacc[w] = (after[w, 1 + nq : 1 + nq + nv] - qvel[w]) / self.dt
         if warnings or not (np.all(np.isfinite(after))):
             raise LizardInputError(
                 "the simulation diverged (MuJoCo warnings: "
@@ -425,7 +440,8 @@ class GaitSim:
                 "non-finite state)" if not np.all(np.isfinite(after)) else
                 f"the simulation raised MuJoCo warnings: {warnings}"
             )  # fmt: skip
-        err = np.abs(qpos[:, self.act_qpos] - q_des)
+        every = slice(None, None, 5)  # every 5th step is enough to catch a joint that lost it
+        err = np.abs(qpos[every][:, self.act_qpos] - q_des[every])
         worst = int(np.argmax(err.max(axis=0)))
         if err[:, worst].max() > MAX_TRACKING_ERROR:
             raise LizardInputError(

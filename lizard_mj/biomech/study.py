@@ -106,6 +106,27 @@ def measure(sim: GaitSim, run: GaitRun) -> dict:
 
     grf = run.grf
     last_td = run.touchdowns[-1] if run.touchdowns else {}
+
+    # Periodic steady state: the same cost from the forward servo forces, this period and the
+    # one before (forward and inverse agree, see fwd_inv_max_rel_err).
+    n = sim.n_period
+    cost_act = [a for a, nm in enumerate(names) if nm in COST_JOINTS]
+    fwd_sq = (run.actuator_force[:, cost_act] ** 2).sum(axis=1)
+    prev = float(fwd_sq[w.start - n : w.start].mean()) if w.start >= n else float("nan")
+    last = float(fwd_sq[w].mean())
+
+    # Share of the cost spent in the first millisecond after each touch-down.
+    t_w = run.t[w]
+    after_td = np.zeros(len(t_w), dtype=bool)
+    for td in run.touchdowns:
+        after_td |= (t_w >= td["t"]) & (t_w < td["t"] + 1e-3)
+    total_sq = sq.sum(axis=1)
+    td_share = float(total_sq[after_td].sum() / total_sq.sum())
+    joint_impulse = max(
+        (max(abs(v) for k, v in td["joint_impulse_Nms"].items() if k != "root_yaw")
+         for td in run.touchdowns[-2:]),
+        default=0.0,
+    )  # fmt: skip
     return {
         "speed_m_s": speed,
         "stride_length_mm": stride_len * 1e3,
@@ -116,7 +137,11 @@ def measure(sim: GaitSim, run: GaitRun) -> dict:
         "hip_height_mm": run.plan.hip_height * 1e3,
         "tiptoe_extent_mm": extent,
         "cost_eq21": cost,
+        "cost_eq21_integral_N2m2s": cost * sim.cfg.period,
         "cost_per_joint": per_joint,
+        "cost_previous_period": prev,
+        "periodicity_rel": abs(last - prev) / last if last > 0 else float("nan"),
+        "cost_share_1ms_after_touchdown": td_share,
         "grm_peak_Nm": float(np.abs(yaw).max()),
         "grm_peak_stance_Nm": grm_stance,
         "grm_peak_flight_Nm": grm_flight,
@@ -130,6 +155,7 @@ def measure(sim: GaitSim, run: GaitRun) -> dict:
         "flight_com_velocity_max_rel_change": flight_dev,
         "touchdown_toe_speed_m_s": last_td.get("toe_speed_m_s"),
         "touchdown_toe_impulse_Ns": last_td.get("toe_impulse_Ns"),
+        "touchdown_joint_impulse_max_Nms": joint_impulse,
         "mujoco_warnings": run.warnings,
         "timestep_s": sim.dt,
         "steps": sim.nstep,

@@ -1,0 +1,64 @@
+"""How much the biomechanical model's results depend on our modelling choices.
+
+Runs the authors' preset (``lizard-mj gait --preset authors``) once per setting and prints a
+markdown table: the baseline, then one change each in the servo bandwidth, the stance
+constraint's time constant, the integrator, the time step, the yaw hold and the morphology.
+The kinematic quantities (stride, speed) should not move; the cost tells how much of Eq 21
+is set by our choices rather than by the gait.
+
+Usage: python experiments/gait_sensitivity.py [--out FILE.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from lizard_mj.biomech import gait, model, sim, study
+
+SETTINGS = [
+    ("baseline (1500 rad/s, tc 3e-5 s, implicitfast, dt 1e-5 s)", {}, {}),
+    ("servo bandwidth 1000 rad/s", {"servo_bandwidth": 1000.0}, {}),
+    ("servo bandwidth 2250 rad/s", {"servo_bandwidth": 2250.0}, {}),
+    ("stance time constant 6e-5 s", {"stance_timeconst": 6e-5}, {}),
+    ("stance time constant 1.5e-5 s (dt 5e-6 s)", {"stance_timeconst": 1.5e-5,
+                                                   "timestep": 5e-6}, {}),
+    ("integrator implicit", {"integrator": "implicit"}, {}),
+    ("time step 5e-6 s", {"timestep": 5e-6}, {}),
+    ("yaw held in stance only", {}, {"yaw_hold": "stance"}),
+    ("morphology authors-code", {"morph": model.morphology("authors-code")}, {}),
+]
+KEYS = (
+    ("cost_eq21", "cost Eq 21 (N² m²)", "{:.4f}"),
+    ("stride_length_mm", "stride (mm)", "{:.1f}"),
+    ("speed_m_s", "speed (m/s)", "{:.2f}"),
+    ("grf_peak_N", "peak toe force (N)", "{:.0f}"),
+    ("grm_peak_Nm", "GRM peak (N m)", "{:.2f}"),
+    ("toe_slip_mm_max", "slip (mm)", "{:.3f}"),
+    ("tracking_rms_deg", "tracking rms (°)", "{:.2f}"),
+    ("flight_com_velocity_max_rel_change", "flight Δv/v", "{:.1e}"),
+)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument("--out", type=Path, default=None, help="also write the rows as JSON")
+    args = p.parse_args()
+    params = gait.preset("authors")
+    rows = []
+    print("| setting | " + " | ".join(label for _, label, _ in KEYS) + " |")
+    print("|---|" + "---|" * len(KEYS))
+    for label, sim_kw, cfg_kw in SETTINGS:
+        s = sim.GaitSim(cfg=gait.GaitConfig(**cfg_kw), **sim_kw)
+        met = study.measure(s, s.run(params))
+        rows.append({"setting": label, **{k: met[k] for k, _, _ in KEYS}})
+        cells = [fmt.format(met[k]) for k, _, fmt in KEYS]
+        print(f"| {label} | " + " | ".join(cells) + " |", flush=True)
+    if args.out:
+        args.out.write_text(json.dumps(rows, indent=2))
+
+
+if __name__ == "__main__":
+    main()
