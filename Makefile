@@ -16,9 +16,11 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
-## The main job: the three-link study (paper section 2, Figs 5-6) for all five variants.
+## The main job: the three-link study (paper section 2, Figs 5-6) for all five variants, then
+## the 33-DOF biomechanical model on the authors' published gait (sections 3-4, Table 5, Fig 12).
 run: setup
 	$(BIN)/lizard-mj theory --variant all --out $(OUT)/theory
+	$(BIN)/lizard-mj gait --preset authors --out $(OUT)/gait
 
 test: setup
 	$(BIN)/ruff check lizard_mj tests experiments
