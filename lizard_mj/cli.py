@@ -184,11 +184,12 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     g.add_argument(
         "--timestep", type=_number("timestep"), default=None,
-        help="MuJoCo time step in s (default 3e-5 = T/1000); must divide T",
+        help="MuJoCo time step in s (default 1e-5 = T/3000); must divide T = 0.03 s",
     )  # fmt: skip
     g.add_argument(
         "--integrator", default="implicitfast",
-        help="MuJoCo integrator: implicitfast (default), implicit or Euler",
+        help="MuJoCo integrator: implicitfast (default) or implicit (10x better momentum "
+        "conservation in flight, 1.5x slower); Euler is unstable with these servo gains",
     )  # fmt: skip
     g.add_argument(
         "--yaw-hold", choices=("always", "stance"), default="always",

@@ -146,18 +146,16 @@ def morphology(name: str) -> Morphology:
 #: PD servo bandwidth (rad/s) and damping ratio: mjcf/README.md.
 SERVO_BANDWIDTH = 1500.0
 SERVO_DAMPING = 1.0
-INERTIA_RULE = 'locked'
-STANCE_INERTIA_RATIO = 25.0
 
 
 def servo_inertia(model: mujoco.MjModel, qpos: np.ndarray | None = None) -> np.ndarray:
     """Inertia (kg m^2) each actuated joint drives, in actuator order.
 
-    ``1 / (M^-1)_ii`` from MuJoCo's mass matrix M at ``qpos`` (the ``home`` keyframe by
-    default): the inertia joint i sees when every other joint and the root are free, the
-    smallest it can meet. Gains from it keep every coupled mode of the servoed body at or near
-    the chosen bandwidth (the diagonal M_ii would not: it made the foot modes 6x faster and
-    explicit Euler unstable; ``mjcf/README.md``).
+    The diagonal M_ii of MuJoCo's joint-space inertia at ``qpos`` (the ``home`` keyframe by
+    default): the inertia joint i turns while the other servos hold their joints. (The
+    smallest inertia a joint can meet, 1 / (M^-1)_ii with every other joint free, gave servos
+    too soft to hold the light feet against the leg's swing: the swing ankles drifted 20 deg
+    within a stride.)
     """
     d = mujoco.MjData(model)
     if qpos is None:
@@ -167,10 +165,7 @@ def servo_inertia(model: mujoco.MjModel, qpos: np.ndarray | None = None) -> np.n
     mujoco.mj_forward(model, d)
     M = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, d, M)
-    if INERTIA_RULE == "free":
-        diag = 1.0 / np.diag(np.linalg.inv(M))
-    else:
-        diag = np.diag(M)
+    diag = np.diag(M)
     return np.array([diag[model.jnt_dofadr[model.actuator_trnid[a, 0]]] for a in range(model.nu)])
 
 
@@ -291,9 +286,9 @@ def compile_model(
 
     Args:
         morph: Sizes and masses.
-        integrator: ``Euler`` (default), ``implicit`` or ``implicitfast``: the integrators for
+        integrator: ``implicitfast`` (default), ``implicit`` or ``Euler``: the integrators for
             which MuJoCo's discrete-time inverse dynamics (``mjENBL_INVDISCRETE``) is exact.
-        timestep: Step size (s); the file's 3e-5 s (T / 1000) when None.
+        timestep: Step size (s); the file's 1e-5 s (T / 3000) when None.
         servo_bandwidth: Servo bandwidth (rad/s), see :func:`make_spec`.
 
     Returns:

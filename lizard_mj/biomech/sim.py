@@ -3,22 +3,23 @@
 One evaluation of a gait:
 
 1. **Plan** (kinematic, as the authors' first period): the sine joint motions
-   (:mod:`.gait`) on the step grid; MuJoCo's forward kinematics gives each hind toe's height
-   with the foot in its swing posture. The ground sits at the lowest hind-toe height plus
-   half the foot's vertical extent, ``min z_toe + L_foot sin(135 deg) / 2`` (section 3B), and
-   the body plane is put at that hip height above the plane z = 0. A hind foot is in stance
-   while its swing-posture toe is at or below the ground; then its ankle angle about y is
+   (:mod:`.gait`) on the step grid; forward kinematics (:mod:`.kinematics`, MuJoCo's
+   recursion vectorised) gives each hind toe's height with the foot in its swing posture.
+   The ground sits at the lowest hind-toe height plus half the foot's vertical extent,
+   ``min z_toe + L_foot sin(135 deg) / 2`` (section 3B), and the body plane is put at that
+   hip height above the plane z = 0. A hind foot is in stance while its swing-posture toe is
+   at or below the ground; then its ankle angle about y is
    ``pi - asin((z_ankle - z_ground) / L_foot)`` so the toe stays on the ground (Fig 8). The
    relative ankle angles that keep each foot's world orientation are found from the tibia's
    orientation. Contact timing is kinematic; where the foot lands is not.
 2. **Forward** (dynamic): every joint but the root slides is a PD position servo on its
    planned angle and rate; nothing prescribes the root's x, y. The run goes through
    :func:`mujoco.rollout.rollout` in chunks between contact switches. At a touch-down the
-   toe's anchor (a mocap body) is put where the toe is, on the ground, the ``connect``
-   equality is switched on, and the landing is a plastic impact: the velocity jump that
-   stops the toe is the rigid-body impulse of the pinned contact,
-   ``dqdot = -M^-1 J^T (J M^-1 J^T)^-1 J qdot`` (the servos carry no impulse). At lift-off
-   the equality goes off. In flight no horizontal force acts, so the centre of mass coasts.
+   toe's anchor (a mocap body) is put exactly where the toe is, the ``connect`` equality is
+   switched on, and the landing is a plastic impact with braced joints (:meth:`GaitSim._impact`:
+   the root slides and the landing ankle take the velocity jump that stops the toe). In
+   stance the foot's ankle y servo is off: the pinned toe sets that angle. At lift-off the
+   equality goes off. In flight no horizontal force acts, so the centre of mass coasts.
    The pelvis yaw is held by the ``root_yaw`` servo, the ground-reaction moment (GRM):
    all stride (``yaw_hold="always"``, the paper's prescription) or in stance only.
 3. **Inverse**: :func:`mujoco.mj_inverse` (``mjENBL_INVDISCRETE``) over the measured period
@@ -154,8 +155,10 @@ class GaitSim:
     Args:
         morph: Sizes and masses (Table 2 by default).
         cfg: Gait settings.
-        integrator: ``Euler`` (default), ``implicit`` or ``implicitfast``.
-        timestep: Step (s); None keeps the file's T / 1000 = 3e-5 s.
+        integrator: ``implicitfast`` (default) or ``implicit``; ``Euler`` is accepted but its
+            explicit servo damping is unstable with these gains (the run then stops with
+            an error). These are the integrators for which ``mjENBL_INVDISCRETE`` is exact.
+        timestep: Step (s); None keeps the file's T / 3000 = 1e-5 s.
         servo_bandwidth: PD servo bandwidth (rad/s), ``mjcf/README.md``.
         stance_timeconst: Time constant of the stance constraint (s); None keeps the file's
             3e-5 s. MuJoCo needs it >= 2 timesteps.
