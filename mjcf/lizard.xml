@@ -181,37 +181,37 @@
   </equality>
 
   <actuator>
-    <position name="root_yaw" joint="root_yaw" kp="1" kv="0.01" class="lizard"/>
-    <position name="waist" joint="waist" kp="1" kv="0.01" class="lizard"/>
-    <position name="tail" joint="tail" kp="1" kv="0.01" class="lizard"/>
-    <position name="fore_left_shoulder_z" joint="fore_left_shoulder_z" kp="1" kv="0.01" class="lizard"/>
-    <position name="fore_left_shoulder_x" joint="fore_left_shoulder_x" kp="1" kv="0.01" class="lizard"/>
-    <position name="fore_left_shoulder_y" joint="fore_left_shoulder_y" kp="1" kv="0.01" class="lizard"/>
-    <position name="fore_left_knee" joint="fore_left_knee" kp="1" kv="0.01" class="lizard"/>
-    <position name="fore_left_ankle_z" joint="fore_left_ankle_z" kp="1" kv="0.01" class="lizard"/>
-    <position name="fore_left_ankle_x" joint="fore_left_ankle_x" kp="1" kv="0.01" class="lizard"/>
-    <position name="fore_left_ankle_y" joint="fore_left_ankle_y" kp="1" kv="0.01" class="lizard"/>
-    <position name="fore_right_shoulder_z" joint="fore_right_shoulder_z" kp="1" kv="0.01" class="lizard"/>
-    <position name="fore_right_shoulder_x" joint="fore_right_shoulder_x" kp="1" kv="0.01" class="lizard"/>
-    <position name="fore_right_shoulder_y" joint="fore_right_shoulder_y" kp="1" kv="0.01" class="lizard"/>
-    <position name="fore_right_knee" joint="fore_right_knee" kp="1" kv="0.01" class="lizard"/>
-    <position name="fore_right_ankle_z" joint="fore_right_ankle_z" kp="1" kv="0.01" class="lizard"/>
-    <position name="fore_right_ankle_x" joint="fore_right_ankle_x" kp="1" kv="0.01" class="lizard"/>
-    <position name="fore_right_ankle_y" joint="fore_right_ankle_y" kp="1" kv="0.01" class="lizard"/>
-    <position name="hind_left_hip_z" joint="hind_left_hip_z" kp="1" kv="0.01" class="lizard"/>
-    <position name="hind_left_hip_x" joint="hind_left_hip_x" kp="1" kv="0.01" class="lizard"/>
-    <position name="hind_left_hip_y" joint="hind_left_hip_y" kp="1" kv="0.01" class="lizard"/>
-    <position name="hind_left_knee" joint="hind_left_knee" kp="1" kv="0.01" class="lizard"/>
-    <position name="hind_left_ankle_z" joint="hind_left_ankle_z" kp="1" kv="0.01" class="lizard"/>
-    <position name="hind_left_ankle_x" joint="hind_left_ankle_x" kp="1" kv="0.01" class="lizard"/>
-    <position name="hind_left_ankle_y" joint="hind_left_ankle_y" kp="1" kv="0.01" class="lizard"/>
-    <position name="hind_right_hip_z" joint="hind_right_hip_z" kp="1" kv="0.01" class="lizard"/>
-    <position name="hind_right_hip_x" joint="hind_right_hip_x" kp="1" kv="0.01" class="lizard"/>
-    <position name="hind_right_hip_y" joint="hind_right_hip_y" kp="1" kv="0.01" class="lizard"/>
-    <position name="hind_right_knee" joint="hind_right_knee" kp="1" kv="0.01" class="lizard"/>
-    <position name="hind_right_ankle_z" joint="hind_right_ankle_z" kp="1" kv="0.01" class="lizard"/>
-    <position name="hind_right_ankle_x" joint="hind_right_ankle_x" kp="1" kv="0.01" class="lizard"/>
-    <position name="hind_right_ankle_y" joint="hind_right_ankle_y" kp="1" kv="0.01" class="lizard"/>
+    <position name="root_yaw" joint="root_yaw" kp="189.4" kv="0.2526" class="lizard"/>
+    <position name="waist" joint="waist" kp="40.71" kv="0.05428" class="lizard"/>
+    <position name="tail" joint="tail" kp="10.59" kv="0.01412" class="lizard"/>
+    <position name="fore_left_shoulder_z" joint="fore_left_shoulder_z" kp="0.1067" kv="0.0001423" class="lizard"/>
+    <position name="fore_left_shoulder_x" joint="fore_left_shoulder_x" kp="0.07344" kv="9.791e-05" class="lizard"/>
+    <position name="fore_left_shoulder_y" joint="fore_left_shoulder_y" kp="0.03402" kv="4.536e-05" class="lizard"/>
+    <position name="fore_left_knee" joint="fore_left_knee" kp="0.03353" kv="4.47e-05" class="lizard"/>
+    <position name="fore_left_ankle_z" joint="fore_left_ankle_z" kp="0.00735" kv="9.801e-06" class="lizard"/>
+    <position name="fore_left_ankle_x" joint="fore_left_ankle_x" kp="0.002326" kv="3.101e-06" class="lizard"/>
+    <position name="fore_left_ankle_y" joint="fore_left_ankle_y" kp="0.00735" kv="9.801e-06" class="lizard"/>
+    <position name="fore_right_shoulder_z" joint="fore_right_shoulder_z" kp="0.1067" kv="0.0001423" class="lizard"/>
+    <position name="fore_right_shoulder_x" joint="fore_right_shoulder_x" kp="0.07344" kv="9.791e-05" class="lizard"/>
+    <position name="fore_right_shoulder_y" joint="fore_right_shoulder_y" kp="0.03402" kv="4.536e-05" class="lizard"/>
+    <position name="fore_right_knee" joint="fore_right_knee" kp="0.03353" kv="4.47e-05" class="lizard"/>
+    <position name="fore_right_ankle_z" joint="fore_right_ankle_z" kp="0.00735" kv="9.801e-06" class="lizard"/>
+    <position name="fore_right_ankle_x" joint="fore_right_ankle_x" kp="0.002326" kv="3.101e-06" class="lizard"/>
+    <position name="fore_right_ankle_y" joint="fore_right_ankle_y" kp="0.00735" kv="9.801e-06" class="lizard"/>
+    <position name="hind_left_hip_z" joint="hind_left_hip_z" kp="10.48" kv="0.01398" class="lizard"/>
+    <position name="hind_left_hip_x" joint="hind_left_hip_x" kp="29.52" kv="0.03937" class="lizard"/>
+    <position name="hind_left_hip_y" joint="hind_left_hip_y" kp="22.92" kv="0.03055" class="lizard"/>
+    <position name="hind_left_knee" joint="hind_left_knee" kp="20.98" kv="0.02797" class="lizard"/>
+    <position name="hind_left_ankle_z" joint="hind_left_ankle_z" kp="1.935" kv="0.002581" class="lizard"/>
+    <position name="hind_left_ankle_x" joint="hind_left_ankle_x" kp="1.935" kv="0.002581" class="lizard"/>
+    <position name="hind_left_ankle_y" joint="hind_left_ankle_y" kp="0.01253" kv="1.67e-05" class="lizard"/>
+    <position name="hind_right_hip_z" joint="hind_right_hip_z" kp="10.48" kv="0.01398" class="lizard"/>
+    <position name="hind_right_hip_x" joint="hind_right_hip_x" kp="29.52" kv="0.03937" class="lizard"/>
+    <position name="hind_right_hip_y" joint="hind_right_hip_y" kp="22.92" kv="0.03055" class="lizard"/>
+    <position name="hind_right_knee" joint="hind_right_knee" kp="20.98" kv="0.02797" class="lizard"/>
+    <position name="hind_right_ankle_z" joint="hind_right_ankle_z" kp="1.935" kv="0.002581" class="lizard"/>
+    <position name="hind_right_ankle_x" joint="hind_right_ankle_x" kp="1.935" kv="0.002581" class="lizard"/>
+    <position name="hind_right_ankle_y" joint="hind_right_ankle_y" kp="0.01253" kv="1.67e-05" class="lizard"/>
   </actuator>
 
   <sensor>

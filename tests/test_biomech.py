@@ -215,3 +215,14 @@ def test_cli_gait_bad_input_is_one_line(tmp_path, capsys, argv, match):
     assert main(["gait", *argv, "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err.strip()
     assert match in err and len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+def test_file_gains_are_the_derived_ones():
+    # mjcf/lizard.xml holds the gains make_spec derives for Table 2 (4 significant digits), so
+    # the file loaded on its own (e.g. in MuJoCo's viewer) runs with the same servos.
+    raw = mujoco.MjModel.from_xml_path(str(model.mjcf_path("scene.xml")))
+    derived = model.compile_model()
+    np.testing.assert_allclose(raw.actuator_gainprm[:, 0], derived.actuator_gainprm[:, 0],
+                               rtol=1e-3)  # fmt: skip
+    np.testing.assert_allclose(raw.actuator_biasprm[:, :3], derived.actuator_biasprm[:, :3],
+                               rtol=1e-3)  # fmt: skip
