@@ -226,3 +226,28 @@ def test_file_gains_are_the_derived_ones():
                                rtol=1e-3)  # fmt: skip
     np.testing.assert_allclose(raw.actuator_biasprm[:, :3], derived.actuator_biasprm[:, :3],
                                rtol=1e-3)  # fmt: skip
+
+
+def test_random_gaits_run_or_fail_cleanly():
+    # Any parameter vector either runs to finite metrics or stops with one clear error.
+    rng = np.random.default_rng(3)
+    s = sim.GaitSim()
+    ran = 0
+    for _ in range(12):
+        x = gait.preset("authors").vector() * (1 + rng.uniform(-1.0, 1.0, 9))
+        try:
+            met = study.measure(s, s.run(gait.GaitParams.from_vector(x)))
+        except LizardInputError as e:
+            assert "\n" not in str(e)
+            continue
+        ran += 1
+        assert all(math.isfinite(v) for v in met.values() if isinstance(v, float))
+        assert met["mujoco_warnings"] == {}
+    assert ran >= 3
+
+
+def test_a_motionless_leg_is_not_a_gait():
+    p = gait.preset("authors").as_dict()
+    p.update(hip_z_amplitude=0.0, hip_x_amplitude=0.0, hip_y_amplitude=0.0, knee_amplitude=0.0)
+    with pytest.raises(LizardInputError, match="never leave the ground"):
+        sim.GaitSim().run(gait.GaitParams.from_mapping(p))

@@ -269,6 +269,12 @@ class GaitSim:
             toe_z[:, i] = ankle[("hind", side)][:, 2] - body_z + lh * direction[2]
         ground = float(toe_z.min() + 0.5 * lh * math.sin(cfg.hind_ankle_angle))
         stance = toe_z <= ground
+        share = stance.mean(axis=0)
+        if np.any(share >= 1.0):
+            raise LizardInputError(
+                "the hind toes never leave the ground (stance all stride): the hip and knee "
+                "motion is too small for a running gait"
+            )
         for limb, side in legs:
             R_abs = np.broadcast_to(swing_abs[limb], (n, 3, 3)).copy()
             if limb == "hind":
@@ -344,7 +350,12 @@ class GaitSim:
         mujoco.mj_fullM(m, d, M)
         JF = J[:, free]
         A = np.linalg.solve(M[np.ix_(free, free)], JF.T)
-        lam = -np.linalg.solve(JF @ A, J @ d.qvel)
+        try:
+            lam = -np.linalg.solve(JF @ A, J @ d.qvel)
+        except np.linalg.LinAlgError:
+            raise LizardInputError(
+                "a touch-down cannot stop the toe (singular leg posture at landing)"
+            ) from None
         dq = np.zeros(m.nv)
         dq[free] = A @ lam
         d.qvel[:] = d.qvel + dq
