@@ -28,7 +28,7 @@
     <light name="fill" pos="0.3 -0.3 0.4" dir="-0.5 0.5 -0.7" diffuse="0.3 0.3 0.3"/>
     <geom name="floor" type="plane" size="0 0 0.05" material="sand" contype="0" conaffinity="0"/>
     <camera name="top" mode="trackcom" pos="0 0 0.4" xyaxes="1 0 0 0 1 0"/>
-    <camera name="side" mode="trackcom" pos="0 -0.35 0.04" xyaxes="1 0 0 0 0.1 1"/>
+    <camera name="side" mode="trackcom" pos="0 -0.3 0.07" xyaxes="1 0 0 0 0.25 1"/>
     <camera name="tracking" mode="trackcom" pos="-0.22 -0.22 0.16" xyaxes="0.707 -0.707 0 0.3 0.3 0.9"/>
   </worldbody>
 
