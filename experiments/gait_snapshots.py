@@ -19,7 +19,7 @@ import mediapy
 import mujoco
 import numpy as np
 
-from lizard_mj.biomech import gait, sim
+from lizard_mj.biomech import gait, sim, study
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -35,9 +35,12 @@ def main() -> None:
     anchor_sites = [m.site(f"hind_{side}_anchor").id for side in sim.SIDES]
     w = run.window
     st = run.stance[w]
-    picks = [int(np.flatnonzero(st[:, 0])[len(np.flatnonzero(st[:, 0])) // 2]),
-             int(np.flatnonzero(~st.any(axis=1))[0] + 100),
-             int(np.flatnonzero(st[:, 1])[len(np.flatnonzero(st[:, 1])) // 2])]  # fmt: skip
+    # Middle of the longest run of each phase in the measured period.
+    def middle(mask: np.ndarray) -> int:
+        a, b = max(study._segments(mask), key=lambda ab: ab[1] - ab[0])
+        return (a + b) // 2
+
+    picks = [middle(st[:, 0]), middle(~st.any(axis=1)), middle(st[:, 1])]
     opt = mujoco.MjvOption()
     opt.sitegroup[2] = 1
     rows = []
