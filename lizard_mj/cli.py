@@ -215,7 +215,9 @@ tail_phase, hip_z_amplitude, hip_z_offset, hip_x_amplitude, hip_y_amplitude, kne
 examples:
   lizard-mj gait --preset authors --out results/gait
   lizard-mj gait --preset authors --morphology authors-code --out results/gait-code
-  lizard-mj gait --params my_gait.json --out results/mine"""
+  lizard-mj gait --params my_gait.json --out results/mine
+  lizard-mj gait --params results/gait/gait.json --out results/again   (a gait.json is a
+                                                                        parameter file)"""
 
 
 def _writable(out: Path) -> Path:
