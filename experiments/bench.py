@@ -36,9 +36,9 @@ from mujoco import rollout
 
 from lizard_mj.biomech import gait as bgait
 from lizard_mj.biomech import sim as bsim
+from lizard_mj.records import versions
 from lizard_mj.three_link.optimize import optimize
 from lizard_mj.three_link.sim import CONTROL_SPEC, ThreeLinkSim
-from lizard_mj.three_link.study import versions
 
 ROOT = Path(__file__).resolve().parent.parent
 

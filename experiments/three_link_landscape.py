@@ -21,9 +21,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 from tqdm import tqdm
 
+from lizard_mj.records import versions
 from lizard_mj.three_link import model, optimize
 from lizard_mj.three_link.sim import ThreeLinkSim
-from lizard_mj.three_link.study import versions
 
 p = argparse.ArgumentParser(
     description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter

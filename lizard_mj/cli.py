@@ -280,6 +280,7 @@ def cmd_theory(args) -> int:
     """Run ``lizard-mj theory``."""
     from tqdm import tqdm
 
+    from lizard_mj.records import json_default
     from lizard_mj.three_link import model, optimize, study
     from lizard_mj.three_link.sim import TheoryConfig
 
@@ -330,7 +331,7 @@ def cmd_theory(args) -> int:
             records.append(rec)
     table = format_table(records)
     if len(names) > 1:
-        (out / "summary.json").write_text(json.dumps(records, indent=2, default=study.json_default))
+        (out / "summary.json").write_text(json.dumps(records, indent=2, default=json_default))
         (out / "summary.md").write_text(table + "\n")
     if not args.quiet:
         print(table)

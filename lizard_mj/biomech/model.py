@@ -21,6 +21,7 @@ import mujoco
 import numpy as np
 
 from lizard_mj.errors import LizardInputError
+from lizard_mj.mjutil import set_integration
 from lizard_mj.paths import mjcf_path
 
 SIDES = ("left", "right")
@@ -268,13 +269,6 @@ def make_spec(
     return spec
 
 
-INTEGRATORS = {
-    "euler": mujoco.mjtIntegrator.mjINT_EULER,
-    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
-    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
-}
-
-
 def compile_model(
     morph: Morphology = MORPHOLOGIES["paper"],
     *,
@@ -295,14 +289,5 @@ def compile_model(
         The compiled model.
     """
     spec = make_spec(morph, servo_bandwidth=servo_bandwidth)
-    try:
-        spec.option.integrator = INTEGRATORS[integrator.lower()]
-    except KeyError:
-        raise LizardInputError(
-            f"unknown integrator {integrator!r}: choose Euler, implicit or implicitfast"
-        ) from None
-    if timestep is not None:
-        if not (math.isfinite(timestep) and 0 < timestep <= 1e-3):
-            raise LizardInputError(f"timestep must be in (0, 1e-3] s, got {timestep:g}")
-        spec.option.timestep = timestep
+    set_integration(spec, integrator, timestep, ("implicitfast", "implicit", "Euler"))
     return spec.compile()

@@ -52,30 +52,13 @@ from lizard_mj.biomech.model import (
     compile_model,
 )
 from lizard_mj.errors import LizardInputError
+from lizard_mj.mjutil import warning_counts
 
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 _S = mujoco.mjtState
 CONTROL_SPEC = int(_S.mjSTATE_CTRL | _S.mjSTATE_MOCAP_POS | _S.mjSTATE_EQ_ACTIVE)
 #: A joint this far off its planned angle (rad) means the run is not the motion asked for.
 MAX_TRACKING_ERROR = math.radians(20.0)
-
-_WARNINGS = {
-    name.removeprefix("mjWARN_"): int(getattr(mujoco.mjtWarning, name))
-    for name in dir(mujoco.mjtWarning)
-    if name.startswith("mjWARN_")
-}
-
-
-def warning_counts(datas: list[mujoco.MjData]) -> dict[str, int]:
-    """MuJoCo warnings raised in these data since their last reset, by name."""
-    counts: dict[str, int] = {}
-    for d in datas:
-        for name, i in _WARNINGS.items():
-            n = int(d.warning[i].number)
-            if n:
-                counts[name] = counts.get(name, 0) + n
-    return counts
-
 
 def _rz(a: float) -> np.ndarray:
     c, s = math.cos(a), math.sin(a)

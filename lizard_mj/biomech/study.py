@@ -15,7 +15,7 @@ import numpy as np
 from lizard_mj.biomech.gait import PARAM_NAMES, GaitConfig, GaitParams
 from lizard_mj.biomech.model import COST_JOINTS, PAPER_JOINTS, SIDES, Morphology
 from lizard_mj.biomech.sim import GaitRun, GaitSim
-from lizard_mj.three_link.study import json_default, versions
+from lizard_mj.records import json_default, versions
 
 #: Table 5: the paper's model (40 deg body joints) and Callisaurus draconoides [13], mean, sd.
 TABLE5 = (

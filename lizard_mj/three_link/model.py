@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from lizard_mj.errors import LizardInputError
+from lizard_mj.mjutil import set_integration
 from lizard_mj.paths import mjcf_path
 
 LINKS = ("anterior", "posterior", "tail")
@@ -193,20 +194,5 @@ def compile_model(
         The compiled model.
     """
     spec = make_spec(morph, servo_bandwidth=servo_bandwidth)
-    names = {
-        "rk4": mujoco.mjtIntegrator.mjINT_RK4,
-        "euler": mujoco.mjtIntegrator.mjINT_EULER,
-        "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
-        "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
-    }
-    try:
-        spec.option.integrator = names[integrator.lower()]
-    except KeyError:
-        raise LizardInputError(
-            f"unknown integrator {integrator!r}: choose RK4, Euler, implicit or implicitfast"
-        ) from None
-    if timestep is not None:
-        if not (math.isfinite(timestep) and 0 < timestep <= 1e-3):
-            raise LizardInputError(f"timestep must be in (0, 1e-3] s, got {timestep:g}")
-        spec.option.timestep = timestep
+    set_integration(spec, integrator, timestep, ("RK4", "Euler", "implicit", "implicitfast"))
     return spec.compile()

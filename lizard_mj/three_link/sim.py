@@ -27,6 +27,7 @@ import numpy as np
 from mujoco import rollout
 
 from lizard_mj.errors import LizardInputError
+from lizard_mj.mjutil import warning_counts
 from lizard_mj.three_link import grf as grf_mod
 from lizard_mj.three_link.model import SERVO_BANDWIDTH, VARIANTS, Morphology, compile_model
 
@@ -157,25 +158,6 @@ class Evaluation:
     t: np.ndarray
     series: dict[str, np.ndarray] = field(repr=False)
     warnings: dict[str, int] = field(default_factory=dict)
-
-
-_WARNINGS = {
-    name: int(getattr(mujoco.mjtWarning, name))
-    for name in dir(mujoco.mjtWarning)
-    if name.startswith("mjWARN_")
-}
-
-
-def warning_counts(datas: list[mujoco.MjData]) -> dict[str, int]:
-    """MuJoCo warnings raised in these data since their last reset, by name (e.g. BADQACC)."""
-    counts: dict[str, int] = {}
-    for d in datas:
-        for name, i in _WARNINGS.items():
-            n = int(d.warning[i].number)
-            if n:
-                key = name.removeprefix("mjWARN_")
-                counts[key] = counts.get(key, 0) + n
-    return counts
 
 
 class ThreeLinkSim:

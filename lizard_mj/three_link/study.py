@@ -8,21 +8,18 @@ from __future__ import annotations
 
 import json
 import math
-import platform
 import sys
 import time
 from collections.abc import Callable
 from dataclasses import asdict, replace
 from pathlib import Path
 
-import mujoco
 import numpy as np
-import scipy
 from scipy.optimize import minimize
 
-import lizard_mj
 from lizard_mj import reference
 from lizard_mj.errors import LizardInputError
+from lizard_mj.records import json_default, versions
 from lizard_mj.three_link import appendix_a1
 from lizard_mj.three_link import optimize as optimize_mod
 from lizard_mj.three_link.model import Morphology
@@ -30,17 +27,6 @@ from lizard_mj.three_link.optimize import DEFAULT_STARTS, optimize, wrap_phases
 from lizard_mj.three_link.sim import Evaluation, TheoryConfig, ThreeLinkSim
 
 INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
-
-
-def versions() -> dict[str, str]:
-    """Versions of everything that can change a number."""
-    return {
-        "lizard_mj": lizard_mj.__version__,
-        "mujoco": mujoco.__version__,
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "python": platform.python_version(),
-    }
 
 
 def s_shape_fraction(ev: Evaluation) -> float:
@@ -385,12 +371,3 @@ def run_theory(
 def save_series(ev: Evaluation, path: Path) -> None:
     """Per-step time series of the measured period (``numpy.savez``)."""
     np.savez_compressed(path, t=ev.t, x=ev.x, **ev.series)
-
-
-def json_default(o):
-    """``json.dumps`` default for numpy scalars and arrays."""
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o))

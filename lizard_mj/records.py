@@ -1,0 +1,31 @@
+"""What every result file carries: the versions that can change a number, JSON for numpy."""
+
+from __future__ import annotations
+
+import platform
+
+import mujoco
+import numpy as np
+import scipy
+
+import lizard_mj
+
+
+def versions() -> dict[str, str]:
+    """Versions of everything that can change a number."""
+    return {
+        "lizard_mj": lizard_mj.__version__,
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "python": platform.python_version(),
+    }
+
+
+def json_default(o):
+    """``json.dumps`` default for numpy scalars and arrays."""
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o))
