@@ -372,9 +372,18 @@ def cmd_gait(args) -> int:
     return 0
 
 
+#: MuJoCo warning messages of this process (the CLI routes them here instead of stdout).
+MUJOCO_MESSAGES: list[str] = []
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lizard-mj`` console script."""
     os.environ.setdefault("MUJOCO_GL", "egl")
+    # MuJoCo prints its warnings (and appends them to MUJOCO_LOG.TXT in the working folder);
+    # the simulators count them per run and stop with one clear line, so keep them quiet here.
+    import mujoco
+
+    mujoco.set_mju_user_warning(MUJOCO_MESSAGES.append)
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -209,12 +209,16 @@ def test_cli_gait_writes_contract(tmp_path, capsys):
         (["--params", "/nonexistent.json"], "parameter file not found"),
         (["--preset", "authors", "--timestep", "7e-6"], "whole steps"),
         (["--preset", "authors", "--periods", "1"], "periods must be"),
+        (["--preset", "authors", "--integrator", "Euler"], "the simulation diverged"),
+        (["--preset", "authors", "--integrator", "leapfrog"], "unknown integrator"),
     ],
 )
-def test_cli_gait_bad_input_is_one_line(tmp_path, capsys, argv, match):
+def test_cli_gait_bad_input_is_one_line(tmp_path, capfd, argv, match):
     assert main(["gait", *argv, "--out", str(tmp_path / "x")]) == 2
-    err = capsys.readouterr().err.strip()
+    out = capfd.readouterr()  # file-descriptor level: MuJoCo's C library prints there
+    err = out.err.strip()
     assert match in err and len(err.splitlines()) == 1 and "Traceback" not in err
+    assert "WARNING" not in out.out + out.err  # MuJoCo's own warning prints are routed away
 
 
 def test_file_gains_are_the_derived_ones():

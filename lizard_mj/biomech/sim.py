@@ -399,11 +399,14 @@ class GaitSim:
                     active[i] = False
                     d.eq_active[self.eq[i]] = 0
             if landing:
-                lam, carried = self._impact([i for i in range(2) if active[i]])
-                touchdowns[-1]["toe_impulse_Ns"] = lam[-1].tolist()
-                touchdowns[-1]["joint_impulse_Nms"] = {
+                pinned = [i for i in range(2) if active[i]]
+                lam, carried = self._impact(pinned)
+                joint_impulse = {
                     n: float(carried[self.act_dof[a]]) for a, n in enumerate(self.act_names)
                 }
+                for td in touchdowns[-len(landing) :]:
+                    td["toe_impulse_Ns"] = lam[pinned.index(SIDES.index(td["foot"]))].tolist()
+                    td["joint_impulse_Nms"] = joint_impulse
             self._set_phase(active)
             anchors[k0:k1] = d.mocap_pos[self.mocap]
             control[k0:k1, self._c_eq] = d.eq_active
@@ -430,13 +433,14 @@ class GaitSim:
         w = self.window  # accelerations are needed for the inverse pass only
         qacc = np.full_like(qvel, np.nan)
         qacc[w] = (after[w, 1 + nq : 1 + nq + nv] - qvel[w]) / self.dt
-        if warnings or not (np.all(np.isfinite(after))):
+        finite = bool(np.all(np.isfinite(after)))
+        if warnings or not finite:
+            raised = ", ".join(f"{k} x{v}" for k, v in warnings.items()) or "none"
             raise LizardInputError(
-                "the simulation diverged (MuJoCo warnings: "
-                f"{', '.join(f'{k} x{v}' for k, v in warnings.items()) or 'none'}; "
-                "non-finite state)" if not np.all(np.isfinite(after)) else
-                f"the simulation raised MuJoCo warnings: {warnings}"
-            )  # fmt: skip
+                f"the simulation diverged ({'' if finite else 'non-finite state, '}MuJoCo "
+                f"warnings: {raised}): the gait is too violent for the servos at this step; "
+                "try a smaller --timestep"
+            )
         every = slice(None, None, 5)  # every 5th step is enough to catch a joint that lost it
         err = np.abs(qpos[every][:, self.act_qpos] - q_des[every])
         worst = int(np.argmax(err.max(axis=0)))
