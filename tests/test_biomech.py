@@ -140,6 +140,16 @@ def test_tracking_and_table5_kinematics(metrics):
     assert sum(metrics["cost_per_joint"].values()) == pytest.approx(metrics["cost_eq21"])
 
 
+def test_stiff_servos_approach_the_kinematic_model(metrics):
+    # The authors' kinematic stance is our forward model's limit of infinitely stiff joints.
+    kin = metrics["kinematic_stride_length_mm"]
+    assert metrics["stride_length_mm"] == pytest.approx(kin, rel=0.04)  # 1500 rad/s: +3 %
+    stiff = sim.GaitSim(servo_bandwidth=4500.0, timestep=0.5e-5)
+    ms = study.measure(stiff, stiff.run(gait.preset("authors")))
+    assert ms["stride_length_mm"] == pytest.approx(ms["kinematic_stride_length_mm"], rel=0.005)
+    assert abs(ms["stride_length_mm"] - kin) < abs(metrics["stride_length_mm"] - kin)
+
+
 def test_bit_identical_reruns(sim_and_run):
     _, run = sim_and_run
     again = sim.GaitSim().run(gait.preset("authors"))

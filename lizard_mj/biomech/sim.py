@@ -328,7 +328,7 @@ class GaitSim:
             mujoco.mj_jacSite(m, d, J[3 * r : 3 * r + 3], None, self.toe_site[i])
         free = list(self.slide_dof)
         for i in active:
-            free += self.ankle_dof[i]
+            free.append(self.ankle_dof[i][2])  # the passive stance ankle y
         M = np.zeros((m.nv, m.nv))
         mujoco.mj_fullM(m, d, M)
         JF = J[:, free]

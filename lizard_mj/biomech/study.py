@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from lizard_mj.biomech.gait import PARAM_NAMES, GaitConfig, GaitParams
+from lizard_mj.biomech.kinematic import kinematic_stride
 from lizard_mj.biomech.model import COST_JOINTS, PAPER_JOINTS, SIDES, Morphology
 from lizard_mj.biomech.sim import GaitRun, GaitSim
 from lizard_mj.records import json_default, versions
@@ -127,6 +128,7 @@ def measure(sim: GaitSim, run: GaitRun) -> dict:
          for td in run.touchdowns[-2:]),
         default=0.0,
     )  # fmt: skip
+    kin = kinematic_stride(sim, run.plan)
     return {
         "speed_m_s": speed,
         "stride_length_mm": stride_len * 1e3,
@@ -135,6 +137,8 @@ def measure(sim: GaitSim, run: GaitRun) -> dict:
         "stride_frequency_hz": 1.0 / stride_dur if stride_dur > 0 else float("nan"),
         "duty_factor": duty,
         "hip_height_mm": run.plan.hip_height * 1e3,
+        "kinematic_stride_length_mm": kin["stride_length_mm"],
+        "kinematic_speed_m_s": kin["speed_m_s"],
         "tiptoe_extent_mm": extent,
         "cost_eq21": cost,
         "cost_eq21_integral_N2m2s": cost * sim.cfg.period,
