@@ -120,11 +120,11 @@ def test_flight_centre_of_mass_coasts(metrics):
 
 
 def test_inverse_dynamics_reproduces_forward_forces(metrics):
-    # Tolerance 5e-5 of the peak servo torque (measured 7e-6, at the two steps after each
-    # touch-down where the constraint solver starts cold; 1e-9 elsewhere).
-    assert metrics["fwd_inv_max_rel_err"] < 5e-5
-    # The unactuated root slides carry (almost) nothing against GRFs of tens of newtons.
-    assert metrics["root_slide_force_max_N"] < 1e-3
+    # Tolerance 1e-6 of the peak servo torque (measured 1.2e-7: discrete-time inverse of the
+    # implicitfast step, mjENBL_INVDISCRETE, with the soft stance constraint).
+    assert metrics["fwd_inv_max_rel_err"] < 1e-6
+    # The unactuated root slides carry (almost) nothing against toe forces of ~15 N.
+    assert metrics["root_slide_force_max_N"] < 1e-4
     assert metrics["grf_peak_N"] > 1.0
 
 
