@@ -203,6 +203,9 @@ def series(sim: GaitSim, run: GaitRun) -> dict[str, np.ndarray]:
         "pelvis_m": run.pelvis[w],
         "stance": run.stance[w],
         "grf_N": run.grf,
+        # The toe is a point contact: the stance foot's reaction moment about the vertical is
+        # the GRM servo's (root_yaw) torque; in flight that torque is the paper's prescription.
+        "grm_Nm": run.tau[:, m.jnt_dofadr[m.joint("root_yaw").id]],
         "com_m": run.com[w],
         "com_vel_m_s": run.com_vel[w],
     }
