@@ -41,14 +41,15 @@ def torques(sim: GaitSim, run: GaitRun, path: Path) -> None:
     w = run.window
     t = (run.t[w] - run.t[w][0]) * 1e3
     groups = {
-        "body and GRM": ("root_yaw", "waist", "tail"),
-        "left hind leg": tuple(n for n in sim.act_names if n.startswith("hind_left")),
+        "body and GRM": ("GRM", "waist", "tail"),
+        "left hind leg": tuple(n for n in sim.hinge_names if n.startswith("hind_left")),
     }
     fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     st = run.stance[w]
     for ax, (title, names) in zip(axes, groups.items(), strict=True):
         for n in names:
-            ax.plot(t, run.tau[:, sim.act_dof[sim.act_names.index(n)]], lw=1, label=n)
+            y = run.grm if n == "GRM" else run.tau[:, sim.hinge_dof[sim.hinge_names.index(n)]]
+            ax.plot(t, y, lw=1, label=f"GRM (on the {sim.grm_at})" if n == "GRM" else n)
         for col, side in ((0, "left"), (1, "right")):
             ax.fill_between(t, 0, 1, where=st[:, col], transform=ax.get_xaxis_transform(),
                             alpha=0.08 if side == "left" else 0.04, color="k", lw=0)  # fmt: skip

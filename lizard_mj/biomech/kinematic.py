@@ -27,7 +27,7 @@ def kinematic_stride(sim, plan) -> dict[str, float]:
     m = sim.model
     n = sim.n_period
     qpos = np.zeros((n, m.nq))
-    qpos[:, sim.act_qpos] = plan.q
+    qpos[:, sim.hinge_qpos] = plan.q
     xpos, xmat = batch_kinematics(m, qpos)
     mass = m.body_mass
     com = np.einsum("nbij,bj->nbi", xmat, m.body_ipos) + xpos

@@ -195,11 +195,18 @@ def stance_inertia(model: mujoco.MjModel) -> np.ndarray:
     return out
 
 
+#: Where the external yaw moment that holds the pelvis yaw (the GRM) acts: ``root``, on the
+#: paper's virtual yaw joint q3 at the head; ``pelvis``, on the pelvis (body2), through a
+#: fixed tendon root_yaw + waist (= the pelvis yaw), whose servo replaces root_yaw's.
+GRM_PLACES = ("root", "pelvis")
+
+
 def make_spec(
     morph: Morphology = MORPHOLOGIES["paper"],
     *,
     servo_bandwidth: float = SERVO_BANDWIDTH,
     servo_damping: float = SERVO_DAMPING,
+    grm_at: str = "root",
 ) -> mujoco.MjSpec:
     """Build the model spec of a morphology by editing ``mjcf/scene.xml`` (pure).
 
@@ -212,11 +219,16 @@ def make_spec(
         morph: Sizes and masses.
         servo_bandwidth: Servo bandwidth w (rad/s).
         servo_damping: Servo damping ratio zeta.
+        grm_at: Where the GRM servo acts (:data:`GRM_PLACES`). ``pelvis`` replaces the
+            ``root_yaw`` actuator by ``pelvis_yaw`` on the tendon of the same name, with the
+            same gains; root_yaw is then unactuated.
 
     Returns:
         An uncompiled :class:`mujoco.MjSpec` (angles in radians).
     """
     morph.validate()
+    if grm_at not in GRM_PLACES:
+        raise LizardInputError(f"grm_at must be one of {', '.join(GRM_PLACES)}, got {grm_at!r}")
     if not (math.isfinite(servo_bandwidth) and servo_bandwidth > 0):
         raise LizardInputError(f"servo bandwidth must be > 0 rad/s, got {servo_bandwidth}")
     if not (math.isfinite(servo_damping) and servo_damping > 0):
@@ -266,6 +278,24 @@ def make_spec(
         act.gainprm[0] = kp
         act.biasprm[1] = -kp
         act.biasprm[2] = -kv
+    if grm_at == "pelvis":
+        tendon = spec.add_tendon(name="pelvis_yaw")
+        tendon.wrap_joint("root_yaw", 1.0)
+        tendon.wrap_joint("waist", 1.0)
+        old = spec.actuator("root_yaw")
+        gain, bias = list(old.gainprm), list(old.biasprm)
+        spec.delete(old)
+        spec.delete(spec.sensor("root_yaw_torque"))
+        act = spec.add_actuator(
+            name="pelvis_yaw", target="pelvis_yaw", trntype=mujoco.mjtTrn.mjTRN_TENDON,
+            gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+        )  # fmt: skip
+        act.gainprm[:] = gain
+        act.biasprm[:] = bias
+        spec.add_sensor(
+            name="pelvis_yaw_torque", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+            objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname="pelvis_yaw",
+        )  # fmt: skip
     return spec
 
 
@@ -275,6 +305,7 @@ def compile_model(
     integrator: str = "implicitfast",
     timestep: float | None = None,
     servo_bandwidth: float = SERVO_BANDWIDTH,
+    grm_at: str = "root",
 ) -> mujoco.MjModel:
     """Compile a morphology into an :class:`mujoco.MjModel`.
 
@@ -284,10 +315,11 @@ def compile_model(
             which MuJoCo's discrete-time inverse dynamics (``mjENBL_INVDISCRETE``) is exact.
         timestep: Step size (s); the file's 1e-5 s (T / 3000) when None.
         servo_bandwidth: Servo bandwidth (rad/s), see :func:`make_spec`.
+        grm_at: Where the GRM servo acts, see :func:`make_spec`.
 
     Returns:
         The compiled model.
     """
-    spec = make_spec(morph, servo_bandwidth=servo_bandwidth)
+    spec = make_spec(morph, servo_bandwidth=servo_bandwidth, grm_at=grm_at)
     set_integration(spec, integrator, timestep, ("implicitfast", "implicit", "Euler"))
     return spec.compile()

@@ -83,7 +83,8 @@ class Plan:
     """Kinematic plan of one period on the step grid (section 3B).
 
     Attributes:
-        q: Planned angle of each actuated joint (nstep_period, nu), actuator order (rad).
+        q: Planned angle of every hinge joint (nstep_period, 31), in the order
+            :data:`~lizard_mj.biomech.model.ACTUATED` (q3 .. q33, rad).
         qd: Planned rate (rad/s).
         stance: Hind-foot stance flags (nstep_period, 2), left then right.
         ground: Ground height below the body plane, negative (m).
@@ -106,8 +107,10 @@ class GaitRun:
     Per-step arrays over the whole run: ``t``, ``qpos``, ``qvel`` (at step starts),
     ``stance``, ``toe`` (hind toe world positions, (n, 2, 3)), ``com``, ``com_vel``,
     ``actuator_force`` (forward servo forces, N m), and over the measured window the inverse
-    results ``tau`` (qfrc_inverse, nv), ``grf`` (toe reaction force on each hind foot, world
-    frame, N) and ``window`` (slice of the run's steps).
+    results ``tau`` (joint torques, nv: ``mj_inverse``'s generalized forces less the GRM's
+    share; 0 on the slides and on root_yaw), ``grm`` (the external yaw moment holding the
+    pelvis, N m), ``grf`` (toe reaction force on each hind foot, world frame, N) and
+    ``window`` (slice of the run's steps).
     """
 
     params: GaitParams
@@ -126,7 +129,9 @@ class GaitRun:
     actuator_force: np.ndarray
     window: slice
     tau: np.ndarray
+    grm: np.ndarray
     grf: np.ndarray
+    qfrc_inverse: np.ndarray
     touchdowns: list[dict] = field(default_factory=list)
     warnings: dict[str, int] = field(default_factory=dict)
     wall_s: float = 0.0
@@ -145,6 +150,8 @@ class GaitSim:
         servo_bandwidth: PD servo bandwidth (rad/s), ``mjcf/README.md``.
         stance_timeconst: Time constant of the stance constraint (s); None keeps the file's
             3e-5 s. MuJoCo needs it >= 2 timesteps.
+        grm_at: Where the GRM acts: ``root`` (the paper's virtual yaw joint at the head) or
+            ``pelvis`` (on body2, through the tendon root_yaw + waist).
         nthread: Threads of the inverse-dynamics pass (default: every core, at most 8).
     """
 
@@ -157,14 +164,17 @@ class GaitSim:
         timestep: float | None = None,
         servo_bandwidth: float = SERVO_BANDWIDTH,
         stance_timeconst: float | None = None,
+        grm_at: str = "root",
         nthread: int | None = None,
     ) -> None:
         self.morph = morph.validate()
         self.cfg = (cfg or GaitConfig()).validate()
         self.integrator = integrator
+        self.grm_at = grm_at
         self.model = compile_model(
-            morph, integrator=integrator, timestep=timestep, servo_bandwidth=servo_bandwidth
-        )
+            morph, integrator=integrator, timestep=timestep, servo_bandwidth=servo_bandwidth,
+            grm_at=grm_at,
+        )  # fmt: skip
         m = self.model
         m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
         self.dt = float(m.opt.timestep)
@@ -193,10 +203,26 @@ class GaitSim:
         self._pool = ThreadPoolExecutor(nthread)
         self.root = m.body("anterior").id
         self.act_names = [m.actuator(i).name for i in range(m.nu)]
-        if tuple(sorted(self.act_names)) != tuple(sorted(ACTUATED)):
+        grm_name = "root_yaw" if grm_at == "root" else "pelvis_yaw"
+        expected = sorted([*ACTUATED[1:], grm_name])
+        if sorted(self.act_names) != expected:
             raise RuntimeError("mjcf/lizard.xml actuators do not match the naming scheme")
-        self.act_dof = np.array([m.jnt_dofadr[m.actuator_trnid[a, 0]] for a in range(m.nu)])
-        self.act_qpos = np.array([m.jnt_qposadr[m.actuator_trnid[a, 0]] for a in range(m.nu)])
+        # The plan is in joint space (every hinge, q3..q33); each actuator's length is a fixed
+        # combination of them, C @ q (a joint's own angle, or the pelvis_yaw tendon).
+        self.hinge_names = list(ACTUATED)
+        self.hinge_qpos = np.array([m.jnt_qposadr[m.joint(j).id] for j in ACTUATED])
+        self.hinge_dof = np.array([m.jnt_dofadr[m.joint(j).id] for j in ACTUATED])
+        self.act_map = np.zeros((m.nu, len(ACTUATED)))
+        for a in range(m.nu):
+            if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:
+                pairs = [(int(m.actuator_trnid[a, 0]), 1.0)]
+            else:  # fixed tendon: its joints and coefficients
+                ten = int(m.actuator_trnid[a, 0])
+                wraps = range(m.tendon_adr[ten], m.tendon_adr[ten] + m.tendon_num[ten])
+                pairs = [(int(m.wrap_objid[w]), float(m.wrap_prm[w])) for w in wraps]
+            for jid, coef in pairs:
+                self.act_map[a, ACTUATED.index(m.joint(jid).name)] = coef * m.actuator_gear[a, 0]
+        self.grm_map = self.act_map[self.act_names.index(grm_name)]
         self.slide_dof = np.array([m.jnt_dofadr[m.joint(j).id] for j in ("root_x", "root_y")])
         kp = m.actuator_gainprm[:, 0]
         kv = -m.actuator_biasprm[:, 2]
@@ -211,7 +237,7 @@ class GaitSim:
         self.foot_len = {
             limb: self.morph.link(f"{limb}_foot")[0] for limb in ("fore", "hind")
         }
-        self.yaw_act = self.act_names.index("root_yaw")
+        self.yaw_act = self.act_names.index(grm_name)
         self.ankle_y_act = [self.act_names.index(f"hind_{s}_ankle_y") for s in SIDES]
         self._gains = (m.actuator_gainprm.copy(), m.actuator_biasprm.copy())
         sens = {m.sensor(i).name: (m.sensor_adr[i], m.sensor_dim[i]) for i in range(m.nsensor)}
@@ -227,16 +253,16 @@ class GaitSim:
         n = self.n_period
         t = self.dt * np.arange(n)
         motion = joint_motion(params, cfg, t)
-        q = np.zeros((n, m.nu))
-        qd = np.zeros((n, m.nu))
-        for a, name in enumerate(self.act_names):
+        q = np.zeros((n, len(self.hinge_names)))
+        qd = np.zeros_like(q)
+        for j, name in enumerate(self.hinge_names):
             if name in motion:
-                q[:, a], qd[:, a] = motion[name]
+                q[:, j], qd[:, j] = motion[name]
         # Forward kinematics of every sample: tibia frames and ankle points (the ankles'
         # own angles do not move either).
         legs = [(limb, side) for limb in ("fore", "hind") for side in SIDES]
         qpos = np.zeros((n, m.nq))
-        qpos[:, self.act_qpos] = q  # the ankle columns of q are still zero here
+        qpos[:, self.hinge_qpos] = q  # the ankle columns of q are still zero here
         tib_ids = [m.body(f"{limb}_{side}_tibia").id for limb, side in legs]
         foot_off = [m.body_pos[m.body(f"{limb}_{side}_foot").id] for limb, side in legs]
         xpos, xmat = batch_kinematics(m, qpos, tib_ids)
@@ -274,7 +300,7 @@ class GaitSim:
             rel = np.einsum("nji,njk->nik", tib[(limb, side)], R_abs)
             ang = np.unwrap(zxy_angles(rel), axis=0)
             for j, axis in enumerate(("z", "x", "y")):
-                a = self.act_names.index(f"{limb}_{side}_ankle_{axis}")
+                a = self.hinge_names.index(f"{limb}_{side}_ankle_{axis}")
                 q[:, a] = ang[:, j]
                 qd[:, a] = (np.roll(ang[:, j], -1) - np.roll(ang[:, j], 1)) / (2 * self.dt)
         self._check_ranges(q)
@@ -283,8 +309,8 @@ class GaitSim:
 
     def _check_ranges(self, q: np.ndarray) -> None:
         m = self.model
-        for a, name in enumerate(self.act_names):
-            jid = m.actuator_trnid[a, 0]
+        for a, name in enumerate(self.hinge_names):
+            jid = m.joint(name).id
             if not m.jnt_limited[jid]:
                 continue
             lo, hi = m.jnt_range[jid]
@@ -301,8 +327,8 @@ class GaitSim:
         """Put ``self.data`` on the plan at t = 0, centre of mass moving at ``cfg.speed``."""
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
-        d.qpos[self.act_qpos] = plan.q[0]
-        d.qvel[self.act_dof] = plan.qd[0]
+        d.qpos[self.hinge_qpos] = plan.q[0]
+        d.qvel[self.hinge_dof] = plan.qd[0]
         mujoco.mj_forward(m, d)
         jac = np.zeros((3, m.nv))
         mujoco.mj_jacSubtreeCom(m, d, jac, self.root)
@@ -361,7 +387,7 @@ class GaitSim:
         q_des = np.tile(plan.q, (reps, 1))
         qd_des = np.tile(plan.qd, (reps, 1))
         stance = np.tile(plan.stance, (reps, 1))
-        ctrl = q_des + self._lead * qd_des
+        ctrl = q_des @ self.act_map.T + self._lead * (qd_des @ self.act_map.T)
 
         self._initial_state(plan)
         nstate = mujoco.mj_stateSize(m, STATE_SPEC)
@@ -402,7 +428,7 @@ class GaitSim:
                 pinned = [i for i in range(2) if active[i]]
                 lam, carried = self._impact(pinned)
                 joint_impulse = {
-                    n: float(carried[self.act_dof[a]]) for a, n in enumerate(self.act_names)
+                    n: float(carried[self.hinge_dof[j]]) for j, n in enumerate(self.hinge_names)
                 }
                 for td in touchdowns[-len(landing) :]:
                     td["toe_impulse_Ns"] = lam[pinned.index(SIDES.index(td["foot"]))].tolist()
@@ -442,11 +468,11 @@ class GaitSim:
                 "try a smaller --timestep"
             )
         every = slice(None, None, 5)  # every 5th step is enough to catch a joint that lost it
-        err = np.abs(qpos[every][:, self.act_qpos] - q_des[every])
+        err = np.abs(qpos[every][:, self.hinge_qpos] - q_des[every])
         worst = int(np.argmax(err.max(axis=0)))
         if err[:, worst].max() > MAX_TRACKING_ERROR:
             raise LizardInputError(
-                f"{self.act_names[worst]} cannot follow the gait: "
+                f"{self.hinge_names[worst]} cannot follow the gait: "
                 f"{math.degrees(err[:, worst].max()):.1f} deg off its plan (limit "
                 f"{math.degrees(MAX_TRACKING_ERROR):.0f} deg); the motion is too fast or the "
                 "legs leave their workspace"
@@ -463,11 +489,12 @@ class GaitSim:
             ctrl=ctrl, stance=stance, anchors=anchors, toe=toe, com=sens("com").copy(),
             com_vel=sens("com_vel").copy(), pelvis=sens("pelvis").copy(),
             actuator_force=act_force, window=self.window,
-            tau=np.zeros((0, nv)), grf=np.zeros((0, 2, 3)),
-            touchdowns=touchdowns, warnings=warnings,
+            tau=np.zeros((0, nv)), grm=np.zeros(0), grf=np.zeros((0, 2, 3)),
+            qfrc_inverse=np.zeros((0, nv)), touchdowns=touchdowns, warnings=warnings,
         )  # fmt: skip
         if inverse:
-            out.tau, out.grf = self.inverse(out)
+            out.qfrc_inverse, out.grf = self.inverse(out)
+            out.tau, out.grm = self.joint_torques(out.qfrc_inverse)
         out.wall_s = time.perf_counter() - t0
         return out
 
@@ -497,6 +524,24 @@ class GaitSim:
         m.actuator_biasprm[off] = 0.0
 
     # --------------------------------------------------------------- inverse
+    def joint_torques(self, qfrc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Split ``mj_inverse``'s generalized forces into joint torques and the GRM.
+
+        Only the GRM acts on root_yaw (q3), so the GRM is qfrc[q3] over its coefficient there;
+        the joint torques are what is left once the GRM's share (its coefficients on q3 and,
+        for ``grm_at="pelvis"``, on the waist) is taken away.
+
+        Returns:
+            ``tau`` (n, nv), joint torques (N m; zero on the slides and on q3), and ``grm``
+            (n,), the external yaw moment (N m).
+        """
+        q3 = self.hinge_names.index("root_yaw")
+        grm = qfrc[:, self.hinge_dof[q3]] / self.grm_map[q3]
+        tau = qfrc.copy()
+        tau[:, self.hinge_dof] -= np.outer(grm, self.grm_map)
+        tau[:, self.slide_dof] = 0.0
+        return tau, grm
+
     def inverse(self, run: GaitRun) -> tuple[np.ndarray, np.ndarray]:
         """Inverse dynamics over the measured window (Eqs 10-20) with ``mj_inverse``.
 
@@ -506,9 +551,9 @@ class GaitSim:
         set-up (:meth:`_set_phase`) with the contact phase as the forward run did.
 
         Returns:
-            ``tau`` (nwindow, nv): generalized forces the joints must supply (N m, N for the
-            slides), and ``grf`` (nwindow, 2, 3): the reaction force on each hind toe (N,
-            world frame; zero in swing).
+            ``qfrc_inverse`` (nwindow, nv): generalized forces that must act (N m; N for the
+            slides, ideally zero), and ``grf`` (nwindow, 2, 3): the reaction force on each hind
+            toe (N, world frame; zero in swing). :meth:`joint_torques` splits the first.
         """
         w = run.window
         n = w.stop - w.start

@@ -44,11 +44,10 @@ def measure(sim: GaitSim, run: GaitRun) -> dict:
     """Every gait metric of ``gait.json`` from one run (see the module doc for the window)."""
     w = run.window
     st = run.stance[w]
-    tau_full = run.tau
     names = sim.act_names
-    dof = {n: sim.act_dof[a] for a, n in enumerate(names)}
+    dof = {n: sim.hinge_dof[j] for j, n in enumerate(sim.hinge_names)}
     cost_cols = np.array([dof[n] for n in COST_JOINTS])
-    sq = tau_full[:, cost_cols] ** 2
+    sq = run.tau[:, cost_cols] ** 2
     per_joint = {n: float(v) for n, v in zip(COST_JOINTS, sq.mean(axis=0), strict=True)}
     cost = float(sq.sum(axis=1).mean())
 
@@ -79,21 +78,21 @@ def measure(sim: GaitSim, run: GaitRun) -> dict:
     slip_max = float((slip * st).max() * 1e3)
     slip3_max = float((slip3 * st).max() * 1e3)
 
-    # Tracking: every actuated joint but a stance foot's passive ankle y.
-    err = run.qpos[w][:, sim.act_qpos] - np.tile(run.plan.q, (sim.cfg.periods, 1))[w]
+    # Tracking: every hinge joint but a stance foot's passive ankle y.
+    err = run.qpos[w][:, sim.hinge_qpos] - np.tile(run.plan.q, (sim.cfg.periods, 1))[w]
     mask = np.ones_like(err, dtype=bool)
-    for i, a in enumerate(sim.ankle_y_act):
-        mask[st[:, i], a] = False
+    for i, side in enumerate(SIDES):
+        mask[st[:, i], sim.hinge_names.index(f"hind_{side}_ankle_y")] = False
     track_rms = float(np.degrees(np.sqrt(np.mean(err[mask] ** 2))))
     track_max = float(np.degrees(np.abs(err[mask]).max()))
 
-    # Forward actuator forces vs inverse dynamics.
-    inv = tau_full[:, sim.act_dof]
-    fwd = run.actuator_force[w]
+    # Forward actuator forces vs inverse dynamics, as generalized forces on every hinge.
+    inv = run.qfrc_inverse[:, sim.hinge_dof]
+    fwd = run.actuator_force[w] @ sim.act_map
     rel_err = float(np.abs(inv - fwd).max() / max(np.abs(fwd).max(), 1e-300))
-    slides = float(np.abs(tau_full[:, sim.slide_dof]).max())
+    slides = float(np.abs(run.qfrc_inverse[:, sim.slide_dof]).max())
 
-    yaw = tau_full[:, dof["root_yaw"]]
+    yaw = run.grm
     flight = ~st.any(axis=1)
     grm_flight = float(np.abs(yaw[flight]).max()) if flight.any() else 0.0
     grm_stance = float(np.abs(yaw[~flight]).max()) if (~flight).any() else 0.0
@@ -124,7 +123,7 @@ def measure(sim: GaitSim, run: GaitRun) -> dict:
     total_sq = sq.sum(axis=1)
     td_share = float(total_sq[after_td].sum() / total_sq.sum())
     joint_impulse = max(
-        (max(abs(v) for k, v in td["joint_impulse_Nms"].items() if k != "root_yaw")
+        (max(abs(v) for k, v in td["joint_impulse_Nms"].items() if k in COST_JOINTS)
          for td in run.touchdowns[-2:]),
         default=0.0,
     )  # fmt: skip
@@ -191,21 +190,23 @@ def series(sim: GaitSim, run: GaitRun) -> dict[str, np.ndarray]:
     dadr = [m.jnt_dofadr[m.joint(j).id] for j in PAPER_JOINTS]
     q_des = np.full((w.stop - w.start, len(PAPER_JOINTS)), np.nan)
     plan = np.tile(run.plan.q, (sim.cfg.periods, 1))[w]
-    for a, n in enumerate(sim.act_names):
-        q_des[:, PAPER_JOINTS.index(n)] = plan[:, a]
+    for j, n in enumerate(sim.hinge_names):
+        q_des[:, PAPER_JOINTS.index(n)] = plan[:, j]
     return {
         "t_s": run.t[w],
         "joint_names": np.array(PAPER_JOINTS),
         "q_rad": run.qpos[w][:, qadr],
         "q_planned_rad": q_des,
+        # Joint torques (the GRM's share taken out: 0 on q1..q3), and the generalized forces.
         "tau_Nm": run.tau[:, dadr],
+        "qfrc_inverse": run.qfrc_inverse[:, dadr],
         "toe_m": run.toe[w],
         "pelvis_m": run.pelvis[w],
         "stance": run.stance[w],
         "grf_N": run.grf,
         # The toe is a point contact: the stance foot's reaction moment about the vertical is
-        # the GRM servo's (root_yaw) torque; in flight that torque is the paper's prescription.
-        "grm_Nm": run.tau[:, m.jnt_dofadr[m.joint("root_yaw").id]],
+        # the GRM servo's torque; in flight that torque is the paper's prescription.
+        "grm_Nm": run.grm,
         "com_m": run.com[w],
         "com_vel_m_s": run.com_vel[w],
     }
