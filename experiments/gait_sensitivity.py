@@ -27,6 +27,7 @@ SETTINGS = [
     ("integrator implicit", {"integrator": "implicit"}, {}),
     ("time step 5e-6 s", {"timestep": 5e-6}, {}),
     ("yaw held in stance only", {}, {"yaw_hold": "stance"}),
+    ("GRM on the pelvis", {"grm_at": "pelvis"}, {}),
     ("morphology authors-code", {"morph": model.morphology("authors-code")}, {}),
 ]
 KEYS = (

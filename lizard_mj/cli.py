@@ -196,6 +196,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="when the GRM servo holds the pelvis yaw: all stride as the paper prescribes "
         "(default) or only while a hind foot is on the ground",
     )  # fmt: skip
+    g.add_argument(
+        "--grm-at", choices=("root", "pelvis"), default="root",
+        help="where the GRM (the external yaw moment holding the pelvis yaw) acts: on the "
+        "paper's virtual yaw joint q3 at the head (default), or on the pelvis, where the stance "
+        "legs attach (then the waist no longer carries it)",
+    )  # fmt: skip
     g.add_argument("--no-figures", action="store_true", help="write no figures")
     g.add_argument("--quiet", action="store_true", help="print nothing but errors")
     return p
@@ -354,12 +360,14 @@ def cmd_gait(args) -> int:
         cfg=cfg,
         integrator=args.integrator,
         timestep=args.timestep,
+        grm_at=args.grm_at,
         out_dir=out,
         figures=not args.no_figures,
         command=["lizard-mj", *sys.argv[1:]],
     )
     if not args.quiet:
-        print(f"gait: {args.preset or args.params}, morphology {morph.name}")
+        source = args.preset or args.params
+        print(f"gait: {source}, morphology {morph.name}, GRM on the {args.grm_at}")
         print(study.table5(rec))
         print(
             f"\ncost Eq 21 {rec['cost_eq21']:.4g} N^2 m^2, "

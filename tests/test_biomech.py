@@ -150,6 +150,23 @@ def test_stiff_servos_approach_the_kinematic_model(metrics):
     assert abs(ms["stride_length_mm"] - kin) < abs(metrics["stride_length_mm"] - kin)
 
 
+def test_grm_on_the_pelvis(metrics):
+    s = sim.GaitSim(grm_at="pelvis")
+    m = s.model
+    assert m.nu == 31 and "pelvis_yaw" in s.act_names and "root_yaw" not in s.act_names
+    run = s.run(gait.preset("authors"))
+    met = study.measure(s, run)
+    assert met["mujoco_warnings"] == {} and met["fwd_inv_max_rel_err"] < 1e-6
+    # The external moment acts on the pelvis: equal generalized forces on q3 and the waist,
+    # so the joint torque left on the waist is small; the gait itself hardly changes.
+    q3, q4 = (m.jnt_dofadr[m.joint(j).id] for j in ("root_yaw", "waist"))
+    np.testing.assert_allclose(run.qfrc_inverse[:, q3], run.grm, atol=1e-12)
+    np.testing.assert_allclose(run.tau[:, q4], run.qfrc_inverse[:, q4] - run.grm, atol=1e-12)
+    assert met["cost_per_joint"]["waist"] < 0.2 * metrics["cost_per_joint"]["waist"]
+    assert met["stride_length_mm"] == pytest.approx(metrics["stride_length_mm"], rel=0.02)
+    assert met["grm_peak_Nm"] == pytest.approx(metrics["grm_peak_Nm"], rel=0.1)
+
+
 def test_bit_identical_reruns(sim_and_run):
     _, run = sim_and_run
     again = sim.GaitSim().run(gait.preset("authors"))

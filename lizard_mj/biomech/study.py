@@ -220,12 +220,13 @@ def run_gait(
     cfg: GaitConfig,
     integrator: str = "implicitfast",
     timestep: float | None = None,
+    grm_at: str = "root",
     out_dir: Path | None = None,
     figures: bool = True,
     command: list[str] | None = None,
 ) -> dict:
     """Evaluate one gait; write ``gait.json``, ``series.npz`` and figures into ``out_dir``."""
-    sim = GaitSim(morph, cfg, integrator=integrator, timestep=timestep)
+    sim = GaitSim(morph, cfg, integrator=integrator, timestep=timestep, grm_at=grm_at)
     run = sim.run(params)
     metrics = measure(sim, run)
     rec = {
@@ -241,6 +242,7 @@ def run_gait(
             "start_speed_m_s": cfg.speed,
             "periods": cfg.periods,
             "yaw_hold": cfg.yaw_hold,
+            "grm_at": grm_at,
             "integrator": integrator,
         },
         "touchdowns": run.touchdowns[-2:],
