@@ -34,6 +34,22 @@ def warning_counts(datas: list[mujoco.MjData]) -> dict[str, int]:
     return counts
 
 
+def set_servo_gains(
+    spec: mujoco.MjSpec, name: str, inertia: float, bandwidth: float, damping: float
+) -> None:
+    """Give a position actuator the PD gains of a bandwidth on an inertia.
+
+    kp = w^2 I and kv = 2 zeta w I: a critically damped (zeta = 1) servo of bandwidth w
+    (rad/s) on inertia I (kg m^2).
+    """
+    kp = bandwidth**2 * inertia
+    kv = 2 * damping * bandwidth * inertia
+    act = spec.actuator(name)
+    act.gainprm[0] = kp
+    act.biasprm[1] = -kp
+    act.biasprm[2] = -kv
+
+
 def set_integration(
     spec: mujoco.MjSpec, integrator: str, timestep: float | None, allowed: tuple[str, ...]
 ) -> None:

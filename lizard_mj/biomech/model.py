@@ -21,7 +21,7 @@ import mujoco
 import numpy as np
 
 from lizard_mj.errors import LizardInputError
-from lizard_mj.mjutil import set_integration
+from lizard_mj.mjutil import set_integration, set_servo_gains
 from lizard_mj.paths import mjcf_path
 
 SIDES = ("left", "right")
@@ -272,12 +272,7 @@ def make_spec(
     inertia = servo_inertia(compiled) + stance_inertia(compiled)
     model_names = [a.name for a in spec.actuators]
     for name, i_eff in zip(model_names, inertia, strict=True):
-        kp = servo_bandwidth**2 * i_eff
-        kv = 2 * servo_damping * servo_bandwidth * i_eff
-        act = spec.actuator(name)
-        act.gainprm[0] = kp
-        act.biasprm[1] = -kp
-        act.biasprm[2] = -kv
+        set_servo_gains(spec, name, i_eff, servo_bandwidth, servo_damping)
     if grm_at == "pelvis":
         tendon = spec.add_tendon(name="pelvis_yaw")
         tendon.wrap_joint("root_yaw", 1.0)

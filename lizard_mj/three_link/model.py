@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from lizard_mj.errors import LizardInputError
-from lizard_mj.mjutil import set_integration
+from lizard_mj.mjutil import set_integration, set_servo_gains
 from lizard_mj.paths import mjcf_path
 
 LINKS = ("anterior", "posterior", "tail")
@@ -165,12 +165,7 @@ def make_spec(
     if not (math.isfinite(servo_bandwidth) and servo_bandwidth > 0):
         raise LizardInputError(f"servo bandwidth must be > 0 rad/s, got {servo_bandwidth}")
     for name, inertia in servo_inertia(spec.compile()).items():
-        kp = servo_bandwidth**2 * inertia
-        kv = 2 * servo_damping * servo_bandwidth * inertia
-        act = spec.actuator(name)
-        act.gainprm[0] = kp
-        act.biasprm[1] = -kp
-        act.biasprm[2] = -kv
+        set_servo_gains(spec, name, inertia, servo_bandwidth, servo_damping)
     return spec
 
 
