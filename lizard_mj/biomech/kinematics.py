@@ -29,9 +29,16 @@ def _times(R: np.ndarray, A: np.ndarray) -> np.ndarray:
 
 def _turn(R: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """R @ Rot(axis, angle) for a stack of frames (Rodrigues: I + sin K + (1 - cos) K^2)."""
+    s, c = np.sin(angle)[:, None], np.cos(angle)[:, None]
+    for k, (i, j) in enumerate(((1, 2), (2, 0), (0, 1))):  # a coordinate axis: mix 2 columns
+        if axis[k] == 1.0 and not axis[(k + 1) % 3] and not axis[(k + 2) % 3]:
+            out = R.copy()
+            out[:, :, i] = c * R[:, :, i] + s * R[:, :, j]
+            out[:, :, j] = c * R[:, :, j] - s * R[:, :, i]
+            return out
     x, y, z = axis
     k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
+    s, c = s[:, :, None], c[:, :, None]
     return R + s * _times(R, k) + (1.0 - c) * _times(R, k @ k)
 
 
