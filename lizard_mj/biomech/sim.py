@@ -242,6 +242,7 @@ class GaitSim:
         self._gains = (m.actuator_gainprm.copy(), m.actuator_biasprm.copy())
         sens = {m.sensor(i).name: (m.sensor_adr[i], m.sensor_dim[i]) for i in range(m.nsensor)}
         self._s = sens
+        self._act_sensor = np.array([sens[f"{a}_torque"][0] for a in self.act_names])
         # Control vector layout follows mjtState's bit order: ctrl, eq_active, mocap_pos.
         self._c_eq = slice(m.nu, m.nu + m.neq)
         self._c_mocap = slice(m.nu + m.neq, m.nu + m.neq + 3 * m.nmocap)
@@ -384,10 +385,10 @@ class GaitSim:
         plan = self.plan(params)
         m.body_pos[self.root][2] = plan.hip_height
         reps = self.cfg.periods
-        q_des = np.tile(plan.q, (reps, 1))
-        qd_des = np.tile(plan.qd, (reps, 1))
         stance = np.tile(plan.stance, (reps, 1))
-        ctrl = q_des @ self.act_map.T + self._lead * (qd_des @ self.act_map.T)
+        # Servo inputs of one period, repeated: ctrl = target + (kv/kp) target rate.
+        ctrl = np.tile(plan.q @ self.act_map.T + self._lead * (plan.qd @ self.act_map.T),
+                       (reps, 1))  # fmt: skip
 
         self._initial_state(plan)
         nstate = mujoco.mj_stateSize(m, STATE_SPEC)
@@ -467,8 +468,8 @@ class GaitSim:
                 f"warnings: {raised}): the gait is too violent for the servos at this step; "
                 "try a smaller --timestep"
             )
-        every = slice(None, None, 5)  # every 5th step is enough to catch a joint that lost it
-        err = np.abs(qpos[every][:, self.hinge_qpos] - q_des[every])
+        every = np.arange(0, self.nstep, 5)  # every 5th step catches a joint that lost it
+        err = np.abs(qpos[every][:, self.hinge_qpos] - plan.q[every % self.n_period])
         worst = int(np.argmax(err.max(axis=0)))
         if err[:, worst].max() > MAX_TRACKING_ERROR:
             raise LizardInputError(
@@ -483,7 +484,7 @@ class GaitSim:
             return sensor[:, adr : adr + dim]
 
         toe = np.stack([sens(f"hind_{s}_toe") for s in SIDES], axis=1)
-        act_force = np.stack([sens(f"{a}_torque")[:, 0] for a in self.act_names], axis=1)
+        act_force = sensor[:, self._act_sensor]
         out = GaitRun(
             params=params, plan=plan, t=self.t.copy(), qpos=qpos, qvel=qvel, qacc=qacc,
             ctrl=ctrl, stance=stance, anchors=anchors, toe=toe, com=sens("com").copy(),
