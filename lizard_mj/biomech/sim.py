@@ -17,7 +17,7 @@ One evaluation of a gait:
    :func:`mujoco.rollout.rollout` in chunks between contact switches. At a touch-down the
    toe's anchor (a mocap body) is put exactly where the toe is, the ``connect`` equality is
    switched on, and the landing is a plastic impact with braced joints (:meth:`GaitSim._impact`:
-   the root slides and the landing ankle take the velocity jump that stops the toe). In
+   the root slides and the landing ankle y take the velocity jump that stops the toe). In
    stance the foot's ankle y servo is off: the pinned toe sets that angle. At lift-off the
    equality goes off. In flight no horizontal force acts, so the centre of mass coasts.
    The pelvis yaw is held by the ``root_yaw`` servo, the ground-reaction moment (GRM):
@@ -343,7 +343,7 @@ class GaitSim:
         """Plastic touch-down of the pinned toes ``active`` with braced joints.
 
         The joints hold their rates through the impact (the servos brace, as the paper's
-        kinematic stance does); the root slides and the landing feet's ankles take the jump
+        kinematic stance does); the root slides and the landing feet's passive ankle y take the jump
         that stops each toe: with F those DOFs, ``M_FF dqdot_F = J_F^T lambda`` and
         ``J dqdot = -J qdot``. Returns the toe impulses lambda (N s, (k, 3)) and the impulse
         each DOF's joint carries, ``(M dqdot - J^T lambda)`` (N m s; N s on the slides).
