@@ -7,3 +7,13 @@ class LizardInputError(ValueError):
     The message names the offending input and the accepted range, so that the CLI can print
     it as is (never a traceback from deep inside MuJoCo).
     """
+
+
+def lookup(table: dict, name: str, kind: str, choices_note: str = ""):
+    """``table[name]``, or a :class:`LizardInputError` listing the names there are."""
+    try:
+        return table[name]
+    except KeyError:
+        raise LizardInputError(
+            f"unknown {kind} {name!r}: choose one of {', '.join(table)}{choices_note}"
+        ) from None

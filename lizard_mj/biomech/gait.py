@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lizard_mj.errors import LizardInputError
+from lizard_mj.errors import LizardInputError, lookup
 
 #: Table 4 names, in Table 4 order (radians).
 PARAM_NAMES = (
@@ -135,12 +135,7 @@ PRESETS: dict[str, GaitParams] = {
 
 def preset(name: str) -> GaitParams:
     """A named preset (``authors``)."""
-    try:
-        return PRESETS[name]
-    except KeyError:
-        raise LizardInputError(
-            f"unknown preset {name!r}: choose one of {', '.join(PRESETS)}"
-        ) from None
+    return lookup(PRESETS, name, "preset")
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass
 import mujoco
 import numpy as np
 
-from lizard_mj.errors import LizardInputError
+from lizard_mj.errors import LizardInputError, lookup
 from lizard_mj.mjutil import set_integration, set_servo_gains
 from lizard_mj.paths import mjcf_path
 
@@ -136,12 +136,7 @@ MORPHOLOGIES: dict[str, Morphology] = {
 
 def morphology(name: str) -> Morphology:
     """A named morphology (``paper`` or ``authors-code``)."""
-    try:
-        return MORPHOLOGIES[name]
-    except KeyError:
-        raise LizardInputError(
-            f"unknown morphology {name!r}: choose one of {', '.join(MORPHOLOGIES)}"
-        ) from None
+    return lookup(MORPHOLOGIES, name, "morphology")
 
 
 #: PD servo bandwidth (rad/s) and damping ratio: mjcf/README.md.

@@ -65,9 +65,13 @@ def _rz(a: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _ry(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+def _ry(a) -> np.ndarray:
+    """Rotation about y by ``a``: (3, 3) for a number, (n, 3, 3) for an array of angles."""
+    a = np.asarray(a, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros((*a.shape, 3, 3))
+    R[..., 0, 0], R[..., 0, 2], R[..., 1, 1], R[..., 2, 0], R[..., 2, 2] = c, s, 1.0, -s, c
+    return R
 
 
 def zxy_angles(R: np.ndarray) -> np.ndarray:
@@ -198,8 +202,8 @@ class GaitSim:
         self.data = mujoco.MjData(m)
         self.rollout_data = mujoco.MjData(m)
         nthread = max(1, min(nthread or os.cpu_count() or 1, 8))
-        self._inv = [(copy.copy(m), None) for _ in range(nthread)]
-        self._inv = [(mm, mujoco.MjData(mm)) for mm, _ in self._inv]
+        models = [copy.copy(m) for _ in range(nthread)]
+        self._inv = [(mm, mujoco.MjData(mm)) for mm in models]
         self._pool = ThreadPoolExecutor(nthread)
         self.root = m.body("anterior").id
         self.act_names = [m.actuator(i).name for i in range(m.nu)]
@@ -229,13 +233,17 @@ class GaitSim:
         self._lead = kv / kp  # ctrl = q_d + (kv/kp) qdot_d: PD on both errors with one input
         self.toe_site = [m.site(f"hind_{s}_toe").id for s in SIDES]
         self.eq = [m.equality(f"hind_{s}_stance").id for s in SIDES]
-        self.ankle_dof = [
-            [m.jnt_dofadr[m.joint(f"hind_{s}_ankle_{a}").id] for a in ("z", "x", "y")]
-            for s in SIDES
-        ]
+        self.ankle_y_dof = [m.jnt_dofadr[m.joint(f"hind_{s}_ankle_y").id] for s in SIDES]
         self.mocap = [m.body_mocapid[m.body(f"hind_{s}_anchor").id] for s in SIDES]
-        self.foot_len = {
-            limb: self.morph.link(f"{limb}_foot")[0] for limb in ("fore", "hind")
+        self.hind_foot_len = self.morph.link("hind_foot")[0]
+        # What the plan reads of the model for every evaluation: the legs' tibia bodies, the
+        # foot offsets along them, and the ankle columns of the plan.
+        self._legs = [(limb, side) for limb in ("fore", "hind") for side in SIDES]
+        self._tibia = [m.body(f"{limb}_{side}_tibia").id for limb, side in self._legs]
+        self._foot_off = [m.body_pos[m.body(f"{limb}_{side}_foot").id] for limb, side in self._legs]
+        self._ankle_cols = {
+            leg: [self.hinge_names.index(f"{leg[0]}_{leg[1]}_ankle_{a}") for a in "zxy"]
+            for leg in self._legs
         }
         self.yaw_act = self.act_names.index(grm_name)
         self.ankle_y_act = [self.act_names.index(f"hind_{s}_ankle_y") for s in SIDES]
@@ -261,22 +269,18 @@ class GaitSim:
                 q[:, j], qd[:, j] = motion[name]
         # Forward kinematics of every sample: tibia frames and ankle points (the ankles'
         # own angles do not move either).
-        legs = [(limb, side) for limb in ("fore", "hind") for side in SIDES]
+        legs = self._legs
         qpos = np.zeros((n, m.nq))
         qpos[:, self.hinge_qpos] = q  # the ankle columns of q are still zero here
-        tib_ids = [m.body(f"{limb}_{side}_tibia").id for limb, side in legs]
-        foot_off = [m.body_pos[m.body(f"{limb}_{side}_foot").id] for limb, side in legs]
-        xpos, xmat = batch_kinematics(m, qpos, tib_ids)
+        xpos, xmat = batch_kinematics(m, qpos, self._tibia)
         tib = {leg: xmat[:, j] for j, leg in enumerate(legs)}
-        ankle = {leg: xpos[:, j] + xmat[:, j] @ foot_off[j] for j, leg in enumerate(legs)}
+        ankle = {leg: xpos[:, j] + xmat[:, j] @ self._foot_off[j] for j, leg in enumerate(legs)}
         body_z = float(m.body_pos[self.root][2])
         heading = _rz(math.pi)  # the authors' world frame in ours (x tailward -> headward)
         swing_abs = {"fore": heading, "hind": heading @ _ry(cfg.hind_ankle_angle)}
-        lh = self.foot_len["hind"]
-        toe_z = np.zeros((n, 2))
-        for i, side in enumerate(SIDES):
-            direction = swing_abs["hind"] @ np.array([1.0, 0.0, 0.0])
-            toe_z[:, i] = ankle[("hind", side)][:, 2] - body_z + lh * direction[2]
+        lh = self.hind_foot_len
+        toe_dz = lh * swing_abs["hind"][2, 0]  # the swing foot's toe below its ankle
+        toe_z = np.stack([ankle[("hind", s)][:, 2] for s in SIDES], axis=1) - body_z + toe_dz
         ground = float(toe_z.min() + 0.5 * lh * math.sin(cfg.hind_ankle_angle))
         stance = toe_z <= ground
         share = stance.mean(axis=0)
@@ -293,17 +297,12 @@ class GaitSim:
                 s = np.clip((za - ground) / lh, -1.0, 1.0)
                 theta = math.pi - np.arcsin(s)
                 k = stance[:, i]
-                c, sn = np.cos(theta[k]), np.sin(theta[k])
-                ry = np.zeros((int(k.sum()), 3, 3))
-                ry[:, 0, 0], ry[:, 0, 2], ry[:, 1, 1] = c, sn, 1.0
-                ry[:, 2, 0], ry[:, 2, 2] = -sn, c
-                R_abs[k] = heading @ ry
+                R_abs[k] = heading @ _ry(theta[k])
             rel = np.einsum("nji,njk->nik", tib[(limb, side)], R_abs)
             ang = np.unwrap(zxy_angles(rel), axis=0)
-            for j, axis in enumerate(("z", "x", "y")):
-                a = self.hinge_names.index(f"{limb}_{side}_ankle_{axis}")
-                q[:, a] = ang[:, j]
-                qd[:, a] = (np.roll(ang[:, j], -1) - np.roll(ang[:, j], 1)) / (2 * self.dt)
+            cols = self._ankle_cols[(limb, side)]
+            q[:, cols] = ang
+            qd[:, cols] = (np.roll(ang, -1, axis=0) - np.roll(ang, 1, axis=0)) / (2 * self.dt)
         self._check_ranges(q)
         return Plan(q=q, qd=qd, stance=stance, ground=ground, hip_height=-ground,
                     swing_toe_z=toe_z)  # fmt: skip
@@ -355,7 +354,7 @@ class GaitSim:
             mujoco.mj_jacSite(m, d, J[3 * r : 3 * r + 3], None, self.toe_site[i])
         free = list(self.slide_dof)
         for i in active:
-            free.append(self.ankle_dof[i][2])  # the passive stance ankle y
+            free.append(self.ankle_y_dof[i])  # the passive stance ankle y
         M = np.zeros((m.nv, m.nv))
         mujoco.mj_fullM(m, d, M)
         JF = J[:, free]

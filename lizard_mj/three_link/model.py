@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass
 import mujoco
 import numpy as np
 
-from lizard_mj.errors import LizardInputError
+from lizard_mj.errors import LizardInputError, lookup
 from lizard_mj.mjutil import set_integration, set_servo_gains
 from lizard_mj.paths import mjcf_path
 
@@ -93,12 +93,7 @@ VARIANTS: dict[str, Morphology] = {
 
 def variant(name: str) -> Morphology:
     """Morphology of a Fig 5 variant by its letter (``"a"`` .. ``"e"``)."""
-    try:
-        return VARIANTS[name]
-    except KeyError:
-        raise LizardInputError(
-            f"unknown variant {name!r}: choose one of {', '.join(VARIANTS)} (Fig 5 a-e) or 'all'"
-        ) from None
+    return lookup(VARIANTS, name, "variant", " (Fig 5 a-e) or 'all'")
 
 
 #: Servo bandwidth (rad/s) and damping ratio of the PD servos: see mjcf/README.md.
