@@ -45,6 +45,7 @@ from lizard_mj.biomech.gait import GaitConfig, GaitParams, joint_motion
 from lizard_mj.biomech.kinematics import batch_kinematics
 from lizard_mj.biomech.model import (
     ACTUATED,
+    COST_JOINTS,
     MORPHOLOGIES,
     SERVO_BANDWIDTH,
     SIDES,
@@ -206,6 +207,7 @@ class GaitSim:
         self._inv = [(mm, mujoco.MjData(mm)) for mm in models]
         self._pool = ThreadPoolExecutor(nthread)
         self.root = m.body("anterior").id
+        self._root_z0 = float(m.body_pos[self.root][2])
         self.act_names = [m.actuator(i).name for i in range(m.nu)]
         grm_name = "root_yaw" if grm_at == "root" else "pelvis_yaw"
         expected = sorted([*ACTUATED[1:], grm_name])
@@ -251,6 +253,7 @@ class GaitSim:
         sens = {m.sensor(i).name: (m.sensor_adr[i], m.sensor_dim[i]) for i in range(m.nsensor)}
         self._s = sens
         self._act_sensor = np.array([sens[f"{a}_torque"][0] for a in self.act_names])
+        self._cost_act = [self.act_names.index(j) for j in COST_JOINTS]
         # Control vector layout follows mjtState's bit order: ctrl, eq_active, mocap_pos.
         self._c_eq = slice(m.nu, m.nu + m.neq)
         self._c_mocap = slice(m.nu + m.neq, m.nu + m.neq + 3 * m.nmocap)
@@ -272,6 +275,9 @@ class GaitSim:
         legs = self._legs
         qpos = np.zeros((n, m.nq))
         qpos[:, self.hinge_qpos] = q  # the ankle columns of q are still zero here
+        # The body plane's height is set per gait (hip_height); plan from the file's, so that
+        # a plan does not depend on the gait run before it, not even in the last bit.
+        m.body_pos[self.root][2] = self._root_z0
         xpos, xmat = batch_kinematics(m, qpos, self._tibia)
         tib = {leg: xmat[:, j] for j, leg in enumerate(legs)}
         ankle = {leg: xpos[:, j] + xmat[:, j] @ self._foot_off[j] for j, leg in enumerate(legs)}
@@ -371,34 +377,33 @@ class GaitSim:
         carried = M @ dq - J.T @ lam
         return lam.reshape(-1, 3), carried
 
-    def run(self, params: GaitParams, *, inverse: bool = True) -> GaitRun:
-        """Run the gait forward for ``cfg.periods`` periods and invert the last one.
+    def _forward(self, plan: Plan, nstep: int) -> tuple:
+        """The forward run of ``nstep`` steps on ``plan``, chunked between contact switches.
+
+        Returns ``(start, after, sensor, anchors, control, stance, touchdowns, warnings)``:
+        the state at each step's start and end (mjSTATE_FULLPHYSICS), sensor data, stance
+        anchors, the control sequence (servo inputs, eq_active, mocap_pos), stance flags.
 
         Raises:
-            LizardInputError: the gait drives a joint past its range, the simulation diverges
-                (MuJoCo warning or non-finite state), or a joint cannot follow its plan.
+            LizardInputError: the run diverges or a joint cannot follow its plan.
         """
-        t0 = time.perf_counter()
         m, d = self.model, self.data
-        params.validate()
-        plan = self.plan(params)
         m.body_pos[self.root][2] = plan.hip_height
-        reps = self.cfg.periods
-        stance = np.tile(plan.stance, (reps, 1))
+        reps = -(-nstep // self.n_period)
+        stance = np.tile(plan.stance, (reps, 1))[:nstep]
         # Servo inputs of one period, repeated: ctrl = target + (kv/kp) target rate.
-        ctrl = np.tile(plan.q @ self.act_map.T + self._lead * (plan.qd @ self.act_map.T),
-                       (reps, 1))  # fmt: skip
+        ctrl = plan.q @ self.act_map.T + self._lead * (plan.qd @ self.act_map.T)
 
         self._initial_state(plan)
         nstate = mujoco.mj_stateSize(m, STATE_SPEC)
-        start = np.empty((self.nstep, nstate))
-        after = np.empty((self.nstep, nstate))
-        sensor = np.empty((self.nstep, m.nsensordata))
-        anchors = np.zeros((self.nstep, 2, 3))
-        control = np.zeros((self.nstep, m.nu + 3 * m.nmocap + m.neq))
-        control[:, : m.nu] = ctrl
+        start = np.empty((nstep, nstate))
+        after = np.empty((nstep, nstate))
+        sensor = np.empty((nstep, m.nsensordata))
+        anchors = np.zeros((nstep, 2, 3))
+        control = np.zeros((nstep, m.nu + 3 * m.nmocap + m.neq))
+        control[:, : m.nu] = np.tile(ctrl, (reps, 1))[:nstep]
         switch = np.flatnonzero(np.any(stance[1:] != stance[:-1], axis=1)) + 1
-        bounds = [0, *switch.tolist(), self.nstep]
+        bounds = [0, *switch.tolist(), nstep]
         active = [False, False]
         touchdowns: list[dict] = []
         rd = self.rollout_data
@@ -450,15 +455,7 @@ class GaitSim:
             if not np.all(np.isfinite(after[k1 - 1])):
                 break
         self._set_phase((False, False))
-        #: Initial state and the open-loop control sequence of the last run (for benchmarks).
-        self.last_inputs = (start[0].copy(), control.copy())
         warnings = warning_counts([rd, d])
-        nq, nv = m.nq, m.nv
-        qpos = start[:, 1 : 1 + nq]
-        qvel = start[:, 1 + nq : 1 + nq + nv]
-        w = self.window  # accelerations are needed for the inverse pass only
-        qacc = np.full_like(qvel, np.nan)
-        qacc[w] = (after[w, 1 + nq : 1 + nq + nv] - qvel[w]) / self.dt
         finite = bool(np.all(np.isfinite(after)))
         if warnings or not finite:
             raised = ", ".join(f"{k} x{v}" for k, v in warnings.items()) or "none"
@@ -467,8 +464,9 @@ class GaitSim:
                 f"warnings: {raised}): the gait is too violent for the servos at this step; "
                 "try a smaller --timestep"
             )
-        every = np.arange(0, self.nstep, 5)  # every 5th step catches a joint that lost it
-        err = np.abs(qpos[every][:, self.hinge_qpos] - plan.q[every % self.n_period])
+        every = np.arange(0, nstep, 5)  # every 5th step catches a joint that lost it
+        qpos = start[every, 1 : 1 + m.nq]
+        err = np.abs(qpos[:, self.hinge_qpos] - plan.q[every % self.n_period])
         worst = int(np.argmax(err.max(axis=0)))
         if err[:, worst].max() > MAX_TRACKING_ERROR:
             raise LizardInputError(
@@ -477,6 +475,30 @@ class GaitSim:
                 f"{math.degrees(MAX_TRACKING_ERROR):.0f} deg); the motion is too fast or the "
                 "legs leave their workspace"
             )
+        return start, after, sensor, anchors, control, stance, touchdowns, warnings
+
+    def run(self, params: GaitParams, *, inverse: bool = True) -> GaitRun:
+        """Run the gait forward for ``cfg.periods`` periods and invert the last one.
+
+        Raises:
+            LizardInputError: the gait drives a joint past its range, the simulation diverges
+                (MuJoCo warning or non-finite state), or a joint cannot follow its plan.
+        """
+        t0 = time.perf_counter()
+        m = self.model
+        params.validate()
+        plan = self.plan(params)
+        fw = self._forward(plan, self.nstep)
+        start, after, sensor, anchors, control, stance, touchdowns, warnings = fw
+        ctrl = control[:, : m.nu]
+        #: Initial state and the open-loop control sequence of the last run (for benchmarks).
+        self.last_inputs = (start[0].copy(), control.copy())
+        nq, nv = m.nq, m.nv
+        qpos = start[:, 1 : 1 + nq]
+        qvel = start[:, 1 + nq : 1 + nq + nv]
+        w = self.window  # accelerations are needed for the inverse pass only
+        qacc = np.full_like(qvel, np.nan)
+        qacc[w] = (after[w, 1 + nq : 1 + nq + nv] - qvel[w]) / self.dt
 
         def sens(name: str) -> np.ndarray:
             adr, dim = self._s[name]
@@ -497,6 +519,70 @@ class GaitSim:
             out.tau, out.grm = self.joint_torques(out.qfrc_inverse)
         out.wall_s = time.perf_counter() - t0
         return out
+
+    @staticmethod
+    def settle_step(plan: Plan) -> int:
+        """First step by which both hind feet have landed once, counting a stance at step 0.
+
+        Each landing is a plastic impact that leaves the root's velocity set by the leg's
+        rates (:meth:`_impact`), so from the second foot's first landing on the run repeats
+        with the period to within the servos' tracking transient: one period measured from
+        there costs what the last of a 4-period run does to 5e-4 (a test holds it to 1e-3).
+        """
+        st = plan.stance
+        first = []
+        for i in range(2):
+            col = st[:, i]
+            onsets = np.flatnonzero(col[1:] & ~col[:-1]) + 1
+            cand = [0] if col[0] else []
+            cand += onsets[:1].tolist()
+            first.append(min(cand) if cand else 0)
+        return max(first)
+
+    def evaluate(self, params: GaitParams) -> dict[str, float]:
+        """Cost (Eq 21) and gait metrics from the shortest run that measures them.
+
+        The run stops one period after :meth:`settle_step`, and there is no inverse pass:
+        on every cost joint the inverse-dynamics torque equals the forward servo force
+        (``mjENBL_INVDISCRETE``; ``measure`` reports their agreement, 1e-7, and a test holds
+        this cost to :meth:`run`'s). This is the evaluation that optimisation and sweeps use.
+
+        Returns:
+            ``cost_eq21`` (mean over the period of the summed squared torques of q4..q33,
+            N^2 m^2), ``cost_waist``, ``cost_tail``, ``cost_legs`` (its split),
+            ``speed_m_s`` (mean horizontal centre-of-mass speed), ``stride_length_mm``
+            (speed x period: the distance covered in one stride), ``stride_duration_ms``
+            (the period: one touch-down of each foot per period), ``stride_frequency_hz``,
+            ``duty_factor`` (stance share of one foot), ``hip_height_mm``, ``steps``.
+
+        Raises:
+            LizardInputError: as :meth:`run`.
+        """
+        params.validate()
+        plan = self.plan(params)
+        n = self.n_period
+        k0 = self.settle_step(plan)
+        sensor = self._forward(plan, k0 + n)[2][k0:]
+        force = sensor[:, self._act_sensor]
+        sq = force[:, self._cost_act] ** 2
+        adr = self._s["com_vel"][0]
+        speed = float(np.linalg.norm(sensor[:, adr : adr + 2].mean(axis=0)))
+        per = sq.mean(axis=0)
+        names = [self.act_names[a] for a in self._cost_act]
+        legs = sum(float(v) for nm, v in zip(names, per, strict=True) if nm not in ("waist", "tail"))
+        return {
+            "cost_eq21": float(sq.sum(axis=1).mean()),
+            "cost_waist": float(per[names.index("waist")]),
+            "cost_tail": float(per[names.index("tail")]),
+            "cost_legs": legs,
+            "speed_m_s": speed,
+            "stride_length_mm": speed * self.cfg.period * 1e3,
+            "stride_duration_ms": self.cfg.period * 1e3,
+            "stride_frequency_hz": 1.0 / self.cfg.period,
+            "duty_factor": float(plan.stance[:, 0].mean()),
+            "hip_height_mm": plan.hip_height * 1e3,
+            "steps": k0 + n,
+        }
 
     def _toe_speed(self, i: int) -> float:
         m, d = self.model, self.data
