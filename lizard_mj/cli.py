@@ -204,6 +204,10 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     g.add_argument("--no-figures", action="store_true", help="write no figures")
     g.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
+    from lizard_mj.cli_search import add_parsers
+
+    add_parsers(sub)
     return p
 
 
@@ -380,18 +384,14 @@ def cmd_gait(args) -> int:
     return 0
 
 
-#: MuJoCo warning messages of this process (the CLI routes them here instead of stdout).
-MUJOCO_MESSAGES: list[str] = []
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lizard-mj`` console script."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     # MuJoCo prints its warnings (and appends them to MUJOCO_LOG.TXT in the working folder);
     # the simulators count them per run and stop with one clear line, so keep them quiet here.
-    import mujoco
+    from lizard_mj.mjutil import quiet_mujoco
 
-    mujoco.set_mju_user_warning(MUJOCO_MESSAGES.append)
+    quiet_mujoco()
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -399,6 +399,11 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_theory(args)
         if args.command == "gait":
             return cmd_gait(args)
+        from lizard_mj.cli_search import dispatch
+
+        rc = dispatch(args)
+        if rc is not None:
+            return rc
     except LizardInputError as exc:
         print(f"lizard-mj: error: {exc}", file=sys.stderr)
         return 2

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import collections
 import math
 
 import mujoco
@@ -68,3 +69,16 @@ def set_integration(
         if not (math.isfinite(timestep) and 0 < timestep <= 1e-3):
             raise LizardInputError(f"timestep must be in (0, 1e-3] s, got {timestep:g}")
         spec.option.timestep = timestep
+
+
+#: MuJoCo's own warning messages, once :func:`quiet_mujoco` routes them here (the last 1000).
+MUJOCO_MESSAGES: collections.deque[str] = collections.deque(maxlen=1000)
+
+
+def quiet_mujoco() -> None:
+    """Route MuJoCo's warning prints (and MUJOCO_LOG.TXT) to :data:`MUJOCO_MESSAGES`.
+
+    The simulators count warnings per run from ``MjData.warning`` and stop with one clear
+    line, so the prints only clutter a terminal (and a sweep's workers print thousands).
+    """
+    mujoco.set_mju_user_warning(MUJOCO_MESSAGES.append)

@@ -68,7 +68,9 @@ class EvalSpec:
     def build(self):
         """A fresh :class:`~lizard_mj.biomech.sim.GaitSim` for this spec."""
         from lizard_mj.biomech.sim import GaitSim
+        from lizard_mj.mjutil import quiet_mujoco
 
+        quiet_mujoco()  # workers: failed gaits are results, not prints
         cfg = GaitConfig(period=self.period, speed=self.speed, yaw_hold=self.yaw_hold)
         return GaitSim(
             morphology(self.morphology), cfg, integrator=self.integrator,

@@ -569,7 +569,8 @@ class GaitSim:
         speed = float(np.linalg.norm(sensor[:, adr : adr + 2].mean(axis=0)))
         per = sq.mean(axis=0)
         names = [self.act_names[a] for a in self._cost_act]
-        legs = sum(float(v) for nm, v in zip(names, per, strict=True) if nm not in ("waist", "tail"))
+        body = ("waist", "tail")
+        legs = sum(float(v) for nm, v in zip(names, per, strict=True) if nm not in body)
         return {
             "cost_eq21": float(sq.sum(axis=1).mean()),
             "cost_waist": float(per[names.index("waist")]),
