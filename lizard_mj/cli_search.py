@@ -164,6 +164,9 @@ def add_parsers(sub) -> None:
     s.add_argument("--budget", type=_positive_int("--budget"), default=200,
                    help="fig13: CMA-ES evaluations per amplitude (default 200)")
     s.add_argument("--seed", type=int, default=1, help="fig13: random seed (default 1)")
+    s.add_argument("--flush-every", type=_float("--flush-every"), default=5.0, metavar="S",
+                   help="fig10: seconds between writes of finished points to disk (default 5; "
+                   "0 writes every point)")  # fmt: skip
     _add_speed(s)
     _add_engine(s, "2e-5 for fig10 (T/1500; see README), 1e-5 for fig13")
 
@@ -218,6 +221,7 @@ def run_optimize(
     from lizard_mj.biomech.parallel import Evaluator
     from lizard_mj.records import json_default, versions
 
+    opt.check_search(budget, sigma0)
     _check_timestep(spec)
     morph = morphology(spec.morphology)
     bounds = opt.param_bounds(compile_model(morph))
@@ -347,7 +351,8 @@ def cmd_sweep(args) -> int:
         with Evaluator(spec, args.backend, args.workers, args.address) as ev:
             s = sweeps.run_fig10(out, ev, legs=gait.preset("authors"), amplitudes_deg=amps,
                                  resolution=args.resolution, resume=args.resume,
-                                 progress=not args.quiet, command=command)  # fmt: skip
+                                 progress=not args.quiet, command=command,
+                                 flush_every_s=args.flush_every)  # fmt: skip
         if not args.quiet:
             print(f"fig10: {s['points']} points ({s['computed']} computed now, "
                   f"{s['failed']} not runnable) in {s['wall_s']:.1f} s; cost "

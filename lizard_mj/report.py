@@ -35,9 +35,12 @@ FIG10_TIMESTEP = 2e-5
 def reproduce(
     out: Path, *, quick: bool = False, resume: bool = False, seed: int = 1,
     backend: str = "threads", workers: int | None = None, address: str | None = None,
-    quiet: bool = False,
+    quiet: bool = False, mode: dict | None = None,
 ) -> Path:  # fmt: skip
-    """Run every study into ``out`` and write ``out/report.md``; returns its path."""
+    """Run every study into ``out`` and write ``out/report.md``; returns its path.
+
+    ``mode`` overrides entries of :data:`QUICK` / :data:`FULL` (grid sizes, budgets).
+    """
     from lizard_mj.biomech import gait, study, sweeps
     from lizard_mj.biomech.model import morphology
     from lizard_mj.biomech.optimize import SpeedHold
@@ -47,7 +50,7 @@ def reproduce(
     from lizard_mj.cli_search import run_optimize
 
     out = _writable(Path(out))
-    mode = QUICK if quick else FULL
+    mode = {**(QUICK if quick else FULL), **(mode or {})}
     tag = "-quick" if quick else ""
     timings: dict[str, float] = {}
     command = ["lizard-mj", *sys.argv[1:]]

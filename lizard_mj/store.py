@@ -129,6 +129,12 @@ class ResultStore:
         return self.final
 
 
+def read_parts(folder: Path, name: str) -> list[dict]:
+    """The finished rows of a table in progress (or killed), read without touching it."""
+    parts = Path(folder) / f"{name}.parts"
+    return [r for p in sorted(parts.glob("part-*.parquet")) for r in pq.read_table(p).to_pylist()]
+
+
 def read_table(path: Path) -> tuple[list[dict], dict]:
     """Rows and metadata of a finished table (``NAME.parquet``)."""
     t = pq.read_table(path)

@@ -84,8 +84,7 @@ def fig10_heatmaps(rows: list[dict], path: Path) -> None:
     norm = LogNorm(vmin=min(ok), vmax=max(ok))
     fig, axes = plt.subplots(len(wa), len(ta), figsize=(2.6 * len(ta) + 1, 2.4 * len(wa)),
                              squeeze=False, sharex=True, sharey=True)  # fmt: skip
-    cmap = plt.get_cmap("viridis").copy()
-    cmap.set_bad("0.75")
+    cmap = plt.get_cmap("viridis").with_extremes(bad="0.75")
     im = None
     for i, a_w in enumerate(reversed(wa)):  # largest waist amplitude on top
         for j, a_t in enumerate(ta):

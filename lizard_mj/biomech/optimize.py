@@ -198,6 +198,14 @@ class _Tracker:
         return fs
 
 
+def check_search(budget: int, sigma0: float) -> None:
+    """Raise :class:`LizardInputError` on a budget or step size CMA-ES cannot use."""
+    if not (isinstance(budget, int) and budget >= 2):
+        raise LizardInputError(f"--budget must be an integer >= 2 evaluations, got {budget!r}")
+    if not (math.isfinite(sigma0) and 0.0 < sigma0 <= 1.0):
+        raise LizardInputError(f"--sigma0 must be in (0, 1] (box widths), got {sigma0:g}")
+
+
 def cmaes(
     evaluator: Evaluator,
     x0: Sequence[float],
@@ -230,10 +238,7 @@ def cmaes(
     import cma
 
     hold = (hold or SpeedHold()).validate()
-    if not (isinstance(budget, int) and budget >= 2):
-        raise LizardInputError(f"--budget must be an integer >= 2 evaluations, got {budget!r}")
-    if not (math.isfinite(sigma0) and 0.0 < sigma0 <= 1.0):
-        raise LizardInputError(f"--sigma0 must be in (0, 1] (box widths), got {sigma0:g}")
+    check_search(budget, sigma0)
     lo_all, hi_all = (np.asarray(b, dtype=float) for b in bounds)
     x0 = np.asarray(x0, dtype=float)
     mask = np.ones(len(PARAM_NAMES), bool) if free is None else np.asarray(free, bool)

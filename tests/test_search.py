@@ -1,0 +1,254 @@
+"""Gait search, sweeps and their engines (issue 4): physics first, then plumbing that can fail."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from lizard_mj.biomech import gait, optimize, parallel, sim, study, sweeps
+from lizard_mj.biomech.model import compile_model
+from lizard_mj.cli import main
+from lizard_mj.errors import LizardInputError
+from lizard_mj.store import ResultStore, read_parts
+
+ROOT = Path(__file__).resolve().parent.parent
+AUTHORS = gait.preset("authors").vector()
+
+
+def _points(n: int, seed: int = 0, scale: float = 0.05) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return [AUTHORS + rng.normal(0.0, scale, 9) for _ in range(n)]
+
+
+@pytest.fixture(scope="module")
+def gs():
+    return sim.GaitSim()
+
+
+def test_evaluate_is_the_full_runs_cost(gs):
+    """One period after both feet have landed costs what the 4th period of a long run does."""
+    for x in [AUTHORS, *_points(2, seed=3)]:
+        p = gait.GaitParams.from_vector(x)
+        fast = gs.evaluate(p)
+        run = gs.run(p)
+        full = study.measure(gs, run)
+        assert fast["cost_eq21"] == pytest.approx(full["cost_eq21"], rel=1e-3)
+        assert fast["speed_m_s"] == pytest.approx(full["speed_m_s"], rel=1e-4)
+        assert fast["stride_length_mm"] == pytest.approx(full["stride_length_mm"], rel=1e-3)
+        assert fast["duty_factor"] == pytest.approx(full["duty_factor"], abs=1e-12)
+        # The forward servo forces it uses are the inverse-dynamics torques (invdiscrete).
+        assert full["fwd_inv_max_rel_err"] < 1e-6
+        assert fast["steps"] < 1.5 * gs.n_period  # far fewer steps than the 4-period run
+
+
+def test_evaluation_does_not_depend_on_what_ran_before(gs):
+    x = _points(1, seed=5)[0]
+    first = gs.evaluate(gait.GaitParams.from_vector(x))
+    other = sim.GaitSim()
+    for y in _points(3, seed=9, scale=0.15):
+        try:
+            other.evaluate(gait.GaitParams.from_vector(y))
+        except LizardInputError:
+            pass
+    assert other.evaluate(gait.GaitParams.from_vector(x)) == first
+
+
+def test_backends_agree_bit_for_bit():
+    """serial, threads, processes and a local Ray instance give identical results."""
+    pytest.importorskip("ray")
+    xs = [*_points(5, seed=11), AUTHORS + np.r_[0, 0, 0, 0, 0, 0, 0.8, 0, 0]]  # last: fails
+    spec = parallel.EvalSpec()
+    results = {}
+    for backend in parallel.BACKENDS:
+        with parallel.Evaluator(spec, backend, workers=2) as ev:
+            results[backend] = ev.map(xs)
+    ref = results["serial"]
+    assert not ref[-1]["ok"] and "range" in ref[-1]["error"]
+    assert sum(r["ok"] for r in ref) == 5
+    for backend, res in results.items():  # repr of a float is exact: bit for bit, NaN too
+        assert json.dumps(res) == json.dumps(ref), backend
+
+
+def test_evaluator_rejects_bad_settings():
+    with pytest.raises(LizardInputError, match="unknown backend"):
+        parallel.Evaluator(parallel.EvalSpec(), "gpu")
+    with pytest.raises(LizardInputError, match="workers"):
+        parallel.Evaluator(parallel.EvalSpec(), "threads", workers=0)
+    with pytest.raises(LizardInputError, match="--address is for --backend ray"):
+        parallel.Evaluator(parallel.EvalSpec(), "threads", address="ray://x:1")
+    with parallel.Evaluator(parallel.EvalSpec(), "serial") as ev, pytest.raises(
+        LizardInputError, match="need 9"
+    ):
+        ev.map([[0.1, 0.2]])
+
+
+def test_speed_penalty_and_failed_gaits():
+    hold = optimize.SpeedHold(target=4.0, tol=0.05, weight=100.0)
+    assert hold.penalty(4.04) == 0.0
+    assert hold.penalty(4.55) == pytest.approx(100.0 * 0.5**2)
+    assert hold.penalty(3.45) == pytest.approx(100.0 * 0.5**2)
+    assert optimize.SpeedHold(tol=math.inf).penalty(9.0) == 0.0
+    ok = {"ok": True, "cost_eq21": 0.3, "speed_m_s": 4.0}
+    assert optimize.objective(ok, hold) == 0.3
+    assert optimize.objective({"ok": False}, hold) == optimize.FAIL_COST
+    with pytest.raises(LizardInputError, match="--speed"):
+        optimize.SpeedHold(target=-1.0).validate()
+
+
+def test_bounds_come_from_the_joint_ranges():
+    m = compile_model()
+    lo, hi = optimize.param_bounds(m)
+    assert np.all(lo <= AUTHORS) and np.all(AUTHORS <= hi)
+    waist = m.jnt_range[m.joint("waist").id]
+    assert hi[0] == pytest.approx(min(waist[1], math.pi / 2))
+    hip_x = m.jnt_range[m.joint("hind_left_hip_x").id]
+    assert hi[6] == pytest.approx(hip_x[1] / 2)  # the hip x angle spans [0, 2 a]
+
+
+def test_cmaes_beats_the_authors_and_is_seeded():
+    """A short CMA-ES already finds a cheaper gait at the held speed; a seed repeats it."""
+    b = optimize.param_bounds(compile_model())
+    hold = optimize.SpeedHold()
+    with parallel.Evaluator(parallel.EvalSpec(), "threads", workers=2) as ev:
+        authors = optimize.objective(ev.map([AUTHORS])[0], hold)
+        r1 = optimize.cmaes(ev, AUTHORS, bounds=b, budget=60, seed=3, hold=hold)
+        r2 = optimize.cmaes(ev, AUTHORS, bounds=b, budget=60, seed=3, hold=hold)
+    assert r1.f < authors
+    assert abs(r1.result["speed_m_s"] - 4.0) <= hold.tol + 0.05
+    assert r1.evaluations <= 60
+    assert [h["best_f"] for h in r1.history] == [h["best_f"] for h in r2.history]
+    assert np.array_equal(r1.x, r2.x)
+    best = [h["best_f"] for h in r1.history]
+    assert best == sorted(best, reverse=True)  # the best so far never gets worse
+    # The optimum, run in full (4 periods, mj_inverse), costs what the search said.
+    gs = sim.GaitSim()
+    full = study.measure(gs, gs.run(gait.GaitParams.from_vector(r1.x)))
+    assert full["cost_eq21"] == pytest.approx(r1.result["cost_eq21"], rel=2e-3)
+
+
+def test_fig10_points_and_grid():
+    pts = sweeps.fig10_points([10, 40], 4)
+    assert len(pts) == 2 * 2 * 4 * 4
+    assert [p["index"] for p in pts] == list(range(len(pts)))
+    assert {p["waist_phase_rad"] for p in pts} == {k * math.pi / 2 for k in range(4)}
+    with pytest.raises(LizardInputError, match="resolution"):
+        sweeps.fig10_points([10], 1)
+    with pytest.raises(LizardInputError, match="amplitudes"):
+        sweeps.fig10_points([90], 4)
+
+
+def test_store_refuses_to_overwrite_and_checks_settings(tmp_path):
+    s = ResultStore(tmp_path, "t", {"settings": {"a": 1}}, match=("settings",))
+    s.add({"index": 0, "v": 1.0})
+    s.finish()
+    with pytest.raises(LizardInputError, match="--resume"):
+        ResultStore(tmp_path, "t", {"settings": {"a": 1}}, match=("settings",))
+    with pytest.raises(LizardInputError, match="settings"):
+        ResultStore(tmp_path, "t", {"settings": {"a": 2}}, match=("settings",), resume=True)
+    again = ResultStore(tmp_path, "t", {"settings": {"a": 1}}, match=("settings",), resume=True)
+    assert again.done_indices() == {0}
+    meta = pq.read_table(tmp_path / "t.parquet").schema.metadata[b"lizard_mj"]
+    assert json.loads(meta)["settings"] == {"a": 1}
+
+
+def _sweep_cmd(out: Path, *extra: str) -> list[str]:
+    return [sys.executable, "-m", "lizard_mj.cli", "sweep", "fig10", "--out", str(out),
+            "--resolution", "5", "--amplitudes", "10", "40", "--backend", "serial",
+            "--flush-every", "0", "--quiet", *extra]  # fmt: skip
+
+
+def test_sweep_killed_with_sigkill_resumes_without_recomputing(tmp_path):
+    """kill -9 mid-sweep, then --resume: every point once, equal to an uninterrupted run."""
+    out = tmp_path / "killed"
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    proc = subprocess.Popen(_sweep_cmd(out), cwd=ROOT, env=env)
+    parts = out / "fig10.parts"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if parts.exists() and len(list(parts.glob("part-*.parquet"))) >= 15:
+            break
+        if proc.poll() is not None:
+            pytest.fail("the sweep ended before it could be killed")
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (out / "fig10.parquet").exists()
+    finished = len(read_parts(out, "fig10"))
+    assert 15 <= finished < 100
+    # A write that the kill cut short leaves a temporary file: it must not break the resume.
+    (parts / "part-999999-1.parquet.tmp").write_bytes(b"PAR1 truncated")
+    subprocess.run(_sweep_cmd(out, "--resume"), cwd=ROOT, env=env, check=True)
+    summary = json.loads((out / "fig10_summary.json").read_text())
+    assert summary["computed"] == 100 - finished
+    assert not list(parts.glob("*.tmp"))
+    rows = pq.read_table(out / "fig10.parquet").to_pylist()
+    assert [r["index"] for r in rows] == list(range(100))
+    # The same sweep uninterrupted, in this process: the same numbers bit for bit.
+    ref_out = tmp_path / "clean"
+    assert main(_sweep_cmd(ref_out)[3:]) == 0
+    ref = pq.read_table(ref_out / "fig10.parquet").to_pylist()
+    key = ("cost_eq21", "speed_m_s", "ok", "waist_phase_rad", "tail_phase_rad")
+    assert [[r[k] for k in key] for r in rows] == [[r[k] for k in key] for r in ref]
+    assert (ref_out / "fig10.png").stat().st_size > 10_000
+    # Without --resume a finished sweep is not overwritten.
+    assert main(_sweep_cmd(ref_out)[3:]) == 2
+
+
+def test_fig13_sweep_writes_table_csv_and_figure(tmp_path):
+    rc = main(["sweep", "fig13", "--out", str(tmp_path), "--amplitudes", "10", "40",
+               "--budget", "16", "--quiet"])  # fmt: skip
+    assert rc == 0
+    lines = (tmp_path / "fig13.csv").read_text().splitlines()
+    assert lines[0].startswith("amplitude_deg,stride_length_mm,stride_duration_ms")
+    assert len(lines) == 3
+    rows = pq.read_table(tmp_path / "fig13.parquet").to_pylist()
+    for r, a in zip(rows, (10.0, 40.0), strict=True):
+        assert r["ok"]
+        assert r["waist_amplitude"] == pytest.approx(math.radians(a))
+        assert r["tail_amplitude"] == pytest.approx(-math.radians(a))
+        assert r["stride_duration_ms"] == pytest.approx(30.0)
+    assert (tmp_path / "fig13.png").exists()
+
+
+def test_optimize_cli_writes_the_contract_keys(tmp_path, capsys):
+    rc = main(["optimize", "--out", str(tmp_path), "--budget", "30", "--seed", "2",
+               "--backend", "serial"])  # fmt: skip
+    assert rc == 0
+    rec = json.loads((tmp_path / "optimum.json").read_text())
+    for k in ("params", "cost_eq21", "authors_cost_eq21", "evaluations", "wall_s", "seed",
+              "history", "speed_m_s", "speed_hold"):  # fmt: skip
+        assert k in rec, k
+    assert set(rec["params"]) == set(gait.PARAM_NAMES)
+    assert rec["seed"] == 2 and rec["evaluations"] <= 30
+    assert rec["authors_cost_eq21"] == pytest.approx(0.4061, rel=1e-3)
+    assert (tmp_path / "convergence.png").exists()
+    assert (tmp_path / "gait" / "gait.json").exists()
+    assert "optimum: Eq 21 cost" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["optimize", "--budget", "1"], "--budget"),
+        (["optimize", "--sigma0", "3"], "--sigma0"),
+        (["optimize", "--speed", "-2"], "--speed"),
+        (["optimize", "--backend", "threads", "--address", "ray://h:1"], "--address"),
+        (["optimize", "--timestep", "7e-6"], "divide the period"),
+        (["sweep", "fig10", "--resolution", "1"], "--resolution"),
+        (["sweep", "fig13", "--amplitudes", "75"], "amplitudes"),
+    ],
+)
+def test_cli_errors_are_one_line(tmp_path, capsys, argv, message):
+    assert main([*argv, "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("lizard-mj: error:") and message in err[0]
