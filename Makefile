@@ -16,11 +16,13 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
-## The main job: the three-link study (paper section 2, Figs 5-6) for all five variants, then
-## the 33-DOF biomechanical model on the authors' published gait (sections 3-4, Table 5, Fig 12).
+## The main job: every study of the paper and $(OUT)/report.md beside the paper's numbers:
+## the three-link model (section 2, Figs 5-6), the authors' gait on the 33-DOF model (Table 5,
+## Fig 12), the CMA-ES torque-minimising gait (Eq 21) and the Fig 10 / Fig 13 sweeps.
+## Quick by default (a few minutes on 2 cores); `make run QUICK=` runs the full study.
+QUICK ?= --quick
 run: setup
-	$(BIN)/lizard-mj theory --variant all --out $(OUT)/theory
-	$(BIN)/lizard-mj gait --preset authors --out $(OUT)/gait
+	$(BIN)/lizard-mj reproduce --out $(OUT) $(QUICK)
 
 test: setup
 	$(BIN)/ruff check lizard_mj tests experiments

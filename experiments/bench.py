@@ -16,9 +16,23 @@ and for the 33-DOF biomechanical model (issue 3):
 * ``rollout_wall_s`` (top level): one raw ``mujoco.rollout`` call of the same model, initial
   state and open-loop controls (servo targets, stance switches, anchors) for the same steps.
 
+and for the gait search and sweeps (issue 4), in one run on the same points:
+
+* ``evals_per_s``: gait evaluations per second (``Evaluator.map`` of Fig 10 grid points at
+  the sweep's time step) for each backend: serial, threads, processes, ray (if installed),
+  every core as a worker;
+* ``raw_rollout_evals_per_s``: the same steps per evaluation as one threaded raw
+  ``mujoco.rollout`` call over a batch (every core), controls precomputed: the floor;
+  ``search_ratio_vs_rollout`` = raw / best backend;
+* ``fig10_projected_s``: the full Fig 10 grid (4 x 4 panels x 40 x 40) at the best backend's
+  rate, and ``fig10_projected_s_at_1e-5`` at the model's own step (threads);
+* ``cmaes_to_1pct_s``: wall time until a default ``lizard-mj optimize`` search (budget 1500,
+  threads) first comes within 1 % of the cost it ends with.
+
 Writes ``bench.json`` in the repository root (ignored by git) and prints the ratios.
 
 Usage: python experiments/bench.py [--batch N] [--repeats N] [--threads N] [--out FILE]
+       [--only-gait | --only-search] [--points N] [--skip-cmaes]
 """
 
 from __future__ import annotations
@@ -36,6 +50,7 @@ from mujoco import rollout
 
 from lizard_mj.biomech import gait as bgait
 from lizard_mj.biomech import sim as bsim
+from lizard_mj.errors import LizardInputError
 from lizard_mj.records import versions
 from lizard_mj.three_link.optimize import optimize
 from lizard_mj.three_link.sim import CONTROL_SPEC, ThreeLinkSim
@@ -100,6 +115,89 @@ def bench_gait(repeats: int) -> dict:
     }
 
 
+def bench_search(points: int, skip_cmaes: bool) -> dict:
+    """Evaluations per second per backend, raw rollout floor, Fig 10 and CMA-ES projections."""
+    import importlib.util
+
+    from lizard_mj.biomech import optimize as opt
+    from lizard_mj.biomech import sweeps
+    from lizard_mj.biomech.model import compile_model
+    from lizard_mj.biomech.parallel import BACKENDS, EvalSpec, Evaluator
+    from lizard_mj.report import FIG10_TIMESTEP
+
+    cores = os.cpu_count() or 1
+    grid = sweeps.fig10_points(sweeps.FIG10_AMPLITUDES_DEG, sweeps.FIG10_RESOLUTION)
+    pick = [grid[i] for i in np.linspace(0, len(grid) - 1, points).astype(int)]
+    base = bgait.preset("authors").vector()
+    xs = [sweeps._vector(base, p) for p in pick]
+    spec = EvalSpec(timestep=FIG10_TIMESTEP)
+    rates: dict[str, float] = {}
+    for backend in BACKENDS:
+        if backend == "ray" and importlib.util.find_spec("ray") is None:
+            continue
+        with Evaluator(spec, backend, None if backend != "serial" else 1) as ev:
+            ev.map(xs[: 2 * ev.workers])  # every worker builds its simulator
+            t = time.perf_counter()
+            res = ev.map(xs)
+            rates[backend] = len(xs) / (time.perf_counter() - t)
+        print(f"  {backend:10s} {rates[backend]:7.1f} evaluations/s")
+    # The raw floor: the same steps per evaluation as one threaded rollout call.
+    gs = spec.build()
+    n_steps = []
+    for x in xs[:8]:
+        try:
+            n_steps.append(gs.evaluate(bgait.GaitParams.from_vector(x))["steps"])
+        except LizardInputError:  # a grid point that cannot run has no steps
+            pass
+    nstep = int(np.mean(n_steps))
+    gs.run(bgait.preset("authors"))
+    init, control = gs.last_inputs
+    m = gs.model
+    m.body_pos[gs.root][2] = gs.plan(bgait.preset("authors")).hip_height
+    nb = 4 * cores
+    datas = [mujoco.MjData(m) for _ in range(cores)]
+    inits = np.repeat(init[None], nb, axis=0)
+    ctrl = np.repeat(control[None, :nstep], nb, axis=0)
+    with rollout.Rollout(nthread=cores) as r:
+        r.rollout(m, datas, inits, ctrl, control_spec=bsim.CONTROL_SPEC)
+        t = time.perf_counter()
+        r.rollout(m, datas, inits, ctrl, control_spec=bsim.CONTROL_SPEC)
+        raw_rate = nb / (time.perf_counter() - t)
+    gs._set_phase((False, False))
+    best = max(rates, key=rates.get)
+    n_fig10 = len(grid)
+    out = {
+        "evals_per_s": rates,
+        "evals_per_s_best_backend": best,
+        "search_timestep_s": FIG10_TIMESTEP,
+        "search_steps_per_evaluation": nstep,
+        "raw_rollout_evals_per_s": raw_rate,
+        "search_ratio_vs_rollout": raw_rate / rates[best],
+        "fig10_points": n_fig10,
+        "fig10_projected_s": n_fig10 / rates[best],
+    }
+    print(f"  raw rollout {raw_rate:7.1f} evaluations/s ({nstep} steps each, {cores} threads): "
+          f"ours ({best}) is {raw_rate / rates[best]:.2f}x slower")
+    with Evaluator(EvalSpec(), "threads") as ev:
+        ev.map(xs[:4])
+        t = time.perf_counter()
+        ev.map(xs)
+        rate_1e5 = len(xs) / (time.perf_counter() - t)
+    out["fig10_projected_s_at_1e-5"] = n_fig10 / rate_1e5
+    print(f"  Fig 10 ({n_fig10} gaits) projected: {out['fig10_projected_s']:.0f} s at "
+          f"{FIG10_TIMESTEP:g} s ({best}); {out['fig10_projected_s_at_1e-5']:.0f} s at 1e-5 s")
+    if not skip_cmaes:
+        bounds = opt.param_bounds(compile_model())
+        with Evaluator(EvalSpec(), "threads") as ev:
+            res = opt.cmaes(ev, bgait.preset("authors").vector(), bounds=bounds, budget=1500)
+        t1 = opt.time_to_within(res.history, res.f, 0.01)
+        out.update(cmaes_to_1pct_s=t1, cmaes_wall_s=res.wall_s, cmaes_final_f=res.f,
+                   cmaes_evaluations=res.evaluations)
+        print(f"  CMA-ES (budget 1500, threads): within 1 % of its final f {res.f:.4g} after "
+              f"{t1:.1f} s of {res.wall_s:.1f} s")
+    return out
+
+
 def main() -> None:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -110,8 +208,20 @@ def main() -> None:
     p.add_argument("--out", type=Path, default=ROOT / "bench.json", help="output JSON file")
     p.add_argument("--skip-slsqp", action="store_true", help="skip the SLSQP timing")
     p.add_argument("--only-gait", action="store_true", help="time the 33-DOF gait only")
+    p.add_argument("--only-search", action="store_true",
+                   help="time the search engine (backends, Fig 10, CMA-ES) only")
+    p.add_argument("--points", type=int, default=64,
+                   help="Fig 10 grid points per backend timing (default 64)")
+    p.add_argument("--skip-cmaes", action="store_true", help="skip the CMA-ES timing")
     args = p.parse_args()
     previous = json.loads(args.out.read_text()) if args.out.is_file() else {}
+    if not args.only_gait:
+        print("gait search engine (Fig 10 grid points)")
+        previous.update(bench_search(args.points, args.skip_cmaes))
+        args.out.write_text(json.dumps(previous, indent=2))
+    if args.only_search:
+        print(f"wrote {args.out}")
+        return
     previous.update(bench_gait(args.repeats))
     args.out.write_text(json.dumps(previous, indent=2))
     if args.only_gait:

@@ -285,7 +285,8 @@ def run_optimize(
             "stride_duration_ms", "duty_factor", "hip_height_mm", "tiptoe_extent_mm",
             "grm_peak_Nm", "grf_peak_N", "toe_slip_mm_max", "tracking_rms_deg",
             "fwd_inv_max_rel_err", "periodicity_rel", "cost_per_joint",
-            "touchdown_toe_speed_m_s", "cost_share_1ms_after_touchdown")},
+            "touchdown_toe_speed_m_s", "touchdown_joint_impulse_max_Nms",
+            "cost_share_1ms_after_touchdown")},
         "bounds_rad": {n: [float(lo), float(hi)] for n, lo, hi in
                        zip(gait.PARAM_NAMES, *bounds, strict=True)},
         "model": spec.as_dict(),
