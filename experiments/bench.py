@@ -26,7 +26,7 @@ and for the gait search and sweeps (issue 4), in one run on the same points:
   ``search_ratio_vs_rollout`` = raw / best backend;
 * ``fig10_projected_s``: the full Fig 10 grid (4 x 4 panels x 40 x 40) at the best backend's
   rate, and ``fig10_projected_s_at_1e-5`` at the model's own step (threads);
-* ``cmaes_to_1pct_s``: wall time until a default ``lizard-mj optimize`` search (budget 1500,
+* ``cmaes_to_1pct_s``: wall time until a default ``lizard-mj optimize`` search (budget 3000,
   threads) first comes within 1 % of the cost it ends with.
 
 Writes ``bench.json`` in the repository root (ignored by git) and prints the ratios.
@@ -189,11 +189,11 @@ def bench_search(points: int, skip_cmaes: bool) -> dict:
     if not skip_cmaes:
         bounds = opt.param_bounds(compile_model())
         with Evaluator(EvalSpec(), "threads") as ev:
-            res = opt.cmaes(ev, bgait.preset("authors").vector(), bounds=bounds, budget=1500)
+            res = opt.cmaes(ev, bgait.preset("authors").vector(), bounds=bounds, budget=3000)
         t1 = opt.time_to_within(res.history, res.f, 0.01)
         out.update(cmaes_to_1pct_s=t1, cmaes_wall_s=res.wall_s, cmaes_final_f=res.f,
                    cmaes_evaluations=res.evaluations)
-        print(f"  CMA-ES (budget 1500, threads): within 1 % of its final f {res.f:.4g} after "
+        print(f"  CMA-ES (budget 3000, threads): within 1 % of its final f {res.f:.4g} after "
               f"{t1:.1f} s of {res.wall_s:.1f} s")
     return out
 

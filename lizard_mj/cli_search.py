@@ -58,7 +58,7 @@ lizard, ours, difference.
   --quick: coarse grids and small budgets (a few minutes on 2 cores): three-link variant (a)
            only, optimize budget 300, Fig 10 8 x 8 phases at 10 and 40 deg, Fig 13 at
            5 amplitudes with 60 evaluations each.
-  full:    all five three-link variants, optimize budget 1500 + SLSQP polish, Fig 10 at
+  full:    all five three-link variants, optimize budget 3000 + SLSQP polish, Fig 10 at
            4 x 4 amplitudes x 40 x 40 phases, Fig 13 at 20 amplitudes x 200 evaluations
            (about 15 minutes on 2 cores).
 
@@ -131,8 +131,8 @@ def add_parsers(sub) -> None:
                        description=HELP_OPTIMIZE,
                        formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     o.add_argument("--out", type=Path, required=True, help="output folder")
-    o.add_argument("--budget", type=_positive_int("--budget"), default=1500,
-                   help="most gait evaluations, all restarts together (default 1500)")
+    o.add_argument("--budget", type=_positive_int("--budget"), default=3000,
+                   help="most gait evaluations, all restarts together (default 3000)")
     o.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
     o.add_argument(
         "--sigma0", type=_float("--sigma0"), default=0.15,

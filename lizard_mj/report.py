@@ -24,7 +24,7 @@ QUICK = {
     "fig13_budget": 60,
 }  # fmt: skip
 FULL = {
-    "theory_variants": "all", "budget": 1500, "fig10_amplitudes": (10.0, 20.0, 30.0, 40.0),
+    "theory_variants": "all", "budget": 3000, "fig10_amplitudes": (10.0, 20.0, 30.0, 40.0),
     "fig10_resolution": 40, "fig13_amplitudes": tuple(float(a) for a in range(2, 41, 2)),
     "fig13_budget": 200,
 }  # fmt: skip

@@ -211,7 +211,7 @@ def cmaes(
     x0: Sequence[float],
     *,
     bounds: tuple[np.ndarray, np.ndarray],
-    budget: int = 1500,
+    budget: int = 3000,
     sigma0: float = 0.15,
     seed: int = 1,
     hold: SpeedHold | None = None,
