@@ -13,13 +13,21 @@ import lizard_mj
 
 def versions() -> dict[str, str]:
     """Versions of everything that can change a number."""
-    return {
+    out = {
         "lizard_mj": lizard_mj.__version__,
         "mujoco": mujoco.__version__,
         "numpy": np.__version__,
         "scipy": scipy.__version__,
         "python": platform.python_version(),
     }
+    from importlib.metadata import PackageNotFoundError, version
+
+    for pkg in ("cma", "pyarrow", "dm-control", "ray"):
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:
+            pass
+    return out
 
 
 def json_default(o):
