@@ -156,6 +156,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     t.add_argument("--no-figures", action="store_true", help="write no figures")
     t.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    t.add_argument("--video", type=Path, default=None, metavar="FILE.mp4",
+                   help="also render the (first) variant's optimum offscreen to this MP4 "
+                   "(see lizard-mj render --help)")  # fmt: skip
+    from lizard_mj.cli_render import add_video_options
+
+    add_video_options(t, slowdown=10.0, camera="top")
 
     g = sub.add_parser(
         "gait",
@@ -164,7 +170,8 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     src = g.add_mutually_exclusive_group(required=True)
-    src.add_argument("--preset", help="a named gait: 'authors' (the authors' published optimum)")
+    src.add_argument("--preset", help="a named gait: 'authors' (the authors' published "
+                     "optimum) or 'optimum' (our CMA-ES optimum of Eq 21 at 4 m/s)")
     src.add_argument(
         "--params",
         type=Path,
@@ -205,9 +212,11 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--no-figures", action="store_true", help="write no figures")
     g.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
+    from lizard_mj.cli_render import add_parsers as add_render
     from lizard_mj.cli_search import add_parsers
 
     add_parsers(sub)
+    add_render(sub)
     return p
 
 
@@ -308,6 +317,12 @@ def cmd_theory(args) -> int:
     if args.threads is not None and args.threads < 1:
         raise LizardInputError(f"--threads must be >= 1, got {args.threads}")
     cfg = TheoryConfig(first_stance=args.first_stance, warmup_periods=args.warmup_periods)
+    if args.video is not None:
+        from lizard_mj.render import check_video
+
+        if args.video.suffix.lower() != ".mp4":
+            raise LizardInputError(f"--video must name an .mp4 file, got {args.video}")
+        check_video(args.camera, args.fps, args.slowdown, args.width, args.height)
     out = _writable(args.out)
 
     records = []
@@ -346,6 +361,20 @@ def cmd_theory(args) -> int:
     if not args.quiet:
         print(table)
         print(f"\nwrote {out}")
+    if args.video is not None:
+        from lizard_mj.render import theory_video
+        from lizard_mj.three_link.sim import ThreeLinkSim, Undulation
+
+        rec = records[0]
+        x = Undulation.from_degrees(rec["waist_amplitude_deg"], rec["waist_phase_rad"],
+                                    rec["tail_amplitude_deg"], rec["tail_phase_rad"]).vector()
+        sim = ThreeLinkSim(morphs[names[0]], cfg, integrator=args.integrator,
+                           timestep=args.timestep, nthread=1)  # fmt: skip
+        info = theory_video(sim, x, args.video, camera=args.camera, fps=args.fps,
+                            slowdown=args.slowdown, width=args.width, height=args.height,
+                            progress=not args.quiet)  # fmt: skip
+        if not args.quiet:
+            print(f"wrote {info['path']}: {info['frames']} frames")
     return 0
 
 
@@ -387,6 +416,13 @@ def cmd_gait(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lizard-mj`` console script."""
     os.environ.setdefault("MUJOCO_GL", "egl")
+    try:  # MuJoCo opens the MUJOCO_GL backend's library when it is imported
+        import mujoco  # noqa: F401
+    except Exception as exc:
+        from lizard_mj.render import _gl_help
+
+        print(f"lizard-mj: error: {_gl_help(exc)}", file=sys.stderr)
+        return 2
     # MuJoCo prints its warnings (and appends them to MUJOCO_LOG.TXT in the working folder);
     # the simulators count them per run and stop with one clear line, so keep them quiet here.
     from lizard_mj.mjutil import quiet_mujoco
@@ -399,9 +435,12 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_theory(args)
         if args.command == "gait":
             return cmd_gait(args)
+        from lizard_mj.cli_render import dispatch as dispatch_render
         from lizard_mj.cli_search import dispatch
 
         rc = dispatch(args)
+        if rc is None:
+            rc = dispatch_render(args)
         if rc is not None:
             return rc
     except LizardInputError as exc:

@@ -124,17 +124,27 @@ class GaitParams:
         return self
 
 
-#: The authors' published optimum (RunLizard.m, Table 4 order).
+#: Named gaits (Table 4 order, rad): ``authors``, the authors' published optimum
+#: (RunLizard.m); ``optimum``, the best gait our CMA-ES found for Eq 21 at 4 m/s on this model
+#: (paper morphology, GRM at the root), as printed by
+#: ``lizard-mj optimize --out DIR --budget 8000 --restarts 4`` (seed 1, MuJoCo 4.0.1):
+#: cost_eq21 0.008814 N^2 m^2 at 3.950 m/s (the authors' gait: 0.4061 at 4.50 m/s). The tests
+#: re-evaluate it; ``lizard-mj optimize`` finds it again from the authors' gait.
 PRESETS: dict[str, GaitParams] = {
     "authors": GaitParams.from_vector([
         0.30188, 1.37730371856547, -0.698124196136074, 3.26143965402836, 0.377165908378455,
         -0.146235510910942, 0.139626340159546, -0.541222889200813, -0.314159265358979,
     ]),
+    "optimum": GaitParams.from_vector([
+        0.6301716115440043, 0.13656153702066387, -0.6223341789465315, 5.9715836523919865,
+        0.1831070119555236, -0.3199475020734688, 0.4552502396080055, -0.7620363462283286,
+        0.17114927541632663,
+    ]),
 }
 
 
 def preset(name: str) -> GaitParams:
-    """A named preset (``authors``)."""
+    """A named preset (``authors`` or ``optimum``)."""
     return lookup(PRESETS, name, "preset")
 
 

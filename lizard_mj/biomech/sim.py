@@ -329,9 +329,9 @@ class GaitSim:
                 )
 
     # --------------------------------------------------------------- running
-    def _initial_state(self, plan: Plan) -> None:
-        """Put ``self.data`` on the plan at t = 0, centre of mass moving at ``cfg.speed``."""
-        m, d = self.model, self.data
+    def _initial_state(self, plan: Plan, data: mujoco.MjData | None = None) -> None:
+        """Put ``data`` (default ``self.data``) on the plan at t = 0, COM at ``cfg.speed``."""
+        m, d = self.model, (self.data if data is None else data)
         mujoco.mj_resetData(m, d)
         d.qpos[self.hinge_qpos] = plan.q[0]
         d.qvel[self.hinge_dof] = plan.qd[0]
@@ -344,7 +344,9 @@ class GaitSim:
         d.qvel[sx] = self.cfg.speed - jac[0, others] @ d.qvel[others]
         d.qvel[sy] = -jac[1, others] @ d.qvel[others]
 
-    def _impact(self, active: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    def _impact(
+        self, active: list[int], data: mujoco.MjData | None = None, robust: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Plastic touch-down of the pinned toes ``active`` with braced joints.
 
         The joints hold their rates through the impact (the servos brace, as the paper's
@@ -352,8 +354,13 @@ class GaitSim:
         that stops each toe: with F those DOFs, ``M_FF dqdot_F = J_F^T lambda`` and
         ``J dqdot = -J qdot``. Returns the toe impulses lambda (N s, (k, 3)) and the impulse
         each DOF's joint carries, ``(M dqdot - J^T lambda)`` (N m s; N s on the slides).
+
+        In a singular landing posture (the free DOFs cannot stop every toe velocity
+        component) this raises, or with ``robust=True`` (the dm_control tasks, whose policies
+        may land anyhow) takes the least-squares impulse and leaves the rest to the stance
+        constraint.
         """
-        m, d = self.model, self.data
+        m, d = self.model, (self.data if data is None else data)
         mujoco.mj_forward(m, d)
         J = np.zeros((3 * len(active), m.nv))
         for r, i in enumerate(active):
@@ -368,9 +375,11 @@ class GaitSim:
         try:
             lam = -np.linalg.solve(JF @ A, J @ d.qvel)
         except np.linalg.LinAlgError:
-            raise LizardInputError(
-                "a touch-down cannot stop the toe (singular leg posture at landing)"
-            ) from None
+            if not robust:
+                raise LizardInputError(
+                    "a touch-down cannot stop the toe (singular leg posture at landing)"
+                ) from None
+            lam = -np.linalg.lstsq(JF @ A, J @ d.qvel, rcond=1e-10)[0]
         dq = np.zeros(m.nv)
         dq[free] = A @ lam
         d.qvel[:] = d.qvel + dq
@@ -477,8 +486,13 @@ class GaitSim:
             )
         return start, after, sensor, anchors, control, stance, touchdowns, warnings
 
-    def run(self, params: GaitParams, *, inverse: bool = True) -> GaitRun:
+    def run(
+        self, params: GaitParams, *, inverse: bool = True, inverse_window: str = "last"
+    ) -> GaitRun:
         """Run the gait forward for ``cfg.periods`` periods and invert the last one.
+
+        ``inverse_window="all"`` inverts every step instead (for videos: the toe forces of
+        every frame); the metrics of :func:`~lizard_mj.biomech.study.measure` need "last".
 
         Raises:
             LizardInputError: the gait drives a joint past its range, the simulation diverges
@@ -496,7 +510,12 @@ class GaitSim:
         nq, nv = m.nq, m.nv
         qpos = start[:, 1 : 1 + nq]
         qvel = start[:, 1 + nq : 1 + nq + nv]
-        w = self.window  # accelerations are needed for the inverse pass only
+        if inverse_window not in ("last", "all"):
+            raise LizardInputError(
+                f"inverse_window must be 'last' or 'all', got {inverse_window!r}"
+            )
+        w = self.window if inverse_window == "last" else slice(0, self.nstep)
+        # accelerations are needed for the inverse pass only
         qacc = np.full_like(qvel, np.nan)
         qacc[w] = (after[w, 1 + nq : 1 + nq + nv] - qvel[w]) / self.dt
 
@@ -510,7 +529,7 @@ class GaitSim:
             params=params, plan=plan, t=self.t.copy(), qpos=qpos, qvel=qvel, qacc=qacc,
             ctrl=ctrl, stance=stance, anchors=anchors, toe=toe, com=sens("com").copy(),
             com_vel=sens("com_vel").copy(), pelvis=sens("pelvis").copy(),
-            actuator_force=act_force, window=self.window,
+            actuator_force=act_force, window=w,
             tau=np.zeros((0, nv)), grm=np.zeros(0), grf=np.zeros((0, 2, 3)),
             qfrc_inverse=np.zeros((0, nv)), touchdowns=touchdowns, warnings=warnings,
         )  # fmt: skip

@@ -1,0 +1,268 @@
+"""Offscreen video and the dm_control environment (issue 5)."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from lizard_mj import envs, render  # both default MUJOCO_GL to egl (headless)
+from lizard_mj.biomech import gait
+from lizard_mj.cli import main
+from lizard_mj.errors import LizardInputError
+
+
+# ----------------------------------------------------------------------------- video
+@pytest.fixture(scope="module")
+def clip(tmp_path_factory):
+    path = tmp_path_factory.mktemp("video") / "run.mp4"
+    info = render.gait_video(gait.preset("authors"), path, camera="track", periods=1, fps=20,
+                             slowdown=20, width=96, height=64, progress=False)  # fmt: skip
+    return path, info
+
+
+def test_video_decodes_with_the_expected_frames_and_size(clip):
+    path, info = clip
+    frames = render.read_mp4(path)
+    assert info["frames"] == len(render.frame_times(info["sim_seconds"], 20, 20))
+    assert frames.shape == (info["frames"], 64, 96, 3)
+
+
+def test_frames_are_not_blank_and_move(clip):
+    frames = render.read_mp4(clip[0]).astype(float)
+    assert all(f.std() > 5.0 for f in frames)  # a scene, not a flat colour
+    diffs = [np.abs(a - b).mean() for a, b in itertools.pairwise(frames)]
+    assert np.mean(np.array(diffs) > 0.5) > 0.8  # the lizard moves between frames
+
+
+def test_stance_foot_and_force_arrow_are_drawn():
+    """A stance frame differs from the same pose drawn without its stance marks."""
+    import mujoco
+
+    from lizard_mj.biomech.sim import GaitSim
+
+    sim = GaitSim()
+    run = sim.run(gait.preset("authors"), inverse_window="all")
+    k = int(np.flatnonzero(run.stance[:, 0])[len(np.flatnonzero(run.stance[:, 0])) // 2])
+    m = sim.model
+    t = run.t[[k]]
+    plain = render.render_frames(m, run.qpos[[k]], t, t, camera="track", width=320, height=240)
+    foot = m.geom("hind_left_foot").id
+    rgba = m.geom_rgba[foot].copy()
+
+    def mark(_, model, data, scene):
+        if scene is None:
+            model.geom_rgba[foot] = render.STANCE_RGBA
+        else:
+            render._add_arrow(scene, run.toe[k, 0], run.grf[k, 0], 0.003)
+
+    marked = render.render_frames(m, run.qpos[[k]], t, t, camera="track", width=320,
+                                  height=240, decorate=mark)  # fmt: skip
+    m.geom_rgba[foot] = rgba
+    assert np.linalg.norm(run.grf[k, 0]) > 0.1
+    diff = np.abs(marked[0].astype(float) - plain[0].astype(float)).sum(axis=2)
+    assert (diff > 60).sum() > 20
+    red = marked[0][..., 0].astype(float) - marked[0][..., 1:].mean(axis=2)
+    assert (red > 80).sum() > 5
+    del mujoco
+
+
+def test_quad_view_tiles_four_cameras(tmp_path):
+    info = render.gait_video(gait.preset("authors"), tmp_path / "q.mp4", camera="quad",
+                             periods=1, fps=10, slowdown=10, width=128, height=96,
+                             progress=False)  # fmt: skip
+    frames = render.read_mp4(tmp_path / "q.mp4")
+    assert frames.shape[1:] == (96, 128, 3) and info["frames"] == len(frames)
+    f = frames[len(frames) // 2].astype(float)
+    tiles = [f[:48, :64], f[:48, 64:], f[48:, :64], f[48:, 64:]]
+    for a in range(4):
+        for b in range(a + 1, 4):
+            assert np.abs(tiles[a] - tiles[b]).mean() > 2.0  # four different views
+
+
+def test_render_cli_and_errors(tmp_path, capsys):
+    out = tmp_path / "r.mp4"
+    rc = main(["render", "--preset", "authors", "--out", str(out), "--periods", "1",
+               "--fps", "10", "--slowdown", "10", "--width", "64", "--height", "48"])  # fmt: skip
+    assert rc == 0 and out.stat().st_size > 1000
+    assert "frames" in capsys.readouterr().out
+    for argv, msg in (
+        (["--out", str(tmp_path / "x.avi")], ".mp4"),
+        (["--out", str(out), "--width", "8"], "--width"),
+        (["--out", str(out), "--fps", "0"], "--fps"),
+        (["--out", str(out), "--camera", "quad", "--width", "20", "--height", "20"], "quad"),
+    ):
+        assert main(["render", "--preset", "authors", "--periods", "1", *argv]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and msg in err[0], err
+
+
+def test_theory_video(tmp_path):
+    out = tmp_path / "theory.mp4"
+    rc = main(["theory", "--variant", "a", "--evaluate", "28", "-3.12", "28", "3.12",
+               "--no-integrator-check", "--no-figures", "--quiet", "--out", str(tmp_path),
+               "--video", str(out), "--fps", "10", "--slowdown", "10", "--width", "64",
+               "--height", "48"])  # fmt: skip
+    assert rc == 0
+    frames = render.read_mp4(out)
+    assert frames.shape[1:] == (48, 64, 3) and len(frames) > 5
+    assert np.abs(frames[0].astype(float) - frames[-1].astype(float)).mean() > 0.2
+
+
+def test_no_gl_backend_is_one_clear_line(tmp_path):
+    env = {**os.environ, "MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "osmesa"}
+    code = ("import sys; from lizard_mj.cli import main; sys.exit(main(['render', '--preset', "
+            f"'authors', '--periods', '1', '--out', r'{tmp_path / 'x.mp4'}']))")
+    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                       timeout=300)  # fmt: skip
+    if p.returncode == 0:
+        pytest.skip("OSMesa works on this machine: nothing to report")
+    err = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and err[-1].startswith("lizard-mj: error:")
+    assert "MUJOCO_GL" in err[-1] and "apt-get install" in err[-1]
+
+
+# ----------------------------------------------------------------------- environment
+@pytest.fixture(scope="module", params=envs.TASKS)
+def env(request):
+    return envs.load(request.param, task_kwargs={"random": 0})
+
+
+def _check_obs(spec, obs):
+    assert set(spec) == set(obs)
+    for k, v in obs.items():
+        assert np.shape(v) == spec[k].shape, k
+        assert np.all(np.isfinite(v)), k
+
+
+def test_specs_match_and_rewards_in_range(env):
+    ts = env.reset()
+    spec = env.observation_spec()
+    _check_obs(spec, ts.observation)
+    aspec = env.action_spec()
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        a = rng.uniform(aspec.minimum, aspec.maximum)
+        ts = env.step(a)
+        _check_obs(spec, ts.observation)
+        assert 0.0 <= ts.reward <= 1.0
+
+
+def test_seeds(env):
+    task = env.task.__class__.__name__.lower()
+
+    def trajectory(seed):
+        e = envs.load(task, task_kwargs={"random": seed})
+        ts = e.reset()
+        first = ts.observation["joint_angles"].copy()
+        a = e.action_spec()
+        rng = np.random.default_rng(7)
+        obs = []
+        for _ in range(20):
+            ts = e.step(rng.uniform(a.minimum, a.maximum))
+            obs.append(np.concatenate([v.ravel() for v in ts.observation.values()]))
+        return first, np.array(obs)
+
+    f1, o1 = trajectory(3)
+    f2, o2 = trajectory(3)
+    f3, _ = trajectory(4)
+    assert np.array_equal(o1, o2) and np.array_equal(f1, f2)
+    assert not np.array_equal(f1, f3)
+
+
+def test_every_element_named_and_cameras():
+    e = envs.load("run")
+    m = e.physics.model.ptr
+    import mujoco
+
+    for objtype, n in ((mujoco.mjtObj.mjOBJ_BODY, m.nbody), (mujoco.mjtObj.mjOBJ_JOINT, m.njnt),
+                       (mujoco.mjtObj.mjOBJ_GEOM, m.ngeom), (mujoco.mjtObj.mjOBJ_SITE, m.nsite),
+                       (mujoco.mjtObj.mjOBJ_ACTUATOR, m.nu),
+                       (mujoco.mjtObj.mjOBJ_SENSOR, m.nsensor),
+                       (mujoco.mjtObj.mjOBJ_CAMERA, m.ncam)):  # fmt: skip
+        for i in range(1 if objtype == mujoco.mjtObj.mjOBJ_BODY else 0, n):
+            assert mujoco.mj_id2name(m, objtype, i), (objtype, i)
+    assert m.ncam >= 2
+    assert e.physics.render(height=48, width=64, camera_id="side").std() > 1.0
+
+
+def test_random_policy_1000_steps_without_warnings():
+    e = envs.load("run", task_kwargs={"random": 1})
+    a = e.action_spec()
+    rng = np.random.default_rng(1)
+    ts = e.reset()
+    steps = 0
+    while steps < 1000:
+        if ts.last():
+            ts = e.reset()
+        ts = e.step(rng.uniform(a.minimum, a.maximum))
+        steps += 1
+        assert not np.any(e.physics.data.warning.number), e.physics.data.warning.number
+        assert np.all(np.isfinite(e.physics.data.qpos))
+
+
+def _sine_policy(env, params):
+    """The optimised sine gait's waist and tail angles as actions (rad)."""
+    def act(t):
+        w = 2 * math.pi / 0.03
+        return np.array([params.waist_amplitude * math.sin(w * t + params.waist_phase),
+                         params.tail_amplitude * math.sin(w * t + params.tail_phase)])  # fmt: skip
+    return act
+
+
+def test_undulate_with_the_optimised_gait_runs_at_speed_cheaply():
+    """The gait model's optimum as the policy: ~4 m/s, low torque, stance as the plan says."""
+    e = envs.load("undulate", task_kwargs={"random": 0})
+    p = gait.preset("optimum")
+    policy = _sine_policy(e, p)
+    ts = e.reset()
+    speeds, sq = [], []
+    stance = []
+    while not ts.last():
+        ts = e.step(policy(e.physics.data.time + 0.5 * 5e-4))
+        speeds.append(e.physics.forward_speed())
+        sq.append(e.physics.squared_torque())
+        stance.append(e.physics.stance().copy())
+    speeds, sq, stance = np.array(speeds), np.array(sq), np.array(stance)
+    late = slice(len(speeds) // 3, None)
+    assert abs(speeds[late].mean() - 4.0) < 0.25
+    plan_duty = e.physics.plan.stance[:, 0].mean()
+    assert abs(stance[late, 0].mean() - plan_duty) < 0.05
+    assert sq[late].mean() < 0.4  # cheaper than the authors' gait's Eq 21 cost
+    # A zero-amplitude body (straight, no undulation) costs more torque at the held legs.
+    e2 = envs.load("undulate", task_kwargs={"random": 0})
+    ts = e2.reset()
+    sq2 = []
+    while not ts.last():
+        ts = e2.step(np.zeros(2))
+        sq2.append(e2.physics.squared_torque())
+    assert np.mean(sq2[len(sq2) // 3 :]) > sq[late].mean()
+
+
+def test_run_task_stance_events_pin_the_toe():
+    """In `run` a landed toe stays where it landed until the ground would have to pull."""
+    e = envs.load("run", task_kwargs={"random": 0})
+    ts = e.reset()
+    ph = e.physics
+    idx = e.task._indices(ph)
+    anchors, toes = [], []
+    while not ts.last():
+        k = ph.step_index % ph.sim.n_period
+        ts = e.step(ph._plan_ctrl[k, idx])  # replay the gait's own servo targets
+        if ph.active[0]:
+            anchors.append(ph.data.mocap_pos[ph.sim.mocap[0]].copy())
+            toes.append(ph.data.site_xpos[ph.sim.toe_site[0]].copy())
+    assert len(toes) > 20
+    slip = np.linalg.norm(np.array(toes) - np.array(anchors), axis=1)
+    assert slip.max() < 2e-4  # m
+    assert 0 < sum(1 for i in ph.last_touchdowns if i == 0)
+
+
+def test_unknown_task_is_a_clear_error():
+    with pytest.raises(LizardInputError, match="unknown task 'swim'"):
+        envs.load("swim")
