@@ -224,7 +224,7 @@ def test_undulate_with_the_optimised_gait_runs_at_speed_cheaply():
     speeds, sq = [], []
     stance = []
     while not ts.last():
-        ts = e.step(policy(e.physics.data.time + 0.5 * 5e-4))
+        ts = e.step(policy(e.physics.data.time + 5e-4))
         speeds.append(e.physics.forward_speed())
         sq.append(e.physics.squared_torque())
         stance.append(e.physics.stance().copy())
@@ -253,7 +253,7 @@ def test_run_task_stance_events_pin_the_toe():
     anchors, toes = [], []
     while not ts.last():
         k = ph.step_index % ph.sim.n_period
-        ts = e.step(ph._plan_ctrl[k, idx])  # replay the gait's own servo targets
+        ts = e.step(ph._plan_q[(k + 49) % ph.sim.n_period, idx])  # the gait's own targets
         if ph.active[0]:
             anchors.append(ph.data.mocap_pos[ph.sim.mocap[0]].copy())
             toes.append(ph.data.site_xpos[ph.sim.toe_site[0]].copy())

@@ -356,9 +356,9 @@ class GaitSim:
         each DOF's joint carries, ``(M dqdot - J^T lambda)`` (N m s; N s on the slides).
 
         In a singular landing posture (the free DOFs cannot stop every toe velocity
-        component) this raises, or with ``robust=True`` (the dm_control tasks, whose policies
-        may land anyhow) takes the least-squares impulse and leaves the rest to the stance
-        constraint.
+        component) this raises; with ``robust=True`` (the dm_control tasks, whose policies
+        may land anyhow) it takes the least-squares impulse with directions weaker than 1e-3
+        of the strongest left out, and leaves the rest to the stance constraint.
         """
         m, d = self.model, (self.data if data is None else data)
         mujoco.mj_forward(m, d)
@@ -372,14 +372,15 @@ class GaitSim:
         mujoco.mj_fullM(m, d, M)
         JF = J[:, free]
         A = np.linalg.solve(M[np.ix_(free, free)], JF.T)
-        try:
-            lam = -np.linalg.solve(JF @ A, J @ d.qvel)
-        except np.linalg.LinAlgError:
-            if not robust:
+        if robust:  # truncate near-singular directions: bounded impulses
+            lam = -np.linalg.lstsq(JF @ A, J @ d.qvel, rcond=1e-3)[0]
+        else:
+            try:
+                lam = -np.linalg.solve(JF @ A, J @ d.qvel)
+            except np.linalg.LinAlgError:
                 raise LizardInputError(
                     "a touch-down cannot stop the toe (singular leg posture at landing)"
                 ) from None
-            lam = -np.linalg.lstsq(JF @ A, J @ d.qvel, rcond=1e-10)[0]
         dq = np.zeros(m.nv)
         dq[free] = A @ lam
         d.qvel[:] = d.qvel + dq

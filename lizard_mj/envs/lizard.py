@@ -126,9 +126,15 @@ class Physics(dm_mujoco.Physics):
         self._plan_ctrl = plan.q @ sim.act_map.T + sim._lead * (plan.qd @ sim.act_map.T)
         self._yaw = self._act["root_yaw"]
         self.schedule = "plan"  # or "events"
-        self.targets = self._plan_ctrl[0].copy()  # actuator inputs the task sets
-        self.filtered = self.targets.copy()  # the targets after the action filter
+        self._plan_q = plan.q @ sim.act_map.T  # planned actuator positions (rad)
+        # Per servo: twice its fastest rate in the gait, at least 20 rad/s (rad/s).
+        self._rate_cap = np.maximum(2.0 * np.abs(plan.qd @ sim.act_map.T).max(axis=0), 20.0)
+        self.targets = self._plan_q[0].copy()  # position targets the task sets (rad)
+        self.previous = self.targets.copy()  # the targets of the control step before
+        self.previous2 = self.targets.copy()  # and of the one before that
+        self.filtered = self.targets.copy()  # the ramped targets after the action filter
         self.action_filter_s = 0.0  # time constant of the first-order action filter (s)
+        self.rate_reference = True  # servo rate reference: the target path's rate, or zero
         self.from_plan = np.ones(m.nu, dtype=bool)  # actuators that follow the plan
         self.step_index = 0
         self.active = [False, False]
@@ -232,11 +238,28 @@ class Physics(dm_mujoco.Physics):
         m, d = self.model.ptr, self.data.ptr
         with self.check_invalid_state():
             dt = float(m.opt.timestep)
-            alpha = 1.0 if self.action_filter_s <= 0 else 1.0 - math.exp(-dt / self.action_filter_s)
-            for _ in range(nstep):
+            tau = self.action_filter_s
+            alpha = 1.0 if tau <= 0 else 1.0 - math.exp(-dt / tau)
+            lead = self.sim._lead if self.rate_reference else 0.0
+            for j in range(nstep):
                 k = self.step_index % self.sim.n_period
-                self.filtered += alpha * (self.targets - self.filtered)
-                ctrl = np.where(self.from_plan, self._plan_ctrl[k], self.filtered)
+                # Over the control step the targets follow the parabola through the last three
+                # actions (from the previous action to this one), then the action filter; the
+                # servo's rate reference is that path's rate, so the PD acts on both errors as
+                # in the gait model (a sine policy is followed to second order in the step).
+                # (Without a rate reference, as in `run`, a straight ramp: no overshoot.)
+                s = (j + 1) / nstep
+                a0, a1, a2 = self.previous2, self.previous, self.targets
+                if self.rate_reference:
+                    ramp = a1 + s * (a2 - a0) / 2 + s * s * (a2 - 2 * a1 + a0) / 2
+                else:
+                    ramp = a1 + s * (a2 - a1)
+                new = self.filtered + alpha * (ramp - self.filtered)
+                # A rate reference no faster than twice the joint's fastest in the gait: random
+                # actions must not turn into the lead of a rate the lizard never moves at.
+                rate = np.clip((new - self.filtered) / dt, -self._rate_cap, self._rate_cap)
+                self.filtered = new
+                ctrl = np.where(self.from_plan, self._plan_ctrl[k], new + lead * rate)
                 # The GRM servo keeps the pelvis on 20 deg sin(wt): root_yaw = pelvis - waist.
                 w = self._act["waist"]
                 ctrl[self._yaw] = self._plan_ctrl[k, self._yaw] + self._plan_ctrl[k, w] - ctrl[w]
@@ -244,6 +267,8 @@ class Physics(dm_mujoco.Physics):
                 mujoco.mj_step(m, d)
                 self.step_index += 1
                 self._switch()
+            self.previous2 = self.previous
+            self.previous = self.targets.copy()
 
 
 class _Lizard(base.Task):
@@ -286,13 +311,21 @@ class _Lizard(base.Task):
         noise = self.random.uniform(-_INIT_NOISE, _INIT_NOISE, len(physics.sim.hinge_qpos))
         physics.schedule = self.schedule
         physics.start(noise)
-        physics.targets = physics._plan_ctrl[0].copy()
+        physics.targets = physics._plan_q[0].copy()
+        physics.previous = physics.targets.copy()
+        physics.previous2 = physics.targets.copy()
         physics.filtered = physics.targets.copy()
         physics.action_filter_s = self.action_filter_s
+        physics.rate_reference = self.rate_reference
         super().initialize_episode(physics)
 
     def before_step(self, action, physics: Physics) -> None:
-        """Set the controlled servos' position targets (rad), held over the control step."""
+        """Set the controlled servos' position targets (rad) for the end of this step.
+
+        Over the step the targets move from the previous action to this one along the
+        parabola through the last three actions, and the servo's rate reference is that
+        path's rate.
+        """
         physics.targets[self._indices(physics)] = np.asarray(action, dtype=float)
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
@@ -325,6 +358,9 @@ class Run(_Lizard):
     #: time; without it a policy's 0.5 ms target steps over the whole range excite the
     #: stiff hip servos past what the 1e-5 s step resolves.
     action_filter_s = 3e-3
+    #: Pure position servos, kp (q* - q) - kv qdot: a rate reference taken from a random
+    #: policy's targets makes the servos violent (the random-policy test diverges).
+    rate_reference = False
 
 
 class Undulate(_Lizard):
@@ -333,3 +369,6 @@ class Undulate(_Lizard):
     controlled = ("waist", "tail")
     schedule = "plan"
     action_filter_s = 0.0
+    #: The servos follow the targets' path and its rate, as the gait model's servos follow
+    #: the sine and its rate: a sine policy reproduces the gait model's torques.
+    rate_reference = True
