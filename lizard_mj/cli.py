@@ -11,6 +11,7 @@ import os
 import sys
 from pathlib import Path
 
+from lizard_mj.argtypes import number
 from lizard_mj.errors import LizardInputError
 
 HELP_THEORY = """\
@@ -36,17 +37,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):
         self.exit(2, f"lizard-mj: error: {message} (see {self.prog} --help)\n")
-
-
-def _number(kind: str):
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
-        return v
-
-    return parse
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -85,7 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
         t.add_argument(
             flag,
             nargs=3,
-            type=_number(quantity),
+            type=number(quantity),
             metavar=tuple(f"{letter}{i}" for i in (1, 2, 3)),
             help=f"override anterior, posterior, tail {quantity} ({unit}){extra}",
         )
@@ -93,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument(
         "--evaluate",
         nargs=4,
-        type=_number("undulation value"),
+        type=number("undulation value"),
         metavar=undulation,
         help="evaluate this waist amplitude (deg), waist phase (rad), tail "
         "amplitude (deg), tail phase (rad) instead of optimising",
@@ -101,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument(
         "--start",
         nargs=4,
-        type=_number("start value"),
+        type=number("start value"),
         action="append",
         metavar=undulation,
         help="SLSQP start (repeatable); default: 15 deg with every in/anti-phase "
@@ -131,7 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument(
         "--timestep",
         metavar="S",
-        type=_number("timestep"),
+        type=number("timestep"),
         default=None,
         help="integration step (s); must divide Tp = 0.092 s (default 2.5e-5)",
     )
@@ -190,7 +180,7 @@ def build_parser() -> argparse.ArgumentParser:
         "(default 4; T = 0.03 s each)",
     )  # fmt: skip
     g.add_argument(
-        "--timestep", type=_number("timestep"), default=None,
+        "--timestep", type=number("timestep"), default=None,
         help="MuJoCo time step in s (default 1e-5 = T/3000); must divide T = 0.03 s",
     )  # fmt: skip
     g.add_argument(

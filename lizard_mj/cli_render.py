@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from lizard_mj.argtypes import integer, number
+
 HELP_RENDER = """\
 Render a gait of the 33-DOF model offscreen (mujoco.Renderer on EGL: MUJOCO_GL=egl by
 default; Mesa's software EGL works without a GPU) and write an MP4 with the ffmpeg that the
@@ -20,38 +22,18 @@ examples:
   lizard-mj render --params results/optimize/optimum.json --out opt.mp4 --camera side"""
 
 
-def _int(kind: str):
-    def parse(text: str) -> int:
-        try:
-            return int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} must be an integer, got {text!r}") from None
-
-    return parse
-
-
-def _float(kind: str):
-    def parse(text: str) -> float:
-        try:
-            return float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
-
-    return parse
-
-
 def add_video_options(p: argparse.ArgumentParser, slowdown: float, camera: str) -> None:
     """Camera, frame rate, slow-down and size options shared by render and theory --video."""
     p.add_argument("--camera", choices=("top", "side", "track", "quad"), default=camera,
                    help=f"view: top, side, track (following, oblique) or quad (front, side, "
                    f"top and perspective in a 2 x 2 layout); default {camera}")  # fmt: skip
-    p.add_argument("--fps", type=_float("--fps"), default=30.0,
+    p.add_argument("--fps", type=number("--fps"), default=30.0,
                    help="video frames per second (default 30)")
-    p.add_argument("--slowdown", type=_float("--slowdown"), default=slowdown,
+    p.add_argument("--slowdown", type=number("--slowdown"), default=slowdown,
                    help=f"seconds of video per simulated second (default {slowdown:g})")
-    p.add_argument("--width", type=_int("--width"), default=640,
+    p.add_argument("--width", type=integer("--width"), default=640,
                    help="frame width in pixels (default 640; the whole quad for --camera quad)")
-    p.add_argument("--height", type=_int("--height"), default=480,
+    p.add_argument("--height", type=integer("--height"), default=480,
                    help="frame height in pixels (default 480)")
 
 
@@ -67,7 +49,7 @@ def add_parsers(sub) -> None:
                      help="JSON with the nine Table 4 parameters by name (rad), flat or under "
                      "'params' (gait.json and optimum.json work)")  # fmt: skip
     r.add_argument("--out", type=Path, required=True, help="output .mp4 file")
-    r.add_argument("--periods", type=_int("--periods"), default=2,
+    r.add_argument("--periods", type=integer("--periods"), default=2,
                    help="stride periods shown (T = 30 ms each; default 2)")
     add_video_options(r, slowdown=25.0, camera="track")
     r.add_argument("--quiet", action="store_true", help="no progress bar")

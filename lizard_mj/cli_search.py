@@ -13,6 +13,7 @@ import sys
 import time
 from pathlib import Path
 
+from lizard_mj.argtypes import integer, number
 from lizard_mj.errors import LizardInputError
 
 HELP_OPTIMIZE = """\
@@ -68,27 +69,8 @@ examples:
   lizard-mj reproduce --out results --resume               (finish an interrupted run)"""
 
 
-def _positive_int(kind: str):
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} must be an integer, got {text!r}") from None
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"{kind} must be >= 1, got {v}")
-        return v
-
-    return parse
-
-
-def _float(kind: str):
-    def parse(text: str) -> float:
-        try:
-            return float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
-
-    return parse
+def _pos(kind: str):
+    return integer(kind, minimum=1)
 
 
 def _add_engine(p: argparse.ArgumentParser, default_timestep: str) -> None:
@@ -97,7 +79,7 @@ def _add_engine(p: argparse.ArgumentParser, default_timestep: str) -> None:
         help="where the gait evaluations run: serial, a thread pool (default), spawned "
         "processes, or Ray (local instance, or a cluster with --address)",
     )  # fmt: skip
-    p.add_argument("--workers", type=_positive_int("--workers"), default=None,
+    p.add_argument("--workers", type=_pos("--workers"), default=None,
                    help="parallel workers (default: every core)")  # fmt: skip
     p.add_argument("--address", default=None,
                    help="Ray cluster address, e.g. ray://head:10001 (--backend ray only)")
@@ -109,17 +91,17 @@ def _add_engine(p: argparse.ArgumentParser, default_timestep: str) -> None:
         "the pelvis",
     )  # fmt: skip
     p.add_argument(
-        "--timestep", type=_float("--timestep"), default=None,
+        "--timestep", type=number("--timestep"), default=None,
         help=f"MuJoCo time step in s (default {default_timestep}); must divide T = 0.03 s",
     )  # fmt: skip
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
 
 
 def _add_speed(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--speed", type=_float("--speed"), default=4.0,
+    p.add_argument("--speed", type=number("--speed"), default=4.0,
                    help="target speed v* in m/s (default 4.0, section 4)")  # fmt: skip
     p.add_argument(
-        "--speed-tol", type=_float("--speed-tol"), default=0.05,
+        "--speed-tol", type=number("--speed-tol"), default=0.05,
         help="half-width in m/s of the speed band with no penalty (default 0.05; 'inf' "
         "switches the speed hold off)",
     )  # fmt: skip
@@ -131,11 +113,11 @@ def add_parsers(sub) -> None:
                        description=HELP_OPTIMIZE,
                        formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     o.add_argument("--out", type=Path, required=True, help="output folder")
-    o.add_argument("--budget", type=_positive_int("--budget"), default=3000,
+    o.add_argument("--budget", type=_pos("--budget"), default=3000,
                    help="most gait evaluations, all restarts together (default 3000)")
     o.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
     o.add_argument(
-        "--sigma0", type=_float("--sigma0"), default=0.15,
+        "--sigma0", type=number("--sigma0"), default=0.15,
         help="initial CMA-ES step in units of each parameter's bound width (default 0.15)",
     )  # fmt: skip
     o.add_argument("--start", choices=("authors", "random"), default="authors",
@@ -157,14 +139,14 @@ def add_parsers(sub) -> None:
     s.add_argument("--resolution", type=int, default=40,
                    help="fig10: phase samples per axis in each panel (default 40, the paper's)")
     s.add_argument(
-        "--amplitudes", type=_float("amplitude"), nargs="+", default=None, metavar="DEG",
+        "--amplitudes", type=number("amplitude"), nargs="+", default=None, metavar="DEG",
         help="fig10: panel amplitudes in deg (default 10 20 30 40); fig13: the amplitudes "
         "(default 2 4 ... 40)",
     )  # fmt: skip
-    s.add_argument("--budget", type=_positive_int("--budget"), default=200,
+    s.add_argument("--budget", type=_pos("--budget"), default=200,
                    help="fig13: CMA-ES evaluations per amplitude (default 200)")
     s.add_argument("--seed", type=int, default=1, help="fig13: random seed (default 1)")
-    s.add_argument("--flush-every", type=_float("--flush-every"), default=5.0, metavar="S",
+    s.add_argument("--flush-every", type=number("--flush-every"), default=5.0, metavar="S",
                    help="fig10: seconds between writes of finished points to disk (default 5; "
                    "0 writes every point)")  # fmt: skip
     _add_speed(s)
@@ -181,7 +163,7 @@ def add_parsers(sub) -> None:
         "--backend", choices=("serial", "threads", "processes", "ray"), default="threads",
         help="where the gait evaluations run (default threads)",
     )  # fmt: skip
-    r.add_argument("--workers", type=_positive_int("--workers"), default=None,
+    r.add_argument("--workers", type=_pos("--workers"), default=None,
                    help="parallel workers (default: every core)")
     r.add_argument("--address", default=None, help="Ray cluster address (--backend ray)")
     r.add_argument("--quiet", action="store_true", help="no progress bars")
