@@ -129,7 +129,7 @@ def bench_search(points: int, skip_cmaes: bool) -> dict:
     grid = sweeps.fig10_points(sweeps.FIG10_AMPLITUDES_DEG, sweeps.FIG10_RESOLUTION)
     pick = [grid[i] for i in np.linspace(0, len(grid) - 1, points).astype(int)]
     base = bgait.preset("authors").vector()
-    xs = [sweeps._vector(base, p) for p in pick]
+    xs = [sweeps.fig10_vector(base, p) for p in pick]
     spec = EvalSpec(timestep=FIG10_TIMESTEP)
     rates: dict[str, float] = {}
     for backend in BACKENDS:

@@ -210,6 +210,7 @@ def run_optimize(
     authors = gait.preset("authors")
     t0 = time.perf_counter()
     with Evaluator(spec, backend, workers, address) as ev:
+        n_workers = ev.workers
         auth = ev.map([authors.vector()])[0]
         auth_f = opt.objective(auth, hold)
         bar = tqdm(total=budget, desc="cma-es", unit="gait", disable=quiet)
@@ -273,7 +274,7 @@ def run_optimize(
                        zip(gait.PARAM_NAMES, *bounds, strict=True)},
         "model": spec.as_dict(),
         "backend": backend,
-        "workers": workers,
+        "workers": n_workers,
         "history": res.history,
         "versions": versions(),
         "command": command,

@@ -180,7 +180,7 @@ class Evaluator:
 
     def map(self, xs: Iterable[Sequence[float]], chunk: int | None = None) -> list[dict]:
         """Evaluate every vector in ``xs`` (rad, Table 4 order); results in the same order."""
-        items = [[float(v) for v in x] for x in xs]
+        items = list(xs)
         out: list[dict | None] = [None] * len(items)
         for i, r in self.imap(items, chunk=chunk):
             out[i] = r

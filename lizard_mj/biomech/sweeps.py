@@ -79,7 +79,8 @@ def fig10_points(amplitudes_deg: Sequence[float], resolution: int) -> list[dict]
     return pts
 
 
-def _vector(base: np.ndarray, p: dict) -> np.ndarray:
+def fig10_vector(base: np.ndarray, p: dict) -> np.ndarray:
+    """The Table 4 vector (rad) of a Fig 10 point: ``base`` with its body motion."""
     x = base.copy()
     x[0] = math.radians(p["waist_amplitude_deg"])
     x[1] = p["waist_phase_rad"]
@@ -130,7 +131,7 @@ def run_fig10(
     bar = tqdm(total=len(pts), initial=len(pts) - len(todo), desc="fig10", unit="gait",
                disable=not progress, smoothing=0.05)  # fmt: skip
     try:
-        for i, res in evaluator.imap([_vector(base, p) for p in todo]):
+        for i, res in evaluator.imap([fig10_vector(base, p) for p in todo]):
             store.add({**todo[i], **res})
             bar.update(1)
             if time.monotonic() - last > flush_every_s:
@@ -171,7 +172,7 @@ def timestep_check(
     spec = replace(evaluator.spec, timestep=timestep)
     with Evaluator(spec, evaluator.backend if evaluator.backend != "ray" else "threads",
                    evaluator.workers) as ev:  # fmt: skip
-        ref = ev.map([_vector(base, r) for r in pick])
+        ref = ev.map([fig10_vector(base, r) for r in pick])
     pairs = [(r["cost_eq21"], q["cost_eq21"]) for r, q in zip(pick, ref, strict=True) if q["ok"]]
     if len(pairs) < 2:
         return {}
