@@ -281,7 +281,8 @@ def run_optimize(
     }  # fmt: skip
     (out / "optimum.json").write_text(json.dumps(rec, indent=2, default=json_default))
     figures.convergence(res.history, auth_f, out / "convergence.png",
-                        polish=pol["history"] if pol else None)  # fmt: skip
+                        polish=pol["history"] if pol else None,
+                        authors_cost=auth["cost_eq21"])  # fmt: skip
     return rec
 
 

@@ -144,7 +144,8 @@ def fig13_curves(rows: list[dict], path: Path) -> None:
 
 
 def convergence(history: list[dict], authors_f: float, path: Path,
-                polish: list[dict] | None = None) -> None:  # fmt: skip
+                polish: list[dict] | None = None,
+                authors_cost: float | None = None) -> None:  # fmt: skip
     """CMA-ES convergence: best and median objective vs evaluations, authors' level."""
     fig, ax = plt.subplots(figsize=(7, 4.5))
     ev = [h["evaluations"] for h in history]
@@ -156,6 +157,9 @@ def convergence(history: list[dict], authors_f: float, path: Path,
         ax.semilogy([off + h["evaluations"] for h in polish], [h["best_f"] for h in polish],
                     "-", color="tab:green", label="SLSQP polish")  # fmt: skip
     ax.axhline(authors_f, color="tab:red", ls="--", label="authors' preset (same objective)")
+    if authors_cost is not None and authors_cost != authors_f:
+        ax.axhline(authors_cost, color="tab:red", ls=":",
+                   label="authors' preset, Eq 21 cost alone (it runs off the speed band)")
     ax.set_xlabel("gait evaluations")
     ax.set_ylabel("objective f = Eq 21 cost + speed penalty (N² m²)")
     ax.grid(alpha=0.3, which="both")
