@@ -156,8 +156,9 @@ def write_report(
     # Three-link model (Fig 6): phase differences to the real lizard, in periods.
     for joint, paper in (("waist", 0.002), ("tail", 0.067)):
         ours = th.get(f"phase_error_{joint}_T")
+        shown = _fmt(ours) if ours is not None else "n/a (no reference data found)"
         rows.append((f"3-link (a): {joint} phase vs real lizard (periods T)", _fmt(paper),
-                     "0 (reference)", _fmt(ours), _diff(ours, paper)))  # fmt: skip
+                     "0 (reference)", shown, _diff(ours, paper)))  # fmt: skip
     rows.append(("3-link (a): S-shaped undulation", "yes", "yes",
                  "yes" if th.get("s_shape") else "no", ""))  # fmt: skip
     # Table 5 on the authors' preset.
