@@ -83,8 +83,7 @@ def bench_gait(repeats: int) -> dict:
     params = bgait.preset("authors")
     gs.run(params)  # warm up, and record the inputs the raw rollout replays
     init, control = gs.last_inputs
-    m = gs.model
-    m.body_pos[gs.root][2] = gs.plan(params).hip_height
+    m = gs.model  # the run left the body plane at this gait's hip height
     d = mujoco.MjData(m)
 
     def raw() -> None:
@@ -138,22 +137,21 @@ def bench_search(points: int, skip_cmaes: bool) -> dict:
         with Evaluator(spec, backend, None if backend != "serial" else 1) as ev:
             ev.map(xs[: 2 * ev.workers])  # every worker builds its simulator
             t = time.perf_counter()
-            res = ev.map(xs)
+            ev.map(xs)
             rates[backend] = len(xs) / (time.perf_counter() - t)
         print(f"  {backend:10s} {rates[backend]:7.1f} evaluations/s")
     # The raw floor: the same steps per evaluation as one threaded rollout call.
     gs = spec.build()
-    n_steps = []
+    n_steps = []  # an evaluation's steps follow from its plan: settle, then one period
     for x in xs[:8]:
         try:
-            n_steps.append(gs.evaluate(bgait.GaitParams.from_vector(x))["steps"])
+            n_steps.append(gs.settle_step(gs.plan(bgait.GaitParams.from_vector(x))) + gs.n_period)
         except LizardInputError:  # a grid point that cannot run has no steps
             pass
     nstep = int(np.mean(n_steps))
     gs.run(bgait.preset("authors"))
     init, control = gs.last_inputs
-    m = gs.model
-    m.body_pos[gs.root][2] = gs.plan(bgait.preset("authors")).hip_height
+    m = gs.model  # the run left the body plane at this gait's hip height
     nb = 4 * cores
     datas = [mujoco.MjData(m) for _ in range(cores)]
     inits = np.repeat(init[None], nb, axis=0)

@@ -14,7 +14,6 @@ import time
 from pathlib import Path
 
 from lizard_mj.argtypes import integer, number
-from lizard_mj.errors import LizardInputError
 
 HELP_OPTIMIZE = """\
 Torque-minimising gait search on the 33-DOF model (paper section 4, Eq 21, Table 4): CMA-ES
@@ -199,13 +198,13 @@ def run_optimize(
 
     from lizard_mj.biomech import figures, gait, study
     from lizard_mj.biomech import optimize as opt
-    from lizard_mj.biomech.model import compile_model, morphology
+    from lizard_mj.biomech.model import compile_model
     from lizard_mj.biomech.parallel import Evaluator
     from lizard_mj.records import json_default, versions
 
     opt.check_search(budget, sigma0)
     _check_timestep(spec)
-    morph = morphology(spec.morphology)
+    morph = spec.morph()
     bounds = opt.param_bounds(compile_model(morph))
     authors = gait.preset("authors")
     t0 = time.perf_counter()
@@ -232,8 +231,8 @@ def run_optimize(
     wall = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     params = gait.GaitParams.from_vector(best.x)
-    cfg = gait.GaitConfig(period=spec.period, speed=spec.speed, yaw_hold=spec.yaw_hold)
-    full = study.run_gait(params, preset=None, morph=morph, cfg=cfg, integrator=spec.integrator,
+    full = study.run_gait(params, preset=None, morph=morph, cfg=spec.config(),
+                          integrator=spec.integrator,
                           timestep=spec.timestep, grm_at=spec.grm_at, out_dir=out / "gait",
                           command=command)  # fmt: skip
     t1pct = opt.time_to_within(res.history, res.f)
@@ -386,5 +385,3 @@ def dispatch(args) -> int | None:
         print("lizard-mj: interrupted; finished results are kept (sweeps: rerun with --resume)",
               file=sys.stderr)  # fmt: skip
         return 130
-    except LizardInputError:
-        raise

@@ -52,9 +52,6 @@ def make_renderer(model, width: int, height: int):
     """
     import mujoco
 
-    for name, v in (("--width", width), ("--height", height)):
-        if not (isinstance(v, int) and 16 <= v <= 4096):
-            raise LizardInputError(f"{name} must be an integer in [16, 4096] pixels, got {v}")
     model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), width)
     model.vis.global_.offheight = max(int(model.vis.global_.offheight), height)
     try:
@@ -103,6 +100,11 @@ def read_mp4(path: Path) -> np.ndarray:
 
 def check_video(camera: str, fps: float, slowdown: float, width: int, height: int) -> None:
     """Raise :class:`LizardInputError` on a video setting that cannot be rendered."""
+    _check_frame(camera, width, height)
+    frame_times(0.0, fps, slowdown)
+
+
+def _check_frame(camera: str, width: int, height: int) -> None:
     if camera not in CAMERAS:
         raise LizardInputError(f"unknown camera {camera!r}: choose one of {', '.join(CAMERAS)}")
     for name, v in (("--width", width), ("--height", height)):
@@ -110,7 +112,6 @@ def check_video(camera: str, fps: float, slowdown: float, width: int, height: in
             raise LizardInputError(f"{name} must be an integer in [16, 4096] pixels, got {v}")
     if camera == "quad" and (width < 32 or height < 32):
         raise LizardInputError("--width and --height must be >= 32 pixels for --camera quad")
-    frame_times(0.0, fps, slowdown)
 
 
 def frame_times(duration: float, fps: float, slowdown: float) -> np.ndarray:
@@ -124,9 +125,16 @@ def frame_times(duration: float, fps: float, slowdown: float) -> np.ndarray:
 
 
 def _camera(model, data, name: str, track_body: int):
-    """A camera argument for ``Renderer.update_scene``: a scene camera or a free one."""
+    """A camera argument for ``Renderer.update_scene``: a scene camera or a free one.
+
+    ``track`` is the scene's ``tracking`` camera, or the free perspective view in a scene
+    without one (the three-link model's).
+    """
     import mujoco
 
+    if name == "track":
+        has = any(model.camera(i).name == "tracking" for i in range(model.ncam))
+        name = "tracking" if has else "perspective"
     if name in _FREE_VIEWS:
         cam = mujoco.MjvCamera()
         cam.type = mujoco.mjtCamera.mjCAMERA_FREE
@@ -134,7 +142,7 @@ def _camera(model, data, name: str, track_body: int):
         cam.azimuth, cam.elevation, cam.distance = v["azimuth"], v["elevation"], v["distance"]
         cam.lookat[:] = data.xpos[track_body]
         return cam
-    return {"track": "tracking"}.get(name, name)
+    return name
 
 
 def _add_arrow(scene, start: np.ndarray, force: np.ndarray, m_per_n: float) -> None:
@@ -154,7 +162,6 @@ def render_frames(
     model, qpos: np.ndarray, t: np.ndarray, times: np.ndarray, *, camera: str = "track",
     width: int = 640, height: int = 480, track_body: int | None = None,
     decorate: Callable | None = None, progress: Callable[[int], None] | None = None,
-    views_override: Sequence[str] | None = None,
 ) -> list[np.ndarray]:  # fmt: skip
     """Render the poses ``qpos`` (n, nq) sampled at ``t`` (s), at the frame ``times``.
 
@@ -172,19 +179,12 @@ def render_frames(
             index ``k``: called with ``scene=None`` before ``mj_forward`` (recolour the model
             there) and with the scene after each ``update_scene`` (add geoms there).
         progress: Called with 1 per frame.
-        views_override: Views to render instead of ``camera``'s (scene camera names or the
-            free views ``front`` / ``perspective``).
     """
     import mujoco
 
-    if camera not in CAMERAS:
-        raise LizardInputError(f"unknown camera {camera!r}: choose one of {', '.join(CAMERAS)}")
+    _check_frame(camera, width, height)
     views = ["front", "side", "top", "perspective"] if camera == "quad" else [camera]
-    if views_override is not None:
-        views = list(views_override)
     w, h = (width // 2, height // 2) if camera == "quad" else (width, height)
-    if camera == "quad" and (w < 16 or h < 16):
-        raise LizardInputError("--width and --height must be >= 32 pixels for --camera quad")
     if track_body is None:
         track_body = int(np.argmax(model.body_mass))
     renderer = make_renderer(model, w, h)
@@ -292,16 +292,11 @@ def theory_video(
     qpos, _ = sim.trajectory(x, state[0])
     t = sim.dt * np.arange(len(qpos))
     m = sim.model
-    names = {m.camera(i).name for i in range(m.ncam)}
-    cam = camera if camera in names or camera == "quad" else "perspective"
-    views = None if cam in CAMERAS else ["perspective"]
     times = frame_times(float(t[-1]), fps, slowdown)
     bar = tqdm(total=len(times), desc="render", unit="frame", disable=not progress)
     try:
-        frames = render_frames(m, qpos, t, times, camera=cam if cam in CAMERAS else "track",
-                               width=width, height=height,
-                               track_body=m.body("posterior").id, progress=bar.update,
-                               views_override=views)  # fmt: skip
+        frames = render_frames(m, qpos, t, times, camera=camera, width=width, height=height,
+                               track_body=m.body("posterior").id, progress=bar.update)  # fmt: skip
     finally:
         bar.close()
     write_mp4(Path(out), frames, fps)

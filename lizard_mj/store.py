@@ -92,10 +92,7 @@ class ResultStore:
 
     def done(self) -> list[dict]:
         """Every finished row (from the parts on disk and the rows not yet flushed)."""
-        rows: list[dict] = []
-        for p in sorted(self.parts.glob("part-*.parquet")):
-            rows += pq.read_table(p).to_pylist()
-        return rows + list(self._rows)
+        return read_parts(self.folder, self.name) + list(self._rows)
 
     def done_indices(self) -> set[int]:
         """Indices of the finished rows."""
@@ -117,8 +114,8 @@ class ResultStore:
         _atomic_write_table(table, path)
         self._rows = []
 
-    def finish(self, extra_meta: dict | None = None) -> Path:
-        """Flush, then write the whole table sorted by index to ``NAME.parquet``."""
+    def finish(self, extra_meta: dict | None = None) -> list[dict]:
+        """Flush, write the whole table sorted by index to ``NAME.parquet``; its rows."""
         self.flush()
         if extra_meta:
             self.meta.update(json.loads(json.dumps(extra_meta, default=json_default)))
@@ -126,7 +123,7 @@ class ResultStore:
         rows = sorted(self.done(), key=lambda r: int(r["index"]))
         table = pa.Table.from_pylist(rows).replace_schema_metadata(self._schema_meta())
         _atomic_write_table(table, self.final)
-        return self.final
+        return rows
 
 
 def read_parts(folder: Path, name: str) -> list[dict]:

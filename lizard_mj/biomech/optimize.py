@@ -162,6 +162,26 @@ class _Tracker:
         self.history: list[dict] = []
         self.restart = 0
 
+    @classmethod
+    def make(
+        cls, evaluator: Evaluator, x: Sequence[float], bounds, free, hold: SpeedHold | None,
+        budget: int, progress: Callable[[int], None] | None,
+    ) -> _Tracker:  # fmt: skip
+        """A tracker over the ``free`` parameters of ``x`` in the box ``bounds`` (rad)."""
+        lo, hi = (np.asarray(b, dtype=float) for b in bounds)
+        mask = np.ones(len(PARAM_NAMES), bool) if free is None else np.asarray(free, bool)
+        hold = (hold or SpeedHold()).validate()
+        x = np.asarray(x, dtype=float)
+        return cls(evaluator, x, mask, lo[mask], hi[mask], hold, budget, progress)
+
+    def result(self, stop: str, interrupted: bool) -> SearchResult:
+        """The best point found so far, as a :class:`SearchResult`."""
+        return SearchResult(
+            x=self.best_x, f=self.best_f, result=self.best_res, evaluations=self.count,
+            wall_s=time.perf_counter() - self.t0, history=self.history, stop=stop,
+            interrupted=interrupted,
+        )  # fmt: skip
+
     def full(self, u: Sequence[float]) -> np.ndarray:
         x = self.base.copy()
         x[self.free] = self.lo + np.clip(np.asarray(u, dtype=float), 0.0, 1.0) * (
@@ -172,7 +192,7 @@ class _Tracker:
     def box(self, x: np.ndarray) -> np.ndarray:
         return (np.asarray(x)[self.free] - self.lo) / (self.hi - self.lo)
 
-    def __call__(self, U: Sequence[Sequence[float]], record: bool = True) -> list[float]:
+    def __call__(self, U: Sequence[Sequence[float]]) -> list[float]:
         U = list(U)
         if self.count + len(U) > self.budget:  # not a whole generation left: stop here
             raise _BudgetSpentError
@@ -185,16 +205,15 @@ class _Tracker:
                 self.best_f, self.best_x, self.best_res = f, x, r
         if self.progress:
             self.progress(len(X))
-        if record:
-            self.history.append({
-                "evaluations": self.count,
-                "wall_s": time.perf_counter() - self.t0,
-                "best_f": self.best_f,
-                "best_cost_eq21": self.best_res.get("cost_eq21", math.nan),
-                "best_speed_m_s": self.best_res.get("speed_m_s", math.nan),
-                "median_f": float(np.median(fs)),
-                "restart": self.restart,
-            })  # fmt: skip
+        self.history.append({
+            "evaluations": self.count,
+            "wall_s": time.perf_counter() - self.t0,
+            "best_f": self.best_f,
+            "best_cost_eq21": self.best_res.get("cost_eq21", math.nan),
+            "best_speed_m_s": self.best_res.get("speed_m_s", math.nan),
+            "median_f": float(np.median(fs)),
+            "restart": self.restart,
+        })  # fmt: skip
         return fs
 
 
@@ -237,16 +256,12 @@ def cmaes(
     """
     import cma
 
-    hold = (hold or SpeedHold()).validate()
     check_search(budget, sigma0)
-    lo_all, hi_all = (np.asarray(b, dtype=float) for b in bounds)
-    x0 = np.asarray(x0, dtype=float)
-    mask = np.ones(len(PARAM_NAMES), bool) if free is None else np.asarray(free, bool)
-    lo, hi = lo_all[mask], hi_all[mask]
-    tr = _Tracker(evaluator, x0, mask, lo, hi, hold, budget, progress)
-    u0 = np.clip(tr.box(x0), 0.0, 1.0)
+    tr = _Tracker.make(evaluator, x0, bounds, free, hold, budget, progress)
+    tr.restart = -1  # counted up by pycma's init_callback at the start of each run
+    u0 = np.clip(tr.box(tr.base), 0.0, 1.0)
     rs = np.random.default_rng(seed)
-    start: object = (lambda: rs.uniform(0.0, 1.0, mask.sum())) if random_start else u0
+    start: object = (lambda: rs.uniform(0.0, 1.0, tr.free.sum())) if random_start else u0
     opts = {
         "bounds": [0.0, 1.0], "seed": seed, "verbose": -9, "maxfevals": budget,
         "tolfun": 1e-9, "tolx": 1e-7,
@@ -257,8 +272,7 @@ def cmaes(
         tr.history[-1]["sigma"] = float(es.sigma) if tr.history else None
 
     def on_init(es) -> None:
-        tr.restart = getattr(on_init, "n", 0)
-        on_init.n = tr.restart + 1
+        tr.restart += 1
 
     interrupted = False
     try:
@@ -275,11 +289,7 @@ def cmaes(
         stop = "budget"
     if not tr.best_res:
         raise LizardInputError("the search evaluated no gait (budget too small?)")
-    return SearchResult(
-        x=tr.best_x, f=tr.best_f, result=tr.best_res, evaluations=tr.count,
-        wall_s=time.perf_counter() - tr.t0, history=tr.history, stop=stop,
-        interrupted=interrupted,
-    )  # fmt: skip
+    return tr.result(stop, interrupted)
 
 
 def polish(
@@ -300,34 +310,24 @@ def polish(
     """
     from scipy.optimize import minimize
 
-    hold = (hold or SpeedHold()).validate()
-    lo_all, hi_all = (np.asarray(b, dtype=float) for b in bounds)
-    x = np.asarray(x, dtype=float)
-    mask = np.ones(len(PARAM_NAMES), bool) if free is None else np.asarray(free, bool)
-    tr = _Tracker(evaluator, x, mask, lo_all[mask], hi_all[mask], hold, 10**9, None)
-    cache: dict[bytes, float] = {}
+    tr = _Tracker.make(evaluator, x, bounds, free, hold, 10**9, None)
 
     def f_and_grad(u: np.ndarray) -> tuple[float, np.ndarray]:
-        key = np.asarray(u).tobytes()
         pts = [u] + [np.clip(u + step * e, 0.0, 1.0) for e in np.eye(len(u))]
         fs = tr(pts)
-        cache[key] = fs[0]
-        g = np.array([(fi - fs[0]) / max(p[i] - u[i], 1e-300) if p[i] != u[i] else 0.0
+        # A step clipped at the upper bound has no width: no slope there.
+        g = np.array([(fi - fs[0]) / (p[i] - u[i]) if p[i] != u[i] else 0.0
                       for i, (fi, p) in enumerate(zip(fs[1:], pts[1:], strict=True))])  # fmt: skip
         return fs[0], g
 
-    u0 = np.clip(tr.box(x), 0.0, 1.0)
+    u0 = np.clip(tr.box(tr.base), 0.0, 1.0)
     try:
         minimize(f_and_grad, u0, jac=True, method="SLSQP", bounds=[(0.0, 1.0)] * len(u0),
                  options={"maxiter": maxiter, "ftol": 1e-10})  # fmt: skip
         stop = "done"
     except KeyboardInterrupt:
         stop = "interrupted"
-    return SearchResult(
-        x=tr.best_x, f=tr.best_f, result=tr.best_res, evaluations=tr.count,
-        wall_s=time.perf_counter() - tr.t0, history=tr.history, stop=stop,
-        interrupted=stop == "interrupted",
-    )  # fmt: skip
+    return tr.result(stop, stop == "interrupted")
 
 
 def time_to_within(history: list[dict], final: float, rel: float = 0.01) -> float | None:

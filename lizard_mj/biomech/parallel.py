@@ -25,10 +25,9 @@ import math
 import os
 import threading
 from collections.abc import Iterable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 
-import numpy as np
 from threadpoolctl import threadpool_limits
 
 from lizard_mj.biomech.gait import PARAM_NAMES, GaitConfig, GaitParams
@@ -65,16 +64,23 @@ class EvalSpec:
     period: float = 0.03
     speed: float = 4.0
 
+    def morph(self):
+        """The :class:`~lizard_mj.biomech.model.Morphology` named by this spec."""
+        return morphology(self.morphology)
+
+    def config(self) -> GaitConfig:
+        """The gait settings of this spec."""
+        return GaitConfig(period=self.period, speed=self.speed, yaw_hold=self.yaw_hold)
+
     def build(self):
         """A fresh :class:`~lizard_mj.biomech.sim.GaitSim` for this spec."""
         from lizard_mj.biomech.sim import GaitSim
         from lizard_mj.mjutil import quiet_mujoco
 
         quiet_mujoco()  # workers: failed gaits are results, not prints
-        cfg = GaitConfig(period=self.period, speed=self.speed, yaw_hold=self.yaw_hold)
         return GaitSim(
-            morphology(self.morphology), cfg, integrator=self.integrator,
-            timestep=self.timestep, grm_at=self.grm_at, nthread=1,
+            self.morph(), self.config(), integrator=self.integrator, timestep=self.timestep,
+            grm_at=self.grm_at, nthread=1,
         )  # fmt: skip
 
     def as_dict(self) -> dict:
@@ -209,8 +215,6 @@ class Evaluator:
         if self.backend == "ray":
             yield from self._imap_ray(items, parts)
             return
-        from concurrent.futures import as_completed
-
         futs = {self._pool.submit(_eval_chunk, self.spec, items[a:b]): a for a, b in parts}
         try:
             for f in as_completed(futs):
@@ -268,15 +272,11 @@ class Evaluator:
 
 
 class _RayWorker:
-    """A Ray actor holding one simulator."""
+    """A Ray actor: evaluates chunks on its process's simulator."""
 
     def __init__(self, spec: EvalSpec) -> None:
-        self.sim = spec.build()
+        self.spec = spec
+        _sim_for(spec)  # build it now, not on the first chunk
 
     def run(self, xs: list[list[float]]) -> list[dict]:
-        return [evaluate_point(self.sim, x) for x in xs]
-
-
-def results_array(results: Sequence[dict], key: str) -> np.ndarray:
-    """One key of a list of results as a float array."""
-    return np.array([r[key] for r in results], dtype=float)
+        return _eval_chunk(self.spec, xs)

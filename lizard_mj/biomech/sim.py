@@ -253,7 +253,8 @@ class GaitSim:
         sens = {m.sensor(i).name: (m.sensor_adr[i], m.sensor_dim[i]) for i in range(m.nsensor)}
         self._s = sens
         self._act_sensor = np.array([sens[f"{a}_torque"][0] for a in self.act_names])
-        self._cost_act = [self.act_names.index(j) for j in COST_JOINTS]
+        # Sensor columns of the cost joints' servo forces (actuators are named like joints).
+        self._cost_sensor = self._act_sensor[[self.act_names.index(j) for j in COST_JOINTS]]
         # Control vector layout follows mjtState's bit order: ctrl, eq_active, mocap_pos.
         self._c_eq = slice(m.nu, m.nu + m.neq)
         self._c_mocap = slice(m.nu + m.neq, m.nu + m.neq + 3 * m.nmocap)
@@ -499,6 +500,10 @@ class GaitSim:
             LizardInputError: the gait drives a joint past its range, the simulation diverges
                 (MuJoCo warning or non-finite state), or a joint cannot follow its plan.
         """
+        if inverse_window not in ("last", "all"):
+            raise LizardInputError(
+                f"inverse_window must be 'last' or 'all', got {inverse_window!r}"
+            )
         t0 = time.perf_counter()
         m = self.model
         params.validate()
@@ -511,10 +516,6 @@ class GaitSim:
         nq, nv = m.nq, m.nv
         qpos = start[:, 1 : 1 + nq]
         qvel = start[:, 1 + nq : 1 + nq + nv]
-        if inverse_window not in ("last", "all"):
-            raise LizardInputError(
-                f"inverse_window must be 'last' or 'all', got {inverse_window!r}"
-            )
         w = self.window if inverse_window == "last" else slice(0, self.nstep)
         # accelerations are needed for the inverse pass only
         qacc = np.full_like(qvel, np.nan)
@@ -550,14 +551,8 @@ class GaitSim:
         there costs what the last of a 4-period run does to 5e-4 (a test holds it to 1e-3).
         """
         st = plan.stance
-        first = []
-        for i in range(2):
-            col = st[:, i]
-            onsets = np.flatnonzero(col[1:] & ~col[:-1]) + 1
-            cand = [0] if col[0] else []
-            cand += onsets[:1].tolist()
-            first.append(min(cand) if cand else 0)
-        return max(first)
+        # A foot's first stance step is its first landing (step 0 when it starts in stance).
+        return max(int(np.argmax(st[:, i])) if st[:, i].any() else 0 for i in range(2))
 
     def evaluate(self, params: GaitParams) -> dict[str, float]:
         """Cost (Eq 21) and gait metrics from the shortest run that measures them.
@@ -583,19 +578,15 @@ class GaitSim:
         n = self.n_period
         k0 = self.settle_step(plan)
         sensor = self._forward(plan, k0 + n)[2][k0:]
-        force = sensor[:, self._act_sensor]
-        sq = force[:, self._cost_act] ** 2
+        sq = sensor[:, self._cost_sensor] ** 2
         adr = self._s["com_vel"][0]
         speed = float(np.linalg.norm(sensor[:, adr : adr + 2].mean(axis=0)))
-        per = sq.mean(axis=0)
-        names = [self.act_names[a] for a in self._cost_act]
-        body = ("waist", "tail")
-        legs = sum(float(v) for nm, v in zip(names, per, strict=True) if nm not in body)
+        per = dict(zip(COST_JOINTS, sq.mean(axis=0).tolist(), strict=True))
         return {
             "cost_eq21": float(sq.sum(axis=1).mean()),
-            "cost_waist": float(per[names.index("waist")]),
-            "cost_tail": float(per[names.index("tail")]),
-            "cost_legs": legs,
+            "cost_waist": per["waist"],
+            "cost_tail": per["tail"],
+            "cost_legs": sum(v for j, v in per.items() if j not in ("waist", "tail")),
             "speed_m_s": speed,
             "stride_length_mm": speed * self.cfg.period * 1e3,
             "stride_duration_ms": self.cfg.period * 1e3,

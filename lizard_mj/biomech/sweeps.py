@@ -18,6 +18,7 @@ only what is missing.
 from __future__ import annotations
 
 import csv
+import json
 import math
 import sys
 import time
@@ -141,18 +142,15 @@ def run_fig10(
         store.flush()  # Ctrl-C or an error: keep every finished point
         bar.close()
     wall = time.perf_counter() - t0
-    path = store.finish({"wall_s_last_run": wall, "computed_last_run": len(todo)})
-    rows = sorted(store.done(), key=lambda r: r["index"])
+    rows = store.finish({"wall_s_last_run": wall, "computed_last_run": len(todo)})
     summary = fig10_summary(rows)
-    summary.update(points=len(pts), computed=len(todo), wall_s=wall, table=str(path))
+    summary.update(points=len(pts), computed=len(todo), wall_s=wall, table=str(store.final))
     if check_timestep is not None and check_points > 0:
         summary["timestep_check"] = timestep_check(rows, evaluator, base, check_timestep,
                                                    check_points)  # fmt: skip
     from lizard_mj.biomech.figures import fig10_heatmaps
 
     fig10_heatmaps(rows, out / "fig10.png")
-    import json
-
     (out / "fig10_summary.json").write_text(json.dumps(summary, indent=2))
     return summary
 
@@ -253,7 +251,7 @@ def run_fig13(
     hold = (hold or opt.SpeedHold()).validate()
     from lizard_mj.biomech.model import compile_model
 
-    bounds = opt.param_bounds(compile_model(spec_morph(evaluator)))
+    bounds = opt.param_bounds(compile_model(evaluator.spec.morph()))
     settings = {
         "amplitudes_deg": amps, "budget_per_amplitude": budget, "sigma0": sigma0,
         "seed": seed, "speed_hold": hold.as_dict(),
@@ -292,8 +290,7 @@ def run_fig13(
         store.flush()
         bar.close()
     wall = time.perf_counter() - t0
-    path = store.finish({"wall_s_last_run": wall})
-    rows = sorted(store.done(), key=lambda r: r["index"])
+    rows = store.finish({"wall_s_last_run": wall})
     cols = ["amplitude_deg", "stride_length_mm", "stride_duration_ms", "stride_frequency_hz",
             "duty_factor", "speed_m_s", "cost_eq21", "objective", "hip_height_mm",
             *PARAM_NAMES, "evaluations"]  # fmt: skip
@@ -305,11 +302,4 @@ def run_fig13(
     from lizard_mj.biomech.figures import fig13_curves
 
     fig13_curves(rows, out / "fig13.png")
-    return {"rows": rows, "wall_s": wall, "table": str(path)}
-
-
-def spec_morph(evaluator: Evaluator):
-    """The morphology of an evaluator's spec."""
-    from lizard_mj.biomech.model import morphology
-
-    return morphology(evaluator.spec.morphology)
+    return {"rows": rows, "wall_s": wall, "table": str(store.final)}

@@ -24,6 +24,7 @@ The physics step is the model's 1e-5 s; one control step is 0.5 ms (60 a stride)
 from __future__ import annotations
 
 import collections
+import functools
 import math
 
 import mujoco
@@ -81,6 +82,22 @@ def undulate(time_limit: float = _DEFAULT_TIME_LIMIT, random=None,
     return _make(Undulate(random=random), gait, time_limit, environment_kwargs)
 
 
+def _gait_sim() -> GaitSim:
+    """The gait model the environments use: paper morphology, 2 periods, no inverse pool."""
+    return GaitSim(MORPHOLOGIES["paper"], GaitConfig(periods=2), nthread=1)
+
+
+@functools.lru_cache(maxsize=16)
+def _peak_forces(gait: GaitParams) -> np.ndarray:
+    """Largest |servo force| of each actuator over a 2-period run of ``gait`` (N m).
+
+    Cached: every environment of the same gait would run the same simulation again.
+    """
+    out = np.abs(_gait_sim().run(gait, inverse=False).actuator_force).max(axis=0)
+    out.setflags(write=False)
+    return out
+
+
 class Physics(dm_mujoco.Physics):
     """The lizard's physics: named features and the gait model's stance contacts.
 
@@ -91,7 +108,7 @@ class Physics(dm_mujoco.Physics):
     @classmethod
     def make(cls, gait: GaitParams) -> Physics:
         """Physics of the paper morphology, set up for the sine gait ``gait`` (rad)."""
-        sim = GaitSim(MORPHOLOGIES["paper"], GaitConfig(periods=2), nthread=1)
+        sim = _gait_sim()
         cls._limit_strength(sim, [gait, preset("authors")])
         plan = sim.plan(gait)
         sim.model.body_pos[sim.root][2] = plan.hip_height
@@ -104,19 +121,16 @@ class Physics(dm_mujoco.Physics):
         """Give every servo a force range: its strength.
 
         ``STRENGTH`` times the largest torque it needs in ``gaits`` (the forward servo
-        forces of a 2-period run), and at least its force at a 0.1 rad error. The gaits run
-        as before (never clipped); a policy cannot ask a 10 g lizard for arbitrary torques.
+        forces of a 2-period run, :func:`_peak_forces`), and at least its force at a 0.1 rad
+        error. The gaits run as before (never clipped); a policy cannot ask a 10 g lizard for
+        arbitrary torques.
         """
         m = sim.model
-        peak = np.zeros(m.nu)
-        for g in gaits:
-            peak = np.maximum(peak, np.abs(sim.run(g, inverse=False).actuator_force).max(axis=0))
-        kp = m.actuator_gainprm[:, 0]
-        limit = np.maximum(STRENGTH * peak, 0.1 * kp)
+        peak = np.max([_peak_forces(g) for g in gaits], axis=0)
+        limit = np.maximum(STRENGTH * peak, 0.1 * m.actuator_gainprm[:, 0])
         m.actuator_forcelimited[:] = 1
         m.actuator_forcerange[:, 0] = -limit
         m.actuator_forcerange[:, 1] = limit
-        sim._gains = (m.actuator_gainprm.copy(), m.actuator_biasprm.copy())
 
     def _setup(self, sim: GaitSim, plan, gait: GaitParams) -> None:
         self.sim, self.plan, self.gait = sim, plan, gait
@@ -209,24 +223,22 @@ class Physics(dm_mujoco.Physics):
         """Touch-downs and lift-offs due at this step (schedule or events)."""
         m, d = self.model.ptr, self.data.ptr
         sim = self.sim
-        want = list(self.active)
         if self.schedule == "plan":
             want = [bool(v) for v in self.plan.stance[self.step_index % sim.n_period]]
         else:  # the gait model's rule on the live state: the swing-posture toe reaches ground
             mujoco.mj_kinematics(m, d)
-            for i in range(2):
-                z_ankle = d.xpos[self._foot_body[i]][2]
-                want[i] = z_ankle - self._swing_drop <= 0.0
+            want = [bool(d.xpos[b][2] - self._swing_drop <= 0.0) for b in self._foot_body]
         if want == self.active:
             return
         landing = [i for i in range(2) if want[i] and not self.active[i]]
+        if landing and self.schedule == "plan":
+            mujoco.mj_kinematics(m, d)  # the toes where they are now
+        for i in landing:
+            d.mocap_pos[sim.mocap[i]] = d.site_xpos[sim.toe_site[i]]
+            d.eq_active[sim.eq[i]] = 1
+            self.last_touchdowns.append(i)
         for i in range(2):
-            if want[i] and not self.active[i]:
-                mujoco.mj_kinematics(m, d)
-                d.mocap_pos[sim.mocap[i]] = d.site_xpos[sim.toe_site[i]]
-                d.eq_active[sim.eq[i]] = 1
-                self.last_touchdowns.append(i)
-            elif not want[i] and self.active[i]:
+            if self.active[i] and not want[i]:
                 d.eq_active[sim.eq[i]] = 0
         self.active = want
         if landing:
