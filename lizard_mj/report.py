@@ -139,8 +139,13 @@ def write_report(
     backend: str = "threads",
 ) -> Path:  # fmt: skip
     """Read the results in ``out`` and write ``out/report.md``."""
-    from lizard_mj.biomech.study import FIG12_MODEL_MM, FIG12_REAL_MM, TABLE5
-    from lizard_mj.biomech.sweeps import FIG13_PAPER
+    from lizard_mj.paper import (
+        FIG6_PHASE_ERROR_T,
+        FIG12_MODEL_MM,
+        FIG12_REAL_MM,
+        FIG13_PAPER,
+        TABLE5,
+    )
     from lizard_mj.records import versions
     from lizard_mj.store import read_table
 
@@ -154,7 +159,7 @@ def write_report(
 
     rows: list[tuple[str, str, str, str, str]] = []
     # Three-link model (Fig 6): phase differences to the real lizard, in periods.
-    for joint, paper in (("waist", 0.002), ("tail", 0.067)):
+    for joint, paper in FIG6_PHASE_ERROR_T.items():
         ours = th.get(f"phase_error_{joint}_T")
         shown = _fmt(ours) if ours is not None else "n/a (no reference data found)"
         rows.append((f"3-link (a): {joint} phase vs real lizard (periods T)", _fmt(paper),

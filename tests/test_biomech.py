@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from lizard_mj.biomech import gait, kinematics, model, sim, study
+from lizard_mj.biomech import fk, gait, model, sim, study
 from lizard_mj.cli import main
 from lizard_mj.errors import LizardInputError
 
@@ -76,7 +76,7 @@ def test_batch_kinematics_is_mujocos(sim_and_run):
     m, d = s.model, mujoco.MjData(s.model)
     rng = np.random.default_rng(1)
     poses = rng.uniform(-1.0, 1.0, (20, m.nq))
-    xpos, xmat = kinematics.batch_kinematics(m, poses)
+    xpos, xmat = fk.batch_kinematics(m, poses)
     for k in range(len(poses)):
         d.qpos[:] = poses[k]
         mujoco.mj_kinematics(m, d)

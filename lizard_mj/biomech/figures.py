@@ -115,7 +115,7 @@ def fig10_heatmaps(rows: list[dict], path: Path) -> None:
 
 def fig13_curves(rows: list[dict], path: Path) -> None:
     """Fig 13 b-d: stride length, duration, frequency, duty factor and cost vs amplitude."""
-    from lizard_mj.biomech.sweeps import FIG13_PAPER
+    from lizard_mj.paper import FIG13_PAPER
 
     a = [r["amplitude_deg"] for r in rows]
     panels = [

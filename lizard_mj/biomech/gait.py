@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lizard_mj import paper
 from lizard_mj.errors import LizardInputError, lookup
 
 #: Table 4 names, in Table 4 order (radians).
@@ -131,10 +132,7 @@ class GaitParams:
 #: cost_eq21 0.008814 N^2 m^2 at 3.950 m/s (the authors' gait: 0.4061 at 4.50 m/s). The tests
 #: re-evaluate it; ``lizard-mj optimize`` finds it again from the authors' gait.
 PRESETS: dict[str, GaitParams] = {
-    "authors": GaitParams.from_vector([
-        0.30188, 1.37730371856547, -0.698124196136074, 3.26143965402836, 0.377165908378455,
-        -0.146235510910942, 0.139626340159546, -0.541222889200813, -0.314159265358979,
-    ]),
+    "authors": GaitParams.from_vector(list(paper.AUTHORS_X)),
     "optimum": GaitParams.from_vector([
         0.6301716115440043, 0.13656153702066387, -0.6223341789465315, 5.9715836523919865,
         0.1831070119555236, -0.3199475020734688, 0.4552502396080055, -0.7620363462283286,
@@ -163,10 +161,10 @@ class GaitConfig:
             moment in flight, the physical choice).
     """
 
-    period: float = 0.03
-    pelvis_amplitude: float = math.radians(20.0)
-    hind_ankle_angle: float = math.radians(135.0)
-    speed: float = 4.0
+    period: float = paper.GAIT_PERIOD
+    pelvis_amplitude: float = paper.PELVIS_AMPLITUDE
+    hind_ankle_angle: float = paper.HIND_ANKLE_SWING
+    speed: float = paper.RUN_SPEED
     periods: int = 4
     yaw_hold: str = "always"
 

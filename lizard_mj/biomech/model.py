@@ -20,6 +20,7 @@ from dataclasses import asdict, dataclass
 import mujoco
 import numpy as np
 
+from lizard_mj import paper
 from lizard_mj.errors import LizardInputError, lookup
 from lizard_mj.mjutil import set_integration, set_servo_gains
 from lizard_mj.paths import mjcf_path
@@ -68,13 +69,11 @@ class Morphology:
     """
 
     name: str = "paper"
-    lengths: tuple[float, ...] = (0.066, 0.042, 0.084, 0.016, 0.012, 0.015, 0.019, 0.021, 0.013)
-    widths: tuple[float, ...] = (0.0165, 0.013, 0.0045, 0.004, 0.003, 0.003, 0.0075, 0.0045, 0.0035)
-    masses: tuple[float, ...] = (
-        0.0036, 0.0029, 0.0020, 0.00011, 0.00006, 0.00003, 0.00036, 0.00018, 0.00008,
-    )  # fmt: skip
-    shoulder: tuple[float, float] = (0.0, 0.00825)
-    pelvis: tuple[float, float] = (0.0, 0.0065)
+    lengths: tuple[float, ...] = paper.TABLE2_LENGTHS
+    widths: tuple[float, ...] = paper.TABLE2_WIDTHS
+    masses: tuple[float, ...] = paper.TABLE2_MASSES
+    shoulder: tuple[float, float] = paper.SHOULDER_OFFSET
+    pelvis: tuple[float, float] = paper.PELVIS_OFFSET
 
     LINKS = (
         "body1", "body2", "body3", "fore_femur", "fore_tibia", "fore_foot",

@@ -3,7 +3,7 @@
 One evaluation of a gait:
 
 1. **Plan** (kinematic, as the authors' first period): the sine joint motions
-   (:mod:`.gait`) on the step grid; forward kinematics (:mod:`.kinematics`, MuJoCo's
+   (:mod:`.gait`) on the step grid; forward kinematics (:mod:`.fk`, MuJoCo's
    recursion vectorised) gives each hind toe's height with the foot in its swing posture.
    The ground sits at the lowest hind-toe height plus half the foot's vertical extent,
    ``min z_toe + L_foot sin(135 deg) / 2`` (section 3B), and the body plane is put at that
@@ -42,7 +42,7 @@ import numpy as np
 from mujoco import rollout
 
 from lizard_mj.biomech.gait import GaitConfig, GaitParams, joint_motion
-from lizard_mj.biomech.kinematics import batch_kinematics
+from lizard_mj.biomech.fk import batch_kinematics
 from lizard_mj.biomech.model import (
     ACTUATED,
     COST_JOINTS,

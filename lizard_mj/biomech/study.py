@@ -12,25 +12,16 @@ from pathlib import Path
 
 import numpy as np
 
+from lizard_mj import paper
 from lizard_mj.biomech.gait import PARAM_NAMES, GaitConfig, GaitParams
-from lizard_mj.biomech.kinematic import kinematic_stride
+from lizard_mj.biomech.kinematic_stance import kinematic_stride
 from lizard_mj.biomech.model import COST_JOINTS, PAPER_JOINTS, SIDES, Morphology
 from lizard_mj.biomech.sim import GaitRun, GaitSim
 from lizard_mj.records import json_default, versions
 
-#: Table 5: the paper's model (40 deg body joints) and Callisaurus draconoides [13], mean, sd.
-TABLE5 = (
-    # key, label, unit, paper model, real mean, real sd
-    ("speed_m_s", "Speed", "m/s", 4.0, 4.0, 0.1),
-    ("stride_length_mm", "Stride length", "mm", 135.2, 319.0, 11.0),
-    ("stride_width_mm", "Stride width", "mm", 40.9, 51.0, 4.0),
-    ("stride_duration_ms", "Stride duration", "ms", 34.0, 80.0, 3.0),
-    ("duty_factor", "Duty factor", "%", 25.7, 24.0, 1.0),
-    ("hip_height_mm", "Hip height", "mm", 30.3, 28.0, 1.0),
-)
-#: Fig 12, the paper's model: tiptoe trajectory extents (mm).
-FIG12_MODEL_MM = {"x": 58.5, "y": 25.8, "z": 8.7}
-FIG12_REAL_MM = {"x": 199.0, "y": 49.0, "z": 56.0}
+TABLE5 = paper.TABLE5
+FIG12_MODEL_MM = paper.FIG12_MODEL_MM
+FIG12_REAL_MM = paper.FIG12_REAL_MM
 
 
 def _segments(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -169,9 +160,9 @@ def measure(sim: GaitSim, run: GaitRun) -> dict:
 def table5(metrics: dict) -> str:
     """Table 5 side by side: ours, the paper's model, the real lizard (markdown)."""
     rows = ["| quantity | ours | paper's model | real lizard [13] |", "|---|---|---|---|"]
-    for key, label, unit, paper, real, sd in TABLE5:
+    for key, label, unit, model, real, sd in TABLE5:
         v = metrics[key] * (100.0 if key == "duty_factor" else 1.0)
-        rows.append(f"| {label} ({unit}) | {v:.1f} | {paper:g} | {real:g} ± {sd:g} |")
+        rows.append(f"| {label} ({unit}) | {v:.1f} | {model:g} | {real:g} ± {sd:g} |")
     e = metrics["tiptoe_extent_mm"]
     rows.append(
         "| Fig 12 tiptoe extent x / y / z (mm) | "

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from lizard_mj import paper
 from lizard_mj.biomech import optimize as opt
 from lizard_mj.biomech.gait import PARAM_NAMES, GaitParams
 from lizard_mj.biomech.parallel import RESULT_KEYS, Evaluator
@@ -35,19 +36,9 @@ from lizard_mj.errors import LizardInputError
 from lizard_mj.records import versions
 from lizard_mj.store import ResultStore
 
-#: Fig 10 panel amplitudes (deg) for the waist (rows) and the tail (columns).
-FIG10_AMPLITUDES_DEG = (10.0, 20.0, 30.0, 40.0)
-#: The paper's Fig 10 panel resolution (phase samples per axis).
-FIG10_RESOLUTION = 40
-#: Fig 13: 20 amplitudes from 2 to 40 deg.
-FIG13_AMPLITUDES_DEG = tuple(float(a) for a in range(2, 41, 2))
-#: The paper's Fig 13 end points (2 deg -> 40 deg) and flat duty factor.
-FIG13_PAPER = {
-    "stride_length_mm": (97.8, 135.2),
-    "stride_duration_ms": (24.3, 34.0),
-    "stride_frequency_hz": (41.2, 29.4),
-    "duty_factor": (0.257, 0.257),
-}
+FIG10_AMPLITUDES_DEG = paper.FIG10_AMPLITUDES_DEG
+FIG10_RESOLUTION = paper.FIG10_RESOLUTION
+FIG13_AMPLITUDES_DEG = paper.FIG13_AMPLITUDES_DEG
 LEG_PARAMS = PARAM_NAMES[4:]
 
 

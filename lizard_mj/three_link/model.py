@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass
 import mujoco
 import numpy as np
 
+from lizard_mj import paper
 from lizard_mj.errors import LizardInputError, lookup
 from lizard_mj.mjutil import set_integration, set_servo_gains
 from lizard_mj.paths import mjcf_path
@@ -36,7 +37,7 @@ class Morphology:
 
     lengths: tuple[float, float, float] = (0.066, 0.042, 0.084)
     masses: tuple[float, float, float] = (0.004, 0.004, 0.002)
-    widths: tuple[float, float, float] = (0.0165, 0.013, 0.0045)
+    widths: tuple[float, float, float] = paper.THREE_LINK_WIDTHS
 
     def validate(self) -> Morphology:
         """Check every value is finite and positive; raise :class:`LizardInputError` if not."""
@@ -82,13 +83,7 @@ def _mm_g(l1: float, l2: float, l3: float, m1: float, m2: float, m3: float) -> M
 
 
 #: The five morphologies of Fig 5 (a)-(e), lengths in mm and masses in g in the caption.
-VARIANTS: dict[str, Morphology] = {
-    "a": _mm_g(66, 42, 84, 4.0, 4.0, 2.0),
-    "b": _mm_g(60, 40, 92, 4.0, 4.0, 2.0),
-    "c": _mm_g(72, 42, 78, 4.0, 4.0, 2.0),
-    "d": _mm_g(66, 42, 84, 4.2, 4.0, 1.8),
-    "e": _mm_g(66, 42, 84, 3.8, 4.0, 2.2),
-}
+VARIANTS: dict[str, Morphology] = {k: _mm_g(*v) for k, v in paper.FIG5_VARIANTS_MM_G.items()}
 
 
 def variant(name: str) -> Morphology:

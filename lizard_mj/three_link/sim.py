@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from lizard_mj import paper
 from lizard_mj.errors import LizardInputError
 from lizard_mj.mjutil import warning_counts
 from lizard_mj.three_link import grf as grf_mod
@@ -58,14 +59,14 @@ class TheoryConfig:
         measure_periods: Periods measured (the cost is averaged per period).
     """
 
-    period: float = 0.092
-    pelvis_amplitude: float = math.radians(20.0)
-    speed: float = 4.0
-    duty: float = 0.2
-    fx_peak: float = 0.03
-    fy_peak: float = 0.02
-    foot_distance: float = 0.038
-    foot_angle: float = math.radians(45.0)
+    period: float = paper.THEORY_PERIOD
+    pelvis_amplitude: float = paper.PELVIS_AMPLITUDE
+    speed: float = paper.RUN_SPEED
+    duty: float = paper.THEORY_DUTY
+    fx_peak: float = paper.GRF_FX_PEAK
+    fy_peak: float = paper.GRF_FY_PEAK
+    foot_distance: float = paper.FOOT_DISTANCE
+    foot_angle: float = paper.FOOT_ANGLE
     first_stance: str = "left"
     warmup_periods: int = 1
     measure_periods: int = 1

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lizard_mj.biomech.kinematics import batch_kinematics
+from lizard_mj.biomech.fk import batch_kinematics
 
 
 def kinematic_stride(sim, plan) -> dict[str, float]:
