@@ -4,21 +4,19 @@ Three moments of the measured stride (left stance, flight, right stance) seen fr
 scene's ``tracking``, ``top`` and ``side`` cameras, one row each; a stance toe's anchor is the
 red dot. Writes docs/figures/gait_views.png by default.
 
-Usage: MUJOCO_GL=egl python experiments/gait_snapshots.py [--out FILE.png]
+Usage: python experiments/gait_snapshots.py [--out FILE.png]
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
-
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mediapy
 import mujoco
 import numpy as np
 
+import lizard_mj  # noqa: F401  (headless MUJOCO_GL=egl before MuJoCo loads)
 from lizard_mj.biomech import gait, sim, study
 
 ROOT = Path(__file__).resolve().parent.parent

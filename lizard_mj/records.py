@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import platform
+from pathlib import Path
 
 import mujoco
 import numpy as np
 import scipy
 
 import lizard_mj
+from lizard_mj.errors import LizardInputError
 
 
 def versions() -> dict[str, str]:
@@ -37,3 +39,20 @@ def json_default(o):
     if isinstance(o, np.ndarray):
         return o.tolist()
     raise TypeError(type(o))
+
+
+def writable_dir(out: Path) -> Path:
+    """Create the folder ``out`` if needed and check that it can be written to.
+
+    Raises:
+        LizardInputError: it cannot be created or written to (the reason in one line).
+    """
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write_test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise LizardInputError(f"cannot write to output folder {out}: {exc.strerror}") from None
+    return out

@@ -22,8 +22,6 @@ import numpy as np
 
 from lizard_mj.errors import LizardInputError
 
-os.environ.setdefault("MUJOCO_GL", "egl")  # headless by default (before any GL context)
-
 CAMERAS = ("top", "side", "track", "quad")
 #: Free cameras of the quad view (front and perspective have no fixed camera in the scene).
 _FREE_VIEWS = {
@@ -34,7 +32,8 @@ STANCE_RGBA = np.array([0.85, 0.1, 0.1, 1.0])
 ARROW_RGBA = np.array([0.95, 0.55, 0.05, 1.0])
 
 
-def _gl_help(exc: BaseException) -> LizardInputError:
+def gl_help(exc: BaseException) -> LizardInputError:
+    """The error to show when no OpenGL backend opens: which packages to install."""
     backend = os.environ.get("MUJOCO_GL", "(unset)")
     return LizardInputError(
         f"offscreen rendering failed with MUJOCO_GL={backend} ({type(exc).__name__}: {exc}). "
@@ -57,7 +56,7 @@ def make_renderer(model, width: int, height: int):
     try:
         return mujoco.Renderer(model, height=height, width=width)
     except Exception as exc:
-        raise _gl_help(exc) from None
+        raise gl_help(exc) from None
 
 
 def _ffmpeg() -> None:

@@ -16,7 +16,7 @@ import sys
 import time
 from pathlib import Path
 
-from lizard_mj.errors import LizardInputError
+from lizard_mj.records import writable_dir
 
 QUICK = {
     "theory_variants": "a", "budget": 300, "fig10_amplitudes": (10.0, 40.0),
@@ -45,11 +45,11 @@ def reproduce(
     from lizard_mj.biomech.model import morphology
     from lizard_mj.biomech.optimize import SpeedHold
     from lizard_mj.biomech.parallel import EvalSpec, Evaluator
-    from lizard_mj.cli import _writable
-    from lizard_mj.cli import main as cli_main
-    from lizard_mj.cli_search import run_optimize
+    from lizard_mj.biomech.search import run_optimize
+    from lizard_mj.three_link import model as three_link_model
+    from lizard_mj.three_link import study as three_link_study
 
-    out = _writable(Path(out))
+    out = writable_dir(Path(out))
     mode = {**(QUICK if quick else FULL), **(mode or {})}
     tag = "-quick" if quick else ""
     timings: dict[str, float] = {}
@@ -61,11 +61,11 @@ def reproduce(
 
     t = time.perf_counter()
     say("[1/5] three-link study (section 2)")
-    argv = ["theory", "--variant", mode["theory_variants"], "--quiet",
-            "--out", str(out / "theory" / ("a" if quick else ""))]  # fmt: skip
-    rc = cli_main(argv)
-    if rc != 0:
-        raise LizardInputError(f"the three-link study failed (exit {rc})")
+    names = (list(three_link_model.VARIANTS) if mode["theory_variants"] == "all"
+             else [mode["theory_variants"]])  # fmt: skip
+    theory_out = writable_dir(out / "theory" / ("a" if quick else ""))
+    three_link_study.run_variants({n: three_link_model.variant(n) for n in names}, theory_out,
+                                  quiet=True)  # fmt: skip
     timings["theory"] = time.perf_counter() - t
 
     t = time.perf_counter()

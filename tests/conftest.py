@@ -1,5 +1,3 @@
-"""Test set-up: headless rendering before any test module imports MuJoCo."""
+"""Test set-up: importing lizard_mj (headless MUJOCO_GL=egl by default) before MuJoCo."""
 
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
+import lizard_mj  # noqa: F401

@@ -41,8 +41,8 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from lizard_mj.biomech.gait import GaitConfig, GaitParams, joint_motion
 from lizard_mj.biomech.fk import batch_kinematics
+from lizard_mj.biomech.gait import GaitConfig, GaitParams, joint_motion
 from lizard_mj.biomech.model import (
     ACTUATED,
     COST_JOINTS,

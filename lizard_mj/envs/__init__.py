@@ -11,11 +11,6 @@ Example::
 
 from __future__ import annotations
 
-import os
-
-# Headless by default, as dm_control's own suite is used on servers: EGL (software on a CPU).
-os.environ.setdefault("MUJOCO_GL", "egl")
-
 from lizard_mj.envs.lizard import SUITE, Physics, Run, Undulate
 
 TASKS = tuple(SUITE)

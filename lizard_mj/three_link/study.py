@@ -371,3 +371,110 @@ def run_theory(
 def save_series(ev: Evaluation, path: Path) -> None:
     """Per-step time series of the measured period (``numpy.savez``)."""
     np.savez_compressed(path, t=ev.t, x=ev.x, **ev.series)
+
+
+#: Columns of the variant summary table: key and format.
+TABLE_KEYS = (
+    ("variant", "{}"),
+    ("waist_amplitude_deg", "{:.1f}"),
+    ("waist_phase_rad", "{:+.3f}"),
+    ("tail_amplitude_deg", "{:.1f}"),
+    ("tail_phase_rad", "{:+.3f}"),
+    ("cost", "{:.3e}"),
+    ("cost_ratio_vs_rigid", "{:.2e}"),
+    ("grm_peak_Nm", "{:.4f}"),
+    ("s_shape", "{}"),
+    ("phase_error_waist_T", "{:.3f}"),
+    ("phase_error_tail_T", "{:.3f}"),
+    ("converged", "{}"),
+)
+
+
+def format_table(records: list[dict]) -> str:
+    """Markdown table of the key results, one row per variant."""
+    head = "| " + " | ".join(k for k, _ in TABLE_KEYS) + " |"
+    rule = "|" + "---|" * len(TABLE_KEYS)
+    rows = []
+    for r in records:
+        cells = []
+        for k, fmt in TABLE_KEYS:
+            v = r.get(k)
+            cells.append("n/a" if v is None else fmt.format(v))
+        rows.append("| " + " | ".join(cells) + " |")
+    return "\n".join([head, rule, *rows])
+
+
+def run_variants(
+    morphs: dict[str, Morphology],
+    out: Path,
+    cfg: TheoryConfig | None = None,
+    *,
+    grm_max: str | float = "rigid",
+    evaluate_only: np.ndarray | None = None,
+    starts: tuple = DEFAULT_STARTS,
+    integrator: str = "RK4",
+    timestep: float | None = None,
+    nthread: int | None = None,
+    check_integrators: bool = True,
+    figures: bool = True,
+    custom: bool = False,
+    quiet: bool = False,
+) -> list[dict]:
+    """:func:`run_theory` for each morphology, with one progress bar (``lizard-mj theory``).
+
+    Args:
+        morphs: Variant name -> morphology; one variant writes into ``out``, several into
+            ``out/NAME`` each, plus ``out/summary.json`` and ``out/summary.md``.
+        out: Output folder (must exist).
+        cfg: Gait settings (default: the paper's).
+        grm_max: :func:`parse_grm_max` result.
+        evaluate_only: Evaluate this undulation (rad) instead of optimising.
+        starts: SLSQP starts.
+        integrator: MuJoCo integrator (the paper's RK4 by default).
+        timestep: Integration step (s); None keeps the model's.
+        nthread: Threads of the batched rollouts (default: every core).
+        check_integrators: Re-evaluate each optimum under every integrator.
+        figures: Write the figures.
+        custom: The morphologies are the user's (labelled "(custom)").
+        quiet: No progress bar.
+
+    Returns:
+        The ``theory.json`` records, in the order of ``morphs``.
+    """
+    from tqdm import tqdm
+
+    cfg = cfg or TheoryConfig()
+    names = list(morphs)
+    per_variant = (1 if evaluate_only is not None else len(starts)) + (
+        len(INTEGRATORS) + 1 if check_integrators else 0
+    )
+    if grm_max == "min":  # the search for the smallest GRM, and one more start from its point
+        per_variant += len(DEFAULT_STARTS) + (0 if evaluate_only is not None else 1)
+    records = []
+    with tqdm(total=len(names) * per_variant, desc="theory", unit="run", disable=quiet,
+              file=sys.stderr) as bar:  # fmt: skip
+        for n in names:
+            bar.set_postfix_str(f"variant {n}")
+            folder = out / n if len(names) > 1 else out
+            rec = run_theory(
+                n + (" (custom)" if custom else ""),
+                morphs[n],
+                cfg,
+                grm_max=grm_max,
+                evaluate_only=evaluate_only,
+                starts=starts,
+                integrator=integrator,
+                timestep=timestep,
+                nthread=nthread,
+                check_integrators=check_integrators,
+                out_dir=folder,
+                figures=figures,
+                progress=bar.update,
+            )
+            if evaluate_only is not None:
+                bar.update(1)
+            records.append(rec)
+    if len(names) > 1:
+        (out / "summary.json").write_text(json.dumps(records, indent=2, default=json_default))
+        (out / "summary.md").write_text(format_table(records) + "\n")
+    return records

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from lizard_mj.argtypes import integer, number
+from lizard_mj.cli.argtypes import integer, number
 
 HELP_RENDER = """\
 Render a gait of the 33-DOF model offscreen (mujoco.Renderer on EGL: MUJOCO_GL=egl by
@@ -71,6 +71,4 @@ def cmd_render(args) -> int:
     return 0
 
 
-def dispatch(args) -> int | None:
-    """Run ``render``; None for other commands."""
-    return cmd_render(args) if args.command == "render" else None
+COMMANDS = {"render": cmd_render}

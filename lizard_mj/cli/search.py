@@ -1,19 +1,16 @@
-"""``lizard-mj optimize``, ``lizard-mj sweep`` and ``lizard-mj reproduce`` (issue 4).
+"""``lizard-mj optimize``, ``lizard-mj sweep`` and ``lizard-mj reproduce``.
 
-Thin commands over :mod:`lizard_mj.biomech.optimize`, :mod:`lizard_mj.biomech.sweeps` and
+Thin commands over :mod:`lizard_mj.biomech.search`, :mod:`lizard_mj.biomech.sweeps` and
 :mod:`lizard_mj.report`.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import math
-import sys
-import time
 from pathlib import Path
 
-from lizard_mj.argtypes import integer, number
+from lizard_mj.cli.argtypes import integer, number
+from lizard_mj.cli.common import command_line, writable
 
 HELP_OPTIMIZE = """\
 Torque-minimising gait search on the 33-DOF model (paper section 4, Eq 21, Table 4): CMA-ES
@@ -188,115 +185,18 @@ def _check_timestep(spec) -> None:
     spec.build()
 
 
-def run_optimize(
-    out: Path, *, spec, backend: str, workers: int | None, address: str | None, budget: int,
-    seed: int, sigma0: float, start: str, restarts: int, polish: bool, hold, quiet: bool,
-    command: list[str],
-) -> dict:  # fmt: skip
-    """``lizard-mj optimize`` as a function: writes and returns ``optimum.json``'s record."""
-    from tqdm import tqdm
-
-    from lizard_mj.biomech import figures, gait, study
-    from lizard_mj.biomech import optimize as opt
-    from lizard_mj.biomech.model import compile_model
-    from lizard_mj.biomech.parallel import Evaluator
-    from lizard_mj.records import json_default, versions
-
-    opt.check_search(budget, sigma0)
-    _check_timestep(spec)
-    morph = spec.morph()
-    bounds = opt.param_bounds(compile_model(morph))
-    authors = gait.preset("authors")
-    t0 = time.perf_counter()
-    with Evaluator(spec, backend, workers, address) as ev:
-        n_workers = ev.workers
-        auth = ev.map([authors.vector()])[0]
-        auth_f = opt.objective(auth, hold)
-        bar = tqdm(total=budget, desc="cma-es", unit="gait", disable=quiet)
-        res = opt.cmaes(ev, authors.vector(), bounds=bounds, budget=budget, sigma0=sigma0,
-                        seed=seed, hold=hold, restarts=restarts,
-                        random_start=start == "random", progress=bar.update)  # fmt: skip
-        bar.close()
-        best = res
-        pol = None
-        if polish and not res.interrupted:
-            p = opt.polish(ev, res.x, bounds=bounds, hold=hold)
-            pol = {
-                "before_f": res.f, "after_f": p.f, "improved": p.f < res.f,
-                "relative_change": (p.f - res.f) / res.f, "evaluations": p.evaluations,
-                "wall_s": p.wall_s, "history": p.history,
-            }  # fmt: skip
-            if p.f < res.f:
-                best = p
-    wall = time.perf_counter() - t0
-    out.mkdir(parents=True, exist_ok=True)
-    params = gait.GaitParams.from_vector(best.x)
-    full = study.run_gait(params, preset=None, morph=morph, cfg=spec.config(),
-                          integrator=spec.integrator,
-                          timestep=spec.timestep, grm_at=spec.grm_at, out_dir=out / "gait",
-                          command=command)  # fmt: skip
-    t1pct = opt.time_to_within(res.history, res.f)
-    rec = {
-        "params": best.params(),
-        "params_deg": {k: math.degrees(v) for k, v in best.params().items()},
-        "cost_eq21": best.result["cost_eq21"],
-        "objective": best.f,
-        "speed_m_s": best.result["speed_m_s"],
-        "authors_cost_eq21": auth["cost_eq21"],
-        "authors_objective": auth_f,
-        "authors_speed_m_s": auth["speed_m_s"],
-        "cost_ratio_vs_authors": best.result["cost_eq21"] / auth["cost_eq21"],
-        "beats_authors": best.f <= auth_f,
-        "evaluations": res.evaluations + (pol["evaluations"] if pol else 0),
-        "cmaes_evaluations": res.evaluations,
-        "wall_s": wall,
-        "cmaes_wall_s": res.wall_s,
-        "cmaes_time_to_1pct_s": t1pct,
-        "seed": seed,
-        "budget": budget,
-        "sigma0_box_widths": sigma0,
-        "start": start,
-        "restarts": restarts,
-        "stop": res.stop,
-        "interrupted": res.interrupted,
-        "speed_hold": hold.as_dict(),
-        "polish": pol,
-        "result": best.result,
-        "optimum_full_run": {k: full[k] for k in (
-            "cost_eq21", "speed_m_s", "stride_length_mm", "stride_width_mm",
-            "stride_duration_ms", "duty_factor", "hip_height_mm", "tiptoe_extent_mm",
-            "grm_peak_Nm", "grf_peak_N", "toe_slip_mm_max", "tracking_rms_deg",
-            "fwd_inv_max_rel_err", "periodicity_rel", "cost_per_joint",
-            "touchdown_toe_speed_m_s", "touchdown_joint_impulse_max_Nms",
-            "cost_share_1ms_after_touchdown")},
-        "bounds_rad": {n: [float(lo), float(hi)] for n, lo, hi in
-                       zip(gait.PARAM_NAMES, *bounds, strict=True)},
-        "model": spec.as_dict(),
-        "backend": backend,
-        "workers": n_workers,
-        "history": res.history,
-        "versions": versions(),
-        "command": command,
-    }  # fmt: skip
-    (out / "optimum.json").write_text(json.dumps(rec, indent=2, default=json_default))
-    figures.convergence(res.history, auth_f, out / "convergence.png",
-                        polish=pol["history"] if pol else None,
-                        authors_cost=auth["cost_eq21"])  # fmt: skip
-    return rec
-
-
 def cmd_optimize(args) -> int:
     """Run ``lizard-mj optimize``."""
-    from lizard_mj.cli import _writable
+    from lizard_mj.biomech.search import run_optimize
 
     spec = _spec(args, None)
     hold = _hold(args)
-    out = _writable(args.out)
+    out = writable(args.out)
     rec = run_optimize(
         out, spec=spec, backend=args.backend, workers=args.workers, address=args.address,
         budget=args.budget, seed=args.seed, sigma0=args.sigma0, start=args.start,
         restarts=args.restarts, polish=args.polish, hold=hold, quiet=args.quiet,
-        command=["lizard-mj", *sys.argv[1:]],
+        command=command_line(),
     )  # fmt: skip
     if not args.quiet:
         print_optimum(rec)
@@ -324,10 +224,8 @@ def cmd_sweep(args) -> int:
     """Run ``lizard-mj sweep fig10|fig13``."""
     from lizard_mj.biomech import gait, sweeps
     from lizard_mj.biomech.parallel import Evaluator
-    from lizard_mj.cli import _writable
-
-    out = _writable(args.out)
-    command = ["lizard-mj", *sys.argv[1:]]
+    out = writable(args.out)
+    command = command_line()
     if args.figure == "fig10":
         spec = _spec(args, 2e-5)
         _check_timestep(spec)
@@ -373,15 +271,4 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
-def dispatch(args) -> int | None:
-    """Run the command if it is one of this module's; None otherwise."""
-    table = {"optimize": cmd_optimize, "sweep": cmd_sweep, "reproduce": cmd_reproduce}
-    fn = table.get(args.command)
-    if fn is None:
-        return None
-    try:
-        return fn(args)
-    except KeyboardInterrupt:
-        print("lizard-mj: interrupted; finished results are kept (sweeps: rerun with --resume)",
-              file=sys.stderr)  # fmt: skip
-        return 130
+COMMANDS = {"optimize": cmd_optimize, "sweep": cmd_sweep, "reproduce": cmd_reproduce}
