@@ -3,10 +3,24 @@
 from __future__ import annotations
 
 import os
+from importlib import resources
 from pathlib import Path
 
+from lizard_mj.errors import LizardInputError
+
 REPO_ROOT = Path(__file__).resolve().parent.parent
-MJCF_DIR = Path(os.environ.get("LIZARD_MJ_MJCF", REPO_ROOT / "mjcf"))
+
+
+def mjcf_dir() -> Path:
+    """Folder of the model files: the package data ``lizard_mj.mjcf``.
+
+    In a checkout that is the top-level ``mjcf/``; in an installed wheel, its copy inside the
+    package. The environment variable ``LIZARD_MJ_MJCF`` overrides it (read at each call).
+    """
+    env = os.environ.get("LIZARD_MJ_MJCF")
+    if env:
+        return Path(env)
+    return Path(str(resources.files("lizard_mj.mjcf")))
 
 
 def reference_dir() -> Path:
@@ -19,15 +33,21 @@ def reference_dir() -> Path:
 
 
 def mjcf_path(name: str) -> Path:
-    """Path of a model file in ``mjcf/``.
+    """Path of a model file.
 
     Args:
         name: File name, e.g. ``"three_link.xml"``.
 
     Returns:
-        The absolute path; raises ``FileNotFoundError`` with the searched location if absent.
+        The absolute path.
+
+    Raises:
+        LizardInputError: the file is not there (the message names the folder searched).
     """
-    path = MJCF_DIR / name
+    path = mjcf_dir() / name
     if not path.is_file():
-        raise FileNotFoundError(f"model file {path} not found (set LIZARD_MJ_MJCF to its folder)")
+        raise LizardInputError(
+            f"model file {path} not found (LIZARD_MJ_MJCF names the model folder; unset, the "
+            "models installed with the package are used)"
+        )
     return path

@@ -252,4 +252,10 @@
     <actuatorfrc name="hind_right_ankle_x_torque" actuator="hind_right_ankle_x"/>
     <actuatorfrc name="hind_right_ankle_y_torque" actuator="hind_right_ankle_y"/>
   </sensor>
+
+  <keyframe>
+    <!-- Standing still in the paper-morphology posture of Table 3 at t = 0 (legs hanging). -->
+    <key name="home" qpos="0 0 0 0 0  0 0 1.5708 0 0 0 0.7854  0 0 1.5708 0 0 0 0.7854
+                           0 0 0 0 0 0 0  0 0 0 0 0 0 0"/>
+  </keyframe>
 </mujoco>

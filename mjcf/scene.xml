@@ -31,10 +31,4 @@
     <camera name="side" mode="trackcom" pos="0 -0.3 0.07" xyaxes="1 0 0 0 0.25 1"/>
     <camera name="tracking" mode="trackcom" pos="-0.22 -0.22 0.16" xyaxes="0.707 -0.707 0 0.3 0.3 0.9"/>
   </worldbody>
-
-  <keyframe>
-    <!-- Standing still in the paper-morphology posture of Table 3 at t = 0 (legs hanging). -->
-    <key name="home" qpos="0 0 0 0 0  0 0 1.5708 0 0 0 0.7854  0 0 1.5708 0 0 0 0.7854
-                           0 0 0 0 0 0 0  0 0 0 0 0 0 0"/>
-  </keyframe>
 </mujoco>

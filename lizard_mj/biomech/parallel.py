@@ -118,6 +118,47 @@ def _eval_chunk(spec: EvalSpec, xs: list[list[float]]) -> list[dict]:
     return [evaluate_point(sim, x) for x in xs]
 
 
+#: Seconds to wait for a Ray head's port to answer before giving up.
+RAY_CONNECT_TIMEOUT_S = 10.0
+
+
+def check_ray_address(address: str, timeout_s: float = RAY_CONNECT_TIMEOUT_S) -> None:
+    """Raise one clear error unless ``address`` (``host:port`` or ``ray://host:port``) answers.
+
+    Ray itself retries an unreachable head for a minute or more, and its client form needs
+    ``ray[client]`` (the ``ray`` extra installs it); this checks both first.
+
+    Raises:
+        LizardInputError: a malformed address, no ``ray[client]`` for ``ray://``, or nothing
+            listening there within ``timeout_s``.
+    """
+    import socket
+
+    rest = address.removeprefix("ray://")
+    if address.startswith("ray://"):
+        try:
+            import grpc  # noqa: F401  (what ray[client] adds)
+        except ImportError:
+            raise LizardInputError(
+                f"--address {address} is Ray's client form, which needs ray[client]: "
+                "pip install 'lizard-mj[ray]' (or pip install 'ray[client]')"
+            ) from None
+    host, _, port = rest.rpartition(":")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise LizardInputError(
+            f"--address must be host:port or ray://host:port, got {address!r}"
+        )
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise LizardInputError(
+            f"no Ray head answers at {address} ({reason} within {timeout_s:g} s): start one "
+            "with 'ray start --head' there, or check the host and port"
+        ) from None
+
+
 def _chunks(n: int, size: int) -> list[tuple[int, int]]:
     return [(a, min(a + size, n)) for a in range(0, n, size)]
 
@@ -178,8 +219,17 @@ class Evaluator:
                 "--backend ray needs Ray: pip install 'lizard-mj[ray]' (or pip install ray)"
             ) from None
         if not ray.is_initialized():
+            if address:
+                check_ray_address(address)
             kw = {"address": address} if address else {"num_cpus": self.workers}
-            ray.init(include_dashboard=False, log_to_driver=False, **kw)
+            try:
+                ray.init(include_dashboard=False, log_to_driver=False, **kw)
+            except (ConnectionError, RuntimeError, ImportError) as exc:
+                text = str(exc).strip()
+                first = text.splitlines()[0] if text else type(exc).__name__
+                raise LizardInputError(
+                    f"cannot join the Ray cluster at {address}: {first}"
+                ) from None
             self._ray_started = True
         actor = ray.remote(num_cpus=1)(_RayWorker)
         self._actors = [actor.remote(self.spec) for _ in range(self.workers)]

@@ -1,0 +1,169 @@
+"""Figures of the biomechanical model: Fig 12 tiptoe trajectory and joint torques."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+from lizard_mj.biomech.sim import GaitRun, GaitSim
+
+
+def tiptoe(sim: GaitSim, run: GaitRun, path: Path) -> None:
+    """Fig 12 (a, c): the left hind tiptoe relative to the pelvis, top and side view (mm)."""
+    w = run.window
+    rel = (run.toe[w, 0] - run.pelvis[w]) * 1e3
+    st = run.stance[w, 0]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for ax, (i, j, title, ylab) in zip(
+        axes,
+        ((0, 1, "top view", "lateral y (mm)"), (0, 2, "side view", "height z (mm)")),
+        strict=True,
+    ):
+        ax.plot(rel[~st, i], rel[~st, j], ".", ms=2, color="0.5", label="swing")
+        ax.plot(rel[st, i], rel[st, j], ".", ms=2, color="tab:red", label="stance")
+        ax.set_xlabel("fore-aft x (mm, + = running direction)")
+        ax.set_ylabel(ylab)
+        ax.set_title(f"left hind tiptoe, {title}")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def torques(sim: GaitSim, run: GaitRun, path: Path) -> None:
+    """Inverse-dynamics torques of the body joints, the left hind leg and the GRM (N m)."""
+    w = run.window
+    t = (run.t[w] - run.t[w][0]) * 1e3
+    groups = {
+        "body and GRM": ("GRM", "waist", "tail"),
+        "left hind leg": tuple(n for n in sim.hinge_names if n.startswith("hind_left")),
+    }
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    st = run.stance[w]
+    for ax, (title, names) in zip(axes, groups.items(), strict=True):
+        for n in names:
+            y = run.grm if n == "GRM" else run.tau[:, sim.hinge_dof[sim.hinge_names.index(n)]]
+            ax.plot(t, y, lw=1, label=f"GRM (on the {sim.grm_at})" if n == "GRM" else n)
+        for col, side in ((0, "left"), (1, "right")):
+            ax.fill_between(t, 0, 1, where=st[:, col], transform=ax.get_xaxis_transform(),
+                            alpha=0.08 if side == "left" else 0.04, color="k", lw=0)  # fmt: skip
+        ax.set_ylabel("torque (N m)")
+        ax.set_title(title + " (shaded: left stance darker, right lighter)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=4)
+    axes[-1].set_xlabel("time in the measured period (ms)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+
+def fig10_heatmaps(rows: list[dict], path: Path) -> None:
+    """Fig 10: Eq 21's cost over waist x tail phase, one panel per amplitude pair.
+
+    Waist amplitude changes down the grid and tail amplitude across, as in the paper; a shared
+    logarithmic colour scale; grey where the gait cannot be run; x marks each panel's minimum.
+    """
+    import numpy as np
+    from matplotlib.colors import LogNorm
+
+    wa = sorted({r["waist_amplitude_deg"] for r in rows})
+    ta = sorted({r["tail_amplitude_deg"] for r in rows})
+    ph = sorted({r["waist_phase_rad"] for r in rows})
+    n = len(ph)
+    idx = {p: k for k, p in enumerate(ph)}
+    ok = [r["cost_eq21"] for r in rows if r["ok"]]
+    if not ok:
+        return
+    norm = LogNorm(vmin=min(ok), vmax=max(ok))
+    fig, axes = plt.subplots(len(wa), len(ta), figsize=(2.6 * len(ta) + 1, 2.4 * len(wa)),
+                             squeeze=False, sharex=True, sharey=True)  # fmt: skip
+    cmap = plt.get_cmap("viridis").with_extremes(bad="0.75")
+    im = None
+    for i, a_w in enumerate(reversed(wa)):  # largest waist amplitude on top
+        for j, a_t in enumerate(ta):
+            grid = np.full((n, n), np.nan)
+            for r in rows:
+                if r["waist_amplitude_deg"] == a_w and r["tail_amplitude_deg"] == a_t and r["ok"]:
+                    grid[idx[r["waist_phase_rad"]], idx[r["tail_phase_rad"]]] = r["cost_eq21"]
+            ax = axes[i, j]
+            ext = [0, 360, 0, 360]
+            im = ax.imshow(np.ma.masked_invalid(grid), origin="lower", extent=ext, norm=norm,
+                           cmap=cmap, aspect="auto", interpolation="nearest")  # fmt: skip
+            if np.isfinite(grid).any():
+                k = np.nanargmin(grid)
+                ax.plot(np.degrees(ph[k % n]) + 180 / n, np.degrees(ph[k // n]) + 180 / n,
+                        "wx", ms=7, mew=2)  # fmt: skip
+            ax.set_title(f"waist {a_w:g}°, tail {a_t:g}°", fontsize=9)
+            ax.set_xticks([0, 180, 360])
+            ax.set_yticks([0, 180, 360])
+            if i == len(wa) - 1:
+                ax.set_xlabel("tail phase (deg)")
+            if j == 0:
+                ax.set_ylabel("waist phase (deg)")
+    fig.colorbar(im, ax=axes, label="Eq 21 cost: mean Σ τ² (N² m²)", shrink=0.8)
+    fig.suptitle("Fig 10: squared joint torque vs body motion (legs: authors' gait)")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig13_curves(rows: list[dict], path: Path) -> None:
+    """Fig 13 b-d: stride length, duration, frequency, duty factor and cost vs amplitude."""
+    from lizard_mj.paper import FIG13_PAPER
+
+    a = [r["amplitude_deg"] for r in rows]
+    panels = [
+        ("stride_length_mm", "stride length (mm)", 1.0),
+        ("stride_duration_ms", "stride duration (ms)", 1.0),
+        ("stride_frequency_hz", "stride frequency (Hz)", 1.0),
+        ("duty_factor", "duty factor (%)", 100.0),
+        ("speed_m_s", "speed (m/s)", 1.0),
+        ("cost_eq21", "Eq 21 cost (N² m²)", 1.0),
+    ]
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7))
+    for ax, (key, label, scale) in zip(axes.flat, panels, strict=True):
+        ax.plot(a, [r[key] * scale for r in rows], "o-", label="ours (legs re-optimised)")
+        if key in FIG13_PAPER:
+            lo, hi = FIG13_PAPER[key]
+            ax.plot([2, 40], [lo * scale, hi * scale], "s--", color="tab:red",
+                    label="paper (end points)")  # fmt: skip
+        ax.set_xlabel("waist = tail amplitude (deg)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes.flat[0].legend(fontsize=8)
+    fig.suptitle("Fig 13: locomotion vs undulation amplitude (T = 30 ms, speed held)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def convergence(history: list[dict], authors_f: float, path: Path,
+                polish: list[dict] | None = None,
+                authors_cost: float | None = None) -> None:  # fmt: skip
+    """CMA-ES convergence: best and median objective vs evaluations, authors' level."""
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ev = [h["evaluations"] for h in history]
+    ax.semilogy(ev, [h["best_f"] for h in history], "-", label="CMA-ES best f")
+    med = [min(h["median_f"], 1e3) for h in history]
+    ax.semilogy(ev, med, ".", ms=3, color="0.6", label="generation median f")
+    if polish:
+        off = ev[-1] if ev else 0
+        ax.semilogy([off + h["evaluations"] for h in polish], [h["best_f"] for h in polish],
+                    "-", color="tab:green", label="SLSQP polish")  # fmt: skip
+    ax.axhline(authors_f, color="tab:red", ls="--", label="authors' preset (same objective)")
+    if authors_cost is not None and authors_cost != authors_f:
+        ax.axhline(authors_cost, color="tab:red", ls=":",
+                   label="authors' preset, Eq 21 cost alone (it runs off the speed band)")
+    ax.set_xlabel("gait evaluations")
+    ax.set_ylabel("objective f = Eq 21 cost + speed penalty (N² m²)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

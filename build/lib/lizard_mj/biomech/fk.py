@@ -1,0 +1,89 @@
+"""Forward kinematics of many poses at once, for the kinematic plan (section 3B).
+
+The plan needs the tibia frames and ankle points of every sample of a period (thousands of
+poses). :func:`batch_kinematics` is MuJoCo's own recursion (``mj_kinematics``: each body's
+frame is its parent's, moved by ``body_pos`` / ``body_quat``, then turned by its joints in
+order) vectorised over poses with numpy, for models whose joints are hinges and slides.
+``tests/test_biomech.py`` checks it against :func:`mujoco.mj_kinematics` to round-off.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+_SLIDE = int(mujoco.mjtJoint.mjJNT_SLIDE)
+_HINGE = int(mujoco.mjtJoint.mjJNT_HINGE)
+
+
+def _quat_mat(q: np.ndarray) -> np.ndarray:
+    m = np.zeros(9)
+    mujoco.mju_quat2Mat(m, np.asarray(q, dtype=float))
+    return m.reshape(3, 3)
+
+
+def _times(R: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """R @ A for a stack R (n, 3, 3) and one matrix A (3, 3), as one BLAS product."""
+    return (R.reshape(-1, 3) @ A).reshape(R.shape)
+
+
+def _turn(R: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """R @ Rot(axis, angle) for a stack of frames (Rodrigues: I + sin K + (1 - cos) K^2)."""
+    s, c = np.sin(angle)[:, None], np.cos(angle)[:, None]
+    for k, (i, j) in enumerate(((1, 2), (2, 0), (0, 1))):  # a coordinate axis: mix 2 columns
+        if axis[k] == 1.0 and not axis[(k + 1) % 3] and not axis[(k + 2) % 3]:
+            out = R.copy()
+            out[:, :, i] = c * R[:, :, i] + s * R[:, :, j]
+            out[:, :, j] = c * R[:, :, j] - s * R[:, :, i]
+            return out
+    x, y, z = axis
+    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    s, c = s[:, :, None], c[:, :, None]
+    return R + s * _times(R, k) + (1.0 - c) * _times(R, k @ k)
+
+
+def batch_kinematics(
+    model: mujoco.MjModel, qpos: np.ndarray, bodies: list[int] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """World positions and orientations of bodies for many poses.
+
+    Args:
+        model: A model whose joints are all hinges or slides (no free or ball joints).
+        qpos: Poses, shape (n, nq).
+        bodies: Body ids to return (all when None).
+
+    Returns:
+        ``xpos`` (n, k, 3) and ``xmat`` (n, k, 3, 3) of the requested bodies.
+    """
+    qpos = np.atleast_2d(np.asarray(qpos, dtype=float))
+    n = qpos.shape[0]
+    if not set(model.jnt_type.tolist()) <= {_SLIDE, _HINGE}:
+        raise ValueError("batch_kinematics supports hinge and slide joints only")
+    ids = list(range(model.nbody)) if bodies is None else list(bodies)
+    needed = set()
+    for b in ids:  # the requested bodies and their ancestors: nothing else is computed
+        while b > 0 and b not in needed:
+            needed.add(b)
+            b = int(model.body_parentid[b])
+    pos = np.zeros((model.nbody, n, 3))
+    mat = np.zeros((model.nbody, n, 3, 3))
+    mat[0] = np.eye(3)
+    for b in sorted(needed):
+        parent = model.body_parentid[b]
+        if model.body_mocapid[b] >= 0:  # mocap bodies: their own pose, not needed here
+            mat[b] = _quat_mat(model.body_quat[b])
+            pos[b] = model.body_pos[b]
+            continue
+        p = pos[parent] + mat[parent] @ model.body_pos[b]
+        R = _times(mat[parent], _quat_mat(model.body_quat[b]))
+        for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b]):
+            q = qpos[:, model.jnt_qposadr[j]]
+            axis = model.jnt_axis[j]
+            if model.jnt_type[j] == _SLIDE:
+                p = p + (R @ axis) * q[:, None]
+            else:
+                anchor = p + R @ model.jnt_pos[j]
+                R = _turn(R, axis, q)
+                p = anchor - R @ model.jnt_pos[j]
+        pos[b], mat[b] = p, R
+    return pos[ids].transpose(1, 0, 2), mat[ids].transpose(1, 0, 2, 3)

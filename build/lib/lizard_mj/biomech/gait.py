@@ -1,0 +1,228 @@
+"""Sine joint motions of the biomechanical model (paper section 3B, Eq 3, Tables 3 and 4).
+
+Every joint follows q_i = a_i sin(2 pi t / T + b_i) + c_i (Eq 3) with T = 0.03 s. Nine numbers
+set the gait (Table 4, :class:`GaitParams`); the rest is fixed as in the authors' code
+(RunLizard.m), written here in Eq 3's sine-with-phase form for the left hind leg:
+
+* waist a1 sin(wt + b1), tail a2 sin(wt + b2), no offset (Eq 4);
+* root yaw (body1) = pelvis - waist, so that the pelvis (body2) turns as 20 deg sin(wt);
+* hip z = a_z sin(wt) + c_z; hip x = a_x sin(wt + pi/2) + a_x (offset equal to amplitude);
+  hip y = a_y sin(wt) + pi/2; knee = a_k sin(wt + 3 pi/2) - (2 a_x - a_k);
+* the right hind leg is the left one mirrored and half a period later (Table 3, Eqs 5-8):
+  z and x joints q_R(t) = -q_L(t + T/2), y joints q_R(t) = q_L(t + T/2);
+* fore legs held at zero (Eq 9);
+* feet: world-fixed orientation (appendix A2, Eqs 42, 45, 48, 51: the ankle rotations are not
+  multiplied by the body's), facing forward, hind feet at 135 deg about y (toe forward and 45
+  deg down) in swing, fore feet level.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from lizard_mj import paper
+from lizard_mj.errors import LizardInputError, lookup
+
+#: Table 4 names, in Table 4 order (radians).
+PARAM_NAMES = (
+    "waist_amplitude", "waist_phase", "tail_amplitude", "tail_phase",
+    "hip_z_amplitude", "hip_z_offset", "hip_x_amplitude", "hip_y_amplitude", "knee_amplitude",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class GaitParams:
+    """The nine design parameters of Table 4 (rad).
+
+    Attributes:
+        waist_amplitude: a4, waist amplitude (body2 relative to body1).
+        waist_phase: b4, waist phase.
+        tail_amplitude: a5, tail amplitude (body3 relative to body2).
+        tail_phase: b5, tail phase.
+        hip_z_amplitude: a20, left hip z amplitude.
+        hip_z_offset: offset of the left hip z angle (Table 4 item 6).
+        hip_x_amplitude: a21, left hip x amplitude (its offset equals it).
+        hip_y_amplitude: a22, left hip y amplitude (offset 90 deg).
+        knee_amplitude: a23, left knee amplitude.
+    """
+
+    waist_amplitude: float
+    waist_phase: float
+    tail_amplitude: float
+    tail_phase: float
+    hip_z_amplitude: float
+    hip_z_offset: float
+    hip_x_amplitude: float
+    hip_y_amplitude: float
+    knee_amplitude: float
+
+    @classmethod
+    def from_vector(cls, x) -> GaitParams:
+        """From the Table 4 vector (9 values, rad)."""
+        x = list(x)
+        if len(x) != len(PARAM_NAMES):
+            raise LizardInputError(f"need {len(PARAM_NAMES)} gait parameters, got {len(x)}")
+        return cls(*(float(v) for v in x)).validate()
+
+    @classmethod
+    def from_mapping(cls, values: dict) -> GaitParams:
+        """From a mapping of the nine names to radians; unknown or missing names are errors."""
+        if not isinstance(values, dict):
+            raise LizardInputError("gait parameters must be a JSON object of name: radians")
+        unknown = sorted(set(values) - set(PARAM_NAMES))
+        if unknown:
+            raise LizardInputError(
+                f"unknown gait parameter {unknown[0]!r}: the names are {', '.join(PARAM_NAMES)}"
+            )
+        missing = [n for n in PARAM_NAMES if n not in values]
+        if missing:
+            raise LizardInputError(f"missing gait parameter {missing[0]!r}")
+        out = {}
+        for n in PARAM_NAMES:
+            v = values[n]
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise LizardInputError(f"gait parameter {n!r} must be a number (rad), got {v!r}")
+            out[n] = float(v)
+        return cls(**out).validate()
+
+    @classmethod
+    def from_json(cls, path: str | Path) -> GaitParams:
+        """Read ``{"params": {...}}`` or a flat ``{name: radians}`` JSON file."""
+        p = Path(path)
+        try:
+            data = json.loads(p.read_text())
+        except FileNotFoundError:
+            raise LizardInputError(f"parameter file not found: {p}") from None
+        except json.JSONDecodeError as e:
+            raise LizardInputError(f"parameter file {p} is not valid JSON: {e}") from None
+        if isinstance(data, dict) and isinstance(data.get("params"), dict):
+            data = data["params"]
+        return cls.from_mapping(data)
+
+    def vector(self) -> np.ndarray:
+        """Table 4 vector (rad)."""
+        return np.array([getattr(self, n) for n in PARAM_NAMES])
+
+    def as_dict(self) -> dict[str, float]:
+        """Name -> radians."""
+        return asdict(self)
+
+    def validate(self) -> GaitParams:
+        """Raise :class:`LizardInputError` on a non-finite value or an amplitude over 90 deg."""
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if not math.isfinite(v):
+                raise LizardInputError(f"gait parameter {f.name!r} must be finite, got {v}")
+            if f.name.endswith("amplitude") and abs(v) > math.pi / 2:
+                raise LizardInputError(
+                    f"gait parameter {f.name!r} must be within +-90 deg, got {math.degrees(v):.1f}"
+                )
+        return self
+
+
+#: Named gaits (Table 4 order, rad): ``authors``, the authors' published optimum
+#: (RunLizard.m); ``optimum``, the best gait our CMA-ES found for Eq 21 at 4 m/s on this model
+#: (paper morphology, GRM at the root), as printed by
+#: ``lizard-mj optimize --out DIR --budget 8000 --restarts 4`` (seed 1, MuJoCo 4.0.1):
+#: cost_eq21 0.008814 N^2 m^2 at 3.950 m/s (the authors' gait: 0.4061 at 4.50 m/s). The tests
+#: re-evaluate it; ``lizard-mj optimize`` finds it again from the authors' gait.
+PRESETS: dict[str, GaitParams] = {
+    "authors": GaitParams.from_vector(list(paper.AUTHORS_X)),
+    "optimum": GaitParams.from_vector([
+        0.6301716115440043, 0.13656153702066387, -0.6223341789465315, 5.9715836523919865,
+        0.1831070119555236, -0.3199475020734688, 0.4552502396080055, -0.7620363462283286,
+        0.17114927541632663,
+    ]),
+}
+
+
+def preset(name: str) -> GaitParams:
+    """A named preset (``authors`` or ``optimum``)."""
+    return lookup(PRESETS, name, "preset")
+
+
+@dataclass(frozen=True)
+class GaitConfig:
+    """Fixed settings of the gait (SI units, rad).
+
+    Attributes:
+        period: Stride period T (s), section 4.
+        pelvis_amplitude: Pelvis yaw amplitude (rad): 20 deg sin(2 pi t / T).
+        hind_ankle_angle: World-frame hind foot angle about y in swing (rad), 135 deg.
+        speed: Forward speed (m/s) the run starts at; the stance legs set it from then on.
+        periods: Periods simulated; the last one is measured.
+        yaw_hold: ``always``: the root_yaw servo holds the pelvis yaw all stride, as the paper
+            prescribes it; ``stance``: only while a hind foot is on the ground (no external
+            moment in flight, the physical choice).
+    """
+
+    period: float = paper.GAIT_PERIOD
+    pelvis_amplitude: float = paper.PELVIS_AMPLITUDE
+    hind_ankle_angle: float = paper.HIND_ANKLE_SWING
+    speed: float = paper.RUN_SPEED
+    periods: int = 4
+    yaw_hold: str = "always"
+
+    def validate(self) -> GaitConfig:
+        """Raise :class:`LizardInputError` on a value the model cannot run with."""
+        for name, lo, hi, unit in (
+            ("period", 1e-3, 10.0, "s"),
+            ("pelvis_amplitude", 0.0, math.pi / 2, "rad"),
+            ("hind_ankle_angle", math.pi / 2, math.pi, "rad"),
+            ("speed", 0.0, 50.0, "m/s"),
+        ):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and lo <= v <= hi):
+                raise LizardInputError(f"{name} must be in [{lo:g}, {hi:g}] {unit}, got {v:g}")
+        if not (isinstance(self.periods, int) and 2 <= self.periods <= 1000):
+            raise LizardInputError(f"periods must be an integer in [2, 1000], got {self.periods}")
+        if self.yaw_hold not in ("always", "stance"):
+            raise LizardInputError(f"yaw_hold must be 'always' or 'stance', got {self.yaw_hold!r}")
+        return self
+
+
+def _sine(a: float, b: float, c: float, wt: np.ndarray, w: float):
+    """A sin(wt + b) + c and its rate."""
+    return a * np.sin(wt + b) + c, a * w * np.cos(wt + b)
+
+
+def joint_motion(
+    params: GaitParams, cfg: GaitConfig, t: np.ndarray
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Desired angle and rate (rad, rad/s) of every joint but the ankles, at times ``t`` (s).
+
+    Returns:
+        ``{joint name: (q, qdot)}`` for root_yaw, waist, tail and the shoulder, hip and knee
+        joints (Table 3); the ankles follow from the world-fixed foot orientation
+        (:mod:`lizard_mj.biomech.sim`).
+    """
+    p = params
+    w = 2 * math.pi / cfg.period
+    wt = w * np.asarray(t, dtype=float)
+    out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    waist = _sine(p.waist_amplitude, p.waist_phase, 0.0, wt, w)
+    pelvis = _sine(cfg.pelvis_amplitude, 0.0, 0.0, wt, w)
+    out["root_yaw"] = (pelvis[0] - waist[0], pelvis[1] - waist[1])
+    out["waist"] = waist
+    out["tail"] = _sine(p.tail_amplitude, p.tail_phase, 0.0, wt, w)
+    left = {
+        "hip_z": (p.hip_z_amplitude, 0.0, p.hip_z_offset),
+        "hip_x": (p.hip_x_amplitude, math.pi / 2, p.hip_x_amplitude),
+        "hip_y": (p.hip_y_amplitude, 0.0, math.pi / 2),
+        "knee": (p.knee_amplitude, 3 * math.pi / 2, -(2 * p.hip_x_amplitude - p.knee_amplitude)),
+    }
+    for j, (a, b, c) in left.items():
+        out[f"hind_left_{j}"] = _sine(a, b, c, wt, w)
+        # Mirror (sign -1 for rotations about z and x, +1 about y), half a period later.
+        s = 1.0 if j.endswith("_y") else -1.0
+        out[f"hind_right_{j}"] = _sine(s * a, b + math.pi, s * c, wt, w)
+    zero = np.zeros_like(wt)
+    for side in ("left", "right"):
+        for j in ("shoulder_z", "shoulder_x", "shoulder_y", "knee"):
+            out[f"fore_{side}_{j}"] = (zero, zero)
+    return out

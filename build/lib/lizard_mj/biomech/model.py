@@ -1,0 +1,314 @@
+"""The 15-body, 33-DOF biomechanical lizard (paper section 3A, Fig 7, Table 2, appendix A2).
+
+The base model is ``mjcf/lizard.xml`` (Table 2), loaded through ``mjcf/scene.xml``. The
+morphology variants are made from it by one pure function, :func:`make_spec`, that edits a
+:class:`mujoco.MjSpec` by name; MuJoCo computes each link's inertia as that of a homogeneous
+cylinder with its centre of mass at its middle (section 3A).
+
+Naming scheme (pinned by the tests): bodies ``anterior``, ``posterior``, ``tail`` and
+``{fore|hind}_{left|right}_{femur|tibia|foot}``; joints ``root_x``, ``root_y``, ``root_yaw``,
+``waist``, ``tail``, ``fore_{side}_shoulder_{z|x|y}``, ``hind_{side}_hip_{z|x|y}``,
+``{limb}_{side}_knee``, ``{limb}_{side}_ankle_{z|x|y}``; every actuator is named like its joint;
+toe sites ``{limb}_{side}_toe``; stance equalities ``hind_{side}_stance``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import mujoco
+import numpy as np
+
+from lizard_mj import paper
+from lizard_mj.errors import LizardInputError, lookup
+from lizard_mj.mjutil import set_integration, set_servo_gains
+from lizard_mj.paths import mjcf_path
+
+SIDES = ("left", "right")
+LIMBS = ("fore", "hind")
+TRUNK = ("anterior", "posterior", "tail")
+SEGMENTS = ("femur", "tibia", "foot")
+
+
+def leg_joints(limb: str, side: str) -> tuple[str, ...]:
+    """The seven joint names of one leg in the paper's order (shoulder/hip z, x, y, knee, ankle)."""
+    prox = "shoulder" if limb == "fore" else "hip"
+    n = f"{limb}_{side}"
+    return (
+        f"{n}_{prox}_z", f"{n}_{prox}_x", f"{n}_{prox}_y", f"{n}_knee",
+        f"{n}_ankle_z", f"{n}_ankle_x", f"{n}_ankle_y",
+    )  # fmt: skip
+
+
+#: The 33 joints in the paper's order q1 .. q33 (section 3A, Fig 7b, appendix A2). MuJoCo's own
+#: DOF order differs (its tree puts the hind legs under the posterior body, before the fore
+#: legs); use :func:`paper_order` to map.
+PAPER_JOINTS: tuple[str, ...] = (
+    "root_x", "root_y", "root_yaw", "waist", "tail",
+    *leg_joints("fore", "left"), *leg_joints("fore", "right"),
+    *leg_joints("hind", "left"), *leg_joints("hind", "right"),
+)  # fmt: skip
+#: Joints whose torques enter Eq (21): q4 .. q33.
+COST_JOINTS: tuple[str, ...] = PAPER_JOINTS[3:]
+#: Actuated joints: every joint but the root slides (root_yaw's servo is the GRM).
+ACTUATED: tuple[str, ...] = PAPER_JOINTS[2:]
+
+
+@dataclass(frozen=True)
+class Morphology:
+    """Link sizes and masses of the biomechanical lizard (SI units).
+
+    Attributes:
+        name: Label written to reports.
+        lengths: Length of body1..3 and of the fore and hind femur, tibia, foot (m), Table 2.
+        widths: Width (cylinder diameter) of the same links (m).
+        masses: Mass of the same links (kg).
+        shoulder: Shoulder offset (shoulderX, shoulderY) from body1's centre (m), appendix A2.
+        pelvis: Hip offset (pelvicX, pelvicY) from body2's centre (m), appendix A2.
+    """
+
+    name: str = "paper"
+    lengths: tuple[float, ...] = paper.TABLE2_LENGTHS
+    widths: tuple[float, ...] = paper.TABLE2_WIDTHS
+    masses: tuple[float, ...] = paper.TABLE2_MASSES
+    shoulder: tuple[float, float] = paper.SHOULDER_OFFSET
+    pelvis: tuple[float, float] = paper.PELVIS_OFFSET
+
+    LINKS = (
+        "body1", "body2", "body3", "fore_femur", "fore_tibia", "fore_foot",
+        "hind_femur", "hind_tibia", "hind_foot",
+    )  # fmt: skip
+
+    def validate(self) -> Morphology:
+        """Raise :class:`LizardInputError` unless every size and mass is finite and positive."""
+        for label, values in (("length", self.lengths), ("width", self.widths),
+                              ("mass", self.masses)):  # fmt: skip
+            if len(values) != len(self.LINKS):
+                raise LizardInputError(f"{label}s: need {len(self.LINKS)} values {self.LINKS}")
+            for link, v in zip(self.LINKS, values, strict=True):
+                if not (math.isfinite(v) and v > 0):
+                    raise LizardInputError(f"{link} {label} must be finite and > 0, got {v:g}")
+        for label, v in (("shoulder", self.shoulder), ("pelvis", self.pelvis)):
+            if len(v) != 2 or not all(math.isfinite(c) for c in v):
+                raise LizardInputError(f"{label} offset: need 2 finite values (m)")
+        return self
+
+    def link(self, name: str) -> tuple[float, float, float]:
+        """(length, width, mass) of a link named as in :attr:`LINKS` (m, m, kg)."""
+        i = self.LINKS.index(name)
+        return self.lengths[i], self.widths[i], self.masses[i]
+
+    @property
+    def total_mass(self) -> float:
+        """Mass of the whole animal, two of each leg link (kg)."""
+        return sum(self.masses[:3]) + 2 * sum(self.masses[3:])
+
+    def as_dict(self) -> dict:
+        """Sizes in mm and masses in g (the paper's units), for reports."""
+        d = asdict(self)
+        return {
+            "name": d["name"],
+            "links": list(self.LINKS),
+            "lengths_mm": [round(v * 1e3, 6) for v in d["lengths"]],
+            "widths_mm": [round(v * 1e3, 6) for v in d["widths"]],
+            "masses_g": [round(v * 1e3, 6) for v in d["masses"]],
+            "shoulder_offset_mm": [round(v * 1e3, 6) for v in d["shoulder"]],
+            "pelvis_offset_mm": [round(v * 1e3, 6) for v in d["pelvis"]],
+            "total_mass_g": round(self.total_mass * 1e3, 6),
+        }
+
+
+#: Table 2 (default) and the morphology of the authors' public code (RunLizard.m: bodyL, bodyM,
+#: shopelP = [shoulderX, shoulderY, pelvicX, pelvicY] = [0, 7, -6, 6] mm).
+MORPHOLOGIES: dict[str, Morphology] = {
+    "paper": Morphology(),
+    "authors-code": Morphology(
+        name="authors-code",
+        lengths=(0.055, 0.044, 0.080, *Morphology().lengths[3:]),
+        masses=(0.0044, 0.00276, 0.0020, *Morphology().masses[3:]),
+        shoulder=(0.0, 0.007),
+        pelvis=(-0.006, 0.006),
+    ),
+}
+
+
+def morphology(name: str) -> Morphology:
+    """A named morphology (``paper`` or ``authors-code``)."""
+    return lookup(MORPHOLOGIES, name, "morphology")
+
+
+#: PD servo bandwidth (rad/s) and damping ratio: mjcf/README.md.
+SERVO_BANDWIDTH = 1500.0
+SERVO_DAMPING = 1.0
+
+
+def servo_inertia(model: mujoco.MjModel, qpos: np.ndarray | None = None) -> np.ndarray:
+    """Inertia (kg m^2) each actuated joint drives, in actuator order.
+
+    The diagonal M_ii of MuJoCo's joint-space inertia at ``qpos`` (the ``home`` keyframe by
+    default): the inertia joint i turns while the other servos hold their joints. (The
+    smallest inertia a joint can meet, 1 / (M^-1)_ii with every other joint free, gave servos
+    too soft to hold the light feet against the leg's swing: the swing ankles drifted 20 deg
+    within a stride.)
+    """
+    d = mujoco.MjData(model)
+    if qpos is None:
+        mujoco.mj_resetDataKeyframe(model, d, model.key("home").id)
+    else:
+        d.qpos[:] = qpos
+    mujoco.mj_forward(model, d)
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, d, M)
+    diag = np.diag(M)
+    return np.array([diag[model.jnt_dofadr[model.actuator_trnid[a, 0]]] for a in range(model.nu)])
+
+
+def stance_inertia(model: mujoco.MjModel) -> np.ndarray:
+    """Extra inertia (kg m^2) a hind-leg joint drives in stance, in actuator order.
+
+    With the toe pinned, a hind-leg joint turns the whole animal about the toe: the total mass
+    at the distance r of the toe from the joint's axis, m_total r^2, at the ``home`` pose.
+    Zero for the other joints (they never bear the body) and for the hind ankle y, which is
+    passive in stance.
+    """
+    d = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, d, model.key("home").id)
+    mujoco.mj_forward(model, d)
+    total = float(model.body_subtreemass[model.body("anterior").id])
+    out = np.zeros(model.nu)
+    for a in range(model.nu):
+        j = model.actuator_trnid[a, 0]
+        name = model.joint(j).name
+        if not name.startswith("hind_") or name.endswith("ankle_y"):
+            continue  # the stance ankle y is passive (lizard_mj.biomech.sim)
+        side = name.split("_")[1]
+        r = d.site_xpos[model.site(f"hind_{side}_toe").id] - d.xanchor[j]
+        axis = d.xaxis[j]
+        out[a] = total * float(np.sum(np.cross(axis, r) ** 2))
+    return out
+
+
+#: Where the external yaw moment that holds the pelvis yaw (the GRM) acts: ``root``, on the
+#: paper's virtual yaw joint q3 at the head; ``pelvis``, on the pelvis (body2), through a
+#: fixed tendon root_yaw + waist (= the pelvis yaw), whose servo replaces root_yaw's.
+GRM_PLACES = ("root", "pelvis")
+
+
+def make_spec(
+    morph: Morphology = MORPHOLOGIES["paper"],
+    *,
+    servo_bandwidth: float = SERVO_BANDWIDTH,
+    servo_damping: float = SERVO_DAMPING,
+    grm_at: str = "root",
+) -> mujoco.MjSpec:
+    """Build the model spec of a morphology by editing ``mjcf/scene.xml`` (pure).
+
+    Link lengths move the geoms and the child bodies, widths set the cylinder radii, masses are
+    set on the geoms, the shoulder and hip offsets move the leg roots (appendix A2, Eqs 40, 46).
+    The servo gains are re-derived for the morphology, kp = w^2 I and kv = 2 zeta w I with I
+    from :func:`servo_inertia` (the file holds these values for Table 2, rounded).
+
+    Args:
+        morph: Sizes and masses.
+        servo_bandwidth: Servo bandwidth w (rad/s).
+        servo_damping: Servo damping ratio zeta.
+        grm_at: Where the GRM servo acts (:data:`GRM_PLACES`). ``pelvis`` replaces the
+            ``root_yaw`` actuator by ``pelvis_yaw`` on the tendon of the same name, with the
+            same gains; root_yaw is then unactuated.
+
+    Returns:
+        An uncompiled :class:`mujoco.MjSpec` (angles in radians).
+    """
+    morph.validate()
+    if grm_at not in GRM_PLACES:
+        raise LizardInputError(f"grm_at must be one of {', '.join(GRM_PLACES)}, got {grm_at!r}")
+    if not (math.isfinite(servo_bandwidth) and servo_bandwidth > 0):
+        raise LizardInputError(f"servo bandwidth must be > 0 rad/s, got {servo_bandwidth}")
+    if not (math.isfinite(servo_damping) and servo_damping > 0):
+        raise LizardInputError(f"servo damping ratio must be > 0, got {servo_damping}")
+    spec = mujoco.MjSpec.from_file(str(mjcf_path("scene.xml")))
+    spec.compiler.degree = False
+
+    def cyl(geom: str, end: tuple[float, float, float], width: float, mass: float) -> None:
+        g = spec.geom(geom)
+        g.fromto = [0, 0, 0, *end]
+        g.size = [width / 2, 0, 0]
+        g.mass = mass
+
+    l1, w1, m1 = morph.link("body1")
+    l2, w2, m2 = morph.link("body2")
+    l3, w3, m3 = morph.link("body3")
+    cyl("anterior", (l1, 0, 0), w1, m1)
+    cyl("posterior", (l2, 0, 0), w2, m2)
+    cyl("tail", (l3, 0, 0), w3, m3)
+    spec.body("posterior").pos = [l1, 0, 0]
+    spec.body("tail").pos = [l2, 0, 0]
+    spec.site("pelvis").pos = [l2 / 2, 0, 0]
+    for limb in LIMBS:
+        lf, wf, mf = morph.link(f"{limb}_femur")
+        lt, wt, mt = morph.link(f"{limb}_tibia")
+        lp, wp, mp = morph.link(f"{limb}_foot")
+        d = -1.0 if limb == "fore" else 1.0  # tibia and foot headward (fore) / tailward (hind)
+        half, (ox, oy) = (l1 / 2, morph.shoulder) if limb == "fore" else (l2 / 2, morph.pelvis)
+        for side in SIDES:
+            s = -1.0 if side == "left" else 1.0  # left limbs on the local -y side
+            n = f"{limb}_{side}"
+            spec.body(f"{n}_femur").pos = [half + ox, s * oy, 0]
+            cyl(f"{n}_femur", (0, s * lf, 0), wf, mf)
+            spec.body(f"{n}_tibia").pos = [0, s * lf, 0]
+            cyl(f"{n}_tibia", (d * lt, 0, 0), wt, mt)
+            spec.body(f"{n}_foot").pos = [d * lt, 0, 0]
+            cyl(f"{n}_foot", (d * lp, 0, 0), wp, mp)
+            spec.site(f"{n}_toe").pos = [d * lp, 0, 0]
+
+    compiled = spec.compile()
+    inertia = servo_inertia(compiled) + stance_inertia(compiled)
+    model_names = [a.name for a in spec.actuators]
+    for name, i_eff in zip(model_names, inertia, strict=True):
+        set_servo_gains(spec, name, i_eff, servo_bandwidth, servo_damping)
+    if grm_at == "pelvis":
+        tendon = spec.add_tendon(name="pelvis_yaw")
+        tendon.wrap_joint("root_yaw", 1.0)
+        tendon.wrap_joint("waist", 1.0)
+        old = spec.actuator("root_yaw")
+        gain, bias = list(old.gainprm), list(old.biasprm)
+        spec.delete(old)
+        spec.delete(spec.sensor("root_yaw_torque"))
+        act = spec.add_actuator(
+            name="pelvis_yaw", target="pelvis_yaw", trntype=mujoco.mjtTrn.mjTRN_TENDON,
+            gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+        )  # fmt: skip
+        act.gainprm[:] = gain
+        act.biasprm[:] = bias
+        spec.add_sensor(
+            name="pelvis_yaw_torque", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+            objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname="pelvis_yaw",
+        )  # fmt: skip
+    return spec
+
+
+def compile_model(
+    morph: Morphology = MORPHOLOGIES["paper"],
+    *,
+    integrator: str = "implicitfast",
+    timestep: float | None = None,
+    servo_bandwidth: float = SERVO_BANDWIDTH,
+    grm_at: str = "root",
+) -> mujoco.MjModel:
+    """Compile a morphology into an :class:`mujoco.MjModel`.
+
+    Args:
+        morph: Sizes and masses.
+        integrator: ``implicitfast`` (default), ``implicit`` or ``Euler``: the integrators for
+            which MuJoCo's discrete-time inverse dynamics (``mjENBL_INVDISCRETE``) is exact.
+        timestep: Step size (s); the file's 1e-5 s (T / 3000) when None.
+        servo_bandwidth: Servo bandwidth (rad/s), see :func:`make_spec`.
+        grm_at: Where the GRM servo acts, see :func:`make_spec`.
+
+    Returns:
+        The compiled model.
+    """
+    spec = make_spec(morph, servo_bandwidth=servo_bandwidth, grm_at=grm_at)
+    set_integration(spec, integrator, timestep, ("implicitfast", "implicit", "Euler"))
+    return spec.compile()

@@ -1,0 +1,130 @@
+"""The torque-minimising gait search as one call (``lizard-mj optimize``, ``reproduce``).
+
+:func:`run_optimize` evaluates the authors' preset, runs CMA-ES (and an optional SLSQP polish)
+over the nine Table 4 parameters with a parallel :class:`~.parallel.Evaluator`, runs the
+optimum in full (4 periods, ``mj_inverse``) into ``OUT/gait/``, and writes ``optimum.json``
+and ``convergence.png``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+from lizard_mj.biomech import figures, gait, study
+from lizard_mj.biomech import optimize as opt
+from lizard_mj.biomech.model import compile_model
+from lizard_mj.biomech.parallel import EvalSpec, Evaluator
+from lizard_mj.records import json_default, versions
+
+
+def run_optimize(
+    out: Path, *, spec: EvalSpec, backend: str, workers: int | None, address: str | None,
+    budget: int, seed: int, sigma0: float, start: str, restarts: int, polish: bool, hold,
+    quiet: bool, command: list[str],
+) -> dict:  # fmt: skip
+    """``lizard-mj optimize`` as a function: writes and returns ``optimum.json``'s record.
+
+    Args:
+        out: Output folder.
+        spec: The model the gaits run on.
+        backend: Where the evaluations run (:class:`~.parallel.Evaluator`).
+        workers: Parallel workers (default: every core).
+        address: Ray cluster address (``backend="ray"`` only).
+        budget: Most CMA-ES evaluations, all restarts together.
+        seed: CMA-ES seed.
+        sigma0: Initial step in units of each parameter's bound width.
+        start: ``authors`` (the authors' preset) or ``random`` (a random point of the box).
+        restarts: IPOP restarts after the first run.
+        polish: Polish the optimum with SLSQP.
+        hold: The speed hold (:class:`~.optimize.SpeedHold`).
+        quiet: No progress bar.
+        command: The command line recorded in ``optimum.json``.
+    """
+    from tqdm import tqdm
+
+    opt.check_search(budget, sigma0)
+    spec.build()  # a bad time step is one clear error here, not one per worker
+    morph = spec.morph()
+    bounds = opt.param_bounds(compile_model(morph))
+    authors = gait.preset("authors")
+    t0 = time.perf_counter()
+    with Evaluator(spec, backend, workers, address) as ev:
+        n_workers = ev.workers
+        auth = ev.map([authors.vector()])[0]
+        auth_f = opt.objective(auth, hold)
+        bar = tqdm(total=budget, desc="cma-es", unit="gait", disable=quiet)
+        res = opt.cmaes(ev, authors.vector(), bounds=bounds, budget=budget, sigma0=sigma0,
+                        seed=seed, hold=hold, restarts=restarts,
+                        random_start=start == "random", progress=bar.update)  # fmt: skip
+        bar.close()
+        best = res
+        pol = None
+        if polish and not res.interrupted:
+            p = opt.polish(ev, res.x, bounds=bounds, hold=hold)
+            pol = {
+                "before_f": res.f, "after_f": p.f, "improved": p.f < res.f,
+                "relative_change": (p.f - res.f) / res.f, "evaluations": p.evaluations,
+                "wall_s": p.wall_s, "history": p.history,
+            }  # fmt: skip
+            if p.f < res.f:
+                best = p
+    wall = time.perf_counter() - t0
+    out.mkdir(parents=True, exist_ok=True)
+    params = gait.GaitParams.from_vector(best.x)
+    full = study.run_gait(params, preset=None, morph=morph, cfg=spec.config(),
+                          integrator=spec.integrator,
+                          timestep=spec.timestep, grm_at=spec.grm_at, out_dir=out / "gait",
+                          command=command)  # fmt: skip
+    t1pct = opt.time_to_within(res.history, res.f)
+    rec = {
+        "params": best.params(),
+        "params_deg": {k: math.degrees(v) for k, v in best.params().items()},
+        "cost_eq21": best.result["cost_eq21"],
+        "objective": best.f,
+        "speed_m_s": best.result["speed_m_s"],
+        "authors_cost_eq21": auth["cost_eq21"],
+        "authors_objective": auth_f,
+        "authors_speed_m_s": auth["speed_m_s"],
+        "cost_ratio_vs_authors": best.result["cost_eq21"] / auth["cost_eq21"],
+        "beats_authors": best.f <= auth_f,
+        "evaluations": res.evaluations + (pol["evaluations"] if pol else 0),
+        "cmaes_evaluations": res.evaluations,
+        "wall_s": wall,
+        "cmaes_wall_s": res.wall_s,
+        "cmaes_time_to_1pct_s": t1pct,
+        "seed": seed,
+        "budget": budget,
+        "sigma0_box_widths": sigma0,
+        "start": start,
+        "restarts": restarts,
+        "stop": res.stop,
+        "interrupted": res.interrupted,
+        "speed_hold": hold.as_dict(),
+        "polish": pol,
+        "result": best.result,
+        "optimum_full_run": {k: full[k] for k in (
+            "cost_eq21", "speed_m_s", "stride_length_mm", "stride_width_mm",
+            "stride_duration_ms", "duty_factor", "hip_height_mm", "tiptoe_extent_mm",
+            "grm_peak_Nm", "grf_peak_N", "toe_slip_mm_max", "tracking_rms_deg",
+            "fwd_inv_max_rel_err", "periodicity_rel", "cost_per_joint",
+            "touchdown_toe_speed_m_s", "touchdown_joint_impulse_max_Nms",
+            "cost_share_1ms_after_touchdown")},
+        "bounds_rad": {n: [float(lo), float(hi)] for n, lo, hi in
+                       zip(gait.PARAM_NAMES, *bounds, strict=True)},
+        "model": spec.as_dict(),
+        "backend": backend,
+        "workers": n_workers,
+        "history": res.history,
+        "versions": versions(),
+        "command": command,
+    }  # fmt: skip
+    (out / "optimum.json").write_text(json.dumps(rec, indent=2, default=json_default))
+    figures.convergence(res.history, auth_f, out / "convergence.png",
+                        polish=pol["history"] if pol else None,
+                        authors_cost=auth["cost_eq21"])  # fmt: skip
+    return rec
+
+

@@ -1,0 +1,256 @@
+"""Gait measurements of the biomechanical model (Table 5, Fig 12, Eq 21) and ``gait.json``.
+
+All measurements are taken over the last simulated period (periodic steady state).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from lizard_mj import paper
+from lizard_mj.biomech.gait import PARAM_NAMES, GaitConfig, GaitParams
+from lizard_mj.biomech.kinematic_stance import kinematic_stride
+from lizard_mj.biomech.model import COST_JOINTS, PAPER_JOINTS, SIDES, Morphology
+from lizard_mj.biomech.sim import GaitRun, GaitSim
+from lizard_mj.records import json_default, versions
+
+TABLE5 = paper.TABLE5
+FIG12_MODEL_MM = paper.FIG12_MODEL_MM
+FIG12_REAL_MM = paper.FIG12_REAL_MM
+
+
+def _segments(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, stop) index pairs of the runs of True in ``mask``."""
+    m = np.concatenate([[False], mask, [False]]).astype(int)
+    edges = np.flatnonzero(np.diff(m))
+    return list(zip(edges[::2], edges[1::2], strict=True))
+
+
+def measure(sim: GaitSim, run: GaitRun) -> dict:
+    """Every gait metric of ``gait.json`` from one run (see the module doc for the window)."""
+    w = run.window
+    st = run.stance[w]
+    names = sim.act_names
+    dof = {n: sim.hinge_dof[j] for j, n in enumerate(sim.hinge_names)}
+    cost_cols = np.array([dof[n] for n in COST_JOINTS])
+    sq = run.tau[:, cost_cols] ** 2
+    per_joint = {n: float(v) for n, v in zip(COST_JOINTS, sq.mean(axis=0), strict=True)}
+    cost = float(sq.sum(axis=1).mean())
+
+    # Strides from the touch-downs of each foot.
+    tds = {s: [td for td in run.touchdowns if td["foot"] == s] for s in SIDES}
+    left = tds["left"]
+    if len(left) >= 2:
+        a, b = np.array(left[-2]["anchor"]), np.array(left[-1]["anchor"])
+        stride_len = float(np.linalg.norm((b - a)[:2]))
+        stride_dur = float(left[-1]["t"] - left[-2]["t"])
+    else:
+        stride_len, stride_dur = float("nan"), float("nan")
+    width = float("nan")
+    if left and tds["right"]:
+        width = abs(left[-1]["anchor"][1] - tds["right"][-1]["anchor"][1])
+
+    com_v = run.com_vel[w]
+    speed = float(np.linalg.norm(com_v[:, :2].mean(axis=0)))
+    duty = float(st[:, 0].mean())
+
+    # Fig 12: the left hind toe relative to the pelvis, world axes, "in place".
+    rel = run.toe[w, 0] - run.pelvis[w]
+    extent = {ax: float(np.ptp(rel[:, i]) * 1e3) for i, ax in enumerate("xyz")}
+
+    # Toe slip in stance: horizontal distance from the anchor.
+    slip = np.linalg.norm((run.toe[w] - run.anchors[w])[..., :2], axis=-1)
+    slip3 = np.linalg.norm(run.toe[w] - run.anchors[w], axis=-1)
+    slip_max = float((slip * st).max() * 1e3)
+    slip3_max = float((slip3 * st).max() * 1e3)
+
+    # Tracking: every hinge joint but a stance foot's passive ankle y.
+    err = run.qpos[w][:, sim.hinge_qpos] - np.tile(run.plan.q, (sim.cfg.periods, 1))[w]
+    mask = np.ones_like(err, dtype=bool)
+    for i, side in enumerate(SIDES):
+        mask[st[:, i], sim.hinge_names.index(f"hind_{side}_ankle_y")] = False
+    track_rms = float(np.degrees(np.sqrt(np.mean(err[mask] ** 2))))
+    track_max = float(np.degrees(np.abs(err[mask]).max()))
+
+    # Forward actuator forces vs inverse dynamics, as generalized forces on every hinge.
+    inv = run.qfrc_inverse[:, sim.hinge_dof]
+    fwd = run.actuator_force[w] @ sim.act_map
+    rel_err = float(np.abs(inv - fwd).max() / max(np.abs(fwd).max(), 1e-300))
+    slides = float(np.abs(run.qfrc_inverse[:, sim.slide_dof]).max())
+
+    yaw = run.grm
+    flight = ~st.any(axis=1)
+    grm_flight = float(np.abs(yaw[flight]).max()) if flight.any() else 0.0
+    grm_stance = float(np.abs(yaw[~flight]).max()) if (~flight).any() else 0.0
+
+    # Flight: the centre of mass coasts (relative change of its horizontal velocity).
+    flight_dev = 0.0
+    for a, b in _segments(flight):
+        v = com_v[a:b, :2]
+        if len(v) > 1:
+            flight_dev = max(flight_dev, float(np.abs(v - v[0]).max() / np.linalg.norm(v[0])))
+
+    grf = run.grf
+    last_td = run.touchdowns[-1] if run.touchdowns else {}
+
+    # Periodic steady state: the same cost from the forward servo forces, this period and the
+    # one before (forward and inverse agree, see fwd_inv_max_rel_err).
+    n = sim.n_period
+    cost_act = [a for a, nm in enumerate(names) if nm in COST_JOINTS]
+    fwd_sq = (run.actuator_force[:, cost_act] ** 2).sum(axis=1)
+    prev = float(fwd_sq[w.start - n : w.start].mean()) if w.start >= n else float("nan")
+    last = float(fwd_sq[w].mean())
+
+    # Share of the cost spent in the first millisecond after each touch-down.
+    t_w = run.t[w]
+    after_td = np.zeros(len(t_w), dtype=bool)
+    for td in run.touchdowns:
+        after_td |= (t_w >= td["t"]) & (t_w < td["t"] + 1e-3)
+    total_sq = sq.sum(axis=1)
+    td_share = float(total_sq[after_td].sum() / total_sq.sum())
+    joint_impulse = max(
+        (max(abs(v) for k, v in td["joint_impulse_Nms"].items() if k in COST_JOINTS)
+         for td in run.touchdowns[-2:]),
+        default=0.0,
+    )  # fmt: skip
+    kin = kinematic_stride(sim, run.plan)
+    return {
+        "speed_m_s": speed,
+        "stride_length_mm": stride_len * 1e3,
+        "stride_width_mm": width * 1e3,
+        "stride_duration_ms": stride_dur * 1e3,
+        "stride_frequency_hz": 1.0 / stride_dur if stride_dur > 0 else float("nan"),
+        "duty_factor": duty,
+        "hip_height_mm": run.plan.hip_height * 1e3,
+        "kinematic_stride_length_mm": kin["stride_length_mm"],
+        "kinematic_speed_m_s": kin["speed_m_s"],
+        "tiptoe_extent_mm": extent,
+        "cost_eq21": cost,
+        "cost_eq21_integral_N2m2s": cost * sim.cfg.period,
+        "cost_per_joint": per_joint,
+        "cost_previous_period": prev,
+        "periodicity_rel": abs(last - prev) / last if last > 0 else float("nan"),
+        "cost_share_1ms_after_touchdown": td_share,
+        "grm_peak_Nm": float(np.abs(yaw).max()),
+        "grm_peak_stance_Nm": grm_stance,
+        "grm_peak_flight_Nm": grm_flight,
+        "grf_peak_N": float(np.linalg.norm(grf, axis=-1).max()),
+        "toe_slip_mm_max": slip_max,
+        "toe_slip_3d_mm_max": slip3_max,
+        "tracking_rms_deg": track_rms,
+        "tracking_max_deg": track_max,
+        "fwd_inv_max_rel_err": rel_err,
+        "root_slide_force_max_N": slides,
+        "flight_com_velocity_max_rel_change": flight_dev,
+        "touchdown_toe_speed_m_s": last_td.get("toe_speed_m_s"),
+        "touchdown_toe_impulse_Ns": last_td.get("toe_impulse_Ns"),
+        "touchdown_joint_impulse_max_Nms": joint_impulse,
+        "mujoco_warnings": run.warnings,
+        "timestep_s": sim.dt,
+        "steps": sim.nstep,
+        "wall_s": run.wall_s,
+    }
+
+
+def table5(metrics: dict) -> str:
+    """Table 5 side by side: ours, the paper's model, the real lizard (markdown)."""
+    rows = ["| quantity | ours | paper's model | real lizard [13] |", "|---|---|---|---|"]
+    for key, label, unit, model, real, sd in TABLE5:
+        v = metrics[key] * (100.0 if key == "duty_factor" else 1.0)
+        rows.append(f"| {label} ({unit}) | {v:.1f} | {model:g} | {real:g} ± {sd:g} |")
+    e = metrics["tiptoe_extent_mm"]
+    rows.append(
+        "| Fig 12 tiptoe extent x / y / z (mm) | "
+        f"{e['x']:.1f} / {e['y']:.1f} / {e['z']:.1f} | "
+        f"{FIG12_MODEL_MM['x']:g} / {FIG12_MODEL_MM['y']:g} / {FIG12_MODEL_MM['z']:g} | "
+        f"{FIG12_REAL_MM['x']:g} / {FIG12_REAL_MM['y']:g} / {FIG12_REAL_MM['z']:g} |"
+    )
+    return "\n".join(rows)
+
+
+def series(sim: GaitSim, run: GaitRun) -> dict[str, np.ndarray]:
+    """Time series of the measured period, joints in the paper's order q1..q33."""
+    m = sim.model
+    w = run.window
+    qadr = [m.jnt_qposadr[m.joint(j).id] for j in PAPER_JOINTS]
+    dadr = [m.jnt_dofadr[m.joint(j).id] for j in PAPER_JOINTS]
+    q_des = np.full((w.stop - w.start, len(PAPER_JOINTS)), np.nan)
+    plan = np.tile(run.plan.q, (sim.cfg.periods, 1))[w]
+    for j, n in enumerate(sim.hinge_names):
+        q_des[:, PAPER_JOINTS.index(n)] = plan[:, j]
+    return {
+        "t_s": run.t[w],
+        "joint_names": np.array(PAPER_JOINTS),
+        "q_rad": run.qpos[w][:, qadr],
+        "q_planned_rad": q_des,
+        # Joint torques (the GRM's share taken out: 0 on q1..q3), and the generalized forces.
+        "tau_Nm": run.tau[:, dadr],
+        "qfrc_inverse": run.qfrc_inverse[:, dadr],
+        "toe_m": run.toe[w],
+        "pelvis_m": run.pelvis[w],
+        "stance": run.stance[w],
+        "grf_N": run.grf,
+        # The toe is a point contact: the stance foot's reaction moment about the vertical is
+        # the GRM servo's torque; in flight that torque is the paper's prescription.
+        "grm_Nm": run.grm,
+        "com_m": run.com[w],
+        "com_vel_m_s": run.com_vel[w],
+    }
+
+
+def run_gait(
+    params: GaitParams,
+    *,
+    preset: str | None,
+    morph: Morphology,
+    cfg: GaitConfig,
+    integrator: str = "implicitfast",
+    timestep: float | None = None,
+    grm_at: str = "root",
+    out_dir: Path | None = None,
+    figures: bool = True,
+    command: list[str] | None = None,
+) -> dict:
+    """Evaluate one gait; write ``gait.json``, ``series.npz`` and figures into ``out_dir``."""
+    sim = GaitSim(morph, cfg, integrator=integrator, timestep=timestep, grm_at=grm_at)
+    run = sim.run(params)
+    metrics = measure(sim, run)
+    rec = {
+        **metrics,
+        "preset": preset,
+        "params": params.as_dict(),
+        "params_order": list(PARAM_NAMES),
+        "morphology": morph.as_dict(),
+        "config": {
+            "period_s": cfg.period,
+            "pelvis_amplitude_deg": math.degrees(cfg.pelvis_amplitude),
+            "hind_ankle_angle_deg": math.degrees(cfg.hind_ankle_angle),
+            "start_speed_m_s": cfg.speed,
+            "periods": cfg.periods,
+            "yaw_hold": cfg.yaw_hold,
+            "grm_at": grm_at,
+            "integrator": integrator,
+        },
+        "touchdowns": run.touchdowns[-2:],
+        "table5": [
+            {"key": k, "label": lab, "unit": u, "paper_model": p, "real_mean": r, "real_sd": s}
+            for k, lab, u, p, r, s in TABLE5
+        ],
+        "versions": versions(),
+        "command": command if command is not None else sys.argv,
+    }
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "gait.json").write_text(json.dumps(rec, indent=2, default=json_default))
+        np.savez_compressed(out_dir / "series.npz", **series(sim, run))
+        if figures:
+            from lizard_mj.biomech import figures as fig
+
+            fig.tiptoe(sim, run, out_dir / "fig12_tiptoe.png")
+            fig.torques(sim, run, out_dir / "torques.png")
+    return rec

@@ -1,0 +1,296 @@
+"""The paper's sweeps on the biomechanical model: Fig 10 and Fig 13 (section 4).
+
+Both write their rows incrementally through :class:`lizard_mj.store.ResultStore` (Parquet
+parts, atomic renames), so a sweep killed at any point and rerun with ``resume=True`` computes
+only what is missing.
+
+* **Fig 10**: Eq 21's cost over the waist and tail motion: one panel per (waist amplitude,
+  tail amplitude) pair, each a waist-phase x tail-phase heat map (the paper's panels are
+  40 x 40; waist amplitude changes down the grid, tail amplitude across). The legs keep the
+  authors' published motion. Joint motion ``A sin(2 pi t / T + b)`` for both joints.
+* **Fig 13**: waist and tail amplitude set equal (the tail with the authors' sign), from 2 to
+  40 deg in 20 steps; at each amplitude the five leg parameters are re-optimised (CMA-ES,
+  warm-started from the previous amplitude's optimum) for Eq 21 at the held speed, the
+  body phases staying the authors'. Stride length, stride duration, stride frequency and
+  duty factor against amplitude (Fig 13 b-d).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from lizard_mj import paper
+from lizard_mj.biomech import optimize as opt
+from lizard_mj.biomech.gait import PARAM_NAMES, GaitParams
+from lizard_mj.biomech.parallel import RESULT_KEYS, Evaluator
+from lizard_mj.errors import LizardInputError
+from lizard_mj.records import versions
+from lizard_mj.store import ResultStore
+
+FIG10_AMPLITUDES_DEG = paper.FIG10_AMPLITUDES_DEG
+FIG10_RESOLUTION = paper.FIG10_RESOLUTION
+FIG13_AMPLITUDES_DEG = paper.FIG13_AMPLITUDES_DEG
+LEG_PARAMS = PARAM_NAMES[4:]
+
+
+def _check_amplitudes(amps: Sequence[float], name: str) -> list[float]:
+    out = [float(a) for a in amps]
+    if not out:
+        raise LizardInputError(f"{name} needs at least one amplitude")
+    for a in out:
+        if not (math.isfinite(a) and 0.0 <= a <= 60.0):
+            raise LizardInputError(f"{name} amplitudes must be in [0, 60] deg, got {a:g}")
+    return out
+
+
+def fig10_points(amplitudes_deg: Sequence[float], resolution: int) -> list[dict]:
+    """Every Fig 10 grid point: index, the two amplitudes (deg) and two phases (rad)."""
+    if not (isinstance(resolution, int) and 2 <= resolution <= 400):
+        raise LizardInputError(f"--resolution must be an integer in [2, 400], got {resolution}")
+    amps = _check_amplitudes(amplitudes_deg, "--amplitudes")
+    phases = 2 * math.pi * np.arange(resolution) / resolution
+    pts = []
+    for aw in amps:
+        for at in amps:
+            for bw in phases:
+                for bt in phases:
+                    pts.append({
+                        "index": len(pts), "waist_amplitude_deg": aw,
+                        "tail_amplitude_deg": at, "waist_phase_rad": float(bw),
+                        "tail_phase_rad": float(bt),
+                    })  # fmt: skip
+    return pts
+
+
+def fig10_vector(base: np.ndarray, p: dict) -> np.ndarray:
+    """The Table 4 vector (rad) of a Fig 10 point: ``base`` with its body motion."""
+    x = base.copy()
+    x[0] = math.radians(p["waist_amplitude_deg"])
+    x[1] = p["waist_phase_rad"]
+    x[2] = math.radians(p["tail_amplitude_deg"])
+    x[3] = p["tail_phase_rad"]
+    return x
+
+
+def _meta(kind: str, evaluator: Evaluator, settings: dict, command: list[str] | None) -> dict:
+    return {
+        "sweep": kind,
+        "settings": settings,
+        "model": evaluator.spec.as_dict(),
+        "versions": versions(),
+        "command": command if command is not None else sys.argv,
+        "backend": evaluator.backend,
+        "workers": evaluator.workers,
+    }
+
+
+def run_fig10(
+    out: Path, evaluator: Evaluator, *, legs: GaitParams, amplitudes_deg=FIG10_AMPLITUDES_DEG,
+    resolution: int = FIG10_RESOLUTION, resume: bool = False, progress: bool = True,
+    flush_every_s: float = 5.0, command: list[str] | None = None,
+    check_timestep: float | None = 1e-5, check_points: int = 24,
+) -> dict:  # fmt: skip
+    """Fig 10 sweep into ``out``: ``fig10.parquet``, ``fig10.png``, ``fig10_summary.json``.
+
+    ``check_points`` grid points spread over the sweep are run again at ``check_timestep``
+    (the model's own 1e-5 s) and the summary says how far the sweep's costs are from those
+    (``timestep_check``), so a sweep at a coarser step states its own error.
+
+    Returns a summary: points, failed, the cheapest point per panel, wall time.
+    """
+    pts = fig10_points(amplitudes_deg, resolution)
+    settings = {
+        "amplitudes_deg": [float(a) for a in amplitudes_deg], "resolution": resolution,
+        "legs": {k: v for k, v in legs.as_dict().items() if k in LEG_PARAMS},
+        "phase_grid": "2 pi k / resolution, k = 0 .. resolution - 1",
+    }  # fmt: skip
+    store = ResultStore(out, "fig10", _meta("fig10", evaluator, settings, command),
+                        match=("sweep", "settings", "model"), resume=resume)  # fmt: skip
+    done = store.done_indices()
+    todo = [p for p in pts if p["index"] not in done]
+    base = legs.vector()
+    t0 = time.perf_counter()
+    last = time.monotonic()
+    bar = tqdm(total=len(pts), initial=len(pts) - len(todo), desc="fig10", unit="gait",
+               disable=not progress, smoothing=0.05)  # fmt: skip
+    try:
+        for i, res in evaluator.imap([fig10_vector(base, p) for p in todo]):
+            store.add({**todo[i], **res})
+            bar.update(1)
+            if time.monotonic() - last > flush_every_s:
+                store.flush()
+                last = time.monotonic()
+    finally:
+        store.flush()  # Ctrl-C or an error: keep every finished point
+        bar.close()
+    wall = time.perf_counter() - t0
+    rows = store.finish({"wall_s_last_run": wall, "computed_last_run": len(todo)})
+    summary = fig10_summary(rows)
+    summary.update(points=len(pts), computed=len(todo), wall_s=wall, table=str(store.final))
+    if check_timestep is not None and check_points > 0:
+        summary["timestep_check"] = timestep_check(rows, evaluator, base, check_timestep,
+                                                   check_points)  # fmt: skip
+    from lizard_mj.biomech.figures import fig10_heatmaps
+
+    fig10_heatmaps(rows, out / "fig10.png")
+    (out / "fig10_summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def timestep_check(
+    rows: list[dict], evaluator: Evaluator, base: np.ndarray, timestep: float, k: int
+) -> dict:
+    """Re-run ``k`` evenly spread runnable rows at ``timestep``; relative cost differences."""
+    from dataclasses import replace
+
+    from scipy.stats import spearmanr
+
+    ok = [r for r in rows if r["ok"]]
+    if not ok or evaluator.spec.timestep == timestep:
+        return {}
+    pick = [ok[i] for i in np.linspace(0, len(ok) - 1, min(k, len(ok))).astype(int)]
+    spec = replace(evaluator.spec, timestep=timestep)
+    with Evaluator(spec, evaluator.backend if evaluator.backend != "ray" else "threads",
+                   evaluator.workers) as ev:  # fmt: skip
+        ref = ev.map([fig10_vector(base, r) for r in pick])
+    pairs = [(r["cost_eq21"], q["cost_eq21"]) for r, q in zip(pick, ref, strict=True) if q["ok"]]
+    if len(pairs) < 2:
+        return {}
+    a, b = np.array(pairs).T
+    rel = a / b - 1.0
+    return {
+        "reference_timestep_s": timestep, "sweep_timestep_s": evaluator.spec.timestep,
+        "points": len(pairs), "rel_diff_mean": float(rel.mean()),
+        "rel_diff_min": float(rel.min()), "rel_diff_max": float(rel.max()),
+        "spearman": float(spearmanr(a, b)[0]),
+    }  # fmt: skip
+
+
+def fig10_summary(rows: list[dict]) -> dict:
+    """Per panel: cheapest point, mean cost, and how much each phase moves the cost.
+
+    ``waist_phase_spread`` is the cost's range over the waist phase (max - min at a fixed
+    tail phase), averaged over the tail phase; ``tail_phase_spread`` the other way round
+    (N^2 m^2). The paper reads Fig 10 as "the waist motion matters more than the tail's".
+    """
+    by_panel: dict[tuple[float, float], list[dict]] = {}
+    for r in rows:
+        by_panel.setdefault((r["waist_amplitude_deg"], r["tail_amplitude_deg"]), []).append(r)
+    panels = []
+    for key, rs in sorted(by_panel.items()):
+        ok = [r for r in rs if r["ok"]]
+        if not ok:
+            continue
+        best = min(ok, key=lambda r: r["cost_eq21"])
+        wp = sorted({r["waist_phase_rad"] for r in rs})
+        tp = sorted({r["tail_phase_rad"] for r in rs})
+        grid = np.full((len(wp), len(tp)), np.nan)
+        for r in ok:
+            grid[wp.index(r["waist_phase_rad"]), tp.index(r["tail_phase_rad"])] = r["cost_eq21"]
+        with np.errstate(all="ignore"):
+            w_spread = float(np.nanmean(np.nanmax(grid, 0) - np.nanmin(grid, 0)))
+            t_spread = float(np.nanmean(np.nanmax(grid, 1) - np.nanmin(grid, 1)))
+        panels.append({
+            "waist_amplitude_deg": key[0], "tail_amplitude_deg": key[1],
+            "min_cost_eq21": best["cost_eq21"], "waist_phase_rad": best["waist_phase_rad"],
+            "tail_phase_rad": best["tail_phase_rad"],
+            "mean_cost_eq21": float(np.mean([r["cost_eq21"] for r in ok])),
+            "waist_phase_spread": w_spread, "tail_phase_spread": t_spread,
+            "failed": len(rs) - len(ok),
+        })  # fmt: skip
+    costs = [r["cost_eq21"] for r in rows if r["ok"]]
+    return {
+        "failed": sum(not r["ok"] for r in rows),
+        "cost_min": min(costs) if costs else math.nan,
+        "cost_max": max(costs) if costs else math.nan,
+        "panels": panels,
+    }
+
+
+def run_fig13(
+    out: Path, evaluator: Evaluator, *, start: GaitParams,
+    amplitudes_deg=FIG13_AMPLITUDES_DEG, budget: int = 200, sigma0: float = 0.08,
+    seed: int = 1, hold: opt.SpeedHold | None = None, resume: bool = False,
+    progress: bool = True, command: list[str] | None = None,
+) -> dict:  # fmt: skip
+    """Fig 13 sweep into ``out``: ``fig13.parquet``, ``fig13.csv``, ``fig13.png``.
+
+    Args:
+        out: Output folder.
+        evaluator: Where the gaits run.
+        start: Body phases and the first amplitude's leg start (the authors' preset).
+        amplitudes_deg: Waist = tail amplitudes (deg), in sweep order (each search starts
+            from the previous one's optimum).
+        budget: CMA-ES evaluations per amplitude.
+        sigma0: CMA-ES step (box widths) of each warm-started search.
+        seed: Seed of the first amplitude's search (the i-th uses seed + i).
+        hold: Speed hold (default :class:`~.optimize.SpeedHold`).
+        resume: Finish a table already in ``out``.
+        progress: Show a progress bar.
+        command: Command line recorded with the table.
+    """
+    amps = _check_amplitudes(amplitudes_deg, "--amplitudes")
+    hold = (hold or opt.SpeedHold()).validate()
+    from lizard_mj.biomech.model import compile_model
+
+    bounds = opt.param_bounds(compile_model(evaluator.spec.morph()))
+    settings = {
+        "amplitudes_deg": amps, "budget_per_amplitude": budget, "sigma0": sigma0,
+        "seed": seed, "speed_hold": hold.as_dict(),
+        "body_phases_rad": [start.waist_phase, start.tail_phase],
+        "start_legs": {k: v for k, v in start.as_dict().items() if k in LEG_PARAMS},
+        "rule": "waist amplitude = A, tail amplitude = -A; legs re-optimised (CMA-ES)",
+    }  # fmt: skip
+    store = ResultStore(out, "fig13", _meta("fig13", evaluator, settings, command),
+                        match=("sweep", "settings", "model"), resume=resume)  # fmt: skip
+    done = {int(r["index"]): r for r in store.done()}
+    free = np.array([n in LEG_PARAMS for n in PARAM_NAMES])
+    x_prev = start.vector()
+    t0 = time.perf_counter()
+    bar = tqdm(total=len(amps) * budget, desc="fig13", unit="gait", disable=not progress)
+    try:
+        for i, a in enumerate(amps):
+            if i in done:
+                x_prev = np.array([done[i][n] for n in PARAM_NAMES])
+                bar.update(budget)
+                continue
+            x0 = x_prev.copy()
+            x0[0], x0[2] = math.radians(a), -math.radians(a)
+            r = opt.cmaes(evaluator, x0, bounds=bounds, budget=budget, sigma0=sigma0,
+                          seed=seed + i, hold=hold, restarts=0, free=free,
+                          progress=bar.update)  # fmt: skip
+            if r.interrupted:
+                raise KeyboardInterrupt
+            row = {"index": i, "amplitude_deg": a, **r.params(), "objective": r.f,
+                   **{k: r.result.get(k, math.nan) for k in RESULT_KEYS},
+                   "ok": bool(r.result.get("ok", False)), "evaluations": r.evaluations,
+                   "wall_s": r.wall_s}  # fmt: skip
+            store.add(row)
+            store.flush()
+            x_prev = r.x if row["ok"] else x_prev
+    finally:
+        store.flush()
+        bar.close()
+    wall = time.perf_counter() - t0
+    rows = store.finish({"wall_s_last_run": wall})
+    cols = ["amplitude_deg", "stride_length_mm", "stride_duration_ms", "stride_frequency_hz",
+            "duty_factor", "speed_m_s", "cost_eq21", "objective", "hip_height_mm",
+            *PARAM_NAMES, "evaluations"]  # fmt: skip
+    with open(out / "fig13.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        for r in rows:
+            w.writerow([r[c] for c in cols])
+    from lizard_mj.biomech.figures import fig13_curves
+
+    fig13_curves(rows, out / "fig13.png")
+    return {"rows": rows, "wall_s": wall, "table": str(store.final)}

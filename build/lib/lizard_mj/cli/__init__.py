@@ -1,0 +1,64 @@
+"""``lizard-mj``: a thin command line over the library.
+
+One module per group of commands (:mod:`.theory`, :mod:`.gait`, :mod:`.search`,
+:mod:`.render`), each adding its parsers and mapping its commands to functions that parse,
+check and call the library. Every error in the input comes out as one line on stderr and exit
+status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from lizard_mj.cli import gait, render, search, theory
+from lizard_mj.cli.common import Parser
+from lizard_mj.errors import LizardInputError
+
+#: Command modules, in the order ``--help`` lists their commands.
+MODULES = (theory, gait, search, render)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``lizard-mj``."""
+    p = Parser(
+        prog="lizard-mj",
+        description="MuJoCo testbed for the biomechanics of bipedal running lizards "
+        "(Kim, Kim, Park & Seo, PLOS ONE 2020).",
+    )
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for mod in MODULES:
+        mod.add_parsers(sub)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``lizard-mj`` console script."""
+    try:  # MuJoCo opens the MUJOCO_GL backend's library when it is imported
+        import mujoco  # noqa: F401
+    except Exception as exc:
+        from lizard_mj.render import gl_help
+
+        print(f"lizard-mj: error: {gl_help(exc)}", file=sys.stderr)
+        return 2
+    # MuJoCo prints its warnings (and appends them to MUJOCO_LOG.TXT in the working folder);
+    # the simulators count them per run and stop with one clear line, so keep them quiet here.
+    from lizard_mj.mjutil import quiet_mujoco
+
+    quiet_mujoco()
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    commands = {name: fn for mod in MODULES for name, fn in mod.COMMANDS.items()}
+    try:
+        return commands[args.command](args)
+    except LizardInputError as exc:
+        print(f"lizard-mj: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("lizard-mj: interrupted; finished results are kept (sweeps: rerun with --resume)",
+              file=sys.stderr)  # fmt: skip
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,118 @@
+"""``lizard-mj gait``: one gait of the 33-DOF biomechanical model (sections 3-4)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from lizard_mj.cli.argtypes import number
+from lizard_mj.cli.common import command_line, writable
+
+HELP_GAIT = """\
+Biomechanical model (paper sections 3-4, appendix A2): 15 bodies, 33 DOFs, run forward in
+MuJoCo with sine joint motions (Eq 3, Table 3), no-slip hind-foot stance and PD servos; the
+joint torques come from mj_inverse. Writes OUT/gait.json (Table 5 quantities, Eq 21 cost,
+physics checks), OUT/series.npz (joint angles and torques in the paper's order q1..q33, toe
+positions, contact flags, reaction forces) and the figures fig12_tiptoe.png and torques.png,
+and prints Table 5 beside the paper's model and the real lizard.
+
+The nine gait parameters (Table 4, radians): waist_amplitude, waist_phase, tail_amplitude,
+tail_phase, hip_z_amplitude, hip_z_offset, hip_x_amplitude, hip_y_amplitude, knee_amplitude.
+
+examples:
+  lizard-mj gait --preset authors --out results/gait
+  lizard-mj gait --preset authors --morphology authors-code --out results/gait-code
+  lizard-mj gait --params my_gait.json --out results/mine
+  lizard-mj gait --params results/gait/gait.json --out results/again   (a gait.json is a
+                                                                        parameter file)"""
+
+
+def add_parsers(sub) -> None:
+    """Add ``gait`` to the ``lizard-mj`` subparsers."""
+    g = sub.add_parser(
+        "gait",
+        help="run the 33-DOF biomechanical model for one gait (Table 5, Fig 12, Eq 21)",
+        description=HELP_GAIT,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    src = g.add_mutually_exclusive_group(required=True)
+    src.add_argument("--preset", help="a named gait: 'authors' (the authors' published "
+                     "optimum) or 'optimum' (our CMA-ES optimum of Eq 21 at 4 m/s)")
+    src.add_argument(
+        "--params",
+        type=Path,
+        metavar="FILE.json",
+        help="JSON file with the nine parameters by name, in radians (flat, or under 'params')",
+    )
+    g.add_argument("--out", type=Path, required=True, help="output folder")
+    g.add_argument(
+        "--morphology",
+        default="paper",
+        help="'paper' (Table 2, default) or 'authors-code' (lengths 55/44/80 mm, masses "
+        "4.4/2.76/2.0 g, shoulder/hip offsets of the authors' code)",
+    )
+    g.add_argument(
+        "--periods", type=int, default=4, help="stride periods to simulate, the last measured "
+        "(default 4; T = 0.03 s each)",
+    )  # fmt: skip
+    g.add_argument(
+        "--timestep", type=number("timestep"), default=None,
+        help="MuJoCo time step in s (default 1e-5 = T/3000); must divide T = 0.03 s",
+    )  # fmt: skip
+    g.add_argument(
+        "--integrator", default="implicitfast",
+        help="MuJoCo integrator: implicitfast (default) or implicit (10x better momentum "
+        "conservation in flight, 1.5x slower); Euler is unstable with these servo gains",
+    )  # fmt: skip
+    g.add_argument(
+        "--yaw-hold", choices=("always", "stance"), default="always",
+        help="when the GRM servo holds the pelvis yaw: all stride as the paper prescribes "
+        "(default) or only while a hind foot is on the ground",
+    )  # fmt: skip
+    g.add_argument(
+        "--grm-at", choices=("root", "pelvis"), default="root",
+        help="where the GRM (the external yaw moment holding the pelvis yaw) acts: on the "
+        "paper's virtual yaw joint q3 at the head (default), or on the pelvis, where the stance "
+        "legs attach (then the waist no longer carries it)",
+    )  # fmt: skip
+    g.add_argument("--no-figures", action="store_true", help="write no figures")
+    g.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
+
+
+def cmd_gait(args) -> int:
+    """Run ``lizard-mj gait``."""
+    from lizard_mj.biomech import gait, model, study
+
+    params = gait.preset(args.preset) if args.preset else gait.GaitParams.from_json(args.params)
+    morph = model.morphology(args.morphology)
+    cfg = gait.GaitConfig(periods=args.periods, yaw_hold=args.yaw_hold).validate()
+    out = writable(args.out)
+    rec = study.run_gait(
+        params,
+        preset=args.preset,
+        morph=morph,
+        cfg=cfg,
+        integrator=args.integrator,
+        timestep=args.timestep,
+        grm_at=args.grm_at,
+        out_dir=out,
+        figures=not args.no_figures,
+        command=command_line(),
+    )
+    if not args.quiet:
+        source = args.preset or args.params
+        print(f"gait: {source}, morphology {morph.name}, GRM on the {args.grm_at}")
+        print(study.table5(rec))
+        print(
+            f"\ncost Eq 21 {rec['cost_eq21']:.4g} N^2 m^2, "
+            f"GRM peak {rec['grm_peak_Nm']:.3g} N m, "
+            f"GRF peak {rec['grf_peak_N']:.3g} N, toe slip {rec['toe_slip_mm_max']:.3f} mm, "
+            f"tracking rms {rec['tracking_rms_deg']:.2f} deg, "
+            f"fwd/inv {rec['fwd_inv_max_rel_err']:.1e}"
+        )
+        print(f"wrote {out / 'gait.json'}")
+    return 0
+
+
+COMMANDS = {"gait": cmd_gait}

@@ -1,0 +1,74 @@
+"""``lizard-mj render``: offscreen MP4 of the 33-DOF lizard (and the theory ``--video`` flag)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from lizard_mj.cli.argtypes import integer, number
+
+HELP_RENDER = """\
+Render a gait of the 33-DOF model offscreen (mujoco.Renderer on EGL: MUJOCO_GL=egl by
+default; Mesa's software EGL works without a GPU) and write an MP4 with the ffmpeg that the
+imageio-ffmpeg package installs. A stance hind foot is drawn red, and the ground reaction
+force on it as an orange arrow from the toe (2 mm per N). The first simulated period (the
+start transient) is not shown. A stride lasts 30 ms, so the video is slowed down: --slowdown
+seconds of video per simulated second.
+
+examples:
+  lizard-mj render --preset authors --out run.mp4
+  lizard-mj render --preset optimum --out quad.mp4 --camera quad --width 1280 --height 720
+  lizard-mj render --params results/optimize/optimum.json --out opt.mp4 --camera side"""
+
+
+def add_video_options(p: argparse.ArgumentParser, slowdown: float, camera: str) -> None:
+    """Camera, frame rate, slow-down and size options shared by render and theory --video."""
+    p.add_argument("--camera", choices=("top", "side", "track", "quad"), default=camera,
+                   help=f"view: top, side, track (following, oblique) or quad (front, side, "
+                   f"top and perspective in a 2 x 2 layout); default {camera}")  # fmt: skip
+    p.add_argument("--fps", type=number("--fps"), default=30.0,
+                   help="video frames per second (default 30)")
+    p.add_argument("--slowdown", type=number("--slowdown"), default=slowdown,
+                   help=f"seconds of video per simulated second (default {slowdown:g})")
+    p.add_argument("--width", type=integer("--width"), default=640,
+                   help="frame width in pixels (default 640; the whole quad for --camera quad)")
+    p.add_argument("--height", type=integer("--height"), default=480,
+                   help="frame height in pixels (default 480)")
+
+
+def add_parsers(sub) -> None:
+    """Add ``render`` to the ``lizard-mj`` subparsers."""
+    r = sub.add_parser("render", help="offscreen MP4 of a gait on the 33-DOF model",
+                       description=HELP_RENDER,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    src = r.add_mutually_exclusive_group(required=True)
+    src.add_argument("--preset", help="a named gait: 'authors' (the authors' published "
+                     "optimum) or 'optimum' (our CMA-ES optimum of Eq 21 at 4 m/s)")
+    src.add_argument("--params", type=Path, metavar="FILE.json",
+                     help="JSON with the nine Table 4 parameters by name (rad), flat or under "
+                     "'params' (gait.json and optimum.json work)")  # fmt: skip
+    r.add_argument("--out", type=Path, required=True, help="output .mp4 file")
+    r.add_argument("--periods", type=integer("--periods"), default=2,
+                   help="stride periods shown (T = 30 ms each; default 2)")
+    add_video_options(r, slowdown=25.0, camera="track")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def cmd_render(args) -> int:
+    """Run ``lizard-mj render``."""
+    from lizard_mj.biomech import gait
+    from lizard_mj.render import gait_video
+
+    params = gait.preset(args.preset) if args.preset else gait.GaitParams.from_json(args.params)
+    info = gait_video(params, args.out, camera=args.camera, periods=args.periods, fps=args.fps,
+                      slowdown=args.slowdown, width=args.width, height=args.height,
+                      progress=not args.quiet)  # fmt: skip
+    if not args.quiet:
+        print(f"wrote {info['path']}: {info['frames']} frames, {info['width']}x"
+              f"{info['height']}, {info['fps']:g} fps ({info['sim_seconds'] * 1e3:.0f} ms "
+              f"simulated, {info['slowdown']:g}x slower)", file=sys.stdout)  # fmt: skip
+    return 0
+
+
+COMMANDS = {"render": cmd_render}

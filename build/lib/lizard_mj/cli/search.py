@@ -1,0 +1,274 @@
+"""``lizard-mj optimize``, ``lizard-mj sweep`` and ``lizard-mj reproduce``.
+
+Thin commands over :mod:`lizard_mj.biomech.search`, :mod:`lizard_mj.biomech.sweeps` and
+:mod:`lizard_mj.report`.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from lizard_mj.cli.argtypes import integer, number
+from lizard_mj.cli.common import command_line, writable
+
+HELP_OPTIMIZE = """\
+Torque-minimising gait search on the 33-DOF model (paper section 4, Eq 21, Table 4): CMA-ES
+(pycma, bounds from the joint ranges in mjcf/lizard.xml, restarts with a doubled population)
+over the nine Table 4 parameters, minimising the Eq 21 cost (mean over a period of the summed
+squared torques of q4..q33, N^2 m^2) at the target speed. The period is fixed (T = 30 ms), so
+the speed is the stride the legs sweep over T; it is held by a penalty:
+  f = cost_eq21 + 100 N^2 m^2/(m/s)^2 * max(0, |v - speed| - speed_tol)^2.
+Writes OUT/optimum.json (params by name in rad, cost_eq21, authors_cost_eq21, evaluations,
+wall_s, seed, history, speed reached, polish outcome), OUT/convergence.png, and the optimum's
+full evaluation (4 periods, mj_inverse, Table 5, Fig 12) in OUT/gait/.
+
+examples:
+  lizard-mj optimize --out results/opt
+  lizard-mj optimize --out results/opt --budget 3000 --seed 2 --start random --polish
+  lizard-mj optimize --out results/opt --backend processes --workers 2"""
+
+HELP_SWEEP = """\
+The paper's sweeps on the 33-DOF model, written incrementally (Parquet parts renamed into
+place) so that a killed sweep rerun with --resume computes only what is missing.
+
+  fig10: Eq 21 cost over waist and tail motion, A sin(2 pi t/T + b) for each: one panel per
+         (waist amplitude, tail amplitude) pair, each a waist-phase x tail-phase grid of
+         --resolution^2 points (the paper's panels are 40 x 40). Legs: the authors' gait.
+         Writes OUT/fig10.parquet, OUT/fig10.png, OUT/fig10_summary.json.
+  fig13: waist = tail amplitude (tail with the authors' sign) from 2 to 40 deg in 20 steps;
+         at each, the five leg parameters re-optimised by CMA-ES for Eq 21 at the held speed.
+         Writes OUT/fig13.parquet, OUT/fig13.csv, OUT/fig13.png (Fig 13 b-d).
+
+examples:
+  lizard-mj sweep fig10 --out results/fig10                 (full 4 x 4 x 40 x 40 grid)
+  lizard-mj sweep fig10 --out results/fig10q --resolution 8 --amplitudes 10 40
+  lizard-mj sweep fig10 --out results/fig10 --resume        (after a kill or Ctrl-C)
+  lizard-mj sweep fig13 --out results/fig13 --budget 200"""
+
+HELP_REPRODUCE = """\
+The main job: the three-link study (section 2, Figs 5-6), the authors' preset on the 33-DOF
+model (Table 5, Fig 12), the torque-minimising search (Eq 21), and the sweeps of Fig 10 and
+Fig 13, then OUT/report.md with every figure and one table: quantity, paper's model, real
+lizard, ours, difference.
+
+  --quick: coarse grids and small budgets (a few minutes on 2 cores): three-link variant (a)
+           only, optimize budget 300, Fig 10 8 x 8 phases at 10 and 40 deg, Fig 13 at
+           5 amplitudes with 60 evaluations each.
+  full:    all five three-link variants, optimize budget 3000 + SLSQP polish, Fig 10 at
+           4 x 4 amplitudes x 40 x 40 phases, Fig 13 at 20 amplitudes x 200 evaluations
+           (about 15 minutes on 2 cores).
+
+examples:
+  lizard-mj reproduce --out results --quick
+  lizard-mj reproduce --out results
+  lizard-mj reproduce --out results --resume               (finish an interrupted run)"""
+
+
+def _pos(kind: str):
+    return integer(kind, minimum=1)
+
+
+def _add_engine(p: argparse.ArgumentParser, default_timestep: str) -> None:
+    p.add_argument(
+        "--backend", choices=("serial", "threads", "processes", "ray"), default="threads",
+        help="where the gait evaluations run: serial, a thread pool (default), spawned "
+        "processes, or Ray (local instance, or a cluster with --address)",
+    )  # fmt: skip
+    p.add_argument("--workers", type=_pos("--workers"), default=None,
+                   help="parallel workers (default: every core)")  # fmt: skip
+    p.add_argument("--address", default=None,
+                   help="Ray cluster address, e.g. ray://head:10001 (--backend ray only)")
+    p.add_argument("--morphology", default="paper",
+                   help="'paper' (Table 2, default) or 'authors-code'")  # fmt: skip
+    p.add_argument(
+        "--grm-at", choices=("root", "pelvis"), default="root",
+        help="where the GRM acts: the paper's virtual yaw joint at the head (default) or "
+        "the pelvis",
+    )  # fmt: skip
+    p.add_argument(
+        "--timestep", type=number("--timestep"), default=None,
+        help=f"MuJoCo time step in s (default {default_timestep}); must divide T = 0.03 s",
+    )  # fmt: skip
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+
+
+def _add_speed(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--speed", type=number("--speed"), default=4.0,
+                   help="target speed v* in m/s (default 4.0, section 4)")  # fmt: skip
+    p.add_argument(
+        "--speed-tol", type=number("--speed-tol"), default=0.05,
+        help="half-width in m/s of the speed band with no penalty (default 0.05; 'inf' "
+        "switches the speed hold off)",
+    )  # fmt: skip
+
+
+def add_parsers(sub) -> None:
+    """Add ``optimize``, ``sweep`` and ``reproduce`` to the ``lizard-mj`` subparsers."""
+    o = sub.add_parser("optimize", help="CMA-ES search for the torque-minimising gait (Eq 21)",
+                       description=HELP_OPTIMIZE,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    o.add_argument("--out", type=Path, required=True, help="output folder")
+    o.add_argument("--budget", type=_pos("--budget"), default=3000,
+                   help="most gait evaluations, all restarts together (default 3000)")
+    o.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    o.add_argument(
+        "--sigma0", type=number("--sigma0"), default=0.15,
+        help="initial CMA-ES step in units of each parameter's bound width (default 0.15)",
+    )  # fmt: skip
+    o.add_argument("--start", choices=("authors", "random"), default="authors",
+                   help="start at the authors' preset (default) or a random point of the box")
+    o.add_argument("--restarts", type=int, default=2,
+                   help="CMA-ES restarts after the first run (IPOP, default 2)")
+    o.add_argument("--polish", action="store_true",
+                   help="polish the CMA-ES optimum with SLSQP (forward-difference gradients)")
+    _add_speed(o)
+    _add_engine(o, "1e-5 = T/3000")
+
+    s = sub.add_parser("sweep", help="the paper's sweeps: fig10 (cost maps) or fig13 "
+                       "(stride vs undulation)", description=HELP_SWEEP,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    s.add_argument("figure", choices=("fig10", "fig13"), help="which sweep")
+    s.add_argument("--out", type=Path, required=True, help="output folder")
+    s.add_argument("--resume", action="store_true",
+                   help="finish a sweep already in --out, computing only the missing points")
+    s.add_argument("--resolution", type=int, default=40,
+                   help="fig10: phase samples per axis in each panel (default 40, the paper's)")
+    s.add_argument(
+        "--amplitudes", type=number("amplitude"), nargs="+", default=None, metavar="DEG",
+        help="fig10: panel amplitudes in deg (default 10 20 30 40); fig13: the amplitudes "
+        "(default 2 4 ... 40)",
+    )  # fmt: skip
+    s.add_argument("--budget", type=_pos("--budget"), default=200,
+                   help="fig13: CMA-ES evaluations per amplitude (default 200)")
+    s.add_argument("--seed", type=int, default=1, help="fig13: random seed (default 1)")
+    s.add_argument("--flush-every", type=number("--flush-every"), default=5.0, metavar="S",
+                   help="fig10: seconds between writes of finished points to disk (default 5; "
+                   "0 writes every point)")  # fmt: skip
+    _add_speed(s)
+    _add_engine(s, "2e-5 for fig10 (T/1500; see README), 1e-5 for fig13")
+
+    r = sub.add_parser("reproduce", help="the main job: every study and report.md",
+                       description=HELP_REPRODUCE,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    r.add_argument("--out", type=Path, required=True, help="output folder")
+    r.add_argument("--quick", action="store_true", help="coarse grids, small budgets")
+    r.add_argument("--resume", action="store_true", help="resume the sweeps already in --out")
+    r.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    r.add_argument(
+        "--backend", choices=("serial", "threads", "processes", "ray"), default="threads",
+        help="where the gait evaluations run (default threads)",
+    )  # fmt: skip
+    r.add_argument("--workers", type=_pos("--workers"), default=None,
+                   help="parallel workers (default: every core)")
+    r.add_argument("--address", default=None, help="Ray cluster address (--backend ray)")
+    r.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def _spec(args, default_timestep: float | None):
+    from lizard_mj.biomech.model import morphology
+    from lizard_mj.biomech.parallel import EvalSpec
+
+    morphology(args.morphology)  # a clear error for an unknown name, before any worker
+    return EvalSpec(morphology=args.morphology, grm_at=args.grm_at,
+                    timestep=args.timestep if args.timestep is not None else default_timestep)
+
+
+def _hold(args):
+    from lizard_mj.biomech.optimize import SpeedHold
+
+    return SpeedHold(target=args.speed, tol=args.speed_tol).validate()
+
+
+def _check_timestep(spec) -> None:
+    """Build one simulator here: a bad time step is one clear error, not one per worker."""
+    spec.build()
+
+
+def cmd_optimize(args) -> int:
+    """Run ``lizard-mj optimize``."""
+    from lizard_mj.biomech.search import run_optimize
+
+    spec = _spec(args, None)
+    hold = _hold(args)
+    out = writable(args.out)
+    rec = run_optimize(
+        out, spec=spec, backend=args.backend, workers=args.workers, address=args.address,
+        budget=args.budget, seed=args.seed, sigma0=args.sigma0, start=args.start,
+        restarts=args.restarts, polish=args.polish, hold=hold, quiet=args.quiet,
+        command=command_line(),
+    )  # fmt: skip
+    if not args.quiet:
+        print_optimum(rec)
+        print(f"wrote {out / 'optimum.json'}")
+    return 130 if rec["interrupted"] else 0
+
+
+def print_optimum(rec: dict) -> None:
+    """A few lines on an optimum."""
+    print(
+        f"optimum: Eq 21 cost {rec['cost_eq21']:.4g} N^2 m^2 at {rec['speed_m_s']:.3f} m/s "
+        f"(authors' preset {rec['authors_cost_eq21']:.4g} at {rec['authors_speed_m_s']:.3f} "
+        f"m/s; ratio {rec['cost_ratio_vs_authors']:.3f}); {rec['evaluations']} evaluations "
+        f"in {rec['wall_s']:.1f} s; stop: {rec['stop']}"
+    )
+    if rec["polish"]:
+        p = rec["polish"]
+        verdict = "helped" if p["improved"] else "did not help"
+        print(f"SLSQP polish {verdict}: f {p['before_f']:.5g} -> {p['after_f']:.5g} "
+              f"({100 * p['relative_change']:+.2f} %, {p['evaluations']} evaluations)")
+    print("params (deg): " + ", ".join(f"{k} {v:.2f}" for k, v in rec["params_deg"].items()))
+
+
+def cmd_sweep(args) -> int:
+    """Run ``lizard-mj sweep fig10|fig13``."""
+    from lizard_mj.biomech import gait, sweeps
+    from lizard_mj.biomech.parallel import Evaluator
+    out = writable(args.out)
+    command = command_line()
+    if args.figure == "fig10":
+        spec = _spec(args, 2e-5)
+        _check_timestep(spec)
+        amps = args.amplitudes or sweeps.FIG10_AMPLITUDES_DEG
+        with Evaluator(spec, args.backend, args.workers, args.address) as ev:
+            s = sweeps.run_fig10(out, ev, legs=gait.preset("authors"), amplitudes_deg=amps,
+                                 resolution=args.resolution, resume=args.resume,
+                                 progress=not args.quiet, command=command,
+                                 flush_every_s=args.flush_every)  # fmt: skip
+        if not args.quiet:
+            print(f"fig10: {s['points']} points ({s['computed']} computed now, "
+                  f"{s['failed']} not runnable) in {s['wall_s']:.1f} s; cost "
+                  f"{s['cost_min']:.3g} .. {s['cost_max']:.3g} N^2 m^2")
+            print(f"wrote {s['table']} and {out / 'fig10.png'}")
+        return 0
+    spec = _spec(args, None)
+    _check_timestep(spec)
+    amps = args.amplitudes or sweeps.FIG13_AMPLITUDES_DEG
+    with Evaluator(spec, args.backend, args.workers, args.address) as ev:
+        s = sweeps.run_fig13(out, ev, start=gait.preset("authors"), amplitudes_deg=amps,
+                             budget=args.budget, seed=args.seed, hold=_hold(args),
+                             resume=args.resume, progress=not args.quiet,
+                             command=command)  # fmt: skip
+    if not args.quiet:
+        for r in s["rows"]:
+            print(f"  {r['amplitude_deg']:5.1f} deg: stride {r['stride_length_mm']:.1f} mm, "
+                  f"{r['stride_duration_ms']:.1f} ms, duty {100 * r['duty_factor']:.1f} %, "
+                  f"speed {r['speed_m_s']:.3f} m/s, cost {r['cost_eq21']:.4g}")
+        print(f"wrote {s['table']}, {out / 'fig13.csv'} and {out / 'fig13.png'}")
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    """Run ``lizard-mj reproduce``."""
+    from lizard_mj import report
+
+    out = args.out
+    path = report.reproduce(out, quick=args.quick, resume=args.resume, seed=args.seed,
+                            backend=args.backend, workers=args.workers,
+                            address=args.address, quiet=args.quiet)  # fmt: skip
+    if not args.quiet:
+        print(f"wrote {path}")
+    return 0
+
+
+COMMANDS = {"optimize": cmd_optimize, "sweep": cmd_sweep, "reproduce": cmd_reproduce}

@@ -1,0 +1,304 @@
+"""Offscreen video of the running lizard (``lizard-mj render``, ``lizard-mj theory --video``).
+
+Frames come from :class:`mujoco.Renderer` on an offscreen OpenGL context: EGL by default
+(``MUJOCO_GL=egl``; Mesa's software EGL on a machine without a GPU, the GPU's EGL where there
+is one), and are written to MP4 by mediapy with the ffmpeg binary that the ``imageio-ffmpeg``
+package installs (no system ffmpeg needed).
+
+The lizard's run lasts a fraction of a second (T = 30 ms a stride), so videos are slowed
+down: ``slowdown`` seconds of video per second of simulated time. On the 33-DOF model a
+stance foot is drawn red and the ground reaction force on it as an arrow from the toe
+(``arrow_m_per_N`` metres per newton).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from lizard_mj.errors import LizardInputError
+
+CAMERAS = ("top", "side", "track", "quad")
+#: Free cameras of the quad view (front and perspective have no fixed camera in the scene).
+_FREE_VIEWS = {
+    "front": {"azimuth": 180.0, "elevation": -12.0, "distance": 0.4},
+    "perspective": {"azimuth": 135.0, "elevation": -25.0, "distance": 0.28},
+}
+STANCE_RGBA = np.array([0.85, 0.1, 0.1, 1.0])
+ARROW_RGBA = np.array([0.95, 0.55, 0.05, 1.0])
+
+
+def gl_help(exc: BaseException) -> LizardInputError:
+    """The error to show when no OpenGL backend opens: which packages to install."""
+    backend = os.environ.get("MUJOCO_GL", "(unset)")
+    return LizardInputError(
+        f"offscreen rendering failed with MUJOCO_GL={backend} ({type(exc).__name__}: {exc}). "
+        "Install an OpenGL backend: EGL (Debian/Ubuntu: apt-get install libegl1 "
+        "libgl1-mesa-dri) and keep MUJOCO_GL=egl, or OSMesa (apt-get install libosmesa6) "
+        "with MUJOCO_GL=osmesa"
+    )
+
+
+def make_renderer(model, width: int, height: int):
+    """A :class:`mujoco.Renderer` of ``width`` x ``height`` pixels, or one clear error.
+
+    The model's offscreen buffer is enlarged to fit. Raises :class:`LizardInputError`
+    naming the fix when no OpenGL backend can be opened.
+    """
+    import mujoco
+
+    model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), width)
+    model.vis.global_.offheight = max(int(model.vis.global_.offheight), height)
+    try:
+        return mujoco.Renderer(model, height=height, width=width)
+    except Exception as exc:
+        raise gl_help(exc) from None
+
+
+def _ffmpeg() -> None:
+    import mediapy
+
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        raise LizardInputError(
+            "writing MP4 needs imageio-ffmpeg: pip install imageio-ffmpeg"
+        ) from None
+    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+
+
+def write_mp4(path: Path, frames: Sequence[np.ndarray], fps: float) -> Path:
+    """Write RGB frames (h, w, 3 uint8) to an H.264 MP4 with the bundled ffmpeg."""
+    import mediapy
+
+    _ffmpeg()
+    path = Path(path)
+    if path.suffix.lower() != ".mp4":
+        raise LizardInputError(f"--out must name an .mp4 file, got {path}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    mediapy.write_video(path, list(frames), fps=fps)
+    return path
+
+
+def read_mp4(path: Path) -> np.ndarray:
+    """Decode an MP4 to (frames, h, w, 3) uint8 with the bundled ffmpeg (imageio-ffmpeg).
+
+    (mediapy's reader passes ``-vsync``, which ffmpeg 9 no longer takes.)
+    """
+    import imageio_ffmpeg
+
+    gen = imageio_ffmpeg.read_frames(str(path))
+    meta = next(gen)
+    w, h = meta["size"]
+    return np.stack([np.frombuffer(f, np.uint8).reshape(h, w, 3) for f in gen])
+
+
+def check_video(camera: str, fps: float, slowdown: float, width: int, height: int) -> None:
+    """Raise :class:`LizardInputError` on a video setting that cannot be rendered."""
+    _check_frame(camera, width, height)
+    frame_times(0.0, fps, slowdown)
+
+
+def _check_frame(camera: str, width: int, height: int) -> None:
+    if camera not in CAMERAS:
+        raise LizardInputError(f"unknown camera {camera!r}: choose one of {', '.join(CAMERAS)}")
+    for name, v in (("--width", width), ("--height", height)):
+        if not (isinstance(v, int) and 16 <= v <= 4096):
+            raise LizardInputError(f"{name} must be an integer in [16, 4096] pixels, got {v}")
+    if camera == "quad" and (width < 32 or height < 32):
+        raise LizardInputError("--width and --height must be >= 32 pixels for --camera quad")
+
+
+def frame_times(duration: float, fps: float, slowdown: float) -> np.ndarray:
+    """Simulated times (s) of the frames of a video of ``duration`` simulated seconds."""
+    if not (math.isfinite(fps) and 1.0 <= fps <= 240.0):
+        raise LizardInputError(f"--fps must be in [1, 240] frames/s, got {fps:g}")
+    if not (math.isfinite(slowdown) and 1.0 <= slowdown <= 1000.0):
+        raise LizardInputError(f"--slowdown must be in [1, 1000], got {slowdown:g}")
+    n = max(1, int(duration * slowdown * fps))
+    return np.arange(n) / (fps * slowdown)
+
+
+def _camera(model, data, name: str, track_body: int):
+    """A camera argument for ``Renderer.update_scene``: a scene camera or a free one.
+
+    ``track`` is the scene's ``tracking`` camera, or the free perspective view in a scene
+    without one (the three-link model's).
+    """
+    import mujoco
+
+    if name == "track":
+        has = any(model.camera(i).name == "tracking" for i in range(model.ncam))
+        name = "tracking" if has else "perspective"
+    if name in _FREE_VIEWS:
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        v = _FREE_VIEWS[name]
+        cam.azimuth, cam.elevation, cam.distance = v["azimuth"], v["elevation"], v["distance"]
+        cam.lookat[:] = data.xpos[track_body]
+        return cam
+    return name
+
+
+def _add_arrow(scene, start: np.ndarray, force: np.ndarray, m_per_n: float) -> None:
+    import mujoco
+
+    if scene.ngeom >= scene.maxgeom or np.linalg.norm(force) < 1e-9:
+        return
+    g = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(g, int(mujoco.mjtGeom.mjGEOM_ARROW), np.zeros(3), np.zeros(3),
+                        np.zeros(9), ARROW_RGBA.astype(np.float32))  # fmt: skip
+    mujoco.mjv_connector(g, int(mujoco.mjtGeom.mjGEOM_ARROW), 0.0025, start,
+                         start + m_per_n * force)  # fmt: skip
+    scene.ngeom += 1
+
+
+def render_frames(
+    model, qpos: np.ndarray, t: np.ndarray, times: np.ndarray, *, camera: str = "track",
+    width: int = 640, height: int = 480, track_body: int | None = None,
+    decorate: Callable | None = None, progress: Callable[[int], None] | None = None,
+) -> list[np.ndarray]:  # fmt: skip
+    """Render the poses ``qpos`` (n, nq) sampled at ``t`` (s), at the frame ``times``.
+
+    Args:
+        model: The model (its offscreen buffer is enlarged to fit).
+        qpos: Poses, (n, nq).
+        t: Their times (s), increasing.
+        times: Frame times (s); each frame shows the last pose at or before it.
+        camera: ``top``, ``side``, ``track`` (the scene's cameras) or ``quad``: front, side,
+            top and perspective in a 2 x 2 layout of the same total size.
+        width: Frame width (pixels).
+        height: Frame height (pixels).
+        track_body: Body the free cameras look at (default: the heaviest body).
+        decorate: ``decorate(k, model, data, scene)`` adds or recolours things for the pose
+            index ``k``: called with ``scene=None`` before ``mj_forward`` (recolour the model
+            there) and with the scene after each ``update_scene`` (add geoms there).
+        progress: Called with 1 per frame.
+    """
+    import mujoco
+
+    _check_frame(camera, width, height)
+    views = ["front", "side", "top", "perspective"] if camera == "quad" else [camera]
+    w, h = (width // 2, height // 2) if camera == "quad" else (width, height)
+    if track_body is None:
+        track_body = int(np.argmax(model.body_mass))
+    renderer = make_renderer(model, w, h)
+    data = mujoco.MjData(model)
+    idx = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 1)
+    frames = []
+    opt = mujoco.MjvOption()
+    try:
+        for k in idx:
+            data.qpos[:] = qpos[k]
+            if decorate is not None:
+                decorate(int(k), model, data, None)
+            mujoco.mj_forward(model, data)
+            tiles = []
+            for v in views:
+                renderer.update_scene(data, camera=_camera(model, data, v, track_body),
+                                      scene_option=opt)  # fmt: skip
+                if decorate is not None:
+                    decorate(int(k), model, data, renderer.scene)
+                tiles.append(renderer.render().copy())
+            if camera == "quad":
+                frame = np.vstack([np.hstack(tiles[:2]), np.hstack(tiles[2:])])
+            else:
+                frame = tiles[0]
+            frames.append(frame)
+            if progress:
+                progress(1)
+    finally:
+        renderer.close()
+    return frames
+
+
+def gait_video(
+    params, out: Path, *, camera: str = "track", periods: int = 2, fps: float = 30.0,
+    slowdown: float = 25.0, width: int = 640, height: int = 480, morph=None,
+    arrow_m_per_N: float = 0.003, progress: bool = True,
+) -> dict:  # fmt: skip
+    """Run a gait on the 33-DOF model and render it to ``out`` (MP4).
+
+    Returns ``{"path", "frames", "width", "height", "fps", "sim_seconds"}``.
+    """
+    from tqdm import tqdm
+
+    from lizard_mj.biomech.gait import GaitConfig
+    from lizard_mj.biomech.model import MORPHOLOGIES, SIDES
+    from lizard_mj.biomech.sim import GaitSim
+
+    if not (isinstance(periods, int) and 1 <= periods <= 50):
+        raise LizardInputError(f"--periods must be an integer in [1, 50], got {periods}")
+    if not str(out).lower().endswith(".mp4"):
+        raise LizardInputError(f"--out must name an .mp4 file, got {out}")
+    check_video(camera, fps, slowdown, width, height)
+    sim = GaitSim(morph or MORPHOLOGIES["paper"], GaitConfig(periods=periods + 1))
+    run = sim.run(params, inverse=True, inverse_window="all")
+    m = sim.model
+    k0 = sim.n_period  # skip the first period: the start transient
+    t = run.t[k0:] - run.t[k0]
+    qpos = run.qpos[k0:]
+    stance = run.stance[k0:]
+    grf = run.grf[k0:]
+    toe = run.toe[k0:]
+    foot_geoms = [m.geom(f"hind_{s}_foot").id for s in SIDES]
+    base_rgba = m.geom_rgba[foot_geoms].copy()
+
+    def decorate(k: int, model, data, scene) -> None:
+        if scene is None:  # before mj_forward: colours
+            for i, g in enumerate(foot_geoms):
+                model.geom_rgba[g] = STANCE_RGBA if stance[k, i] else base_rgba[i]
+            return
+        for i in range(2):
+            if stance[k, i]:
+                _add_arrow(scene, toe[k, i], grf[k, i], arrow_m_per_N)
+
+    times = frame_times(float(t[-1]), fps, slowdown)
+    bar = tqdm(total=len(times), desc="render", unit="frame", disable=not progress)
+    try:
+        frames = render_frames(m, qpos, t, times, camera=camera, width=width, height=height,
+                               track_body=m.body("posterior").id, decorate=decorate,
+                               progress=bar.update)  # fmt: skip
+    finally:
+        bar.close()
+        m.geom_rgba[foot_geoms] = base_rgba
+    write_mp4(Path(out), frames, fps)
+    h, w = frames[0].shape[:2]
+    return {"path": str(out), "frames": len(frames), "width": w, "height": h, "fps": fps,
+            "sim_seconds": float(t[-1]), "slowdown": slowdown}  # fmt: skip
+
+
+def theory_video(
+    sim, x: np.ndarray, out: Path, *, camera: str = "top", fps: float = 30.0,
+    slowdown: float = 10.0, width: int = 640, height: int = 480, progress: bool = True,
+) -> dict:  # fmt: skip
+    """Render a three-link run (design vector ``x``, rad) of ``sim`` to ``out`` (MP4).
+
+    The three-link scene has ``top`` and ``side`` cameras; ``track`` and the quad view's
+    front and perspective tiles are free cameras that follow the posterior body.
+    """
+    from tqdm import tqdm
+
+    if not str(out).lower().endswith(".mp4"):
+        raise LizardInputError(f"--video must name an .mp4 file, got {out}")
+    check_video(camera, fps, slowdown, width, height)
+    x = np.asarray(x, dtype=float)
+    state, _, _ = sim.rollout(x[None])
+    qpos, _ = sim.trajectory(x, state[0])
+    t = sim.dt * np.arange(len(qpos))
+    m = sim.model
+    times = frame_times(float(t[-1]), fps, slowdown)
+    bar = tqdm(total=len(times), desc="render", unit="frame", disable=not progress)
+    try:
+        frames = render_frames(m, qpos, t, times, camera=camera, width=width, height=height,
+                               track_body=m.body("posterior").id, progress=bar.update)  # fmt: skip
+    finally:
+        bar.close()
+    write_mp4(Path(out), frames, fps)
+    h, w = frames[0].shape[:2]
+    return {"path": str(out), "frames": len(frames), "width": w, "height": h, "fps": fps,
+            "sim_seconds": float(t[-1]), "slowdown": slowdown}  # fmt: skip

@@ -1,0 +1,305 @@
+"""``lizard-mj reproduce``: every study of the paper, then ``report.md`` beside the paper.
+
+:func:`reproduce` runs, into one folder: the three-link study (section 2, Figs 5-6), the
+authors' preset on the 33-DOF model (Table 5, Fig 12), the torque-minimising search (Eq 21),
+and the Fig 10 and Fig 13 sweeps; :func:`write_report` reads what they wrote and makes one
+markdown report with every figure and one table (quantity, paper's model, real lizard, ours,
+difference). Every number in it is read from the result files of this run.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from lizard_mj.records import writable_dir
+
+QUICK = {
+    "theory_variants": "a", "budget": 300, "fig10_amplitudes": (10.0, 40.0),
+    "fig10_resolution": 8, "fig13_amplitudes": (2.0, 10.0, 20.0, 30.0, 40.0),
+    "fig13_budget": 60,
+}  # fmt: skip
+FULL = {
+    "theory_variants": "all", "budget": 3000, "fig10_amplitudes": (10.0, 20.0, 30.0, 40.0),
+    "fig10_resolution": 40, "fig13_amplitudes": tuple(float(a) for a in range(2, 41, 2)),
+    "fig13_budget": 200,
+}  # fmt: skip
+#: Fig 10's time step (s): T/1500; README "Speed" gives its cost bias against 1e-5 s.
+FIG10_TIMESTEP = 2e-5
+
+
+def reproduce(
+    out: Path, *, quick: bool = False, resume: bool = False, seed: int = 1,
+    backend: str = "threads", workers: int | None = None, address: str | None = None,
+    quiet: bool = False, mode: dict | None = None,
+) -> Path:  # fmt: skip
+    """Run every study into ``out`` and write ``out/report.md``; returns its path.
+
+    ``mode`` overrides entries of :data:`QUICK` / :data:`FULL` (grid sizes, budgets).
+    """
+    from lizard_mj.biomech import gait, study, sweeps
+    from lizard_mj.biomech.model import morphology
+    from lizard_mj.biomech.optimize import SpeedHold
+    from lizard_mj.biomech.parallel import EvalSpec, Evaluator
+    from lizard_mj.biomech.search import run_optimize
+    from lizard_mj.three_link import model as three_link_model
+    from lizard_mj.three_link import study as three_link_study
+
+    out = writable_dir(Path(out))
+    mode = {**(QUICK if quick else FULL), **(mode or {})}
+    tag = "-quick" if quick else ""
+    timings: dict[str, float] = {}
+    command = ["lizard-mj", *sys.argv[1:]]
+
+    def say(msg: str) -> None:
+        if not quiet:
+            print(msg, flush=True)
+
+    t = time.perf_counter()
+    say("[1/5] three-link study (section 2)")
+    names = (list(three_link_model.VARIANTS) if mode["theory_variants"] == "all"
+             else [mode["theory_variants"]])  # fmt: skip
+    theory_out = writable_dir(out / "theory" / ("a" if quick else ""))
+    three_link_study.run_variants({n: three_link_model.variant(n) for n in names}, theory_out,
+                                  quiet=True)  # fmt: skip
+    timings["theory"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    say("[2/5] authors' preset on the 33-DOF model (Table 5, Fig 12)")
+    study.run_gait(gait.preset("authors"), preset="authors", morph=morphology("paper"),
+                   cfg=gait.GaitConfig(), out_dir=out / "gait", command=command)  # fmt: skip
+    timings["gait"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    say(f"[3/5] CMA-ES search for the Eq 21 optimum (budget {mode['budget']}) + SLSQP polish")
+    hold = SpeedHold()
+    run_optimize(out / "optimize", spec=EvalSpec(), backend=backend, workers=workers,
+                 address=address, budget=mode["budget"], seed=seed, sigma0=0.15,
+                 start="authors", restarts=2, polish=True, hold=hold, quiet=quiet,
+                 command=command)  # fmt: skip
+    timings["optimize"] = time.perf_counter() - t
+
+    for name in ("fig10", "fig13"):
+        folder = out / f"{name}{tag}"
+        if folder.exists() and not resume:
+            shutil.rmtree(folder)  # reproduce owns these folders; --resume keeps them
+    t = time.perf_counter()
+    n10 = len(mode["fig10_amplitudes"]) ** 2 * mode["fig10_resolution"] ** 2
+    say(f"[4/5] Fig 10 sweep ({n10} gaits)")
+    with Evaluator(EvalSpec(timestep=FIG10_TIMESTEP), backend, workers, address) as ev:
+        sweeps.run_fig10(out / f"fig10{tag}", ev, legs=gait.preset("authors"),
+                         amplitudes_deg=mode["fig10_amplitudes"],
+                         resolution=mode["fig10_resolution"], resume=resume,
+                         progress=not quiet, command=command)  # fmt: skip
+    timings["fig10"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    say(f"[5/5] Fig 13 sweep ({len(mode['fig13_amplitudes'])} amplitudes, legs re-optimised)")
+    with Evaluator(EvalSpec(), backend, workers, address) as ev:
+        sweeps.run_fig13(out / f"fig13{tag}", ev, start=gait.preset("authors"),
+                         amplitudes_deg=mode["fig13_amplitudes"], budget=mode["fig13_budget"],
+                         seed=seed, hold=hold, resume=resume, progress=not quiet,
+                         command=command)  # fmt: skip
+    timings["fig13"] = time.perf_counter() - t
+    return write_report(out, quick=quick, timings=timings, command=command,
+                        backend=backend)  # fmt: skip
+
+
+def _fmt(v, spec: str = ".3g") -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "n/a"
+    if isinstance(v, str):
+        return v
+    return format(v, spec)
+
+
+def _diff(ours, paper, pct: bool = False) -> str:
+    if ours is None or paper is None:
+        return "n/a"
+    d = ours - paper
+    rel = f" ({100 * d / paper:+.0f} %)" if paper else ""
+    return f"{d:+.3g}{rel if not pct else ''}"
+
+
+def _step_line(c: dict) -> str:
+    if not c:
+        return ""
+    return (f"Re-run at {c['reference_timestep_s']:g} s, {c['points']} grid points spread over "
+            f"the sweep differ by {100 * c['rel_diff_mean']:+.2f} % on average "
+            f"({100 * c['rel_diff_min']:+.1f} .. {100 * c['rel_diff_max']:+.1f} %), rank "
+            f"correlation {c['spearman']:.4f}.")  # fmt: skip
+
+
+def write_report(
+    out: Path, *, quick: bool, timings: dict | None = None, command: list[str] | None = None,
+    backend: str = "threads",
+) -> Path:  # fmt: skip
+    """Read the results in ``out`` and write ``out/report.md``."""
+    from lizard_mj.paper import (
+        FIG6_PHASE_ERROR_T,
+        FIG12_MODEL_MM,
+        FIG12_REAL_MM,
+        FIG13_PAPER,
+        TABLE5,
+    )
+    from lizard_mj.records import versions
+    from lizard_mj.store import read_table
+
+    tag = "-quick" if quick else ""
+    th = json.loads((out / "theory" / "a" / "theory.json").read_text())
+    ga = json.loads((out / "gait" / "gait.json").read_text())
+    op = json.loads((out / "optimize" / "optimum.json").read_text())
+    f10, _ = read_table(out / f"fig10{tag}" / "fig10.parquet")
+    f13, _ = read_table(out / f"fig13{tag}" / "fig13.parquet")
+    s10 = json.loads((out / f"fig10{tag}" / "fig10_summary.json").read_text())
+
+    rows: list[tuple[str, str, str, str, str]] = []
+    # Three-link model (Fig 6): phase differences to the real lizard, in periods.
+    for joint, paper in FIG6_PHASE_ERROR_T.items():
+        ours = th.get(f"phase_error_{joint}_T")
+        shown = _fmt(ours) if ours is not None else "n/a (no reference data found)"
+        rows.append((f"3-link (a): {joint} phase vs real lizard (periods T)", _fmt(paper),
+                     "0 (reference)", shown, _diff(ours, paper)))  # fmt: skip
+    rows.append(("3-link (a): S-shaped undulation", "yes", "yes",
+                 "yes" if th.get("s_shape") else "no", ""))  # fmt: skip
+    # Table 5 on the authors' preset.
+    for key, label, unit, paper, real, sd in TABLE5:
+        scale = 100.0 if key == "duty_factor" else 1.0
+        ours = ga[key] * scale
+        rows.append((f"Table 5, authors' preset: {label} ({unit})", _fmt(paper),
+                     f"{real:g} ± {sd:g}", _fmt(ours, ".1f"), _diff(ours, paper)))  # fmt: skip
+    for ax in "xyz":
+        ours = ga["tiptoe_extent_mm"][ax]
+        rows.append((f"Fig 12 tiptoe extent {ax} (mm)", _fmt(FIG12_MODEL_MM[ax]),
+                     _fmt(FIG12_REAL_MM[ax]), _fmt(ours, ".1f"),
+                     _diff(ours, FIG12_MODEL_MM[ax])))  # fmt: skip
+    # The optimum.
+    rows.append(("Eq 21 cost, authors' preset (N² m²)", "not given", "n/a",
+                 _fmt(op["authors_cost_eq21"], ".4g"), ""))  # fmt: skip
+    rows.append(("Eq 21 cost, our CMA-ES optimum (N² m²)", "not given", "n/a",
+                 _fmt(op["cost_eq21"], ".4g"),
+                 f"× {op['cost_ratio_vs_authors']:.3f} of the authors' preset"))  # fmt: skip
+    full = op["optimum_full_run"]
+    rows.append(("optimum: speed (m/s)", "4.0", "4.0 ± 0.1", _fmt(full["speed_m_s"], ".3f"),
+                 _diff(full["speed_m_s"], 4.0)))  # fmt: skip
+    for key, label, unit, paper, real, sd in TABLE5[1:]:
+        scale = 100.0 if key == "duty_factor" else 1.0
+        ours = full[key] * scale
+        rows.append((f"optimum: {label} ({unit})", _fmt(paper), f"{real:g} ± {sd:g}",
+                     _fmt(ours, ".1f"), _diff(ours, paper)))  # fmt: skip
+    # Fig 13 end points.
+    lo, hi = f13[0], f13[-1]
+    for key, label in (("stride_length_mm", "stride length (mm)"),
+                       ("stride_duration_ms", "stride duration (ms)"),
+                       ("stride_frequency_hz", "stride frequency (Hz)"),
+                       ("duty_factor", "duty factor (%)")):  # fmt: skip
+        scale = 100.0 if key == "duty_factor" else 1.0
+        p_lo, p_hi = (v * scale for v in FIG13_PAPER[key])
+        o_lo, o_hi = lo[key] * scale, hi[key] * scale
+        rows.append((f"Fig 13: {label} at {lo['amplitude_deg']:g}° → {hi['amplitude_deg']:g}°",
+                     f"{p_lo:g} → {p_hi:g}", "n/a", f"{o_lo:.1f} → {o_hi:.1f}",
+                     f"{o_lo - p_lo:+.1f} / {o_hi - p_hi:+.1f}"))  # fmt: skip
+    # Fig 10: waist vs tail amplitude effect.
+    panels = s10["panels"]
+    waist_amps = sorted({p["waist_amplitude_deg"] for p in panels})
+    tail_amps = sorted({p["tail_amplitude_deg"] for p in panels})
+
+    def mean_over(key: str, val: float) -> float:
+        vs = [p["mean_cost_eq21"] for p in panels if p[key] == val]
+        return sum(vs) / len(vs)
+
+    w_range = (max(mean_over("waist_amplitude_deg", a) for a in waist_amps)
+               - min(mean_over("waist_amplitude_deg", a) for a in waist_amps))  # fmt: skip
+    t_range = (max(mean_over("tail_amplitude_deg", a) for a in tail_amps)
+               - min(mean_over("tail_amplitude_deg", a) for a in tail_amps))  # fmt: skip
+    ratio = w_range / t_range if t_range > 0 else math.inf
+    rows.append(("Fig 10: cost change with waist amplitude / with tail amplitude "
+                 "(panel means)", "> 1 (waist dominates)", "n/a", _fmt(ratio, ".2f"),
+                 "agrees" if ratio > 1 else "disagrees"))  # fmt: skip
+    top = max(panels, key=lambda p: (p["waist_amplitude_deg"], p["tail_amplitude_deg"]))
+    spread = top["waist_phase_spread"] / top["tail_phase_spread"]
+    rows.append((f"Fig 10: cost spread over waist phase / over tail phase "
+                 f"({top['waist_amplitude_deg']:g}°/{top['tail_amplitude_deg']:g}° panel)",
+                 "> 1 (waist dominates)", "n/a", _fmt(spread, ".2f"),
+                 "agrees" if spread > 1 else "disagrees"))  # fmt: skip
+
+    table = ["| quantity | paper's model | real lizard | ours | difference (ours − paper) |",
+             "|---|---|---|---|---|"]  # fmt: skip
+    table += [f"| {a} | {b} | {c} | {d} | {e} |" for a, b, c, d, e in rows]
+
+    figs = [
+        ("Fig 5: three-link optimum, snapshots (variant a)", "theory/a/fig5_snapshots.png"),
+        ("Fig 6: waist and tail phase vs the real lizard", "theory/a/fig6_phases.png"),
+        ("Fig 12: tiptoe trajectory, authors' preset", "gait/fig12_tiptoe.png"),
+        ("Joint torques, authors' preset", "gait/torques.png"),
+        ("CMA-ES convergence (Eq 21 + speed penalty)", "optimize/convergence.png"),
+        ("Fig 12 at our Eq 21 optimum", "optimize/gait/fig12_tiptoe.png"),
+        ("Joint torques at our Eq 21 optimum", "optimize/gait/torques.png"),
+        ("Fig 10: cost maps over waist and tail motion", f"fig10{tag}/fig10.png"),
+        ("Fig 13: locomotion vs undulation amplitude", f"fig13{tag}/fig13.png"),
+    ]
+    pol = op.get("polish")
+    pol_line = "not run"
+    if pol:
+        pol_line = (f"{'helped' if pol['improved'] else 'did not help'}: f "
+                    f"{pol['before_f']:.5g} → {pol['after_f']:.5g} "
+                    f"({100 * pol['relative_change']:+.2f} %, "
+                    f"{pol['evaluations']} evaluations)")  # fmt: skip
+    n_fail = s10["failed"]
+    lines = [
+        "# lizard-mj: Kim et al. 2020 reproduced",
+        "",
+        f"Mode: {'quick (coarse grids, small budgets)' if quick else 'full'}. "
+        f"Made by `{' '.join(command or ['lizard-mj reproduce'])}`; every number below is read "
+        "from the result files beside this report.",
+        "",
+        "## Ours beside the paper",
+        "",
+        *table,
+        "",
+        "## Notes on the differences",
+        "",
+        f"- **Speed and stride duration.** The period is T = 30 ms (section 4) and the stance "
+        f"is no-slip, so the speed is the stride over T: the authors' preset sweeps "
+        f"{ga['stride_length_mm']:.1f} mm, hence {ga['speed_m_s']:.2f} m/s, not 4.0. The "
+        "paper's Table 5 duration (34 ms) and Fig 13 durations equal stride length / 4 m/s "
+        "(135.2 / 4 = 33.8, 97.8 / 4 = 24.5), not a simulated touch-down interval.",
+        f"- **Fig 13 with the speed held.** Our legs are re-optimised at each amplitude for "
+        f"Eq 21 *at 4 m/s* (penalty, ±{op['speed_hold']['tol']:g} m/s), so with T fixed the "
+        "stride is 4 m/s × 30 ms ≈ 120 mm whatever the body does, and the stride duration is "
+        "T. The paper's rising stride (97.8 → 135.2 mm) at a fixed T means a rising speed "
+        "(3.3 → 4.5 m/s): their stance is kinematic, as ours is, and their speed was not "
+        "held. What the body motion changes at a held speed is the cost (last panel of "
+        "Fig 13) and the leg motion.",
+        f"- **Eq 21 optimum.** CMA-ES ({op['cmaes_evaluations']} evaluations, seed "
+        f"{op['seed']}, start: {op['start']}) reaches {op['cost_eq21']:.4g} N² m² at "
+        f"{op['speed_m_s']:.3f} m/s against the authors' preset's "
+        f"{op['authors_cost_eq21']:.4g} at {op['authors_speed_m_s']:.3f} m/s (same model, same "
+        "code). Their optimum was found in their own model (kinematic stance, backward "
+        "differences, 1,000 steps a period); it is not a minimum of this one. SLSQP polish: "
+        f"{pol_line}.",
+        f"- **Fig 10 time step.** The Fig 10 grid runs at {FIG10_TIMESTEP:g} s (T/1500; the "
+        f"paper used T/1000). {_step_line(s10.get('timestep_check') or {})} "
+        f"{n_fail} of {len(f10)} grid points cannot be run (a joint cannot follow its plan, "
+        "or a leg posture cannot land) and are grey.",
+        "",
+        "## Figures",
+        "",
+    ]
+    for title, rel in figs:
+        if (out / rel).exists():
+            lines += [f"### {title}", "", f"![{title}]({rel})", ""]
+    lines += ["## How it was made", ""]
+    if timings:
+        steps = ", ".join(f"{k} {v:.0f}" for k, v in timings.items())
+        lines.append(f"Wall time per step (s): {steps} (backend {backend}).")
+        lines.append("")
+    lines.append("Versions: " + ", ".join(f"{k} {v}" for k, v in versions().items()) + ".")
+    lines.append("")
+    path = out / "report.md"
+    path.write_text("\n".join(lines))
+    return path

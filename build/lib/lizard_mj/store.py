@@ -1,0 +1,139 @@
+"""Incremental, resumable result tables in Parquet (sweeps and searches).
+
+A table lives in a folder ``NAME.parts/``: every flush writes one Parquet file there, first
+under a temporary name and then renamed into place (``os.replace`` is atomic), so a run killed
+at any moment (``kill -9`` included) leaves only whole parts and at most one temporary file,
+which the next open removes. ``NAME.meta.json`` holds what made the table (settings, seed,
+package and MuJoCo versions, command); a rerun with ``resume=True`` checks it against its own
+settings, reads the finished rows and computes only the rest. :meth:`ResultStore.finish`
+writes the whole table, sorted by its ``index`` column, to ``NAME.parquet`` (also atomically).
+Every file carries the metadata, so a table read anywhere says how it was made.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from lizard_mj.errors import LizardInputError
+from lizard_mj.records import json_default
+
+META_KEY = b"lizard_mj"
+
+
+def _atomic_write_table(table: pa.Table, path: Path) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    pq.write_table(table, tmp)
+    with open(tmp, "rb") as f:
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _atomic_write_text(text: str, path: Path) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+class ResultStore:
+    """One resumable result table (rows keyed by an integer ``index``).
+
+    Args:
+        folder: Output folder (created).
+        name: Table name: files ``NAME.parts/``, ``NAME.meta.json``, ``NAME.parquet``.
+        meta: What made the table; the keys in ``match`` must agree on a resume.
+        match: Keys of ``meta`` that define the table (grid, settings); others (command,
+            versions, wall time) may differ between the run and its resume.
+        resume: Continue a table already in the folder; without it an existing table is an
+            error rather than something overwritten.
+
+    Raises:
+        LizardInputError: a table exists and ``resume`` is false, or its settings differ.
+    """
+
+    def __init__(
+        self, folder: Path, name: str, meta: dict, match: Sequence[str], resume: bool = False
+    ) -> None:
+        self.folder = Path(folder)
+        self.name = name
+        self.parts = self.folder / f"{name}.parts"
+        self.meta_path = self.folder / f"{name}.meta.json"
+        self.final = self.folder / f"{name}.parquet"
+        self.meta = json.loads(json.dumps(meta, default=json_default))
+        exists = self.meta_path.exists() or (self.parts.exists() and any(self.parts.iterdir()))
+        if exists and not resume:
+            raise LizardInputError(
+                f"{self.folder} already holds a {name} table: pass --resume to finish it, or "
+                "choose another --out"
+            )
+        if exists and self.meta_path.exists():
+            old = json.loads(self.meta_path.read_text())
+            for k in match:
+                if old.get(k) != self.meta.get(k):
+                    raise LizardInputError(
+                        f"cannot resume {self.final}: it was made with {k} = {old.get(k)!r}, "
+                        f"this run has {self.meta.get(k)!r}; use the same settings or another "
+                        "--out"
+                    )
+        self.parts.mkdir(parents=True, exist_ok=True)
+        for tmp in self.parts.glob("*.tmp"):  # a write that a kill interrupted
+            tmp.unlink()
+        _atomic_write_text(json.dumps(self.meta, indent=2), self.meta_path)
+        self._rows: list[dict] = []
+        self._nparts = len(list(self.parts.glob("part-*.parquet")))
+
+    def _schema_meta(self) -> dict[bytes, bytes]:
+        return {META_KEY: json.dumps(self.meta).encode()}
+
+    def done(self) -> list[dict]:
+        """Every finished row (from the parts on disk and the rows not yet flushed)."""
+        return read_parts(self.folder, self.name) + list(self._rows)
+
+    def done_indices(self) -> set[int]:
+        """Indices of the finished rows."""
+        return {int(r["index"]) for r in self.done()}
+
+    def add(self, row: dict) -> None:
+        """Buffer one row (it needs an integer ``index``); :meth:`flush` writes it."""
+        if "index" not in row:
+            raise ValueError("a row needs an 'index'")
+        self._rows.append(row)
+
+    def flush(self) -> None:
+        """Write the buffered rows as one new part (atomically)."""
+        if not self._rows:
+            return
+        table = pa.Table.from_pylist(self._rows).replace_schema_metadata(self._schema_meta())
+        self._nparts += 1
+        path = self.parts / f"part-{self._nparts:06d}-{os.getpid()}.parquet"
+        _atomic_write_table(table, path)
+        self._rows = []
+
+    def finish(self, extra_meta: dict | None = None) -> list[dict]:
+        """Flush, write the whole table sorted by index to ``NAME.parquet``; its rows."""
+        self.flush()
+        if extra_meta:
+            self.meta.update(json.loads(json.dumps(extra_meta, default=json_default)))
+            _atomic_write_text(json.dumps(self.meta, indent=2), self.meta_path)
+        rows = sorted(self.done(), key=lambda r: int(r["index"]))
+        table = pa.Table.from_pylist(rows).replace_schema_metadata(self._schema_meta())
+        _atomic_write_table(table, self.final)
+        return rows
+
+
+def read_parts(folder: Path, name: str) -> list[dict]:
+    """The finished rows of a table in progress (or killed), read without touching it."""
+    parts = Path(folder) / f"{name}.parts"
+    return [r for p in sorted(parts.glob("part-*.parquet")) for r in pq.read_table(p).to_pylist()]
+
+
+def read_table(path: Path) -> tuple[list[dict], dict]:
+    """Rows and metadata of a finished table (``NAME.parquet``)."""
+    t = pq.read_table(path)
+    meta = json.loads((t.schema.metadata or {}).get(META_KEY, b"{}"))
+    return t.to_pylist(), meta

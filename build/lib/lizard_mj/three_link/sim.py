@@ -1,0 +1,508 @@
+"""Forward simulation of the three-link lizard in MuJoCo (paper section 2C, Fig 3b).
+
+One evaluation runs the model forward from the desired state at t = 0 for
+``warmup_periods + measure_periods`` pelvis periods and measures the last one:
+
+* the pelvis (posterior body) yaw is held on q2 = 20 deg sin(2 pi t / Tp) by the ``root_yaw``
+  PD servo; that servo supplies the whole external yaw moment on the body, and the ground
+  reaction moment is what is left of it once the GRF's own moment about the posterior body's
+  centre of mass is taken away: M_z = tau_root_yaw - (p_foot - x_2) x f;
+* waist and tail PD servos track J_d,i = a_i sin(2 pi t / Tp + b_i) (Eq 1);
+* the GRF (:mod:`lizard_mj.three_link.grf`) pushes the posterior body;
+* the objective is F = integral over the measured period of Tbw^2 + Tbt^2 (Eq 2).
+
+Batches of design vectors run through :func:`mujoco.rollout.rollout` (threaded C++ loop);
+every time-dependent input is precomputed as an open-loop control sequence: actuator targets
+and the GRF, each sampled at the middle of its step (second-order accurate hold).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import asdict, dataclass, field
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from lizard_mj import paper
+from lizard_mj.errors import LizardInputError
+from lizard_mj.mjutil import warning_counts
+from lizard_mj.three_link import grf as grf_mod
+from lizard_mj.three_link.model import SERVO_BANDWIDTH, VARIANTS, Morphology, compile_model
+
+CONTROL_SPEC = int(mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED)
+STATE_SPEC = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+# Sensor layout of mjcf/three_link.xml.
+S_TW, S_TT, S_TY, S_PX, S_PY, S_YAW, S_W, S_T = 0, 1, 2, 3, 4, 6, 7, 8
+#: A servo this far off its target (rad) means the run is not the motion asked for.
+MAX_TRACKING_ERROR = math.radians(30.0)
+
+
+@dataclass(frozen=True)
+class TheoryConfig:
+    """Gait settings of the three-link study (SI units, angles in rad).
+
+    Attributes:
+        period: Pelvis yaw and stride period Tp (s), section 2C.
+        pelvis_amplitude: Pelvis yaw amplitude (rad): q2 = A sin(2 pi t / Tp).
+        speed: Initial forward speed of the centre of mass V0 (m/s), section 2D.
+        duty: Stance share of a stride per foot (Fig 4).
+        fx_peak: Peak fore-aft GRF (N), Fig 4a.
+        fy_peak: Peak lateral GRF (N), Fig 4b.
+        foot_distance: Touch-down distance of the foot from the posterior body's COM (m).
+        foot_angle: Touch-down angle of the foot from the posterior body's heading (rad),
+            + for the left foot, - for the right.
+        first_stance: Foot in mid-stance at t = 0 (``left``: see :mod:`.grf`).
+        warmup_periods: Periods simulated before the measured one.
+        measure_periods: Periods measured (the cost is averaged per period).
+    """
+
+    period: float = paper.THEORY_PERIOD
+    pelvis_amplitude: float = paper.PELVIS_AMPLITUDE
+    speed: float = paper.RUN_SPEED
+    duty: float = paper.THEORY_DUTY
+    fx_peak: float = paper.GRF_FX_PEAK
+    fy_peak: float = paper.GRF_FY_PEAK
+    foot_distance: float = paper.FOOT_DISTANCE
+    foot_angle: float = paper.FOOT_ANGLE
+    first_stance: str = "left"
+    warmup_periods: int = 1
+    measure_periods: int = 1
+
+    def validate(self) -> TheoryConfig:
+        """Raise :class:`LizardInputError` on a value the study cannot run with."""
+        checks = {
+            "period": (self.period, 1e-3, 10.0, "s"),
+            "pelvis_amplitude": (self.pelvis_amplitude, 0.0, math.pi / 2, "rad"),
+            "speed": (self.speed, 0.0, 50.0, "m/s"),
+            "duty": (self.duty, 1e-3, 0.5, ""),
+            "foot_distance": (self.foot_distance, 0.0, 1.0, "m"),
+        }
+        for name, (v, lo, hi, unit) in checks.items():
+            if not (math.isfinite(v) and lo <= v <= hi):
+                raise LizardInputError(f"{name} must be in [{lo:g}, {hi:g}] {unit}, got {v:g}")
+        for name in ("fx_peak", "fy_peak", "foot_angle"):
+            if not math.isfinite(getattr(self, name)):
+                raise LizardInputError(f"{name} must be finite")
+        if self.first_stance not in ("left", "right"):
+            raise LizardInputError("first_stance must be 'left' or 'right'")
+        if self.warmup_periods < 0 or self.measure_periods < 1:
+            raise LizardInputError("need warmup_periods >= 0 and measure_periods >= 1")
+        return self
+
+
+@dataclass(frozen=True)
+class Undulation:
+    """Design vector of Eq (1): waist and tail amplitude (rad) and phase (rad).
+
+    Angles follow MuJoCo's hinges: counter-clockwise seen from above, each link relative to
+    the posterior body; phases are relative to the pelvis sine (phase 0 at t = 0).
+    """
+
+    waist_amplitude: float
+    waist_phase: float
+    tail_amplitude: float
+    tail_phase: float
+
+    @classmethod
+    def from_vector(cls, x: np.ndarray) -> Undulation:
+        """From ``[a1, b1, a2, b2]`` (rad)."""
+        return cls(*(float(v) for v in x)).validate()
+
+    @classmethod
+    def from_degrees(cls, a1_deg: float, b1: float, a2_deg: float, b2: float) -> Undulation:
+        """From amplitudes in degrees and phases in radians (the CLI's units)."""
+        return cls.from_vector(np.array([math.radians(a1_deg), b1, math.radians(a2_deg), b2]))
+
+    def vector(self) -> np.ndarray:
+        """``[a1, b1, a2, b2]`` (rad)."""
+        return np.array(
+            [self.waist_amplitude, self.waist_phase, self.tail_amplitude, self.tail_phase]
+        )
+
+    def validate(self) -> Undulation:
+        """Finite values, amplitudes in [-90, 90] deg; raise :class:`LizardInputError`."""
+        for name, v in asdict(self).items():
+            if not math.isfinite(v):
+                raise LizardInputError(f"{name} must be finite, got {v}")
+        for name in ("waist_amplitude", "tail_amplitude"):
+            v = getattr(self, name)
+            if abs(v) > math.pi / 2:
+                raise LizardInputError(
+                    f"{name} must be within +-90 deg, got {math.degrees(v):.1f} deg"
+                )
+        return self
+
+
+@dataclass
+class Evaluation:
+    """Result of one forward run, measured over its last ``measure_periods`` periods.
+
+    Attributes:
+        x: Design vector ``[a1, b1, a2, b2]`` (rad).
+        cost: Eq (2), integral of Tbw^2 + Tbt^2 over one period (N^2 m^2 s).
+        grm_peak: Peak |M_z| over the measured window (N m).
+        periodicity: max |tau(t) - tau(t - Tp)| / max |tau| over the window (joint torques).
+        tracking_rms: RMS tracking error of yaw, waist, tail over the window (rad).
+        t: Step start times of the window (s).
+        series: Per-step arrays over the window (see :meth:`ThreeLinkSim.evaluate`).
+        warnings: MuJoCo warning counts raised during the run, by warning name.
+    """
+
+    x: np.ndarray
+    cost: float
+    grm_peak: float
+    periodicity: float
+    tracking_rms: np.ndarray
+    t: np.ndarray
+    series: dict[str, np.ndarray] = field(repr=False)
+    warnings: dict[str, int] = field(default_factory=dict)
+
+
+class ThreeLinkSim:
+    """Batched forward simulator of the three-link model for one morphology and gait.
+
+    Args:
+        morph: Link sizes and masses.
+        cfg: Gait settings.
+        integrator: MuJoCo integrator (``RK4`` as the paper, or ``Euler``, ``implicit``,
+            ``implicitfast``).
+        timestep: Step size (s); None keeps the file's 2.5e-5 s.
+        nthread: Threads for :func:`mujoco.rollout.rollout`; None uses every core.
+        servo_bandwidth: Bandwidth of the PD servos (rad/s); see ``mjcf/README.md``.
+    """
+
+    def __init__(
+        self,
+        morph: Morphology = VARIANTS["a"],
+        cfg: TheoryConfig | None = None,
+        *,
+        integrator: str = "RK4",
+        timestep: float | None = None,
+        nthread: int | None = None,
+        servo_bandwidth: float = SERVO_BANDWIDTH,
+    ) -> None:
+        self.morph = morph.validate()
+        self.cfg = (cfg or TheoryConfig()).validate()
+        self.integrator = integrator
+        self.model = compile_model(
+            morph, integrator=integrator, timestep=timestep, servo_bandwidth=servo_bandwidth
+        )
+        m, c = self.model, self.cfg
+        self.dt = float(m.opt.timestep)
+        steps = c.period / self.dt
+        if abs(steps - round(steps)) > 1e-6 * steps:
+            raise LizardInputError(
+                f"timestep {self.dt:g} s must divide the period {c.period:g} s into whole steps"
+            )
+        self.n_period = round(steps)
+        self.nstep = self.n_period * (c.warmup_periods + c.measure_periods)
+        self.window = slice(self.n_period * c.warmup_periods, self.nstep)
+        self.t = self.dt * np.arange(self.nstep)
+        self.omega = 2 * math.pi / c.period
+        self.total_mass = float(m.body_subtreemass[1])
+
+        nthread = nthread or os.cpu_count() or 1
+        self.datas = [mujoco.MjData(m) for _ in range(max(1, nthread))]
+
+        self.act = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i): i for i in range(m.nu)}
+        kp = m.actuator_gainprm[:, 0]
+        kv = -m.actuator_biasprm[:, 2]
+        self._lead = kv / kp  # ctrl = q_d + (kv/kp) qdot_d  =>  PD on position and velocity error
+
+        # Inputs sampled at the middle of each step.
+        tm = self.t + 0.5 * self.dt
+        fx, fy, side, tau = grf_mod.grf(tm, c.period, c.duty, c.fx_peak, c.fy_peak, c.first_stance)
+        self.fx, self.fy, self.side, self.tau = fx, fy, side, tau
+        self._xfrc = np.zeros((self.nstep, 6 * m.nbody))
+        b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "posterior")
+        self._xfrc[:, 6 * b] = fx
+        self._xfrc[:, 6 * b + 1] = fy
+
+        # sin and cos of the phase at step starts and mid-steps, for the desired motion.
+        self._grid = {
+            "start": (np.sin(self.omega * self.t), np.cos(self.omega * self.t)),
+            "mid": (np.sin(self.omega * tm), np.cos(self.omega * tm)),
+        }
+
+        # Initial lateral COM velocity that makes the mean lateral velocity zero (straight run).
+        impulse = np.cumsum(fy[: self.n_period]) * self.dt
+        self.vy0 = -float(np.mean(impulse)) / self.total_mass
+
+    # ----------------------------------------------------------------- trajectories
+    def desired(self, x: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Desired (yaw, waist, tail) angles and rates at times ``t``.
+
+        Args:
+            x: Design vector ``[a1, b1, a2, b2]`` (rad).
+            t: Times (s), shape (n,).
+
+        Returns:
+            ``q`` and ``qdot``, each (n, 3): pelvis yaw q2 and joint angles J_d,1, J_d,2 (rad,
+            rad/s).
+        """
+        wt = self.omega * np.asarray(t, dtype=float)
+        return self._desired(x, np.sin(wt), np.cos(wt))
+
+    def _desired_on_grid(self, x: np.ndarray, where: str) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`desired` on the step grid (``"start"`` or ``"mid"``), without new sines."""
+        return self._desired(x, *self._grid[where])
+
+    def _desired(
+        self, x: np.ndarray, s: np.ndarray, c: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """A sin(wt + b) = A cos b sin wt + A sin b cos wt, from sin wt and cos wt."""
+        a1, b1, a2, b2 = x
+        amp = np.array([self.cfg.pelvis_amplitude, a1, a2])
+        ph = np.array([0.0, b1, b2])
+        ca, sa = amp * np.cos(ph), amp * np.sin(ph)
+        q = np.outer(s, ca) + np.outer(c, sa)
+        qd = self.omega * (np.outer(c, ca) - np.outer(s, sa))
+        return q, qd
+
+    def initial_state(self, x: np.ndarray) -> np.ndarray:
+        """Full physics state at t = 0: on the desired motion, COM at (V0, vy0) m/s."""
+        m, d = self.model, self.datas[0]
+        q, qd = self.desired(x, np.zeros(1))
+        mujoco.mj_resetData(m, d)
+        d.qpos[2:5] = q[0]
+        d.qvel[2:5] = qd[0]
+        mujoco.mj_forward(m, d)
+        jac = np.zeros((3, m.nv))
+        mujoco.mj_jacSubtreeCom(m, d, jac, 1)
+        # Slides move the COM one to one; solve for the slide rates that give the COM velocity.
+        d.qvel[0] = self.cfg.speed - jac[0, 2:] @ d.qvel[2:]
+        d.qvel[1] = self.vy0 - jac[1, 2:] @ d.qvel[2:]
+        state = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
+        mujoco.mj_getState(m, d, state, STATE_SPEC)
+        return state
+
+    def servo_targets(self, x: np.ndarray) -> np.ndarray:
+        """Servo ``ctrl`` for every step (nstep, nu): q_d + (kv/kp) qdot_d at mid-step."""
+        q, qd = self._desired_on_grid(x, "mid")
+        ctrl = np.empty((self.nstep, self.model.nu))
+        for col, name in enumerate(("root_yaw", "waist", "tail")):
+            i = self.act[name]
+            ctrl[:, i] = q[:, col] + self._lead[i] * qd[:, col]
+        return ctrl
+
+    def controls(self, x: np.ndarray) -> np.ndarray:
+        """Open-loop control sequence (nstep, nu + 6 nbody): servo targets, then xfrc_applied."""
+        return np.hstack([self.servo_targets(x), self._xfrc])
+
+    # ------------------------------------------------------------------- running
+    def rollout(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
+        """Run a batch of design vectors forward.
+
+        Args:
+            X: Design vectors, shape (nbatch, 4) (rad).
+
+        Returns:
+            ``state`` (nbatch, nstep, nstate) after each step, ``sensordata``
+            (nbatch, nstep, nsensor) at the start of each step, and MuJoCo warning counts.
+        """
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        for x in X:
+            Undulation.from_vector(x)
+        init = np.stack([self.initial_state(x) for x in X])
+        ctrl = np.stack([self.controls(x) for x in X])
+        datas = self.datas[: max(1, min(len(self.datas), len(X)))]
+        for d in datas:
+            mujoco.mj_resetData(self.model, d)
+        state, sens = rollout.rollout(
+            self.model, datas, init, ctrl, control_spec=CONTROL_SPEC, nstep=self.nstep
+        )
+        warnings = warning_counts(datas)
+        if not np.all(np.isfinite(state)) or "BADQACC" in warnings:
+            raise LizardInputError(
+                "the simulation diverged (non-finite state); reduce the timestep or amplitudes"
+            )
+        return state, sens, warnings
+
+    def evaluate(self, X: np.ndarray) -> list[Evaluation]:
+        """Evaluate a batch of design vectors (see :class:`Evaluation`).
+
+        Each evaluation's ``series`` holds, over the measured window: ``waist_torque``,
+        ``tail_torque``, ``yaw_torque``, ``grm``, ``grf_moment`` (N m), ``fx``, ``fy`` (N),
+        ``side``, ``yaw``, ``waist``, ``tail`` and their desired values ``*_desired`` (rad),
+        ``pelvis_x``, ``pelvis_y``, ``foot_x``, ``foot_y`` (m).
+        """
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        state, sens, warnings = self.rollout(X)
+        out = []
+        for x, st, s in zip(X, state, sens, strict=True):
+            out.append(self._measure(x, st, s, warnings))
+        return out
+
+    def step_average_torques(self, x: np.ndarray, state: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Servo torque averaged over each step (trapezoid), shape (nstep, nu).
+
+        MuJoCo's ``actuatorfrc`` sensor samples the force at the start of a step, against a
+        target that is held over the step (sampled at mid-step). With servos this stiff that
+        sample is biased by kp * qdot * dt / 2, first order in dt and larger than the torques
+        left at the optimum. The mean of the force at the start and at the end of the step,
+        both against the step's target, is the force the step integrated, to second order.
+        """
+        m = self.model
+        ctrl = self.servo_targets(x)
+        qpos = state[:, 1 : 1 + m.nq]
+        qvel = state[:, 1 + m.nq : 1 + m.nq + m.nv]
+        start = s[:, [S_TW, S_TT, S_TY]]
+        order = [self.act["waist"], self.act["tail"], self.act["root_yaw"]]
+        end = np.empty_like(start)
+        for col, i in enumerate(order):
+            j = m.actuator_trnid[i, 0]
+            gear = m.actuator_gear[i, 0]
+            qa, da = m.jnt_qposadr[j], m.jnt_dofadr[j]
+            gain, bias = m.actuator_gainprm[i, 0], m.actuator_biasprm[i, :3]
+            force = (
+                gain * ctrl[:, i]
+                + bias[0]
+                + bias[1] * gear * qpos[:, qa]
+                + bias[2] * gear * qvel[:, da]
+            )
+            end[:, col] = force * gear
+        return 0.5 * (start + end)
+
+    def trajectory(self, x: np.ndarray, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and velocities at every step boundary, (nstep + 1, nq) and (nstep + 1, nv).
+
+        Args:
+            x: Design vector the run started from (its initial state is row 0).
+            state: Rollout state (nstep, nstate) after each step.
+        """
+        m = self.model
+        s0 = self.initial_state(x)
+        qs, vs = slice(1, 1 + m.nq), slice(1 + m.nq, 1 + m.nq + m.nv)
+        return np.vstack([s0[qs], state[:, qs]]), np.vstack([s0[vs], state[:, vs]])
+
+    def midpoints(
+        self, x: np.ndarray, state: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each step's midpoint: mean position and velocity of its ends, and dv / dt.
+
+        Returns:
+            ``q`` (nstep, nq), ``qdot`` (nstep, nv) and ``qacc`` (nstep, nv): the state at
+            which the step's average force acts, to second order, whatever the integrator.
+        """
+        Q, V = self.trajectory(x, state)
+        return 0.5 * (Q[:-1] + Q[1:]), 0.5 * (V[:-1] + V[1:]), (V[1:] - V[:-1]) / self.dt
+
+    def inverse_dynamics(self, x: np.ndarray, state: np.ndarray) -> np.ndarray:
+        """Generalised forces that produced a recorded trajectory, by :func:`mujoco.mj_inverse`.
+
+        For each step k the acceleration is (v_k+1 - v_k) / dt, taken at the step's midpoint
+        state ((q_k + q_k+1)/2, (v_k + v_k+1)/2): the force averaged over the step, to second
+        order, whatever the integrator. (With the Euler integrator and ``mjENBL_INVDISCRETE``
+        the start-of-step state reproduces the forward pass exactly instead.)
+
+        Args:
+            x: Design vector the trajectory was run with.
+            state: Rollout state (nstep, nstate) after each step, starting from
+                :meth:`initial_state`.
+
+        Returns:
+            ``qfrc_inverse`` per step, (nstep, nv): the actuator force on actuated DOFs plus
+            the applied GRF mapped to the root DOFs.
+        """
+        m = self.model
+        qm, vm, am = self.midpoints(x, state)
+        xfrc = self._xfrc.reshape(self.nstep, m.nbody, 6)
+        d = mujoco.MjData(m)
+        out = np.empty((self.nstep, m.nv))
+        for k in range(self.nstep):
+            d.qpos[:] = qm[k]
+            d.qvel[:] = vm[k]
+            d.qacc[:] = am[k]
+            d.xfrc_applied[:] = xfrc[k]
+            mujoco.mj_inverse(m, d)
+            out[k] = d.qfrc_inverse
+        return out
+
+    def _foot_positions(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World position of the stance foot at every step (NaN in flight).
+
+        The foot lands ``foot_distance`` from the posterior body's COM at ``+-foot_angle``
+        from its heading and stays there (no slip) until it lifts.
+        """
+        c = self.cfg
+        k = np.arange(self.nstep)
+        ts = c.duty * c.period
+        k_td = np.clip(k - np.rint((self.tau + 0.5 * ts) / self.dt).astype(int), 0, None)
+        ang = s[k_td, S_YAW] + self.side * c.foot_angle
+        fxw = s[k_td, S_PX] + c.foot_distance * np.cos(ang)
+        fyw = s[k_td, S_PY] + c.foot_distance * np.sin(ang)
+        off = self.side == 0
+        fxw[off] = np.nan
+        fyw[off] = np.nan
+        return fxw, fyw
+
+    def _measure(
+        self, x: np.ndarray, state: np.ndarray, s: np.ndarray, warnings: dict[str, int]
+    ) -> Evaluation:
+        w = self.window
+        dt = self.dt
+        tw, tt, ty = self.step_average_torques(x, state, s).T
+        foot_x, foot_y = self._foot_positions(s)
+        on = self.side != 0
+        m_grf = np.zeros(self.nstep)
+        m_grf[on] = (foot_x[on] - s[on, S_PX]) * self.fy[on] - (foot_y[on] - s[on, S_PY]) * self.fx[
+            on
+        ]
+        grm = ty - m_grf
+        nper = self.cfg.measure_periods
+        cost = float(np.sum(tw[w] ** 2 + tt[w] ** 2) * dt / nper)
+
+        q_des, _ = self._desired_on_grid(x, "start")
+        q_act = s[:, [S_YAW, S_W, S_T]]
+        err = q_act[w] - q_des[w]
+        tracking = np.sqrt(np.mean(err**2, axis=0))
+        worst = float(np.max(np.abs(q_act - q_des)))
+        if worst > MAX_TRACKING_ERROR:
+            raise LizardInputError(
+                f"the servos lost track of the motion by {math.degrees(worst):.1f} deg: the "
+                f"integration is unstable at timestep {dt:g} s with the {self.integrator} "
+                "integrator, or the motion is out of reach; use a smaller --timestep"
+            )
+
+        n = self.n_period
+        if w.start >= n:
+            prev = slice(w.start - n, w.stop - n)
+            torques = np.stack([tw, tt])
+            scale = max(float(np.max(np.abs(torques[:, w]))), 1e-300)
+            periodicity = float(np.max(np.abs(torques[:, w] - torques[:, prev])) / scale)
+        else:
+            periodicity = float("nan")
+
+        series = {
+            "waist_torque": tw[w],
+            "tail_torque": tt[w],
+            "yaw_torque": ty[w],
+            "grm": grm[w],
+            "grf_moment": m_grf[w],
+            "fx": self.fx[w],
+            "fy": self.fy[w],
+            "side": self.side[w],
+            "yaw": q_act[w, 0],
+            "waist": q_act[w, 1],
+            "tail": q_act[w, 2],
+            "yaw_desired": q_des[w, 0],
+            "waist_desired": q_des[w, 1],
+            "tail_desired": q_des[w, 2],
+            "pelvis_x": s[w, S_PX],
+            "pelvis_y": s[w, S_PY],
+            "foot_x": foot_x[w],
+            "foot_y": foot_y[w],
+        }
+        return Evaluation(
+            x=np.array(x),
+            cost=cost,
+            grm_peak=float(np.max(np.abs(grm[w]))),
+            periodicity=periodicity,
+            tracking_rms=tracking,
+            t=self.t[w],
+            series=series,
+            warnings=dict(warnings),
+        )

@@ -1,0 +1,193 @@
+"""The package as others get it: the wheel outside the checkout, its layout, its imports."""
+
+import ast
+import json
+import os
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+import pytest
+
+import lizard_mj
+
+ROOT = Path(__file__).resolve().parent.parent
+PKG = ROOT / "lizard_mj"
+
+
+def _module_name(path: Path) -> str:
+    rel = path.relative_to(ROOT).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _imports() -> dict[str, set[str]]:
+    """Module -> the lizard_mj modules it imports (anywhere in the file, functions included)."""
+    mods = {_module_name(p): p for p in PKG.rglob("*.py")}
+    graph: dict[str, set[str]] = {}
+    for name, path in mods.items():
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                targets = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+            else:
+                continue
+            deps |= {t for t in targets if t in mods and t != name}
+        graph[name] = deps
+    return graph
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_import_cycles():
+    graph = _imports()
+    # A package's __init__ importing its own modules is not a cycle of the layout; a module
+    # importing back the package __init__ that imports it would be.
+    assert _cycles(graph) == []
+
+
+def test_the_library_never_imports_the_cli():
+    graph = _imports()
+    offenders = {m: sorted(d for d in deps if d.startswith("lizard_mj.cli"))
+                 for m, deps in graph.items() if not m.startswith("lizard_mj.cli")}
+    assert {m: d for m, d in offenders.items() if d} == {}
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_mujoco_gl_is_defaulted_in_one_place():
+    hits = [p for p in PKG.rglob("*.py") if 'setdefault("MUJOCO_GL"' in p.read_text()]
+    assert hits == [PKG / "__init__.py"]
+
+
+def test_pyproject_lists_every_package():
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+                 ["packages"])  # fmt: skip
+    on_disk = {_module_name(p.parent) for p in PKG.rglob("__init__.py")}
+    assert on_disk | {"lizard_mj.mjcf"} == listed
+
+
+def test_models_load_through_package_data():
+    from lizard_mj.paths import mjcf_dir
+
+    d = mjcf_dir()
+    assert {p.name for p in d.glob("*.xml")} == {
+        "lizard.xml", "scene.xml", "three_link.xml", "three_link_scene.xml"}
+    # the body files hold their keyframes; the scenes add the world around them
+    for body in ("lizard.xml", "three_link.xml"):
+        assert "<keyframe>" in (d / body).read_text()
+    for scene in ("scene.xml", "three_link_scene.xml"):
+        text = (d / scene).read_text()
+        assert "<keyframe>" not in text and "<include" in text and "<light" in text
+
+
+def test_a_missing_model_folder_is_one_clear_error(monkeypatch, tmp_path):
+    from lizard_mj.biomech import model
+    from lizard_mj.errors import LizardInputError
+
+    monkeypatch.setenv("LIZARD_MJ_MJCF", str(tmp_path / "nowhere"))
+    with pytest.raises(LizardInputError, match="LIZARD_MJ_MJCF"):
+        model.compile_model(model.morphology("paper"))
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """The wheel built from this checkout, installed into a fresh venv outside it.
+
+    The dependencies come from the test environment's site-packages (a .pth line, which does
+    not run that environment's editable-install hook), so nothing is downloaded.
+    """
+    tmp = tmp_path_factory.mktemp("wheel")
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
+                    "-q", "-w", str(tmp / "dist"), str(ROOT)], check=True,
+                   capture_output=True)  # fmt: skip
+    wheel = next((tmp / "dist").glob("lizard_mj-*.whl"))
+    venv = tmp / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
+    py = venv / "bin" / "python"
+    site = subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                          check=True, capture_output=True, text=True).stdout.strip()  # fmt: skip
+    Path(site, "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install", "--no-deps",
+                    "--no-index", "-q", str(wheel)], check=True, capture_output=True)  # fmt: skip
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONPATH", "LIZARD_MJ_MJCF", "VIRTUAL_ENV")}  # fmt: skip
+    work = tmp / "elsewhere"
+    work.mkdir()
+    return {"venv": venv, "py": py, "env": env, "work": work, "site": Path(site)}
+
+
+def test_wheel_gait_runs_outside_the_checkout(installed):
+    exe = installed["venv"] / "bin" / "lizard-mj"
+    r = subprocess.run([str(exe), "gait", "--preset", "authors", "--out", "g", "--no-figures",
+                        "--quiet"], cwd=installed["work"], env=installed["env"],
+                       capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    rec = json.loads((installed["work"] / "g" / "gait.json").read_text())
+    assert rec["cost_eq21"] > 0 and rec["mujoco_warnings"] == {}
+
+
+def test_wheel_import_and_envs_outside_the_checkout(installed):
+    code = (
+        "import json, lizard_mj, lizard_mj.envs as envs\n"
+        "from lizard_mj.paths import mjcf_dir\n"
+        "from lizard_mj.three_link import model as tl\n"
+        "from lizard_mj.biomech import model as bm\n"
+        "m3 = tl.compile_model(tl.variant('a')); m33 = bm.compile_model(bm.morphology('paper'))\n"
+        "env = envs.load('run'); ts = env.reset(); ts = env.step(env.action_spec().generate_value())\n"
+        "print(json.dumps({'pkg': lizard_mj.__file__, 'mjcf': str(mjcf_dir()),"
+        " 'nq': [m3.nq, m33.nq], 'reward': float(ts.reward)}))\n"
+    )  # fmt: skip
+    r = subprocess.run([str(installed["py"]), "-c", code], cwd=installed["work"],
+                       env=installed["env"], capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert Path(out["pkg"]).is_relative_to(installed["site"])
+    assert Path(out["mjcf"]).is_relative_to(installed["site"])
+    assert not Path(out["pkg"]).is_relative_to(ROOT)
+    assert out["nq"] == [5, 33]
+
+
+def test_package_version_is_one_number():
+    import tomllib
+
+    meta = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert meta["version"] == lizard_mj.__version__
