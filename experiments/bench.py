@@ -9,14 +9,14 @@ Measures, in one run and interleaved (these machines are noisy, so ratios, best 
 * ``python_loop_wall_s``: the same steps with ``mj_step`` in a Python loop, one evaluation;
 * ``slsqp_wall_s``: one SLSQP optimisation of variant (a) with the default four starts.
 
-and for the 33-DOF biomechanical model (issue 3):
+and for the 33-DOF biomechanical model:
 
 * ``gait_eval_wall_s``: one gait evaluation, ``GaitSim.run`` of the authors' preset: plan,
   4 periods forward in chunked rollouts with touch-downs, and ``mj_inverse`` of the last period;
 * ``rollout_wall_s`` (top level): one raw ``mujoco.rollout`` call of the same model, initial
   state and open-loop controls (servo targets, stance switches, anchors) for the same steps.
 
-and for the gait search and sweeps (issue 4), in one run on the same points:
+and for the gait search and sweeps, in one run on the same points:
 
 * ``evals_per_s``: gait evaluations per second (``Evaluator.map`` of Fig 10 grid points at
   the sweep's time step) for each backend: serial, threads, processes, ray (if installed),

@@ -143,8 +143,9 @@ def installed(tmp_path_factory):
     venv = tmp / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
     py = venv / "bin" / "python"
-    site = subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                          check=True, capture_output=True, text=True).stdout.strip()  # fmt: skip
+    where = "import sysconfig; print(sysconfig.get_paths()['purelib'])"
+    site = subprocess.run([str(py), "-c", where], check=True, capture_output=True,
+                          text=True).stdout.strip()  # fmt: skip
     Path(site, "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
     subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install", "--no-deps",
                     "--no-index", "-q", str(wheel)], check=True, capture_output=True)  # fmt: skip
@@ -172,12 +173,14 @@ def test_wheel_import_and_envs_outside_the_checkout(installed):
         "from lizard_mj.three_link import model as tl\n"
         "from lizard_mj.biomech import model as bm\n"
         "m3 = tl.compile_model(tl.variant('a')); m33 = bm.compile_model(bm.morphology('paper'))\n"
-        "env = envs.load('run'); ts = env.reset(); ts = env.step(env.action_spec().generate_value())\n"
+        "env = envs.load('run'); ts = env.reset()\n"
+        "ts = env.step(env.action_spec().generate_value())\n"
         "print(json.dumps({'pkg': lizard_mj.__file__, 'mjcf': str(mjcf_dir()),"
         " 'nq': [m3.nq, m33.nq], 'reward': float(ts.reward)}))\n"
     )  # fmt: skip
     r = subprocess.run([str(installed["py"]), "-c", code], cwd=installed["work"],
-                       env=installed["env"], capture_output=True, text=True, timeout=300)  # fmt: skip
+                       env=installed["env"], capture_output=True, text=True,
+                       timeout=300)  # fmt: skip
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout.strip().splitlines()[-1])
     assert Path(out["pkg"]).is_relative_to(installed["site"])

@@ -1,4 +1,4 @@
-"""Gait search, sweeps and their engines (issue 4): physics first, then plumbing that can fail."""
+"""Gait search, sweeps and their engines : physics first, then plumbing that can fail."""
 
 from __future__ import annotations
 

@@ -288,10 +288,19 @@ def test_first_stance_flip_changes_little():
     assert a.cost != b.cost
 
 
-def test_cost_split_adds_up(sim):
-    ev = sim.evaluate(X_GENERIC[None])[0]
+def test_cost_split_agrees_with_the_appendix_a1_torques(sim):
+    """Section 2C's split of Eq 2 into the joints' net moment on the pelvis and their uneven
+    share, from MuJoCo's servo torques, against the same split of the torques that the
+    paper's Newton-Euler equations give on that trajectory (no MuJoCo in that solve)."""
+    ev, a1 = appendix_a1.on_mujoco_run(sim, X_GENERIC)
     split = study.cost_split(sim, ev)
-    assert split["sum_part"] + split["difference_part"] == pytest.approx(ev.cost, rel=1e-12)
+    w, n = sim.window, sim.cfg.measure_periods
+    tw, tt = a1["waist_torque"][w], a1["tail_torque"][w]
+    assert split["sum_part"] == pytest.approx(np.sum((tw + tt) ** 2) / 2 * sim.dt / n, rel=1e-2)
+    assert split["difference_part"] == pytest.approx(
+        np.sum((tw - tt) ** 2) / 2 * sim.dt / n, rel=1e-2)
+    # Both parts carry real weight at this gait (the split is not trivially one-sided).
+    assert min(split.values()) > 1e-3 * max(split.values())
 
 
 def test_grm_min_mode_bounds_at_the_smallest_reachable_peak():

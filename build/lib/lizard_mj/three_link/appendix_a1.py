@@ -150,7 +150,7 @@ def torques_from_mujoco_angles(
     return {"waist_torque": -out["u"][:, 0], "tail_torque": out["u"][:, 1], "grm": out["grm"]}
 
 
-def compare_with_mujoco(sim, x: np.ndarray) -> dict[str, float]:
+def on_mujoco_run(sim, x: np.ndarray) -> tuple:
     """Run ``sim`` at ``x`` and re-derive its torques and GRM with appendix A1.
 
     The recorded trajectory is read at each step's midpoint (mean of the states at its ends,
@@ -161,8 +161,9 @@ def compare_with_mujoco(sim, x: np.ndarray) -> dict[str, float]:
         x: Design vector ``[a1, b1, a2, b2]`` (rad).
 
     Returns:
-        Largest difference over the measured period, relative to the peak of MuJoCo's value,
-        for ``waist_torque``, ``tail_torque`` and ``grm``.
+        ``(ev, a1)``: the project's :class:`~lizard_mj.three_link.sim.Evaluation` of the run,
+        and the appendix A1 series (``waist_torque``, ``tail_torque``, ``grm``, N m) over
+        the whole run; ``sim.window`` selects the measured period.
     """
     x = np.asarray(x, dtype=float)
     state, sens, warnings = sim.rollout(x[None])
@@ -175,6 +176,21 @@ def compare_with_mujoco(sim, x: np.ndarray) -> dict[str, float]:
     a1 = torques_from_mujoco_angles(
         sim.morph, qm[:, 2], qm[:, 3:5], vm[:, 2], vm[:, 3:5], am[:, 2], am[:, 3:5], f, r
     )
+    return ev, a1
+
+
+def compare_with_mujoco(sim, x: np.ndarray) -> dict[str, float]:
+    """Largest difference between appendix A1 and MuJoCo over the measured period.
+
+    Args:
+        sim: A :class:`lizard_mj.three_link.sim.ThreeLinkSim`.
+        x: Design vector ``[a1, b1, a2, b2]`` (rad).
+
+    Returns:
+        Relative to the peak of MuJoCo's value, for ``waist_torque``, ``tail_torque`` and
+        ``grm`` (see :func:`on_mujoco_run`).
+    """
+    ev, a1 = on_mujoco_run(sim, x)
     w = sim.window
     return {
         name: float(np.max(np.abs(a1[name][w] - ev.series[name])) / np.max(np.abs(ev.series[name])))
