@@ -97,7 +97,7 @@ def bench_gait(repeats: int) -> dict:
     for _ in range(repeats):  # interleaved, best of each
         raw_s = min(raw_s, best_of(raw, 1))
         ours_s = min(ours_s, best_of(ours, 1))
-    gs._set_phase((False, False))
+    gs.set_phase((False, False))
     print(f"33-DOF gait evaluation ({gs.nstep} {gs.integrator} steps, 4 periods + inverse)")
     print(f"  ours           {1e3 * ours_s:8.2f} ms / evaluation")
     print(f"  raw rollout    {1e3 * raw_s:8.2f} ms / evaluation   ratio {ours_s / raw_s:.2f}x")
@@ -161,7 +161,7 @@ def bench_search(points: int, skip_cmaes: bool) -> dict:
         t = time.perf_counter()
         r.rollout(m, datas, inits, ctrl, control_spec=bsim.CONTROL_SPEC)
         raw_rate = nb / (time.perf_counter() - t)
-    gs._set_phase((False, False))
+    gs.set_phase((False, False))
     best = max(rates, key=rates.get)
     n_fig10 = len(grid)
     out = {

@@ -91,9 +91,9 @@ def test_toe_forces_are_the_stance_constraint_rows(sim_and_run):
     d.qpos[:], d.qvel[:], d.qacc[:] = run.qpos[k], run.qvel[k], run.qacc[k]
     d.eq_active[:] = run.stance[k]
     d.mocap_pos[:] = run.anchors[k]
-    s._set_phase(run.stance[k])
+    s.set_phase(run.stance[k])
     mujoco.mj_inverse(m, d)
-    s._set_phase((False, False))
+    s.set_phase((False, False))
     rows = np.flatnonzero(
         (d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
         & (d.efc_id[: d.nefc] == m.equality("hind_left_stance").id)

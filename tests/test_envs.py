@@ -134,18 +134,118 @@ def test_run_task_stance_events_pin_the_toe():
     e = envs.load("run", task_kwargs={"random": 0})
     ts = e.reset()
     ph = e.physics
-    idx = e.task._indices(ph)
-    anchors, toes = [], []
+    n = ph.sim.n_period
+    anchors, toes, landings, before = [], [], 0, ph.stance()[0]
     while not ts.last():
-        k = ph.step_index % ph.sim.n_period
-        ts = e.step(ph._plan_q[(k + 49) % ph.sim.n_period, idx])  # the gait's own targets
-        if ph.active[0]:
+        k = ph.plan_step() % n
+        ts = e.step(ph._plan_q[(k + 49) % n, ph._ctrl_idx])  # the gait's own targets
+        st = ph.stance()
+        if st[0]:
             anchors.append(ph.data.mocap_pos[ph.sim.mocap[0]].copy())
             toes.append(ph.data.site_xpos[ph.sim.toe_site[0]].copy())
+        landings += int(st[0] and not before)
+        before = st[0]
     assert len(toes) > 20
     slip = np.linalg.norm(np.array(toes) - np.array(anchors), axis=1)
     assert slip.max() < 2e-4  # m
-    assert 0 < sum(1 for i in ph.last_touchdowns if i == 0)
+    assert landings > 0
+
+
+# ------------------------------------------------------- dm_control's state contracts
+def _drive(physics, task, actions):
+    """Control steps on the physics alone (no episode bookkeeping): the states after each."""
+    out = []
+    for a in actions:
+        task.before_step(a, physics)
+        physics.step(50)
+        out.append(physics.get_state())
+    return np.array(out)
+
+
+def _actions(env, n, seed):
+    spec = env.action_spec()
+    return np.random.default_rng(seed).uniform(spec.minimum, spec.maximum, (n, *spec.shape))
+
+
+@pytest.mark.parametrize("task", envs.TASKS)
+def test_copy_steps_like_the_original(task):
+    e = envs.load(task, task_kwargs={"random": 2})
+    e.reset()
+    acts = _actions(e, 60, 5)
+    _drive(e.physics, e.task, acts[:25])
+    twin = e.physics.copy()
+    a = _drive(e.physics, e.task, acts[25:])
+    b = _drive(twin, e.task, acts[25:])
+    assert np.array_equal(a, b)
+    assert twin.stance().tolist() == e.physics.stance().tolist()
+
+
+@pytest.mark.parametrize("task", envs.TASKS)
+def test_set_state_round_trip_continues_bit_for_bit(task):
+    e = envs.load(task, task_kwargs={"random": 3})
+    e.reset()
+    acts = _actions(e, 80, 6)
+    _drive(e.physics, e.task, acts[:30])
+    saved = e.physics.get_state()
+    first = _drive(e.physics, e.task, acts[30:])
+    _drive(e.physics, e.task, acts[:7])  # wander off: other stance, other action history
+    e.physics.set_state(saved)
+    again = _drive(e.physics, e.task, acts[30:])
+    assert np.array_equal(first, again)
+    # the state holds what decides the next step: time, stance, anchors, actions, filter
+    m = e.physics.model.ptr
+    assert saved.size == mujoco_state_size(m)
+
+
+def mujoco_state_size(m):
+    import mujoco
+
+    return mujoco.mj_stateSize(m, int(mujoco.mjtState.mjSTATE_INTEGRATION))
+
+
+@pytest.mark.parametrize("task", envs.TASKS)
+def test_a_control_step_in_rollouts_is_a_step_by_step_loop(task):
+    """Physics steps in rollouts split at contact switches give what one step at a time does:
+    the switches fall on the same physics step, bit for bit."""
+    e = envs.load(task, task_kwargs={"random": 4})
+    e.reset()
+    one = e.physics.copy()
+    acts = _actions(e, 40, 8)
+    chunked = _drive(e.physics, e.task, acts)
+    single, stances = [], set()
+    for a in acts:
+        e.task.before_step(a, one)
+        for _ in range(50):
+            one.step(1)
+            stances.add(tuple(one.stance()))
+        single.append(one.get_state())
+    assert len(stances) >= 2  # the window crosses contact switches
+    assert np.array_equal(chunked, np.array(single))
+
+
+def test_filter_state_is_actuator_activation():
+    e = envs.load("run", task_kwargs={"random": 0})
+    m = e.physics.model.ptr
+    import mujoco
+
+    filtered = m.actuator_dyntype == mujoco.mjtDyn.mjDYN_FILTEREXACT
+    assert m.na == int(filtered.sum()) == 30 and not filtered[e.physics._yaw]
+    assert np.allclose(m.actuator_dynprm[filtered, 0], 3e-3)
+    assert envs.load("undulate").physics.model.ptr.na == 0
+
+
+def test_suite_is_tagged_and_bad_arguments_are_refused():
+    assert set(envs.SUITE.tagged("benchmarking")) == {"run", "undulate"}
+    e = envs.load("undulate")
+    e.reset()
+    with pytest.raises(ValueError, match="shape"):
+        e.step(np.zeros(3))
+    with pytest.raises(ValueError, match="shape"):
+        e.step(0.1)
+    with pytest.raises(ValueError, match="finite"):
+        e.step(np.array([np.nan, 0.0]))
+    with pytest.raises(ValueError, match="time_limit"):
+        envs.load("run", task_kwargs={"time_limit": float("nan")})
 
 
 def test_unknown_task_is_a_clear_error():
