@@ -29,10 +29,18 @@ and for the gait search and sweeps, in one run on the same points:
 * ``cmaes_to_1pct_s``: wall time until a default ``lizard-mj optimize`` search (budget 3000,
   threads) first comes within 1 % of the cost it ends with.
 
-Writes ``bench.json`` in the repository root (ignored by git) and prints the ratios.
+and for the dm_control environments (``envs``), each task:
+
+* ``env_steps_per_s``: control steps (0.5 ms, 50 physics steps) per second through
+  ``Environment.step`` with random actions, observations and reward included;
+* ``physics_ratio_vs_mj_step``: ``Physics.step(50)`` (servo inputs, rollouts split at contact
+  switches, touch-downs) against raw ``mj_step(m, d, 50)`` on the same model and state.
+
+Writes ``bench.json`` in the repository root (ignored by git) and ``docs/performance.md`` (the
+table of this run), and prints the ratios.
 
 Usage: python experiments/bench.py [--batch N] [--repeats N] [--threads N] [--out FILE]
-       [--only-gait | --only-search] [--points N] [--skip-cmaes]
+       [--only-gait | --only-search | --only-envs] [--points N] [--skip-cmaes]
 """
 
 from __future__ import annotations
@@ -112,6 +120,110 @@ def bench_gait(repeats: int) -> dict:
         "cpu": cpu_name(),
         "cores": os.cpu_count(),
     }
+
+
+def _bench_task(task: str, repeats: int, steps: int) -> dict:
+    from lizard_mj import envs
+
+    e = envs.load(task, task_kwargs={"random": 0})
+    spec = e.action_spec()
+    acts = np.random.default_rng(0).uniform(spec.minimum, spec.maximum, (steps, *spec.shape))
+    ph = e.physics
+    m, d = ph.model.ptr, ph.data.ptr
+
+    def episode() -> None:
+        e.task.random.seed(0)  # the same episode every time
+        e.reset()
+        for a in acts:
+            e.step(a)
+
+    def physics() -> None:
+        for _ in range(steps):
+            ph.step(50)
+
+    def raw() -> None:
+        for _ in range(steps):
+            mujoco.mj_step(m, d, 50)
+
+    episode()
+    env_s = phys_s = raw_s = float("inf")
+    for _ in range(repeats):  # interleaved, best of each; the same start state for both
+        env_s = min(env_s, best_of(episode, 1))
+        e.task.random.seed(0)
+        e.reset()
+        saved = ph.get_state()
+        phys_s = min(phys_s, best_of(physics, 1))
+        ph.set_state(saved)
+        raw_s = min(raw_s, best_of(raw, 1))
+    return {
+        "env_steps_per_s": steps / env_s,
+        "physics_us_per_control_step": 1e6 * phys_s / steps,
+        "mj_step_us_per_control_step": 1e6 * raw_s / steps,
+        "physics_ratio_vs_mj_step": phys_s / raw_s,
+    }
+
+
+def bench_envs(repeats: int, steps: int = 200) -> dict:
+    """Control steps per second of each dm_control task, and its physics against mj_step."""
+    from lizard_mj import envs
+
+    out = {}
+    for task in envs.TASKS:
+        r = out[task] = _bench_task(task, repeats, steps)
+        print(f"  {task:9s} {r['env_steps_per_s']:7.0f} control steps/s; physics "
+              f"{r['physics_us_per_control_step']:.0f} us vs mj_step "
+              f"{r['mj_step_us_per_control_step']:.0f} us per 50 steps "
+              f"({r['physics_ratio_vs_mj_step']:.2f}x)")
+    return {"envs": out}
+
+
+def write_performance(res: dict, path: Path) -> None:
+    """docs/performance.md: the table of this run's numbers (never typed by hand)."""
+    rows = []
+
+    def add(what: str, value, unit: str) -> None:
+        if value is not None:
+            rows.append(f"| {what} | {value:.4g} | {unit} |")
+
+    tl = res.get("three_link", {})
+    add("three-link evaluation, ours", tl.get("theory_eval_wall_s", 0) * 1e3 or None, "ms")
+    add("three-link: ours / raw mujoco.rollout", tl.get("theory_ratio_vs_rollout"), "x")
+    add("three-link: raw rollout vs Python mj_step loop", tl.get("rollout_speedup_vs_python_loop"),
+        "x faster")  # fmt: skip
+    add("three-link SLSQP, 4 starts", tl.get("slsqp_wall_s"), "s")
+    add("33-DOF gait run (4 periods + mj_inverse)", (res.get("gait_eval_wall_s") or 0) * 1e3
+        or None, "ms")  # fmt: skip
+    add("33-DOF gait: ours / raw mujoco.rollout", res.get("gait_ratio_vs_rollout"), "x")
+    for b, v in (res.get("evals_per_s") or {}).items():
+        add(f"gait evaluations, backend {b}", v, "per s")
+    add("gait evaluations: raw rollout / best backend", res.get("search_ratio_vs_rollout"), "x")
+    add("Fig 10 full grid, projected", res.get("fig10_projected_s"), "s")
+    add("Fig 10 full grid at 1e-5 s, projected", res.get("fig10_projected_s_at_1e-5"), "s")
+    add("CMA-ES (budget 3000) to within 1 %", res.get("cmaes_to_1pct_s"), "s")
+    for task, r in (res.get("envs") or {}).items():
+        add(f"env `{task}`: control steps (0.5 ms)", r["env_steps_per_s"], "per s")
+        add(f"env `{task}`: Physics.step(50) / raw mj_step(50)", r["physics_ratio_vs_mj_step"],
+            "x")  # fmt: skip
+    v = res.get("three_link", {}).get("versions") or versions()
+    text = "\n".join([
+        "# Performance",
+        "",
+        "Written by `make bench` (`experiments/bench.py`); every number is from one run on the "
+        "machine below. Timings are best-of-N and interleaved with their baselines, so read the "
+        "ratios: absolute times move with the machine's load.",
+        "",
+        f"Machine: {res.get('cpu', cpu_name())}, {res.get('cores', os.cpu_count())} cores; "
+        + ", ".join(f"{k} {x}" for k, x in v.items()) + ".",
+        "",
+        "| quantity | value | unit |",
+        "|---|---|---|",
+        *rows,
+        "",
+    ])  # fmt: skip
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".md.tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
 
 
 def bench_search(points: int, skip_cmaes: bool) -> dict:
@@ -211,8 +323,19 @@ def main() -> None:
     p.add_argument("--points", type=int, default=64,
                    help="Fig 10 grid points per backend timing (default 64)")
     p.add_argument("--skip-cmaes", action="store_true", help="skip the CMA-ES timing")
+    p.add_argument("--only-envs", action="store_true", help="time the dm_control tasks only")
+    p.add_argument("--doc", type=Path, default=ROOT / "docs" / "performance.md",
+                   help="performance table to write (default docs/performance.md)")
     args = p.parse_args()
     previous = json.loads(args.out.read_text()) if args.out.is_file() else {}
+    if not (args.only_gait or args.only_search):
+        print("dm_control environments")
+        previous.update(bench_envs(max(3, args.repeats // 3)))
+        args.out.write_text(json.dumps(previous, indent=2))
+    if args.only_envs:
+        write_performance(previous, args.doc)
+        print(f"wrote {args.out} and {args.doc}")
+        return
     if not args.only_gait:
         print("gait search engine (Fig 10 grid points)")
         previous.update(bench_search(args.points, args.skip_cmaes))
@@ -289,6 +412,7 @@ def main() -> None:
 
     previous.update({"three_link": result})
     args.out.write_text(json.dumps(previous, indent=2))
+    write_performance(previous, args.doc)
     print(
         f"three-link evaluation ({sim.nstep} RK4 steps, batch {args.batch}, {len(datas)} threads)"
     )
@@ -300,7 +424,7 @@ def main() -> None:
     )
     if "slsqp_wall_s" in result:
         print(f"  SLSQP, 4 starts: {result['slsqp_wall_s']:.1f} s ({res.nfev} simulations)")
-    print(f"wrote {args.out}")
+    print(f"wrote {args.out} and {args.doc}")
 
 
 if __name__ == "__main__":

@@ -201,6 +201,7 @@ def make_spec(
     servo_bandwidth: float = SERVO_BANDWIDTH,
     servo_damping: float = SERVO_DAMPING,
     grm_at: str = "root",
+    activation_filter: tuple[tuple[str, float], ...] = (),
 ) -> mujoco.MjSpec:
     """Build the model spec of a morphology by editing ``mjcf/scene.xml`` (pure).
 
@@ -216,6 +217,9 @@ def make_spec(
         grm_at: Where the GRM servo acts (:data:`GRM_PLACES`). ``pelvis`` replaces the
             ``root_yaw`` actuator by ``pelvis_yaw`` on the tendon of the same name, with the
             same gains; root_yaw is then unactuated.
+        activation_filter: ``(actuator, tau)`` pairs: these servos act on a first-order
+            filtered target (``dyntype="filterexact"``, time constant tau in s; the filter
+            state is the actuator's activation in ``MjData.act``), a muscle's activation time.
 
     Returns:
         An uncompiled :class:`mujoco.MjSpec` (angles in radians).
@@ -285,6 +289,14 @@ def make_spec(
             name="pelvis_yaw_torque", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
             objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname="pelvis_yaw",
         )  # fmt: skip
+    for name, tau in activation_filter:
+        if not (math.isfinite(tau) and tau > 0):
+            raise LizardInputError(f"activation filter of {name}: tau must be > 0 s, got {tau}")
+        a = spec.actuator(name)
+        if a is None:
+            raise LizardInputError(f"activation filter: no actuator named {name!r}")
+        a.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+        a.dynprm[0] = tau
     return spec
 
 
@@ -295,6 +307,7 @@ def compile_model(
     timestep: float | None = None,
     servo_bandwidth: float = SERVO_BANDWIDTH,
     grm_at: str = "root",
+    activation_filter: tuple[tuple[str, float], ...] = (),
 ) -> mujoco.MjModel:
     """Compile a morphology into an :class:`mujoco.MjModel`.
 
@@ -305,10 +318,12 @@ def compile_model(
         timestep: Step size (s); the file's 1e-5 s (T / 3000) when None.
         servo_bandwidth: Servo bandwidth (rad/s), see :func:`make_spec`.
         grm_at: Where the GRM servo acts, see :func:`make_spec`.
+        activation_filter: Servos on a filtered target, see :func:`make_spec`.
 
     Returns:
         The compiled model.
     """
-    spec = make_spec(morph, servo_bandwidth=servo_bandwidth, grm_at=grm_at)
+    spec = make_spec(morph, servo_bandwidth=servo_bandwidth, grm_at=grm_at,
+                     activation_filter=activation_filter)  # fmt: skip
     set_integration(spec, integrator, timestep, ("implicitfast", "implicit", "Euler"))
     return spec.compile()

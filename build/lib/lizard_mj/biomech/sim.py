@@ -16,7 +16,7 @@ One evaluation of a gait:
    planned angle and rate; nothing prescribes the root's x, y. The run goes through
    :func:`mujoco.rollout.rollout` in chunks between contact switches. At a touch-down the
    toe's anchor (a mocap body) is put exactly where the toe is, the ``connect`` equality is
-   switched on, and the landing is a plastic impact with braced joints (:meth:`GaitSim._impact`:
+   switched on, and the landing is a plastic impact with braced joints (:meth:`GaitSim.impact`:
    the root slides and the landing ankle y take the velocity jump that stops the toe). In
    stance the foot's ankle y servo is off: the pinned toe sets that angle. At lift-off the
    equality goes off. In flight no horizontal force acts, so the centre of mass coasts.
@@ -232,7 +232,7 @@ class GaitSim:
         self.slide_dof = np.array([m.jnt_dofadr[m.joint(j).id] for j in ("root_x", "root_y")])
         kp = m.actuator_gainprm[:, 0]
         kv = -m.actuator_biasprm[:, 2]
-        self._lead = kv / kp  # ctrl = q_d + (kv/kp) qdot_d: PD on both errors with one input
+        self.servo_lead = kv / kp  # ctrl = q_d + (kv/kp) qdot_d: PD on both errors with one input
         self.toe_site = [m.site(f"hind_{s}_toe").id for s in SIDES]
         self.eq = [m.equality(f"hind_{s}_stance").id for s in SIDES]
         self.ankle_y_dof = [m.jnt_dofadr[m.joint(f"hind_{s}_ankle_y").id] for s in SIDES]
@@ -330,9 +330,15 @@ class GaitSim:
                 )
 
     # --------------------------------------------------------------- running
-    def _initial_state(self, plan: Plan, data: mujoco.MjData | None = None) -> None:
-        """Put ``data`` (default ``self.data``) on the plan at t = 0, COM at ``cfg.speed``."""
-        m, d = self.model, (self.data if data is None else data)
+    def initial_state(
+        self, plan: Plan, data: mujoco.MjData | None = None, model: mujoco.MjModel | None = None
+    ) -> None:
+        """Put ``data`` (default ``self.data``) on the plan at t = 0, COM at ``cfg.speed``.
+
+        ``model`` is ``data``'s model when it is not this simulator's (the same structure:
+        a copy, or a variant with actuator dynamics).
+        """
+        m, d = (self.model if model is None else model), (self.data if data is None else data)
         mujoco.mj_resetData(m, d)
         d.qpos[self.hinge_qpos] = plan.q[0]
         d.qvel[self.hinge_dof] = plan.qd[0]
@@ -345,9 +351,10 @@ class GaitSim:
         d.qvel[sx] = self.cfg.speed - jac[0, others] @ d.qvel[others]
         d.qvel[sy] = -jac[1, others] @ d.qvel[others]
 
-    def _impact(
-        self, active: list[int], data: mujoco.MjData | None = None, robust: bool = False
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def impact(
+        self, active: list[int], data: mujoco.MjData | None = None, robust: bool = False,
+        model: mujoco.MjModel | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
         """Plastic touch-down of the pinned toes ``active`` with braced joints.
 
         The joints hold their rates through the impact (the servos brace, as the paper's
@@ -359,9 +366,10 @@ class GaitSim:
         In a singular landing posture (the free DOFs cannot stop every toe velocity
         component) this raises; with ``robust=True`` (the dm_control tasks, whose policies
         may land anyhow) it takes the least-squares impulse with directions weaker than 1e-3
-        of the strongest left out, and leaves the rest to the stance constraint.
+        of the strongest left out, and leaves the rest to the stance constraint. ``model``:
+        as :meth:`initial_state`.
         """
-        m, d = self.model, (self.data if data is None else data)
+        m, d = (self.model if model is None else model), (self.data if data is None else data)
         mujoco.mj_forward(m, d)
         J = np.zeros((3 * len(active), m.nv))
         for r, i in enumerate(active):
@@ -403,9 +411,9 @@ class GaitSim:
         reps = -(-nstep // self.n_period)
         stance = np.tile(plan.stance, (reps, 1))[:nstep]
         # Servo inputs of one period, repeated: ctrl = target + (kv/kp) target rate.
-        ctrl = plan.q @ self.act_map.T + self._lead * (plan.qd @ self.act_map.T)
+        ctrl = plan.q @ self.act_map.T + self.servo_lead * (plan.qd @ self.act_map.T)
 
-        self._initial_state(plan)
+        self.initial_state(plan)
         nstate = mujoco.mj_stateSize(m, STATE_SPEC)
         start = np.empty((nstep, nstate))
         after = np.empty((nstep, nstate))
@@ -442,14 +450,14 @@ class GaitSim:
                     d.eq_active[self.eq[i]] = 0
             if landing:
                 pinned = [i for i in range(2) if active[i]]
-                lam, carried = self._impact(pinned)
+                lam, carried = self.impact(pinned)
                 joint_impulse = {
                     n: float(carried[self.hinge_dof[j]]) for j, n in enumerate(self.hinge_names)
                 }
                 for td in touchdowns[-len(landing) :]:
                     td["toe_impulse_Ns"] = lam[pinned.index(SIDES.index(td["foot"]))].tolist()
                     td["joint_impulse_Nms"] = joint_impulse
-            self._set_phase(active)
+            self.set_phase(active)
             anchors[k0:k1] = d.mocap_pos[self.mocap]
             control[k0:k1, self._c_eq] = d.eq_active
             control[k0:k1, self._c_mocap] = d.mocap_pos.reshape(-1)
@@ -465,7 +473,7 @@ class GaitSim:
             d.mocap_pos[:] = control[k1 - 1, self._c_mocap].reshape(-1, 3)
             if not np.all(np.isfinite(after[k1 - 1])):
                 break
-        self._set_phase((False, False))
+        self.set_phase((False, False))
         warnings = warning_counts([rd, d])
         finite = bool(np.all(np.isfinite(after)))
         if warnings or not finite:
@@ -546,7 +554,7 @@ class GaitSim:
         """First step by which both hind feet have landed once, counting a stance at step 0.
 
         Each landing is a plastic impact that leaves the root's velocity set by the leg's
-        rates (:meth:`_impact`), so from the second foot's first landing on the run repeats
+        rates (:meth:`impact`), so from the second foot's first landing on the run repeats
         with the period to within the servos' tracking transient: one period measured from
         there costs what the last of a 4-period run does to 5e-4 (a test holds it to 1e-3).
         """
@@ -602,7 +610,7 @@ class GaitSim:
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self.toe_site[i], v, 0)
         return float(np.linalg.norm(v[3:]))
 
-    def _set_phase(
+    def set_phase(
         self, stance: tuple[bool, bool] | np.ndarray, model: mujoco.MjModel | None = None
     ) -> None:
         """Servo set-up for a contact phase: which servos act.
@@ -646,7 +654,7 @@ class GaitSim:
         The window is split into contiguous blocks, one per thread (``mj_inverse`` releases
         the GIL), each with its own copy of the model: the discrete-time inverse of the
         implicit integrators depends on the servos' damping, so each block switches the servo
-        set-up (:meth:`_set_phase`) with the contact phase as the forward run did.
+        set-up (:meth:`set_phase`) with the contact phase as the forward run did.
 
         Returns:
             ``qfrc_inverse`` (nwindow, nv): generalized forces that must act (N m; N for the
@@ -680,7 +688,7 @@ class GaitSim:
             st = (bool(run.stance[k, 0]), bool(run.stance[k, 1]))
             if st != phase:  # servos and equalities change only at contact switches
                 phase = st
-                self._set_phase(st, m)
+                self.set_phase(st, m)
                 d.eq_active[self.eq] = st
                 d.mocap_pos[self.mocap] = run.anchors[k]
             mujoco.mj_inverse(m, d)

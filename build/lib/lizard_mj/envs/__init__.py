@@ -39,4 +39,4 @@ def load(task_name: str, task_kwargs: dict | None = None,
     return factory(**kw)
 
 
-__all__ = ["TASKS", "Physics", "Run", "Undulate", "load"]
+__all__ = ["SUITE", "TASKS", "Physics", "Run", "Undulate", "load"]

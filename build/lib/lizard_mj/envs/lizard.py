@@ -2,23 +2,39 @@
 
 In the style of ``dm_control/suite/swimmer.py``: a :class:`Physics` subclass with named
 feature methods, :class:`base.Task` subclasses, and factory functions (:func:`run`,
-:func:`undulate`) that return a :class:`dm_control.rl.control.Environment`.
+:func:`undulate`) in a :class:`~dm_control.utils.containers.TaggedTasks` suite that return a
+:class:`dm_control.rl.control.Environment`.
 
 * ``run``: the actions are position targets (rad) for the 30 servoed joints q4..q33 (waist,
   tail, fore and hind legs); the pelvis yaw follows 20 deg sin(2 pi t / T) through the GRM
-  servo on q3, as in the paper. Reward: forward speed near 4 m/s times a squared-torque term,
-  in [0, 1].
+  servo on q3, as in the paper. The targets reach the servos through a first-order
+  activation filter (3 ms, a muscle's activation time) that is MuJoCo actuator dynamics
+  (``dyntype="filterexact"``), as flybody does. Reward: forward speed near 4 m/s times a
+  squared-torque term, in [0, 1].
 * ``undulate``: the actions are the waist and tail targets only; the legs follow a sine gait
-  (default: the ``optimum`` preset, the CMA-ES optimum of ``lizard-mj optimize``). Reward:
-  the same product, so it pays for holding 4 m/s with little squared torque.
+  (default: the ``optimum`` preset, the CMA-ES optimum of ``lizard-mj optimize``). Over a
+  control step the targets follow the parabola through the last three actions, and the
+  servos get that path's rate as their rate reference, as the gait model's servos get the
+  sine's. Reward: the same product.
 
-Stance contacts behave as in :class:`~lizard_mj.biomech.sim.GaitSim`: a hind toe that lands
-is pinned where it is (a ``connect`` equality to a mocap anchor) with a plastic, braced
-impact, and its ankle y servo goes passive. In ``undulate`` the stance schedule is the gait
-plan's (kinematic, as in the gait model); in ``run`` the gait model's rule is applied to the
-live state: a hind foot is in stance while its toe, with the foot in the swing posture (135
-deg), would be at or below the ground, i.e. while its ankle is lower than that foot's drop.
-The physics step is the model's 1e-5 s; one control step is 0.5 ms (60 a stride).
+Stance contacts behave as in :class:`~lizard_mj.biomech.sim.GaitSim` and use its public
+mechanics (:meth:`~lizard_mj.biomech.sim.GaitSim.initial_state`,
+:meth:`~lizard_mj.biomech.sim.GaitSim.impact`, :meth:`~lizard_mj.biomech.sim.GaitSim.set_phase`):
+a hind toe that lands is pinned where it is (a ``connect`` equality to a mocap anchor) with a
+plastic, braced impact, and its ankle y servo goes passive. In ``undulate`` the stance
+schedule is the gait plan's (kinematic, as in the gait model); in ``run`` the gait model's
+rule is applied to the live state after every physics step: a hind foot is in stance while
+its toe, with the foot in the swing posture (135 deg), would be at or below the ground, i.e.
+while its ankle is lower than that foot's drop.
+
+Everything that decides the next step lives in ``MjData``: the plan's clock is
+``data.time``, the stance is ``eq_active`` with the anchors in ``mocap_pos``, the
+``undulate`` action history is ``userdata`` and the ``run`` activation filter is ``act``; the
+servo set-up of a contact phase is re-derived from ``eq_active`` before each step. So
+``physics.copy()`` steps like the original and ``get_state()`` / ``set_state()`` (all of
+``mjSTATE_INTEGRATION`` by default) round-trip bit for bit. A control step's physics steps
+(0.5 ms = 50 steps of 1e-5 s) run through :func:`mujoco.rollout.rollout`, split only at
+contact switches, which happen at the exact physics step they would in a step-by-step loop.
 """
 
 from __future__ import annotations
@@ -26,6 +42,7 @@ from __future__ import annotations
 import collections
 import functools
 import math
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -33,15 +50,18 @@ from dm_control import mujoco as dm_mujoco
 from dm_control.mujoco import wrapper
 from dm_control.rl import control
 from dm_control.suite import base
-from dm_control.utils import rewards
+from dm_control.utils import containers, rewards
+from mujoco import rollout
 
+from lizard_mj import paper
 from lizard_mj.biomech.gait import GaitConfig, GaitParams, preset
-from lizard_mj.biomech.model import COST_JOINTS, MORPHOLOGIES, SIDES
+from lizard_mj.biomech.model import COST_JOINTS, MORPHOLOGIES, SIDES, make_spec
 from lizard_mj.biomech.sim import GaitSim
+from lizard_mj.mjutil import set_integration
 
 _CONTROL_TIMESTEP = 5e-4  # s
 _DEFAULT_TIME_LIMIT = 0.3  # s: 10 strides
-TARGET_SPEED = 4.0  # m/s, section 4
+TARGET_SPEED = paper.RUN_SPEED  # m/s, section 4
 #: Scale of the squared-torque term (N^2 m^2): reward factor exp(-sum tau^2 / scale).
 TORQUE_SCALE = 0.4
 #: Servo strength: this many times the largest torque the authors' and the task's gait need.
@@ -51,35 +71,36 @@ ACTION_MARGIN = math.radians(15.0)
 #: Initial joint angle noise (rad, uniform) that makes episodes differ by seed.
 _INIT_NOISE = 0.02
 
-SUITE = {}
+_S = mujoco.mjtState
+#: What ``get_state`` / ``set_state`` carry by default: everything that decides the next step.
+STATE_SIG = int(_S.mjSTATE_INTEGRATION)
+_FULL = int(_S.mjSTATE_FULLPHYSICS)
+#: The inputs a rollout sets per step (mjtState order: ctrl, eq_active, mocap_pos).
+_INPUTS = int(_S.mjSTATE_CTRL | _S.mjSTATE_EQ_ACTIVE | _S.mjSTATE_MOCAP_POS)
+
+SUITE = containers.TaggedTasks()
 
 
-def _register(fn):
-    SUITE[fn.__name__] = fn
-    return fn
+@dataclass(frozen=True)
+class Setup:
+    """What a :class:`Physics` runs (not where it is: that is all in ``MjData``).
 
+    Attributes:
+        gait: The sine gait of the legs and the stance plan (rad).
+        controlled: Actuators the agent drives (names).
+        schedule: ``plan`` (the gait plan's stance) or ``events`` (the stance rule on the
+            live state).
+        rate_reference: Controlled servos get the target path's rate as their rate reference.
+        activation_s: Time constant of the controlled servos' activation filter (s); 0: none.
+        substeps: Physics steps of one control step (the span of an action's target path).
+    """
 
-def _make(task: base.Task, gait: GaitParams | None, time_limit: float,
-          environment_kwargs: dict | None) -> control.Environment:  # fmt: skip
-    physics = Physics.make(gait or preset("optimum"))
-    return control.Environment(physics, task, time_limit=time_limit,
-                               control_timestep=_CONTROL_TIMESTEP,
-                               **(environment_kwargs or {}))  # fmt: skip
-
-
-@_register
-def run(time_limit: float = _DEFAULT_TIME_LIMIT, random=None, gait: GaitParams | None = None,
-        environment_kwargs: dict | None = None) -> control.Environment:  # fmt: skip
-    """All joint targets are actions; reward: 4 m/s with little squared torque."""
-    return _make(Run(random=random), gait, time_limit, environment_kwargs)
-
-
-@_register
-def undulate(time_limit: float = _DEFAULT_TIME_LIMIT, random=None,
-             gait: GaitParams | None = None,
-             environment_kwargs: dict | None = None) -> control.Environment:  # fmt: skip
-    """Waist and tail targets are actions, the legs follow ``gait``; same reward as ``run``."""
-    return _make(Undulate(random=random), gait, time_limit, environment_kwargs)
+    gait: GaitParams
+    controlled: tuple[str, ...]
+    schedule: str = "plan"
+    rate_reference: bool = True
+    activation_s: float = 0.0
+    substeps: int = 50
 
 
 def _gait_sim() -> GaitSim:
@@ -98,87 +119,113 @@ def _peak_forces(gait: GaitParams) -> np.ndarray:
     return out
 
 
+def _compile(sim: GaitSim, setup: Setup) -> mujoco.MjModel:
+    """The task's model: the gait model's, with what the task adds.
+
+    The activation filter of the controlled servos, slots for the action history
+    (``userdata``) and hind-foot position sensors for the stance rule.
+    """
+    tau = setup.activation_s
+    filt = tuple((n, tau) for n in setup.controlled) if tau else ()
+    spec = make_spec(sim.morph, activation_filter=filt)
+    set_integration(spec, sim.integrator, None, ("implicitfast", "implicit", "Euler"))
+    spec.nuserdata = 3 * len(setup.controlled) + 1
+    for s in SIDES:
+        spec.add_sensor(name=f"hind_{s}_foot_pos", type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
+                        objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=f"hind_{s}_foot")  # fmt: skip
+    m = spec.compile()
+    m.opt.timestep = sim.model.opt.timestep
+    m.opt.enableflags = sim.model.opt.enableflags
+    return m
+
+
 class Physics(dm_mujoco.Physics):
     """The lizard's physics: named features and the gait model's stance contacts.
 
-    Build with :meth:`make`. ``step`` runs physics steps one by one so that a touch-down or a
-    lift-off happens at the exact step, as in the gait model.
+    Build with :meth:`make`. :meth:`step` runs its physics steps in rollouts between contact
+    switches; a step of ``n`` physics steps spans ``n / substeps`` of the current action's
+    target path.
     """
 
     @classmethod
-    def make(cls, gait: GaitParams) -> Physics:
-        """Physics of the paper morphology, set up for the sine gait ``gait`` (rad)."""
+    def make(cls, setup: Setup) -> Physics:
+        """Physics of the paper morphology for ``setup``."""
         sim = _gait_sim()
-        cls._limit_strength(sim, [gait, preset("authors")])
-        plan = sim.plan(gait)
-        sim.model.body_pos[sim.root][2] = plan.hip_height
-        physics = cls.from_model(wrapper.MjModel(sim.model))
-        physics._setup(sim, plan, gait)
+        plan = sim.plan(setup.gait)
+        m = _compile(sim, setup)
+        m.body_pos[sim.root][2] = plan.hip_height
+        _limit_strength(m, [setup.gait, preset("authors")])
+        physics = cls.from_model(wrapper.MjModel(m))
+        physics._configure(sim, plan, setup)
         return physics
 
-    @staticmethod
-    def _limit_strength(sim: GaitSim, gaits: list[GaitParams]) -> None:
-        """Give every servo a force range: its strength.
+    def copy(self, share_model: bool = False) -> Physics:
+        """A copy that steps like this one (the configuration is shared, the state copied)."""
+        new = super().copy(share_model=share_model)
+        new._configure(self.sim, self.plan, self.setup)
+        return new
 
-        ``STRENGTH`` times the largest torque it needs in ``gaits`` (the forward servo
-        forces of a 2-period run, :func:`_peak_forces`), and at least its force at a 0.1 rad
-        error. The gaits run as before (never clipped); a policy cannot ask a 10 g lizard for
-        arbitrary torques.
-        """
-        m = sim.model
-        peak = np.max([_peak_forces(g) for g in gaits], axis=0)
-        limit = np.maximum(STRENGTH * peak, 0.1 * m.actuator_gainprm[:, 0])
-        m.actuator_forcelimited[:] = 1
-        m.actuator_forcerange[:, 0] = -limit
-        m.actuator_forcerange[:, 1] = limit
+    def get_state(self, sig: int | None = None) -> np.ndarray:
+        """The state that decides the next step (``mjSTATE_INTEGRATION`` unless ``sig``)."""
+        return super().get_state(STATE_SIG if sig is None else sig)
 
-    def _setup(self, sim: GaitSim, plan, gait: GaitParams) -> None:
-        self.sim, self.plan, self.gait = sim, plan, gait
+    def set_state(self, physics_state: np.ndarray, sig: int | None = None) -> None:
+        """Restore :meth:`get_state`'s vector (or ``sig``'s), servo set-up included."""
+        super().set_state(physics_state, STATE_SIG if sig is None else sig)
+        self._sync()
+
+    def _configure(self, sim: GaitSim, plan, setup: Setup) -> None:
+        """Static set-up: indices and the plan's servo inputs (nothing that changes in a run)."""
+        self.sim, self.plan, self.setup = sim, plan, setup
         m = self.model.ptr
         self._act = {m.actuator(i).name: i for i in range(m.nu)}
         self._cost_act = np.array([self._act[j] for j in COST_JOINTS])
-        self._plan_ctrl = plan.q @ sim.act_map.T + sim._lead * (plan.qd @ sim.act_map.T)
-        self._yaw = self._act["root_yaw"]
-        self.schedule = "plan"  # or "events"
+        self._yaw, self._waist = self._act["root_yaw"], self._act["waist"]
         self._plan_q = plan.q @ sim.act_map.T  # planned actuator positions (rad)
+        self._plan_ctrl = self._plan_q + sim.servo_lead * (plan.qd @ sim.act_map.T)
+        self._ctrl_idx = np.array([self._act[n] for n in setup.controlled], dtype=int)
         # Per servo: twice its fastest rate in the gait, at least 20 rad/s (rad/s).
         self._rate_cap = np.maximum(2.0 * np.abs(plan.qd @ sim.act_map.T).max(axis=0), 20.0)
-        self.targets = self._plan_q[0].copy()  # position targets the task sets (rad)
-        self.previous = self.targets.copy()  # the targets of the control step before
-        self.previous2 = self.targets.copy()  # and of the one before that
-        self.filtered = self.targets.copy()  # the ramped targets after the action filter
-        self.action_filter_s = 0.0  # time constant of the first-order action filter (s)
-        self.rate_reference = True  # servo rate reference: the target path's rate, or zero
-        self.from_plan = np.ones(m.nu, dtype=bool)  # actuators that follow the plan
-        self.step_index = 0
-        self.active = [False, False]
-        self.last_touchdowns: list[int] = []
+        self._dt = float(m.opt.timestep)
+        self._n_period = sim.n_period
+        nc = len(setup.controlled)
+        self._ud_target, self._ud_prev, self._ud_prev2 = (slice(i * nc, (i + 1) * nc)
+                                                          for i in range(3))  # fmt: skip
+        self._ud_k = 3 * nc  # the plan step at which the current action was set
+        self._actadr = m.actuator_actadr[self._ctrl_idx] if setup.activation_s else None
         self._foot_body = [m.body(f"hind_{s}_foot").id for s in SIDES]
+        com_vel = m.sensor("com_vel").id
+        self._com_vel = slice(m.sensor_adr[com_vel], m.sensor_adr[com_vel] + 3)
+        self._yaw_qpos = [m.jnt_qposadr[m.joint(j).id] for j in ("root_yaw", "waist")]
+        self._toe_site = [m.site(f"hind_{s}_toe").id for s in SIDES]
+        self._foot_z = [m.sensor_adr[m.sensor(f"hind_{s}_foot_pos").id] + 2 for s in SIDES]
         # How far a hind toe in its swing posture (135 deg, toe forward and down) is below
         # its ankle: the gait model's stance rule compares that toe with the ground.
         self._swing_drop = sim.hind_foot_len * math.sin(sim.cfg.hind_ankle_angle)
+        self._nfull = mujoco.mj_stateSize(m, _FULL)
+        self._ninputs = mujoco.mj_stateSize(m, _INPUTS)
 
     # ------------------------------------------------------------ features
     def forward_speed(self) -> float:
         """Horizontal centre-of-mass velocity along the running direction, +x (m/s)."""
-        return float(self.named.data.sensordata["com_vel"][0])
+        return float(self.data.sensordata[self._com_vel][0])
 
     def com_velocity(self) -> np.ndarray:
         """Centre-of-mass velocity (m/s), world frame."""
-        return self.named.data.sensordata["com_vel"].copy()
+        return self.data.sensordata[self._com_vel].copy()
 
     def pelvis_yaw(self) -> float:
         """Yaw of the posterior body (pelvis) relative to the running direction (rad)."""
-        q = self.named.data.qpos
-        return float(q["root_yaw"][0] + q["waist"][0])
+        a, b = self._yaw_qpos
+        return float(self.data.qpos[a] + self.data.qpos[b])
 
     def toe_heights(self) -> np.ndarray:
         """Height of each hind toe above the ground (m), left then right."""
-        return np.array([self.named.data.site_xpos[f"hind_{s}_toe", "z"] for s in SIDES])
+        return self.data.site_xpos[self._toe_site, 2].copy()
 
     def stance(self) -> np.ndarray:
-        """1.0 for a hind foot pinned to the ground, left then right."""
-        return np.array(self.active, dtype=float)
+        """1.0 for a hind foot pinned to the ground, left then right (``eq_active``)."""
+        return self.data.eq_active[self.sim.eq].astype(float)
 
     def joint_angles(self) -> np.ndarray:
         """Angles of the 31 hinge joints q3..q33 (rad), actuator order."""
@@ -205,82 +252,190 @@ class Physics(dm_mujoco.Physics):
         w = 2 * math.pi * self.data.time / self.sim.cfg.period
         return np.array([math.sin(w), math.cos(w)])
 
+    def plan_step(self) -> int:
+        """Index of the physics step about to run, counted from t = 0 (from ``data.time``)."""
+        return round(self.data.time / self._dt)
+
+    def targets(self) -> np.ndarray:
+        """The controlled servos' current action: their targets at the control step's end (rad)."""
+        return self.data.userdata[self._ud_target].copy()
+
     # ------------------------------------------------------------ running
     def start(self, noise: np.ndarray) -> None:
         """Put the lizard on the gait plan at t = 0 (COM at 4 m/s), joints offset by ``noise``."""
         m, d = self.model.ptr, self.data.ptr
-        self.sim._initial_state(self.plan, d)
+        self.sim.initial_state(self.plan, d, model=m)
         d.qpos[self.sim.hinge_qpos] += noise
-        mujoco.mj_forward(m, d)
-        self.step_index = 0
-        self.active = [False, False]
-        self.last_touchdowns = []
         d.eq_active[:] = 0
-        self.sim._set_phase((False, False), m)
-        self._switch()  # a foot in stance at t = 0 lands now
+        q0 = self._plan_q[0, self._ctrl_idx]
+        for part in (self._ud_target, self._ud_prev, self._ud_prev2):
+            d.userdata[part] = q0
+        d.userdata[self._ud_k] = 0.0
+        if self._actadr is not None:
+            d.act[self._actadr] = q0
+        self._sync()
+        mujoco.mj_forward(m, d)
+        mujoco.mj_kinematics(m, d)
+        self._switch(self._want(0, None))  # a foot in stance at t = 0 lands now
 
-    def _switch(self) -> None:
-        """Touch-downs and lift-offs due at this step (schedule or events)."""
-        m, d = self.model.ptr, self.data.ptr
-        sim = self.sim
-        if self.schedule == "plan":
-            want = [bool(v) for v in self.plan.stance[self.step_index % sim.n_period]]
-        else:  # the gait model's rule on the live state: the swing-posture toe reaches ground
-            mujoco.mj_kinematics(m, d)
-            want = [bool(d.xpos[b][2] - self._swing_drop <= 0.0) for b in self._foot_body]
-        if want == self.active:
+    def set_action(self, action: np.ndarray) -> None:
+        """Targets (rad) of the controlled servos for the end of the next control step."""
+        u = self.data.userdata
+        u[self._ud_prev2] = u[self._ud_prev]
+        u[self._ud_prev] = u[self._ud_target]
+        u[self._ud_target] = action
+        u[self._ud_k] = self.plan_step()
+
+    def _sync(self) -> None:
+        """Servo set-up of the contact phase that ``eq_active`` holds."""
+        self.sim.set_phase(tuple(bool(v) for v in self.data.eq_active[self.sim.eq]),
+                           self.model.ptr)  # fmt: skip
+
+    def _want(self, k: int, foot_z: np.ndarray | None) -> list[bool]:
+        """Stance wanted after plan step ``k - 1``: the plan's, or the rule on ``foot_z``."""
+        if self.setup.schedule == "plan":
+            return [bool(v) for v in self.plan.stance[k % self._n_period]]
+        if foot_z is None:
+            foot_z = self.data.xpos[self._foot_body, 2]
+        return [bool(z - self._swing_drop <= 0.0) for z in foot_z]
+
+    def _switch(self, want: list[bool]) -> None:
+        """Touch-downs and lift-offs to reach ``want`` (kinematics must be current)."""
+        m, d, sim = self.model.ptr, self.data.ptr, self.sim
+        active = [bool(v) for v in d.eq_active[sim.eq]]
+        if want == active:
             return
-        landing = [i for i in range(2) if want[i] and not self.active[i]]
-        if landing and self.schedule == "plan":
-            mujoco.mj_kinematics(m, d)  # the toes where they are now
+        landing = [i for i in range(2) if want[i] and not active[i]]
         for i in landing:
             d.mocap_pos[sim.mocap[i]] = d.site_xpos[sim.toe_site[i]]
             d.eq_active[sim.eq[i]] = 1
-            self.last_touchdowns.append(i)
         for i in range(2):
-            if self.active[i] and not want[i]:
+            if active[i] and not want[i]:
                 d.eq_active[sim.eq[i]] = 0
-        self.active = want
         if landing:
-            sim._impact([i for i in range(2) if want[i]], d, robust=True)
-        sim._set_phase(tuple(self.active), m)
+            sim.impact([i for i in range(2) if want[i]], d, robust=True, model=m)
+        self._sync()
+
+    def _controls(self, nstep: int) -> np.ndarray:
+        """Servo inputs of the next ``nstep`` physics steps (nstep, nu)."""
+        d, st = self.data, self.setup
+        k = self.plan_step()
+        ks = (k + np.arange(nstep)) % self._n_period
+        ctrl = self._plan_ctrl[ks]
+        idx = self._ctrl_idx
+        if len(idx) == 0:
+            return ctrl
+        u = d.userdata
+        a2, a1, a0 = u[self._ud_target], u[self._ud_prev], u[self._ud_prev2]
+        if self._actadr is not None:
+            # The servos act on the filtered targets; the filter runs in MuJoCo (act).
+            ctrl[:, idx] = a2
+            filtered = None
+        else:
+            # Position along the control step: 0 when the action was set, 1 at its end.
+            j = k - u[self._ud_k] + np.arange(-1, nstep)
+            s = np.clip((j + 1) / st.substeps, 0.0, 1.0)[:, None]
+            if st.rate_reference:  # the parabola through the last three actions
+                path = a1 + s * (a2 - a0) / 2 + s * s * (a2 - 2 * a1 + a0) / 2
+            else:  # a straight ramp
+                path = a1 + s * (a2 - a1)
+            # A rate reference no faster than twice the joint's fastest in the gait: random
+            # actions must not turn into the lead of a rate the lizard never moves at.
+            cap = self._rate_cap[idx]
+            rate = np.clip(np.diff(path, axis=0) / self._dt, -cap, cap)
+            lead = self.sim.servo_lead[idx] if st.rate_reference else 0.0
+            filtered = path[1:]
+            ctrl[:, idx] = filtered + lead * rate
+        if "waist" in st.controlled:
+            # The GRM servo keeps the pelvis on 20 deg sin(wt): root_yaw = pelvis - waist.
+            w = list(st.controlled).index("waist")
+            waist = ctrl[:, self._waist] if filtered is not None else self._act_path(w, nstep)
+            ctrl[:, self._yaw] = (self._plan_ctrl[ks, self._yaw] + self._plan_ctrl[ks, self._waist]
+                                  - waist)  # fmt: skip
+        return ctrl
+
+    def _act_path(self, i: int, nstep: int) -> np.ndarray:
+        """The filtered target of controlled servo ``i`` at the start of each of ``nstep`` steps.
+
+        MuJoCo's exact filter step (``mju_nextActivation`` for ``filterexact``), operation for
+        operation: the same numbers a step-by-step run reads from ``act``.
+        """
+        tau = self.setup.activation_s
+        f = 1 - math.exp(-self._dt / tau)
+        c = float(self.data.userdata[self._ud_target][i])
+        a = float(self.data.act[self._actadr[i]])
+        out = np.empty(nstep)
+        for j in range(nstep):
+            out[j] = a
+            a = a + (c - a) / tau * tau * f
+        return out
+
+    def _rollout(self, start: np.ndarray, warm: np.ndarray, inputs: np.ndarray) -> tuple:
+        m, d = self.model.ptr, self.data.ptr
+        n = len(inputs)
+        state = np.empty((1, n, self._nfull))
+        sens = np.empty((1, n, m.nsensordata))
+        rollout.rollout([m], [d], start[None], inputs[None], control_spec=_INPUTS, nstep=n,
+                        initial_warmstart=warm[None], state=state, sensordata=sens,
+                        skip_checks=True)  # fmt: skip
+        return state[0], sens[0]
 
     def step(self, nstep: int = 1) -> None:
-        """``nstep`` physics steps, with the servo inputs and contact switches of each."""
+        """``nstep`` physics steps, split only where a foot lands or lifts off."""
         m, d = self.model.ptr, self.data.ptr
         with self.check_invalid_state():
-            dt = float(m.opt.timestep)
-            tau = self.action_filter_s
-            alpha = 1.0 if tau <= 0 else 1.0 - math.exp(-dt / tau)
-            lead = self.sim._lead if self.rate_reference else 0.0
-            for j in range(nstep):
-                k = self.step_index % self.sim.n_period
-                # Over the control step the targets follow the parabola through the last three
-                # actions (from the previous action to this one), then the action filter; the
-                # servo's rate reference is that path's rate, so the PD acts on both errors as
-                # in the gait model (a sine policy is followed to second order in the step).
-                # (Without a rate reference, as in `run`, a straight ramp: no overshoot.)
-                s = (j + 1) / nstep
-                a0, a1, a2 = self.previous2, self.previous, self.targets
-                if self.rate_reference:
-                    ramp = a1 + s * (a2 - a0) / 2 + s * s * (a2 - 2 * a1 + a0) / 2
-                else:
-                    ramp = a1 + s * (a2 - a1)
-                new = self.filtered + alpha * (ramp - self.filtered)
-                # A rate reference no faster than twice the joint's fastest in the gait: random
-                # actions must not turn into the lead of a rate the lizard never moves at.
-                rate = np.clip((new - self.filtered) / dt, -self._rate_cap, self._rate_cap)
-                self.filtered = new
-                ctrl = np.where(self.from_plan, self._plan_ctrl[k], new + lead * rate)
-                # The GRM servo keeps the pelvis on 20 deg sin(wt): root_yaw = pelvis - waist.
-                w = self._act["waist"]
-                ctrl[self._yaw] = self._plan_ctrl[k, self._yaw] + self._plan_ctrl[k, w] - ctrl[w]
-                d.ctrl[:] = ctrl
-                mujoco.mj_step(m, d)
-                self.step_index += 1
-                self._switch()
-            self.previous2 = self.previous
-            self.previous = self.targets.copy()
+            self._sync()
+            ctrl = self._controls(nstep)
+            j = 0
+            while j < nstep:
+                k = self.plan_step()
+                start = np.empty(self._nfull)
+                mujoco.mj_getState(m, d, start, _FULL)
+                warm = d.qacc_warmstart.copy()
+                active = [bool(v) for v in d.eq_active[self.sim.eq]]
+                n = nstep - j
+                flips: list[int] = []
+                if self.setup.schedule == "plan":  # the switches are known before the steps
+                    after = self.plan.stance[(k + 1 + np.arange(n)) % self._n_period]
+                    flips = np.flatnonzero(np.any(after != active, axis=1)).tolist()
+                    n = flips[0] + 1 if flips else n
+                inputs = np.empty((n, self._ninputs))
+                inputs[:, : m.nu] = ctrl[j : j + n]
+                inputs[:, m.nu : m.nu + m.neq] = d.eq_active
+                inputs[:, m.nu + m.neq :] = d.mocap_pos.reshape(-1)
+                _, sens = self._rollout(start, warm, inputs)
+                if self.setup.schedule == "events":
+                    # Foot heights after each step: the next step's sensors, and for the last
+                    # step the kinematics of the state the rollout ended in.
+                    mujoco.mj_kinematics(m, d)
+                    z = np.vstack([sens[1:, self._foot_z],
+                                   d.xpos[self._foot_body, 2][None]])  # fmt: skip
+                    flips = np.flatnonzero(np.any((z - self._swing_drop <= 0.0) != active,
+                                                  axis=1)).tolist()  # fmt: skip
+                    if flips and flips[0] + 1 < n:  # redo up to that step: exact continuation
+                        n = flips[0] + 1
+                        self._rollout(start, warm, inputs[:n])
+                    if flips:
+                        mujoco.mj_kinematics(m, d)
+                        self._switch(self._want(0, None))
+                elif n < nstep - j or flips:
+                    mujoco.mj_kinematics(m, d)
+                    self._switch(self._want(self.plan_step(), None))
+                j += n
+
+
+def _limit_strength(m: mujoco.MjModel, gaits: list[GaitParams]) -> None:
+    """Give every servo a force range: its strength.
+
+    ``STRENGTH`` times the largest torque it needs in ``gaits`` (the forward servo forces of a
+    2-period run, :func:`_peak_forces`), and at least its force at a 0.1 rad error. The gaits
+    run as before (never clipped); a policy cannot ask a 10 g lizard for arbitrary torques.
+    """
+    peak = np.max([_peak_forces(g) for g in gaits], axis=0)
+    limit = np.maximum(STRENGTH * peak, 0.1 * m.actuator_gainprm[:, 0])
+    m.actuator_forcelimited[:] = 1
+    m.actuator_forcerange[:, 0] = -limit
+    m.actuator_forcerange[:, 1] = limit
 
 
 class _Lizard(base.Task):
@@ -288,26 +443,30 @@ class _Lizard(base.Task):
 
     #: Actuators the agent drives (names), set by the subclass.
     controlled: tuple[str, ...] = ()
+    schedule = "plan"
+    rate_reference = True
+    activation_s = 0.0
 
-    def __init__(self, random=None) -> None:
-        super().__init__(random=random)
-
-    def _indices(self, physics: Physics) -> np.ndarray:
-        return np.array([physics._act[n] for n in self.controlled])
+    @classmethod
+    def setup(cls, gait: GaitParams) -> Setup:
+        """The physics set-up this task runs on."""
+        return Setup(gait=gait, controlled=tuple(cls.controlled), schedule=cls.schedule,
+                     rate_reference=cls.rate_reference, activation_s=cls.activation_s,
+                     substeps=round(_CONTROL_TIMESTEP / 1e-5))  # fmt: skip
 
     def action_spec(self, physics: Physics):
         """Position targets (rad): the gait's own range of each joint widened by 15 deg.
 
         Targets anywhere in a joint's full range, changed every 0.5 ms, fling the 0.03 g feet
         into postures where the stiff servos' fastest mode is faster than the 1e-5 s step
-        allows; within 15 deg of the gait's range (and with the action filter and servo
-        strength of :class:`Run`) a random policy runs without a warning
-        (a test runs 1,000 steps).
+        allows; within 15 deg of the gait's range (and with the activation filter and servo
+        strength of :class:`Run`) a random policy runs without a warning (a test runs 1,000
+        steps).
         """
         from dm_env import specs
 
         m = physics.model.ptr
-        idx = self._indices(physics)
+        idx = physics._ctrl_idx
         jnt = m.actuator_trnid[idx, 0]
         cols = [physics.sim.hinge_names.index(n) for n in self.controlled]
         q = physics.plan.q[:, cols]
@@ -318,27 +477,23 @@ class _Lizard(base.Task):
 
     def initialize_episode(self, physics: Physics) -> None:
         """Start on the gait at t = 0 (4 m/s), joint angles jittered by the task's seed."""
-        physics.from_plan[:] = True
-        physics.from_plan[self._indices(physics)] = False
         noise = self.random.uniform(-_INIT_NOISE, _INIT_NOISE, len(physics.sim.hinge_qpos))
-        physics.schedule = self.schedule
         physics.start(noise)
-        physics.targets = physics._plan_q[0].copy()
-        physics.previous = physics.targets.copy()
-        physics.previous2 = physics.targets.copy()
-        physics.filtered = physics.targets.copy()
-        physics.action_filter_s = self.action_filter_s
-        physics.rate_reference = self.rate_reference
         super().initialize_episode(physics)
 
     def before_step(self, action, physics: Physics) -> None:
         """Set the controlled servos' position targets (rad) for the end of this step.
 
-        Over the step the targets move from the previous action to this one along the
-        parabola through the last three actions, and the servo's rate reference is that
-        path's rate.
+        Raises:
+            ValueError: an action of another shape than the action spec's, or not finite.
         """
-        physics.targets[self._indices(physics)] = np.asarray(action, dtype=float)
+        a = np.asarray(action, dtype=float)
+        if a.shape != (len(self.controlled),):
+            raise ValueError(f"action must have shape ({len(self.controlled)},) (one target "
+                             f"per controlled joint, rad), got {a.shape}")  # fmt: skip
+        if not np.all(np.isfinite(a)):
+            raise ValueError("action must be finite")
+        physics.set_action(a)
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         """Joint angles and rates, pelvis yaw, COM velocity, toes, stance, phase, torques."""
@@ -366,12 +521,11 @@ class Run(_Lizard):
 
     controlled = COST_JOINTS
     schedule = "events"
-    #: Actions reach the servos through a first-order filter (s): a muscle's activation
-    #: time; without it a policy's 0.5 ms target steps over the whole range excite the
+    #: Actions reach the servos through a first-order activation filter (s), MuJoCo actuator
+    #: dynamics: without it a policy's 0.5 ms target steps over the whole range excite the
     #: stiff hip servos past what the 1e-5 s step resolves.
-    action_filter_s = 3e-3
-    #: Pure position servos, kp (q* - q) - kv qdot: a rate reference taken from a random
-    #: policy's targets makes the servos violent (the random-policy test diverges).
+    activation_s = 3e-3
+    #: Pure position servos on the filtered target, kp (q* - q) - kv qdot.
     rate_reference = False
 
 
@@ -380,7 +534,33 @@ class Undulate(_Lizard):
 
     controlled = ("waist", "tail")
     schedule = "plan"
-    action_filter_s = 0.0
+    activation_s = 0.0
     #: The servos follow the targets' path and its rate, as the gait model's servos follow
     #: the sine and its rate: a sine policy reproduces the gait model's torques.
     rate_reference = True
+
+
+def _make(task_cls: type[_Lizard], random, gait: GaitParams | None, time_limit: float,
+          environment_kwargs: dict | None) -> control.Environment:  # fmt: skip
+    if not (isinstance(time_limit, int | float) and math.isfinite(time_limit)
+            and time_limit > 0):  # fmt: skip
+        raise ValueError(f"time_limit must be a finite number of seconds > 0, got {time_limit!r}")
+    physics = Physics.make(task_cls.setup(gait or preset("optimum")))
+    return control.Environment(physics, task_cls(random=random), time_limit=time_limit,
+                               control_timestep=_CONTROL_TIMESTEP,
+                               **(environment_kwargs or {}))  # fmt: skip
+
+
+@SUITE.add("benchmarking")
+def run(time_limit: float = _DEFAULT_TIME_LIMIT, random=None, gait: GaitParams | None = None,
+        environment_kwargs: dict | None = None) -> control.Environment:  # fmt: skip
+    """All joint targets are actions; reward: 4 m/s with little squared torque."""
+    return _make(Run, random, gait, time_limit, environment_kwargs)
+
+
+@SUITE.add("benchmarking")
+def undulate(time_limit: float = _DEFAULT_TIME_LIMIT, random=None,
+             gait: GaitParams | None = None,
+             environment_kwargs: dict | None = None) -> control.Environment:  # fmt: skip
+    """Waist and tail targets are actions, the legs follow ``gait``; same reward as ``run``."""
+    return _make(Undulate, random, gait, time_limit, environment_kwargs)
