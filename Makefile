@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= results
 
-.PHONY: setup run test bench lint clean
+.PHONY: setup run test bench results lint clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "python3 >= 3.11 is required"'
@@ -28,8 +28,13 @@ test: setup
 	$(BIN)/ruff check lizard_mj tests experiments
 	$(BIN)/python -m pytest -q
 
+## Timings (bench.json) and docs/performance.md, from one run.
 bench: setup
 	$(BIN)/python experiments/bench.py
+
+## The full study (~15 min on 2 cores), published as docs/results.md with its figures.
+results: setup
+	$(BIN)/lizard-mj reproduce --out $(OUT)/full --docs docs
 
 lint: setup
 	$(BIN)/ruff check lizard_mj tests experiments

@@ -46,19 +46,31 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     p.add_argument("--out", type=Path, default=None, help="also write the rows as JSON")
+    p.add_argument("--doc", type=Path, default=None,
+                   help="also write the table as markdown (docs/sensitivity/gait.md)")
     args = p.parse_args()
     params = gait.preset("authors")
     rows = []
-    print("| setting | " + " | ".join(label for _, label, _ in KEYS) + " |")
-    print("|---|" + "---|" * len(KEYS))
+    lines = ["| setting | " + " | ".join(label for _, label, _ in KEYS) + " |",
+             "|---|" + "---|" * len(KEYS)]  # fmt: skip
+    print("\n".join(lines))
     for label, sim_kw, cfg_kw in SETTINGS:
         s = sim.GaitSim(cfg=gait.GaitConfig(**cfg_kw), **sim_kw)
         met = study.measure(s, s.run(params))
         rows.append({"setting": label, **{k: met[k] for k, _, _ in KEYS}})
         cells = [fmt.format(met[k]) for k, _, fmt in KEYS]
-        print(f"| {label} | " + " | ".join(cells) + " |", flush=True)
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        print(lines[-1], flush=True)
     if args.out:
         args.out.write_text(json.dumps(rows, indent=2))
+    if args.doc:
+        from lizard_mj.records import versions
+
+        args.doc.parent.mkdir(parents=True, exist_ok=True)
+        head = ["# Sensitivity of the 33-DOF model (the authors' preset)", "",
+                "Written by `python experiments/gait_sensitivity.py --doc " f"{args.doc}`; "
+                + ", ".join(f"{k} {v}" for k, v in versions().items()) + ".", ""]  # fmt: skip
+        args.doc.write_text("\n".join([*head, *lines, ""]))
 
 
 if __name__ == "__main__":

@@ -26,6 +26,8 @@ p = argparse.ArgumentParser(
     description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
 )
 p.add_argument("--out", type=Path, default=Path("results/sensitivity"), help="output folder")
+p.add_argument("--doc", type=Path, default=None,
+               help="also write the table as markdown (docs/sensitivity/three_link.md)")
 args = p.parse_args()
 args.out.mkdir(parents=True, exist_ok=True)
 
@@ -84,3 +86,14 @@ table = "\n".join(
 (args.out / "sensitivity.json").write_text(json.dumps(rows, indent=2))
 (args.out / "sensitivity.md").write_text(table + "\n")
 print(table)
+if args.doc:
+    from lizard_mj.records import versions
+
+    args.doc.parent.mkdir(parents=True, exist_ok=True)
+    args.doc.write_text(
+        "# Sensitivity of the three-link optimum (variant a)\n\n"
+        f"Written by `python experiments/three_link_sensitivity.py --doc {args.doc}`; "
+        + ", ".join(f"{k} {v}" for k, v in versions().items()) + ". T is the period; "
+        "amplitudes and phases of the re-optimised waist and tail, cost relative to the unbent "
+        "body's, phase errors against the real lizard of Fig 6.\n\n" + table + "\n"
+    )

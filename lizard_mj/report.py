@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import re
 import shutil
 import sys
 import time
 from pathlib import Path
 
-from lizard_mj.records import writable_dir
+from lizard_mj.records import versions, writable_dir
 
 QUICK = {
     "theory_variants": "a", "budget": 300, "fig10_amplitudes": (10.0, 40.0),
@@ -28,7 +30,8 @@ FULL = {
     "fig10_resolution": 40, "fig13_amplitudes": tuple(float(a) for a in range(2, 41, 2)),
     "fig13_budget": 200,
 }  # fmt: skip
-#: Fig 10's time step (s): T/1500; README "Speed" gives its cost bias against 1e-5 s.
+#: Fig 10's time step (s): T/1500; fig10_summary.json (timestep_check) gives its cost bias
+#: against 1e-5 s.
 FIG10_TIMESTEP = 2e-5
 
 
@@ -60,7 +63,7 @@ def reproduce(
             print(msg, flush=True)
 
     t = time.perf_counter()
-    say("[1/5] three-link study (section 2)")
+    say("[1/6] three-link study (section 2)")
     names = (list(three_link_model.VARIANTS) if mode["theory_variants"] == "all"
              else [mode["theory_variants"]])  # fmt: skip
     theory_out = writable_dir(out / "theory" / ("a" if quick else ""))
@@ -69,13 +72,13 @@ def reproduce(
     timings["theory"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    say("[2/5] authors' preset on the 33-DOF model (Table 5, Fig 12)")
+    say("[2/6] authors' preset on the 33-DOF model (Table 5, Fig 12)")
     study.run_gait(gait.preset("authors"), preset="authors", morph=morphology("paper"),
                    cfg=gait.GaitConfig(), out_dir=out / "gait", command=command)  # fmt: skip
     timings["gait"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    say(f"[3/5] CMA-ES search for the Eq 21 optimum (budget {mode['budget']}) + SLSQP polish")
+    say(f"[3/6] CMA-ES search for the Eq 21 optimum (budget {mode['budget']}) + SLSQP polish")
     hold = SpeedHold()
     run_optimize(out / "optimize", spec=EvalSpec(), backend=backend, workers=workers,
                  address=address, budget=mode["budget"], seed=seed, sigma0=0.15,
@@ -89,7 +92,7 @@ def reproduce(
             shutil.rmtree(folder)  # reproduce owns these folders; --resume keeps them
     t = time.perf_counter()
     n10 = len(mode["fig10_amplitudes"]) ** 2 * mode["fig10_resolution"] ** 2
-    say(f"[4/5] Fig 10 sweep ({n10} gaits)")
+    say(f"[4/6] Fig 10 sweep ({n10} gaits)")
     with Evaluator(EvalSpec(timestep=FIG10_TIMESTEP), backend, workers, address) as ev:
         sweeps.run_fig10(out / f"fig10{tag}", ev, legs=gait.preset("authors"),
                          amplitudes_deg=mode["fig10_amplitudes"],
@@ -98,15 +101,35 @@ def reproduce(
     timings["fig10"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    say(f"[5/5] Fig 13 sweep ({len(mode['fig13_amplitudes'])} amplitudes, legs re-optimised)")
+    say(f"[5/6] Fig 13 sweep ({len(mode['fig13_amplitudes'])} amplitudes, legs re-optimised)")
     with Evaluator(EvalSpec(), backend, workers, address) as ev:
         sweeps.run_fig13(out / f"fig13{tag}", ev, start=gait.preset("authors"),
                          amplitudes_deg=mode["fig13_amplitudes"], budget=mode["fig13_budget"],
                          seed=seed, hold=hold, resume=resume, progress=not quiet,
                          command=command)  # fmt: skip
     timings["fig13"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    say("[6/6] dm_control undulate task: the optimum's body sines as the policy")
+    from lizard_mj.envs.policies import undulation_table
+    from lizard_mj.records import json_default
+
+    (out / "envs").mkdir(exist_ok=True)
+    table = {**undulation_table(seed), "versions": versions(), "command": command}
+    _write_text(out / "envs" / "undulate.json", json.dumps(table, indent=2, default=json_default))
+    timings["envs"] = time.perf_counter() - t
     return write_report(out, quick=quick, timings=timings, command=command,
                         backend=backend)  # fmt: skip
+
+
+def _write_text(path: Path, text: str) -> None:
+    """Write ``text`` whole or not at all (temporary file, fsync, rename)."""
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
 
 
 def _fmt(v, spec: str = ".3g") -> str:
@@ -146,8 +169,8 @@ def write_report(
         FIG13_PAPER,
         TABLE5,
     )
-    from lizard_mj.records import versions
     from lizard_mj.store import read_table
+    from lizard_mj.three_link.study import format_table
 
     tag = "-quick" if quick else ""
     th = json.loads((out / "theory" / "a" / "theory.json").read_text())
@@ -287,6 +310,9 @@ def write_report(
         f"{n_fail} of {len(f10)} grid points cannot be run (a joint cannot follow its plan, "
         "or a leg posture cannot land) and are grey.",
         "",
+        *_three_link_section(out, th, format_table),
+        *_gait_section(ga),
+        *_envs_section(out),
         "## Figures",
         "",
     ]
@@ -301,5 +327,118 @@ def write_report(
     lines.append("Versions: " + ", ".join(f"{k} {v}" for k, v in versions().items()) + ".")
     lines.append("")
     path = out / "report.md"
-    path.write_text("\n".join(lines))
+    _write_text(path, "\n".join(lines))
+    return path
+
+
+def _three_link_section(out: Path, th: dict, format_table) -> list[str]:
+    """The three-link study: every variant, and how its phases compare with Fig 6."""
+    summary = out / "theory" / "summary.json"
+    records = json.loads(summary.read_text()) if summary.is_file() else [th]
+    a1 = th.get("appendix_a1_check") or {}
+    lines = [
+        "## The three-link model (section 2)",
+        "",
+        format_table(records),
+        "",
+        f"- **S-shape.** For variant (a) the torque-minimising undulation is "
+        f"{'an S' if th['s_shape'] else 'not an S'} ({100 * th['s_shape_fraction']:.0f} % of "
+        f"the period): waist {th['waist_amplitude_deg']:.1f}° at {th['waist_phase_rad']:+.3f} "
+        f"rad and tail {th['tail_amplitude_deg']:.1f}° at {th['tail_phase_rad']:+.3f} rad from "
+        f"the pelvis sine. It costs {th['cost_ratio_vs_rigid']:.2g} of the unbent body's "
+        f"squared torque, and the peak ground reaction moment falls from "
+        f"{th['grm_peak_rigid_Nm']:.3g} to {th['grm_peak_Nm']:.3g} N m (GRM bound "
+        f"{'active' if th.get('grm_bound_active') else 'not active'}).",
+    ]
+    if th.get("reference_available"):
+        tw = th.get("tail_minus_waist_phase_T") or {}
+        lines.append(
+            f"- **Phases against Fig 6.** Ours are {th['phase_error_waist_T']:.3f} T (waist) "
+            f"and {th['phase_error_tail_T']:.3f} T (tail) from the real lizard; the paper "
+            f"states 0.002 T and 0.067 T for its model, and the digitised curves of its model "
+            f"give {th['paper_model_phase_error_waist_T']:.4f} T and "
+            f"{th['paper_model_phase_error_tail_T']:.3f} T read at the pelvis sine's origin, so "
+            f"the data are read as the paper meant them. The tail-minus-waist phase, which "
+            f"needs no common origin, is {tw.get('ours', float('nan')):+.3f} T for us, "
+            f"{tw.get('real_lizard', float('nan')):+.3f} T for the real lizard and "
+            f"{tw.get('paper_model', float('nan')):+.3f} T for the paper's model. Our optimum "
+            "is the inertial counter-rotation of two links hinged to a yawing pelvis, close to "
+            "anti-phase; the paper's waist phase would need forcing or dissipation that the "
+            "paper does not describe."
+        )
+    else:
+        lines.append("- **Phases against Fig 6:** not compared (no reference data found).")
+    if a1:
+        r, u = a1.get("at_result", {}), a1.get("at_unbent_body", {})
+        lines.append(
+            "- **The paper's own equations** (appendix A1, Eqs 22-36, solved without MuJoCo on "
+            f"MuJoCo's trajectory) give the same torques and GRM to "
+            f"{100 * max(u.values(), default=float('nan')):.2f} % of the peak for the unbent "
+            f"body and {100 * max(r.values(), default=float('nan')):.1f} % at the optimum, "
+            "whose torques are near the discretisation floor."
+        )
+    return [*lines, ""]
+
+
+def _gait_section(ga: dict) -> list[str]:
+    """The authors' preset on the 33-DOF model: the physics checks behind Table 5."""
+    per = ga.get("cost_per_joint") or {}
+    waist = per.get("waist", float("nan"))
+    return [
+        "## The 33-DOF model on the authors' preset (sections 3-4)",
+        "",
+        f"Eq 21 cost {ga['cost_eq21']:.4g} N² m², the waist {waist:.3g} of it "
+        f"({100 * waist / ga['cost_eq21']:.0f} %); periodic to {ga['periodicity_rel']:.1g} "
+        f"between the last two periods; GRM peak {ga['grm_peak_Nm']:.3g} N m; peak toe force "
+        f"{ga['grf_peak_N']:.3g} N; toe slip {ga['toe_slip_mm_max']:.3f} mm; tracking "
+        f"{ga['tracking_rms_deg']:.2f}° rms; forward and inverse dynamics agree to "
+        f"{ga['fwd_inv_max_rel_err']:.1e} of the peak torque; MuJoCo warnings: "
+        f"{ga['mujoco_warnings'] or 'none'}. The authors' kinematic stance on the same plan "
+        f"sweeps {ga['kinematic_stride_length_mm']:.1f} mm (ours "
+        f"{ga['stride_length_mm']:.1f} mm: compliant servos let the body run ahead of the "
+        "plan; stiffer ones converge to the kinematic stride).",
+        "",
+    ]
+
+
+def _envs_section(out: Path) -> list[str]:
+    """The dm_control undulate task with three body motions on the optimum's legs."""
+    path = out / "envs" / "undulate.json"
+    if not path.is_file():
+        return []
+    t = json.loads(path.read_text())
+    rows = ["| waist and tail policy | return | speed (m/s) | mean Σ τ² after the first "
+            "stride (N² m²) |", "|---|---|---|---|"]  # fmt: skip
+    for name, r in t["rows"].items():
+        rows.append(f"| {name} | {r['return']:.1f} | {r['speed_m_s']:.3f} | "
+                    f"{r['mean_sq_torque']:.4g} |")  # fmt: skip
+    return [
+        "## The dm_control `undulate` task",
+        "",
+        f"Legs of the `optimum` preset, seed {t['seed']}, {next(iter(t['rows'].values()))['steps']}"
+        " control steps of 0.5 ms:",
+        "",
+        *rows,
+        "",
+    ]
+
+
+def publish(out: Path, docs: Path) -> Path:
+    """Copy ``out/report.md`` to ``docs/results.md``, its figures to ``docs/results/``.
+
+    Image links are rewritten to the copies; the markdown is written last, whole.
+    """
+    text = (out / "report.md").read_text()
+    figs = docs / "results"
+    figs.mkdir(parents=True, exist_ok=True)
+
+    def move(match: re.Match) -> str:
+        rel = match.group(2)
+        name = rel.replace("/", "_")
+        shutil.copyfile(out / rel, figs / name)
+        return f"![{match.group(1)}](results/{name})"
+
+    text = re.sub(r"!\[([^\]]*)\]\(([^)]+)\)", move, text)
+    path = docs / "results.md"
+    _write_text(path, text)
     return path

@@ -3,6 +3,7 @@
 import ast
 import json
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -136,8 +137,13 @@ def installed(tmp_path_factory):
     not run that environment's editable-install hook), so nothing is downloaded.
     """
     tmp = tmp_path_factory.mktemp("wheel")
+    src = tmp / "src"  # a clean copy: setuptools' build/ never sees the checkout's files
+    for item in ("pyproject.toml", "README.md", "lizard_mj", "mjcf"):
+        copy = shutil.copytree if (ROOT / item).is_dir() else shutil.copy2
+        copy(ROOT / item, src / item, **({"ignore": shutil.ignore_patterns("__pycache__")}
+                                          if (ROOT / item).is_dir() else {}))  # fmt: skip
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
-                    "-q", "-w", str(tmp / "dist"), str(ROOT)], check=True,
+                    "-q", "-w", str(tmp / "dist"), str(src)], check=True,
                    capture_output=True)  # fmt: skip
     wheel = next((tmp / "dist").glob("lizard_mj-*.whl"))
     venv = tmp / "venv"

@@ -317,6 +317,6 @@ def test_integrator_check_reports_every_integrator():
     assert check["RK4_half_timestep"]["timestep_s"] == pytest.approx(1.25e-5)
     for v in check.values():
         assert v["warnings"] == 0 and v["optimum"]["converged"]
-        # The integrator does not change the answer (README "Integrators").
+        # The integrator does not change the answer (docs/models.md, integrator_check).
         assert abs(v["optimum_shift_vs_RK4"]["waist_phase_T"]) < 0.01
         assert abs(v["optimum_shift_vs_RK4"]["waist_amplitude_deg"]) < 1.0

@@ -62,7 +62,8 @@ lizard, ours, difference.
 examples:
   lizard-mj reproduce --out results --quick
   lizard-mj reproduce --out results
-  lizard-mj reproduce --out results --resume               (finish an interrupted run)"""
+  lizard-mj reproduce --out results --resume               (finish an interrupted run)
+  lizard-mj reproduce --out results/full --docs docs       (docs/results.md: make results)"""
 
 
 def _pos(kind: str):
@@ -146,7 +147,7 @@ def add_parsers(sub) -> None:
                    help="fig10: seconds between writes of finished points to disk (default 5; "
                    "0 writes every point)")  # fmt: skip
     _add_speed(s)
-    _add_engine(s, "2e-5 for fig10 (T/1500; see README), 1e-5 for fig13")
+    _add_engine(s, "2e-5 for fig10 (T/1500; docs/models.md), 1e-5 for fig13")
 
     r = sub.add_parser("reproduce", help="the main job: every study and report.md",
                        description=HELP_REPRODUCE,
@@ -162,6 +163,9 @@ def add_parsers(sub) -> None:
     r.add_argument("--workers", type=_pos("--workers"), default=None,
                    help="parallel workers (default: every core)")
     r.add_argument("--address", default=None, help="Ray cluster address (--backend ray)")
+    r.add_argument("--docs", type=Path, default=None, metavar="DIR",
+                   help="also publish the report as DIR/results.md with its figures in "
+                   "DIR/results/ (the project's docs/results.md is made this way)")
     r.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
@@ -266,6 +270,8 @@ def cmd_reproduce(args) -> int:
     path = report.reproduce(out, quick=args.quick, resume=args.resume, seed=args.seed,
                             backend=args.backend, workers=args.workers,
                             address=args.address, quiet=args.quiet)  # fmt: skip
+    if args.docs is not None:
+        path = report.publish(out, writable(args.docs))
     if not args.quiet:
         print(f"wrote {path}")
     return 0

@@ -1,1 +1,0 @@
-"""The MJCF models of lizard-mj, shipped as package data ``lizard_mj.mjcf`` (see README.md)."""
