@@ -138,6 +138,7 @@ def installed(tmp_path_factory):
     """
     tmp = tmp_path_factory.mktemp("wheel")
     src = tmp / "src"  # a clean copy: setuptools' build/ never sees the checkout's files
+    src.mkdir()
     for item in ("pyproject.toml", "README.md", "lizard_mj", "mjcf"):
         copy = shutil.copytree if (ROOT / item).is_dir() else shutil.copy2
         copy(ROOT / item, src / item, **({"ignore": shutil.ignore_patterns("__pycache__")}
