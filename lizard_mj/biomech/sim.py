@@ -351,6 +351,43 @@ class GaitSim:
         d.qvel[sx] = self.cfg.speed - jac[0, others] @ d.qvel[others]
         d.qvel[sy] = -jac[1, others] @ d.qvel[others]
 
+    def switch_stance(
+        self, want: list[bool], data: mujoco.MjData | None = None,
+        model: mujoco.MjModel | None = None, robust: bool = False,
+    ) -> tuple[list[int], list[int], tuple[np.ndarray, np.ndarray] | None]:  # fmt: skip
+        """Touch-downs and lift-offs that take the stance (``eq_active``) of ``data`` to ``want``.
+
+        A landing toe's anchor (its mocap body) goes exactly where the toe is, so the
+        ``connect`` equality starts with no error (a toe found a hair below the ground at the
+        first stance step stays there, rather than being pulled up by the constraint, an
+        impulse that only the solver's stiffness would size); then every pinned toe takes the
+        braced plastic impact of :meth:`impact`. A lift-off switches the toe's equality off.
+        The kinematics of ``data`` must be current. The servo set-up of the new phase is the
+        caller's (:meth:`set_phase`).
+
+        Args:
+            want: Stance wanted for the left and right hind foot.
+            data: The data to switch (default ``self.data``).
+            model: ``data``'s model, as in :meth:`initial_state`.
+            robust: As :meth:`impact`.
+
+        Returns:
+            ``(landing, pinned, hit)``: the feet that land now, every foot pinned after the
+            switch, and :meth:`impact`'s result (None when no foot lands).
+        """
+        m, d = (self.model if model is None else model), (self.data if data is None else data)
+        active = [bool(d.eq_active[e]) for e in self.eq]
+        landing = [i for i in range(2) if want[i] and not active[i]]
+        for i in range(2):
+            if want[i] and not active[i]:
+                d.mocap_pos[self.mocap[i]] = d.site_xpos[self.toe_site[i]]
+                d.eq_active[self.eq[i]] = 1
+            elif active[i] and not want[i]:
+                d.eq_active[self.eq[i]] = 0
+        pinned = [i for i in range(2) if want[i]]
+        hit = self.impact(pinned, d, robust=robust, model=m) if landing else None
+        return landing, pinned, hit
+
     def impact(
         self, active: list[int], data: mujoco.MjData | None = None, robust: bool = False,
         model: mujoco.MjModel | None = None,
@@ -428,29 +465,19 @@ class GaitSim:
         rd = self.rollout_data
         mujoco.mj_resetData(m, rd)
         for k0, k1 in itertools.pairwise(bounds):
-            landing = []
             mujoco.mj_forward(m, d)
+            want = [bool(v) for v in stance[k0]]
             for i in range(2):
-                if stance[k0, i] and not active[i]:
-                    landing.append(i)
-                    active[i] = True
-                    p = d.site_xpos[self.toe_site[i]].copy()
-                    toe_speed = self._toe_speed(i)
-                    # The anchor is where the toe is: a toe found a hair below the ground at
-                    # the first stance step stays there, rather than being pulled up by the
-                    # constraint (an impulse that only the solver's stiffness would size).
-                    d.mocap_pos[self.mocap[i]] = p
-                    d.eq_active[self.eq[i]] = 1
+                if want[i] and not active[i]:
                     touchdowns.append(
                         {"foot": SIDES[i], "step": k0, "t": k0 * self.dt,
-                         "anchor": p.tolist(), "toe_speed_m_s": toe_speed}
-                    )
-                elif not stance[k0, i] and active[i]:
-                    active[i] = False
-                    d.eq_active[self.eq[i]] = 0
-            if landing:
-                pinned = [i for i in range(2) if active[i]]
-                lam, carried = self.impact(pinned)
+                         "anchor": d.site_xpos[self.toe_site[i]].tolist(),
+                         "toe_speed_m_s": self._toe_speed(i)}
+                    )  # fmt: skip
+            landing, pinned, hit = self.switch_stance(want)
+            active = want
+            if hit is not None:
+                lam, carried = hit
                 joint_impulse = {
                     n: float(carried[self.hinge_dof[j]]) for j, n in enumerate(self.hinge_names)
                 }

@@ -19,7 +19,8 @@ feature methods, :class:`base.Task` subclasses, and factory functions (:func:`ru
 
 Stance contacts behave as in :class:`~lizard_mj.biomech.sim.GaitSim` and use its public
 mechanics (:meth:`~lizard_mj.biomech.sim.GaitSim.initial_state`,
-:meth:`~lizard_mj.biomech.sim.GaitSim.impact`, :meth:`~lizard_mj.biomech.sim.GaitSim.set_phase`):
+:meth:`~lizard_mj.biomech.sim.GaitSim.switch_stance` with its impact,
+:meth:`~lizard_mj.biomech.sim.GaitSim.set_phase`):
 a hind toe that lands is pinned where it is (a ``connect`` equality to a mocap anchor) with a
 plastic, braced impact, and its ankle y servo goes passive. In ``undulate`` the stance
 schedule is the gait plan's (kinematic, as in the gait model); in ``run`` the gait model's
@@ -301,19 +302,10 @@ class Physics(dm_mujoco.Physics):
 
     def _switch(self, want: list[bool]) -> None:
         """Touch-downs and lift-offs to reach ``want`` (kinematics must be current)."""
-        m, d, sim = self.model.ptr, self.data.ptr, self.sim
-        active = [bool(v) for v in d.eq_active[sim.eq]]
-        if want == active:
+        m, d = self.model.ptr, self.data.ptr
+        if want == [bool(v) for v in d.eq_active[self.sim.eq]]:
             return
-        landing = [i for i in range(2) if want[i] and not active[i]]
-        for i in landing:
-            d.mocap_pos[sim.mocap[i]] = d.site_xpos[sim.toe_site[i]]
-            d.eq_active[sim.eq[i]] = 1
-        for i in range(2):
-            if active[i] and not want[i]:
-                d.eq_active[sim.eq[i]] = 0
-        if landing:
-            sim.impact([i for i in range(2) if want[i]], d, robust=True, model=m)
+        self.sim.switch_stance(want, d, model=m, robust=True)
         self._sync()
 
     def _controls(self, nstep: int) -> np.ndarray:
