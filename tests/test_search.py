@@ -252,3 +252,26 @@ def test_cli_errors_are_one_line(tmp_path, capsys, argv, message):
     assert main([*argv, "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("lizard-mj: error:") and message in err[0]
+
+
+@pytest.mark.parametrize("address, message", [
+    ("127.0.0.1:9", "no Ray head answers at 127.0.0.1:9"),
+    ("ray://127.0.0.1:9", "no Ray head answers at ray://127.0.0.1:9"),
+    ("localhost", "must be host:port"),
+    ("ray://:10001", "must be host:port"),
+])  # fmt: skip
+def test_a_ray_address_where_nothing_answers_is_one_line_at_once(address, message):
+    spec = parallel.EvalSpec()
+    t = time.perf_counter()
+    with pytest.raises(LizardInputError, match=message):
+        parallel.Evaluator(spec, "ray", 1, address)
+    assert time.perf_counter() - t < 30
+
+
+def test_the_ray_extra_brings_the_client():
+    import tomllib
+
+    extras = tomllib.loads((Path(__file__).parent.parent / "pyproject.toml").read_text())[
+        "project"]["optional-dependencies"]  # fmt: skip
+    assert any(d.startswith("ray[client]") for d in extras["ray"])
+    import grpc  # noqa: F401  (what ray:// needs; the test extra installs it too)

@@ -209,7 +209,11 @@ class Evaluator:
             ctx = multiprocessing.get_context("spawn")  # MuJoCo and threads: no fork
             self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx)
         elif backend == "ray":
-            self._start_ray(address)
+            try:
+                self._start_ray(address)
+            except BaseException:  # a failed start leaves no BLAS limit behind
+                self.close()
+                raise
 
     def _start_ray(self, address: str | None) -> None:
         try:
