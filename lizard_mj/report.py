@@ -193,7 +193,7 @@ def write_report(
     for key, label, unit, paper, real, sd in TABLE5:
         scale = 100.0 if key == "duty_factor" else 1.0
         ours = ga[key] * scale
-        rows.append((f"Table 5, authors' preset: {label} ({unit})", _fmt(paper),
+        rows.append((f"Table 5, authors' preset: {label} ({unit})", _fmt(paper, "g"),
                      f"{real:g} ± {sd:g}", _fmt(ours, ".1f"), _diff(ours, paper)))  # fmt: skip
     for ax in "xyz":
         ours = ga["tiptoe_extent_mm"][ax]
@@ -212,7 +212,7 @@ def write_report(
     for key, label, unit, paper, real, sd in TABLE5[1:]:
         scale = 100.0 if key == "duty_factor" else 1.0
         ours = full[key] * scale
-        rows.append((f"optimum: {label} ({unit})", _fmt(paper), f"{real:g} ± {sd:g}",
+        rows.append((f"optimum: {label} ({unit})", _fmt(paper, "g"), f"{real:g} ± {sd:g}",
                      _fmt(ours, ".1f"), _diff(ours, paper)))  # fmt: skip
     # Fig 13 end points.
     lo, hi = f13[0], f13[-1]
@@ -253,6 +253,11 @@ def write_report(
     table = ["| quantity | paper's model | real lizard | ours | difference (ours − paper) |",
              "|---|---|---|---|---|"]  # fmt: skip
     table += [f"| {a} | {b} | {c} | {d} | {e} |" for a, b, c, d, e in rows]
+    from lizard_mj import paper
+
+    v, T_ms = paper.RUN_SPEED, paper.GAIT_PERIOD * 1e3
+    t5 = {row[0]: row[3] for row in TABLE5}
+    L_lo, L_hi = FIG13_PAPER["stride_length_mm"]
 
     figs = [
         ("Fig 5: three-link optimum, snapshots (variant a)", "theory/a/fig5_snapshots.png"),
@@ -286,16 +291,18 @@ def write_report(
         "",
         "## Notes on the differences",
         "",
-        f"- **Speed and stride duration.** The period is T = 30 ms (section 4) and the stance "
-        f"is no-slip, so the speed is the stride over T: the authors' preset sweeps "
-        f"{ga['stride_length_mm']:.1f} mm, hence {ga['speed_m_s']:.2f} m/s, not 4.0. The "
-        "paper's Table 5 duration (34 ms) and Fig 13 durations equal stride length / 4 m/s "
-        "(135.2 / 4 = 33.8, 97.8 / 4 = 24.5), not a simulated touch-down interval.",
+        f"- **Speed and stride duration.** The period is T = {T_ms:g} ms (section 4) and the "
+        f"stance is no-slip, so the speed is the stride over T: the authors' preset sweeps "
+        f"{ga['stride_length_mm']:.1f} mm, hence {ga['speed_m_s']:.2f} m/s, not {v:g}. The "
+        f"paper's Table 5 duration ({t5['stride_duration_ms']:g} ms) and Fig 13 durations "
+        f"equal stride length / {v:g} m/s ({L_hi:g} / {v:g} = {L_hi / v:.1f}, {L_lo:g} / {v:g} "
+        f"= {L_lo / v:.1f}), not a simulated touch-down interval.",
         f"- **Fig 13 with the speed held.** Our legs are re-optimised at each amplitude for "
-        f"Eq 21 *at 4 m/s* (penalty, ±{op['speed_hold']['tol']:g} m/s), so with T fixed the "
-        "stride is 4 m/s × 30 ms ≈ 120 mm whatever the body does, and the stride duration is "
-        "T. The paper's rising stride (97.8 → 135.2 mm) at a fixed T means a rising speed "
-        "(3.3 → 4.5 m/s): their stance is kinematic, as ours is, and their speed was not "
+        f"Eq 21 *at {v:g} m/s* (penalty, ±{op['speed_hold']['tol']:g} m/s), so with T fixed "
+        f"the stride is {v:g} m/s × {T_ms:g} ms ≈ {v * T_ms:g} mm whatever the body does, and "
+        f"the stride duration is T. The paper's rising stride ({L_lo:g} → {L_hi:g} mm) at a "
+        f"fixed T means a rising speed ({L_lo / T_ms:.1f} → {L_hi / T_ms:.1f} m/s): their "
+        "stance is kinematic, as ours is, and their speed was not "
         "held. What the body motion changes at a held speed is the cost (last panel of "
         "Fig 13) and the leg motion.",
         f"- **Eq 21 optimum.** CMA-ES ({op['cmaes_evaluations']} evaluations, seed "
@@ -333,6 +340,8 @@ def write_report(
 
 def _three_link_section(out: Path, th: dict, format_table) -> list[str]:
     """The three-link study: every variant, and how its phases compare with Fig 6."""
+    from lizard_mj.paper import FIG6_PHASE_ERROR_T
+
     summary = out / "theory" / "summary.json"
     records = json.loads(summary.read_text()) if summary.is_file() else [th]
     a1 = th.get("appendix_a1_check") or {}
@@ -355,7 +364,8 @@ def _three_link_section(out: Path, th: dict, format_table) -> list[str]:
         lines.append(
             f"- **Phases against Fig 6.** Ours are {th['phase_error_waist_T']:.3f} T (waist) "
             f"and {th['phase_error_tail_T']:.3f} T (tail) from the real lizard; the paper "
-            f"states 0.002 T and 0.067 T for its model, and the digitised curves of its model "
+            f"states {FIG6_PHASE_ERROR_T['waist']:g} T and {FIG6_PHASE_ERROR_T['tail']:g} T for "
+            "its model, and the digitised curves of its model "
             f"give {th['paper_model_phase_error_waist_T']:.4f} T and "
             f"{th['paper_model_phase_error_tail_T']:.3f} T read at the pelvis sine's origin, so "
             f"the data are read as the paper meant them. The tail-minus-waist phase, which "

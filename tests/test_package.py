@@ -201,3 +201,21 @@ def test_package_version_is_one_number():
 
     meta = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     assert meta["version"] == lizard_mj.__version__
+
+
+def test_readme_is_a_front_door_and_its_links_resolve():
+    import re
+
+    readme = (ROOT / "README.md").read_text()
+    lines = readme.splitlines()
+    assert len(lines) <= 150
+    assert "make run" in "\n".join(lines[:6]) and "make test" in "\n".join(lines[:6])
+    for doc in (ROOT / "README.md", *(ROOT / "docs").glob("*.md")):
+        for target in re.findall(r"\]\(([^)#]+)\)", doc.read_text()):
+            if "://" not in target:
+                assert (doc.parent / target).exists(), (doc.name, target)
+    words = re.compile(r"\bissue [0-9]|\bthe issue\b|next issue|we fixed", re.IGNORECASE)
+    for path in [*PKG.rglob("*.py"), *(ROOT / "tests").glob("*.py"), *(ROOT / "docs").glob("*.md"),
+                 ROOT / "README.md", ROOT / "mjcf" / "README.md"]:  # fmt: skip
+        if path.name != "test_package.py":
+            assert not words.search(path.read_text()), path
