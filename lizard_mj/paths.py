@@ -51,3 +51,21 @@ def mjcf_path(name: str) -> Path:
             "models installed with the package are used)"
         )
     return path
+
+
+def load_spec(name: str):
+    """The :class:`mujoco.MjSpec` of a model file, or one clear error if it cannot be loaded.
+
+    Raises:
+        LizardInputError: the file is missing or is not a model MuJoCo can read.
+    """
+    import mujoco
+
+    path = mjcf_path(name)
+    try:
+        return mujoco.MjSpec.from_file(str(path))
+    except ValueError as exc:
+        first = " ".join(str(exc).split())[:160]
+        raise LizardInputError(f"model file {path} cannot be loaded ({first}); unset "
+                               "LIZARD_MJ_MJCF to use the models installed with the "
+                               "package") from None  # fmt: skip

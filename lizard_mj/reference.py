@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lizard_mj.errors import LizardInputError
 from lizard_mj.paths import reference_dir
 
 
@@ -27,9 +28,21 @@ def _load_csv(name: str) -> tuple[list[str], np.ndarray]:
             "(../shared/reference) or set LIZARD_MJ_REFERENCE; comparisons with the paper "
             "are skipped without it"
         )
-    with path.open() as fh:
-        header = fh.readline().strip().split(",")
-    return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    try:
+        with path.open(encoding="utf-8") as fh:
+            header = fh.readline().strip().split(",")
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        first = " ".join(str(exc).split())[:120]
+        raise LizardInputError(f"reference data {path} cannot be read as a CSV table of numbers "
+                               f"({first})") from None  # fmt: skip
+    bad = np.flatnonzero(~np.all(np.isfinite(data), axis=1))
+    if bad.size:
+        raise LizardInputError(f"reference data {path} has values that are not finite numbers "
+                               f"in data row {int(bad[0]) + 1}")  # fmt: skip
+    if data.shape[0] < 2:
+        raise LizardInputError(f"reference data {path} has fewer than two rows of data")
+    return header, data
 
 
 def grf_profile() -> dict[str, np.ndarray]:

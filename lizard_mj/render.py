@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from lizard_mj.errors import LizardInputError
+from lizard_mj.outputs import TMP_PREFIX
 
 CAMERAS = ("top", "side", "track", "quad")
 #: Free cameras of the quad view (front and perspective have no fixed camera in the scene).
@@ -80,7 +81,16 @@ def write_mp4(path: Path, frames: Sequence[np.ndarray], fps: float) -> Path:
     if path.suffix.lower() != ".mp4":
         raise LizardInputError(f"--out must name an .mp4 file, got {path}")
     path.parent.mkdir(parents=True, exist_ok=True)
-    mediapy.write_video(path, list(frames), fps=fps)
+    # The video appears whole or not at all: a kill or a full disk leaves the old file.
+    tmp = path.with_name(f"{TMP_PREFIX}{os.getpid()}-{path.name}")
+    try:
+        mediapy.write_video(tmp, list(frames), fps=fps)
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     return path
 
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
 import shutil
 import sys
@@ -112,11 +111,12 @@ def reproduce(
     t = time.perf_counter()
     say("[6/6] dm_control undulate task: the optimum's body sines as the policy")
     from lizard_mj.envs.policies import undulation_table
-    from lizard_mj.records import json_default
 
     (out / "envs").mkdir(exist_ok=True)
     table = {**undulation_table(seed), "versions": versions(), "command": command}
-    _write_text(out / "envs" / "undulate.json", json.dumps(table, indent=2, default=json_default))
+    from lizard_mj.records import to_json
+
+    _write_text(out / "envs" / "undulate.json", to_json(table))
     timings["envs"] = time.perf_counter() - t
     return write_report(out, quick=quick, timings=timings, command=command,
                         backend=backend)  # fmt: skip
@@ -124,12 +124,9 @@ def reproduce(
 
 def _write_text(path: Path, text: str) -> None:
     """Write ``text`` whole or not at all (temporary file, fsync, rename)."""
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    from lizard_mj.outputs import write_atomic
+
+    write_atomic(path, text)
 
 
 def _fmt(v, spec: str = ".3g") -> str:

@@ -21,7 +21,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from lizard_mj.errors import LizardInputError
-from lizard_mj.records import json_default
+from lizard_mj.outputs import write_atomic
+from lizard_mj.records import json_default, to_json
 
 META_KEY = b"lizard_mj"
 
@@ -35,9 +36,7 @@ def _atomic_write_table(table: pa.Table, path: Path) -> None:
 
 
 def _atomic_write_text(text: str, path: Path) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    write_atomic(path, text)
 
 
 class ResultStore:
@@ -65,14 +64,18 @@ class ResultStore:
         self.meta_path = self.folder / f"{name}.meta.json"
         self.final = self.folder / f"{name}.parquet"
         self.meta = json.loads(json.dumps(meta, default=json_default))
-        exists = self.meta_path.exists() or (self.parts.exists() and any(self.parts.iterdir()))
+        self.match = tuple(match)
+        self.digest = settings_digest(self.meta, self.match)
+        self.meta["settings_digest"] = self.digest
+        parts_exist = self.parts.exists() and any(self.parts.glob("part-*.parquet"))
+        exists = self.meta_path.exists() or parts_exist
         if exists and not resume:
             raise LizardInputError(
                 f"{self.folder} already holds a {name} table: pass --resume to finish it, or "
                 "choose another --out"
             )
-        if exists and self.meta_path.exists():
-            old = json.loads(self.meta_path.read_text())
+        if exists:
+            old = self._old_meta()
             for k in match:
                 if old.get(k) != self.meta.get(k):
                     raise LizardInputError(
@@ -83,12 +86,58 @@ class ResultStore:
         self.parts.mkdir(parents=True, exist_ok=True)
         for tmp in self.parts.glob("*.tmp"):  # a write that a kill interrupted
             tmp.unlink()
-        _atomic_write_text(json.dumps(self.meta, indent=2), self.meta_path)
+        self.corrupt: list[str] = []
+        self._check_parts()
+        _atomic_write_text(to_json(self.meta), self.meta_path)
         self._rows: list[dict] = []
-        self._nparts = len(list(self.parts.glob("part-*.parquet")))
+        self._nparts = max((int(p.name.split("-")[1]) for p in self.parts.glob("part-*.parquet")),
+                           default=0)  # fmt: skip
+
+    def _old_meta(self) -> dict:
+        """The settings of the table being resumed; one clear error if they cannot be read."""
+        what = f"cannot resume {self.folder}: {self.meta_path.name}"
+        if not self.meta_path.is_file():
+            raise LizardInputError(
+                f"{what} is missing, so its parts cannot be matched to settings; rerun into "
+                f"another --out, or remove {self.parts.name} to start over"
+            )
+        try:
+            old = json.loads(self.meta_path.read_text())
+        except (OSError, UnicodeDecodeError, ValueError) as exc:
+            raise LizardInputError(f"{what} is not readable ({type(exc).__name__}); rerun into "
+                                   "another --out") from None  # fmt: skip
+        if not isinstance(old, dict):
+            raise LizardInputError(f"{what} is not a table description; rerun into another --out")
+        return old
+
+    def _check_parts(self) -> None:
+        """Every part must be readable and made with these settings.
+
+        A part that cannot be read (a disk error, a truncated copy) is moved aside to
+        ``*.corrupt`` and reported; its points are computed again. A part made with other
+        settings stops the run: it is not this table's.
+        """
+        import sys
+
+        for part in sorted(self.parts.glob("part-*.parquet")):
+            try:
+                meta = json.loads((pq.read_schema(part).metadata or {}).get(META_KEY, b"{}"))
+            except Exception:
+                aside = part.with_suffix(".corrupt")
+                part.replace(aside)
+                self.corrupt.append(part.name)
+                print(f"lizard-mj: {part} is corrupt: moved aside to {aside.name}, its points "
+                      "are computed again", file=sys.stderr)  # fmt: skip
+                continue
+            digest = meta.get("settings_digest") or settings_digest(meta, self.match)
+            if digest != self.digest:
+                raise LizardInputError(
+                    f"cannot resume {self.folder}: part {part.name} was made with other settings "
+                    f"than {self.meta_path.name} describes; rerun into another --out"
+                )
 
     def _schema_meta(self) -> dict[bytes, bytes]:
-        return {META_KEY: json.dumps(self.meta).encode()}
+        return {META_KEY: to_json(self.meta, indent=None).encode()}
 
     def done(self) -> list[dict]:
         """Every finished row (from the parts on disk and the rows not yet flushed)."""
@@ -119,11 +168,19 @@ class ResultStore:
         self.flush()
         if extra_meta:
             self.meta.update(json.loads(json.dumps(extra_meta, default=json_default)))
-            _atomic_write_text(json.dumps(self.meta, indent=2), self.meta_path)
+            _atomic_write_text(to_json(self.meta), self.meta_path)
         rows = sorted(self.done(), key=lambda r: int(r["index"]))
         table = pa.Table.from_pylist(rows).replace_schema_metadata(self._schema_meta())
         _atomic_write_table(table, self.final)
         return rows
+
+
+def settings_digest(meta: dict, match: Sequence[str]) -> str:
+    """SHA-256 of the settings that define a table (the ``match`` keys of its metadata)."""
+    import hashlib
+
+    blob = json.dumps({k: meta.get(k) for k in match}, sort_keys=True, default=json_default)
+    return hashlib.sha256(blob.encode()).hexdigest()
 
 
 def read_parts(folder: Path, name: str) -> list[dict]:

@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from lizard_mj import paths
 from lizard_mj.biomech import fk, gait, model, sim, study
 from lizard_mj.cli import main
 from lizard_mj.errors import LizardInputError
@@ -270,7 +271,7 @@ def test_cli_gait_bad_input_is_one_line(tmp_path, capfd, argv, match):
 def test_file_gains_are_the_derived_ones():
     # mjcf/lizard.xml holds the gains make_spec derives for Table 2 (4 significant digits), so
     # the file loaded on its own (e.g. in MuJoCo's viewer) runs with the same servos.
-    raw = mujoco.MjModel.from_xml_path(str(model.mjcf_path("scene.xml")))
+    raw = mujoco.MjModel.from_xml_path(str(paths.mjcf_path("scene.xml")))
     derived = model.compile_model()
     np.testing.assert_allclose(raw.actuator_gainprm[:, 0], derived.actuator_gainprm[:, 0],
                                rtol=1e-3)  # fmt: skip

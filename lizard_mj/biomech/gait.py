@@ -87,19 +87,38 @@ class GaitParams:
             v = values[n]
             if isinstance(v, bool) or not isinstance(v, int | float):
                 raise LizardInputError(f"gait parameter {n!r} must be a number (rad), got {v!r}")
-            out[n] = float(v)
+            try:
+                out[n] = float(v)
+            except OverflowError:
+                raise LizardInputError(f"gait parameter {n!r} is too large to be an angle "
+                                       "(rad)") from None  # fmt: skip
         return cls(**out).validate()
 
     @classmethod
     def from_json(cls, path: str | Path) -> GaitParams:
         """Read ``{"params": {...}}`` or a flat ``{name: radians}`` JSON file."""
         p = Path(path)
+        try:  # a result folder a killed run was committing is finished first
+            from lizard_mj.outputs import recover
+
+            recover(p.parent)
+        except OSError:
+            pass
         try:
-            data = json.loads(p.read_text())
+            data = json.loads(p.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise LizardInputError(f"parameter file not found: {p}") from None
+        except IsADirectoryError:
+            raise LizardInputError(f"parameter file {p} is a folder, not a JSON file") from None
+        except OSError as exc:
+            raise LizardInputError(f"cannot read parameter file {p}: {exc.strerror}") from None
+        except UnicodeDecodeError:
+            raise LizardInputError(f"parameter file {p} is not UTF-8 text (JSON)") from None
         except json.JSONDecodeError as e:
             raise LizardInputError(f"parameter file {p} is not valid JSON: {e}") from None
+        except ValueError as e:  # e.g. an integer too long to read
+            raise LizardInputError(f"parameter file {p} holds a number that cannot be read: "
+                                   f"{str(e).splitlines()[0][:80]}") from None  # fmt: skip
         if isinstance(data, dict) and isinstance(data.get("params"), dict):
             data = data["params"]
         return cls.from_mapping(data)
@@ -122,8 +141,16 @@ class GaitParams:
                 raise LizardInputError(
                     f"gait parameter {f.name!r} must be within +-90 deg, got {math.degrees(v):.1f}"
                 )
+            if f.name.endswith("phase") and abs(v) > PHASE_LIMIT:
+                raise LizardInputError(
+                    f"gait parameter {f.name!r} must be within +-{PHASE_LIMIT:g} rad (a phase; "
+                    f"beyond that sin() of it is noise), got {v:g}"
+                )
         return self
 
+
+#: Largest phase (rad) a gait may give: 2 pi times 100 turns is still exact to 1e-13 rad.
+PHASE_LIMIT = 2 * math.pi * 100
 
 #: Named gaits (Table 4 order, rad): ``authors``, the authors' published optimum
 #: (RunLizard.m); ``optimum``, the best gait our CMA-ES found for Eq 21 at 4 m/s on this model

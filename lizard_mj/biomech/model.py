@@ -23,7 +23,7 @@ import numpy as np
 from lizard_mj import paper
 from lizard_mj.errors import LizardInputError, lookup
 from lizard_mj.mjutil import set_integration, set_servo_gains
-from lizard_mj.paths import mjcf_path
+from lizard_mj.paths import load_spec
 
 SIDES = ("left", "right")
 LIMBS = ("fore", "hind")
@@ -231,7 +231,7 @@ def make_spec(
         raise LizardInputError(f"servo bandwidth must be > 0 rad/s, got {servo_bandwidth}")
     if not (math.isfinite(servo_damping) and servo_damping > 0):
         raise LizardInputError(f"servo damping ratio must be > 0, got {servo_damping}")
-    spec = mujoco.MjSpec.from_file(str(mjcf_path("scene.xml")))
+    spec = load_spec("scene.xml")
     spec.compiler.degree = False
 
     def cyl(geom: str, end: tuple[float, float, float], width: float, mass: float) -> None:

@@ -217,10 +217,20 @@ class _Tracker:
         return fs
 
 
-def check_search(budget: int, sigma0: float) -> None:
-    """Raise :class:`LizardInputError` on a budget or step size CMA-ES cannot use."""
-    if not (isinstance(budget, int) and budget >= 2):
-        raise LizardInputError(f"--budget must be an integer >= 2 evaluations, got {budget!r}")
+def popsize(n: int) -> int:
+    """Pycma's default population of an ``n``-parameter search: 4 + floor(3 ln n)."""
+    return 4 + int(3 * math.log(n))
+
+
+def check_search(budget: int, sigma0: float, n: int = len(PARAM_NAMES)) -> None:
+    """Raise :class:`LizardInputError` on a budget or step size CMA-ES cannot use.
+
+    The budget must pay for at least one generation of ``n`` parameters (:func:`popsize`).
+    """
+    least = popsize(n)
+    if not (isinstance(budget, int) and budget >= least):
+        raise LizardInputError(f"--budget must be at least {least} evaluations (one CMA-ES "
+                               f"generation of {n} parameters), got {budget!r}")  # fmt: skip
     if not (math.isfinite(sigma0) and 0.0 < sigma0 <= 1.0):
         raise LizardInputError(f"--sigma0 must be in (0, 1] (box widths), got {sigma0:g}")
 
@@ -256,7 +266,7 @@ def cmaes(
     """
     import cma
 
-    check_search(budget, sigma0)
+    check_search(budget, sigma0, len(PARAM_NAMES) if free is None else int(np.sum(free)))
     tr = _Tracker.make(evaluator, x0, bounds, free, hold, budget, progress)
     tr.restart = -1  # counted up by pycma's init_callback at the start of each run
     u0 = np.clip(tr.box(tr.base), 0.0, 1.0)

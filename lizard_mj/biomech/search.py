@@ -8,7 +8,6 @@ and ``convergence.png``.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from pathlib import Path
@@ -17,7 +16,8 @@ from lizard_mj.biomech import figures, gait, study
 from lizard_mj.biomech import optimize as opt
 from lizard_mj.biomech.model import compile_model
 from lizard_mj.biomech.parallel import EvalSpec, Evaluator
-from lizard_mj.records import json_default, versions
+from lizard_mj.outputs import OutputSet
+from lizard_mj.records import versions
 
 
 def run_optimize(
@@ -74,57 +74,60 @@ def run_optimize(
     wall = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     params = gait.GaitParams.from_vector(best.x)
-    full = study.run_gait(params, preset=None, morph=morph, cfg=spec.config(),
-                          integrator=spec.integrator,
-                          timestep=spec.timestep, grm_at=spec.grm_at, out_dir=out / "gait",
-                          command=command)  # fmt: skip
-    t1pct = opt.time_to_within(res.history, res.f)
-    rec = {
-        "params": best.params(),
-        "params_deg": {k: math.degrees(v) for k, v in best.params().items()},
-        "cost_eq21": best.result["cost_eq21"],
-        "objective": best.f,
-        "speed_m_s": best.result["speed_m_s"],
-        "authors_cost_eq21": auth["cost_eq21"],
-        "authors_objective": auth_f,
-        "authors_speed_m_s": auth["speed_m_s"],
-        "cost_ratio_vs_authors": best.result["cost_eq21"] / auth["cost_eq21"],
-        "beats_authors": best.f <= auth_f,
-        "evaluations": res.evaluations + (pol["evaluations"] if pol else 0),
-        "cmaes_evaluations": res.evaluations,
-        "wall_s": wall,
-        "cmaes_wall_s": res.wall_s,
-        "cmaes_time_to_1pct_s": t1pct,
-        "seed": seed,
-        "budget": budget,
-        "sigma0_box_widths": sigma0,
-        "start": start,
-        "restarts": restarts,
-        "stop": res.stop,
-        "interrupted": res.interrupted,
-        "speed_hold": hold.as_dict(),
-        "polish": pol,
-        "result": best.result,
-        "optimum_full_run": {k: full[k] for k in (
-            "cost_eq21", "speed_m_s", "stride_length_mm", "stride_width_mm",
-            "stride_duration_ms", "duty_factor", "hip_height_mm", "tiptoe_extent_mm",
-            "grm_peak_Nm", "grf_peak_N", "toe_slip_mm_max", "tracking_rms_deg",
-            "fwd_inv_max_rel_err", "periodicity_rel", "cost_per_joint",
-            "touchdown_toe_speed_m_s", "touchdown_joint_impulse_max_Nms",
-            "cost_share_1ms_after_touchdown")},
-        "bounds_rad": {n: [float(lo), float(hi)] for n, lo, hi in
-                       zip(gait.PARAM_NAMES, *bounds, strict=True)},
-        "model": spec.as_dict(),
-        "backend": backend,
-        "workers": n_workers,
-        "history": res.history,
-        "versions": versions(),
-        "command": command,
-    }  # fmt: skip
-    (out / "optimum.json").write_text(json.dumps(rec, indent=2, default=json_default))
-    figures.convergence(res.history, auth_f, out / "convergence.png",
-                        polish=pol["history"] if pol else None,
-                        authors_cost=auth["cost_eq21"])  # fmt: skip
+    with OutputSet(out) as files:  # an error or Ctrl-C leaves the previous result
+        full = study.run_gait(params, preset=None, morph=morph, cfg=spec.config(),
+                              integrator=spec.integrator,
+                              timestep=spec.timestep, grm_at=spec.grm_at, out_dir=files.sub("gait"),
+                              command=command)  # fmt: skip
+        t1pct = opt.time_to_within(res.history, res.f)
+        rec = {
+            "params": best.params(),
+            "params_deg": {k: math.degrees(v) for k, v in best.params().items()},
+            "cost_eq21": best.result["cost_eq21"],
+            "objective": best.f,
+            "speed_m_s": best.result["speed_m_s"],
+            "authors_cost_eq21": auth["cost_eq21"],
+            "authors_objective": auth_f,
+            "authors_speed_m_s": auth["speed_m_s"],
+            "cost_ratio_vs_authors": best.result["cost_eq21"] / auth["cost_eq21"],
+            "beats_authors": best.f <= auth_f,
+            "evaluations": res.evaluations + (pol["evaluations"] if pol else 0),
+            "cmaes_evaluations": res.evaluations,
+            "wall_s": wall,
+            "cmaes_wall_s": res.wall_s,
+            "cmaes_time_to_1pct_s": t1pct,
+            "seed": seed,
+            "budget": budget,
+            "sigma0_box_widths": sigma0,
+            "start": start,
+            "restarts": restarts,
+            "stop": res.stop,
+            "interrupted": res.interrupted,
+            "speed_hold": hold.as_dict(),
+            "polish": pol,
+            "result": best.result,
+            "optimum_full_run": {k: full[k] for k in (
+                "cost_eq21", "speed_m_s", "stride_length_mm", "stride_width_mm",
+                "stride_duration_ms", "duty_factor", "hip_height_mm", "tiptoe_extent_mm",
+                "grm_peak_Nm", "grf_peak_N", "toe_slip_mm_max", "tracking_rms_deg",
+                "fwd_inv_max_rel_err", "periodicity_rel", "cost_per_joint",
+                "touchdown_toe_speed_m_s", "touchdown_joint_impulse_max_Nms",
+                "cost_share_1ms_after_touchdown")},
+            "bounds_rad": {n: [float(lo), float(hi)] for n, lo, hi in
+                           zip(gait.PARAM_NAMES, *bounds, strict=True)},
+            "model": spec.as_dict(),
+            "backend": backend,
+            "workers": n_workers,
+            "history": res.history,
+            "versions": versions(),
+            "command": command,
+        }  # fmt: skip
+        figures.convergence(res.history, auth_f, files.path("convergence.png"),
+                            polish=pol["history"] if pol else None,
+                            authors_cost=auth["cost_eq21"])  # fmt: skip
+        files.write_json("optimum.json", rec)
+        # optimum.json describes the whole set (gait/ included): it goes last.
+        files.commit(last=["gait/gait.json", "optimum.json"])
     return rec
 
 

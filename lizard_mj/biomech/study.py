@@ -5,7 +5,6 @@ All measurements are taken over the last simulated period (periodic steady state
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from pathlib import Path
@@ -17,7 +16,8 @@ from lizard_mj.biomech.gait import PARAM_NAMES, GaitConfig, GaitParams
 from lizard_mj.biomech.kinematic_stance import kinematic_stride
 from lizard_mj.biomech.model import COST_JOINTS, PAPER_JOINTS, SIDES, Morphology
 from lizard_mj.biomech.sim import GaitRun, GaitSim
-from lizard_mj.records import json_default, versions
+from lizard_mj.outputs import OutputSet
+from lizard_mj.records import versions
 
 TABLE5 = paper.TABLE5
 FIG12_MODEL_MM = paper.FIG12_MODEL_MM
@@ -212,11 +212,15 @@ def run_gait(
     integrator: str = "implicitfast",
     timestep: float | None = None,
     grm_at: str = "root",
-    out_dir: Path | None = None,
+    out_dir: Path | OutputSet | None = None,
     figures: bool = True,
     command: list[str] | None = None,
 ) -> dict:
-    """Evaluate one gait; write ``gait.json``, ``series.npz`` and figures into ``out_dir``."""
+    """Evaluate one gait; write ``gait.json``, ``series.npz`` and figures into ``out_dir``.
+
+    A folder gets them as one committed set (``gait.json`` last); an
+    :class:`~lizard_mj.outputs.OutputSet` gets them staged, for its owner to commit.
+    """
     sim = GaitSim(morph, cfg, integrator=integrator, timestep=timestep, grm_at=grm_at)
     run = sim.run(params)
     metrics = measure(sim, run)
@@ -244,13 +248,22 @@ def run_gait(
         "versions": versions(),
         "command": command if command is not None else sys.argv,
     }
-    if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "gait.json").write_text(json.dumps(rec, indent=2, default=json_default))
-        np.savez_compressed(out_dir / "series.npz", **series(sim, run))
-        if figures:
-            from lizard_mj.biomech import figures as fig
-
-            fig.tiptoe(sim, run, out_dir / "fig12_tiptoe.png")
-            fig.torques(sim, run, out_dir / "torques.png")
+    if isinstance(out_dir, OutputSet):  # part of the caller's set: it commits
+        _stage_gait(out_dir, sim, run, rec, figures)
+    elif out_dir is not None:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        with OutputSet(out_dir) as out:
+            _stage_gait(out, sim, run, rec, figures)
+            out.commit(last=["gait.json"])
     return rec
+
+
+def _stage_gait(out: OutputSet, sim: GaitSim, run: GaitRun, rec: dict, figures: bool) -> None:
+    """``series.npz``, the figures and ``gait.json`` (which describes them) into ``out``."""
+    np.savez_compressed(out.path("series.npz"), **series(sim, run))
+    if figures:
+        from lizard_mj.biomech import figures as fig
+
+        fig.tiptoe(sim, run, out.path("fig12_tiptoe.png"))
+        fig.torques(sim, run, out.path("torques.png"))
+    out.write_json("gait.json", rec)

@@ -18,7 +18,6 @@ only what is missing.
 from __future__ import annotations
 
 import csv
-import json
 import math
 import sys
 import time
@@ -33,6 +32,7 @@ from lizard_mj.biomech import optimize as opt
 from lizard_mj.biomech.gait import PARAM_NAMES, GaitParams
 from lizard_mj.biomech.parallel import RESULT_KEYS, Evaluator
 from lizard_mj.errors import LizardInputError
+from lizard_mj.outputs import OutputSet
 from lizard_mj.records import versions
 from lizard_mj.store import ResultStore
 
@@ -141,8 +141,10 @@ def run_fig10(
                                                    check_points)  # fmt: skip
     from lizard_mj.biomech.figures import fig10_heatmaps
 
-    fig10_heatmaps(rows, out / "fig10.png")
-    (out / "fig10_summary.json").write_text(json.dumps(summary, indent=2))
+    with OutputSet(out) as files:
+        fig10_heatmaps(rows, files.path("fig10.png"))
+        files.write_json("fig10_summary.json", summary)
+        files.commit(last=["fig10_summary.json"])
     return summary
 
 
@@ -240,6 +242,7 @@ def run_fig13(
     """
     amps = _check_amplitudes(amplitudes_deg, "--amplitudes")
     hold = (hold or opt.SpeedHold()).validate()
+    opt.check_search(budget, sigma0, len(LEG_PARAMS))  # before anything is written
     from lizard_mj.biomech.model import compile_model
 
     bounds = opt.param_bounds(compile_model(evaluator.spec.morph()))
@@ -285,12 +288,14 @@ def run_fig13(
     cols = ["amplitude_deg", "stride_length_mm", "stride_duration_ms", "stride_frequency_hz",
             "duty_factor", "speed_m_s", "cost_eq21", "objective", "hip_height_mm",
             *PARAM_NAMES, "evaluations"]  # fmt: skip
-    with open(out / "fig13.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(cols)
-        for r in rows:
-            w.writerow([r[c] for c in cols])
     from lizard_mj.biomech.figures import fig13_curves
 
-    fig13_curves(rows, out / "fig13.png")
+    with OutputSet(out) as files:
+        with open(files.path("fig13.csv"), "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(cols)
+            for r in rows:
+                w.writerow([r[c] for c in cols])
+        fig13_curves(rows, files.path("fig13.png"))
+        files.commit(last=["fig13.csv"])
     return {"rows": rows, "wall_s": wall, "table": str(store.final)}

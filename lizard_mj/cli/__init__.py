@@ -9,6 +9,7 @@ status 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 
 from lizard_mj.cli import gait, render, search, theory
@@ -32,8 +33,25 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _outputs(args) -> list[tuple[str, object]]:
+    """What the command writes: ("folder", path) or ("file", path), owned while it runs."""
+    if args.command == "render":
+        return [("file", args.out)]
+    out = [("folder", args.out)]
+    if getattr(args, "video", None) is not None:
+        out.append(("file", args.video))
+    if getattr(args, "docs", None) is not None:
+        out.append(("folder", args.docs))
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lizard-mj`` console script."""
+    parser = build_parser()
+    try:  # --help and bad flags need no MuJoCo (nor a GL backend)
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a bad flag (2, its one line already printed)
+        return int(exc.code or 0)
     try:  # MuJoCo opens the MUJOCO_GL backend's library when it is imported
         import mujoco  # noqa: F401
     except Exception as exc:
@@ -44,15 +62,22 @@ def main(argv: list[str] | None = None) -> int:
     # MuJoCo prints its warnings (and appends them to MUJOCO_LOG.TXT in the working folder);
     # the simulators count them per run and stop with one clear line, so keep them quiet here.
     from lizard_mj.mjutil import quiet_mujoco
+    from lizard_mj.outputs import os_error, owned_file, owned_folder
 
     quiet_mujoco()
-    parser = build_parser()
-    args = parser.parse_args(argv)
     commands = {name: fn for mod in MODULES for name, fn in mod.COMMANDS.items()}
     try:
-        return commands[args.command](args)
+        with contextlib.ExitStack() as stack:
+            # One run owns its outputs: a second run into them stops here, before any work.
+            for kind, path in _outputs(args):
+                stack.enter_context((owned_folder if kind == "folder" else owned_file)(path))
+            return commands[args.command](args)
     except LizardInputError as exc:
         print(f"lizard-mj: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a full disk, a folder that went away, ...
+        print(f"lizard-mj: error: {os_error(exc, exc.filename or 'the results')}",
+              file=sys.stderr)  # fmt: skip
         return 2
     except KeyboardInterrupt:
         print("lizard-mj: interrupted; finished results are kept (sweeps: rerun with --resume)",

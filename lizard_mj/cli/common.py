@@ -6,8 +6,6 @@ import argparse
 import sys
 from pathlib import Path
 
-from lizard_mj.records import writable_dir
-
 
 class Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line: ``lizard-mj: error: ...``, exit 2."""
@@ -18,8 +16,8 @@ class Parser(argparse.ArgumentParser):
 
 
 def writable(out: Path) -> Path:
-    """``out``, created if needed; one clear error if it cannot be written to."""
-    return writable_dir(out)
+    """``out``: the output folder that ``main`` created and owns for this run."""
+    return Path(out)
 
 
 def command_line() -> list[str]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from lizard_mj.cli.argtypes import number
+from lizard_mj.cli.argtypes import integer, number
 from lizard_mj.cli.common import command_line, writable
 
 HELP_GAIT = """\
@@ -52,8 +52,8 @@ def add_parsers(sub) -> None:
         "4.4/2.76/2.0 g, shoulder/hip offsets of the authors' code)",
     )
     g.add_argument(
-        "--periods", type=int, default=4, help="stride periods to simulate, the last measured "
-        "(default 4; T = 0.03 s each)",
+        "--periods", type=integer("--periods", 2, 1000), default=4,
+        help="stride periods to simulate, the last measured (default 4; T = 0.03 s each)",
     )  # fmt: skip
     g.add_argument(
         "--timestep", type=number("timestep"), default=None,

@@ -49,7 +49,7 @@ def add_parsers(sub) -> None:
                      help="JSON with the nine Table 4 parameters by name (rad), flat or under "
                      "'params' (gait.json and optimum.json work)")  # fmt: skip
     r.add_argument("--out", type=Path, required=True, help="output .mp4 file")
-    r.add_argument("--periods", type=integer("--periods"), default=2,
+    r.add_argument("--periods", type=integer("--periods", 1, 100), default=2,
                    help="stride periods shown (T = 30 ms each; default 2)")
     add_video_options(r, slowdown=25.0, camera="track")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -58,8 +58,12 @@ def add_parsers(sub) -> None:
 def cmd_render(args) -> int:
     """Run ``lizard-mj render``."""
     from lizard_mj.biomech import gait
-    from lizard_mj.render import gait_video
+    from lizard_mj.errors import LizardInputError
+    from lizard_mj.render import check_video, gait_video
 
+    if args.out.suffix.lower() != ".mp4":  # before any simulation
+        raise LizardInputError(f"--out must name an .mp4 file, got {args.out}")
+    check_video(args.camera, args.fps, args.slowdown, args.width, args.height)
     params = gait.preset(args.preset) if args.preset else gait.GaitParams.from_json(args.params)
     info = gait_video(params, args.out, camera=args.camera, periods=args.periods, fps=args.fps,
                       slowdown=args.slowdown, width=args.width, height=args.height,

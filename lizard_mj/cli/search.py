@@ -9,8 +9,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from lizard_mj.cli.argtypes import integer, number
+from lizard_mj.cli.argtypes import integer, number, parallel, seed
 from lizard_mj.cli.common import command_line, writable
+from lizard_mj.errors import LizardInputError
 
 HELP_OPTIMIZE = """\
 Torque-minimising gait search on the 33-DOF model (paper section 4, Eq 21, Table 4): CMA-ES
@@ -66,17 +67,13 @@ examples:
   lizard-mj reproduce --out results/full --docs docs       (docs/results.md: make results)"""
 
 
-def _pos(kind: str):
-    return integer(kind, minimum=1)
-
-
 def _add_engine(p: argparse.ArgumentParser, default_timestep: str) -> None:
     p.add_argument(
         "--backend", choices=("serial", "threads", "processes", "ray"), default="threads",
         help="where the gait evaluations run: serial, a thread pool (default), spawned "
         "processes, or Ray (local instance, or a cluster with --address)",
     )  # fmt: skip
-    p.add_argument("--workers", type=_pos("--workers"), default=None,
+    p.add_argument("--workers", type=parallel("--workers"), default=None,
                    help="parallel workers (default: every core)")  # fmt: skip
     p.add_argument("--address", default=None,
                    help="Ray cluster address, e.g. ray://head:10001 (--backend ray only)")
@@ -94,11 +91,13 @@ def _add_engine(p: argparse.ArgumentParser, default_timestep: str) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
 
 
-def _add_speed(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--speed", type=number("--speed"), default=4.0,
+def _add_speed(p: argparse.ArgumentParser, unset: bool = False) -> None:
+    """``--speed`` and ``--speed-tol``; ``unset``: no default here (the command resolves it)."""
+    p.add_argument("--speed", type=number("--speed"), default=None if unset else 4.0,
                    help="target speed v* in m/s (default 4.0, section 4)")  # fmt: skip
     p.add_argument(
-        "--speed-tol", type=number("--speed-tol"), default=0.05,
+        "--speed-tol", type=number("--speed-tol", allow_inf=True),
+        default=None if unset else 0.05,
         help="half-width in m/s of the speed band with no penalty (default 0.05; 'inf' "
         "switches the speed hold off)",
     )  # fmt: skip
@@ -110,16 +109,16 @@ def add_parsers(sub) -> None:
                        description=HELP_OPTIMIZE,
                        formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     o.add_argument("--out", type=Path, required=True, help="output folder")
-    o.add_argument("--budget", type=_pos("--budget"), default=3000,
+    o.add_argument("--budget", type=integer("--budget", 1, 10**7), default=3000,
                    help="most gait evaluations, all restarts together (default 3000)")
-    o.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    o.add_argument("--seed", type=seed(), default=1, help="random seed, 1 .. 2^32-1 (default 1)")
     o.add_argument(
         "--sigma0", type=number("--sigma0"), default=0.15,
         help="initial CMA-ES step in units of each parameter's bound width (default 0.15)",
     )  # fmt: skip
     o.add_argument("--start", choices=("authors", "random"), default="authors",
                    help="start at the authors' preset (default) or a random point of the box")
-    o.add_argument("--restarts", type=int, default=2,
+    o.add_argument("--restarts", type=integer("--restarts", 0, 100), default=2,
                    help="CMA-ES restarts after the first run (IPOP, default 2)")
     o.add_argument("--polish", action="store_true",
                    help="polish the CMA-ES optimum with SLSQP (forward-difference gradients)")
@@ -133,20 +132,21 @@ def add_parsers(sub) -> None:
     s.add_argument("--out", type=Path, required=True, help="output folder")
     s.add_argument("--resume", action="store_true",
                    help="finish a sweep already in --out, computing only the missing points")
-    s.add_argument("--resolution", type=int, default=40,
+    s.add_argument("--resolution", type=integer("--resolution", 1, 400), default=None,
                    help="fig10: phase samples per axis in each panel (default 40, the paper's)")
     s.add_argument(
         "--amplitudes", type=number("amplitude"), nargs="+", default=None, metavar="DEG",
         help="fig10: panel amplitudes in deg (default 10 20 30 40); fig13: the amplitudes "
         "(default 2 4 ... 40)",
     )  # fmt: skip
-    s.add_argument("--budget", type=_pos("--budget"), default=200,
+    s.add_argument("--budget", type=integer("--budget", 1, 10**6), default=None,
                    help="fig13: CMA-ES evaluations per amplitude (default 200)")
-    s.add_argument("--seed", type=int, default=1, help="fig13: random seed (default 1)")
-    s.add_argument("--flush-every", type=number("--flush-every"), default=5.0, metavar="S",
+    s.add_argument("--seed", type=seed(), default=None,
+                   help="fig13: random seed, 1 .. 2^32-1 (default 1)")
+    s.add_argument("--flush-every", type=number("--flush-every"), default=None, metavar="S",
                    help="fig10: seconds between writes of finished points to disk (default 5; "
                    "0 writes every point)")  # fmt: skip
-    _add_speed(s)
+    _add_speed(s, unset=True)
     _add_engine(s, "2e-5 for fig10 (T/1500; docs/models.md), 1e-5 for fig13")
 
     r = sub.add_parser("reproduce", help="the main job: every study and report.md",
@@ -155,12 +155,12 @@ def add_parsers(sub) -> None:
     r.add_argument("--out", type=Path, required=True, help="output folder")
     r.add_argument("--quick", action="store_true", help="coarse grids, small budgets")
     r.add_argument("--resume", action="store_true", help="resume the sweeps already in --out")
-    r.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    r.add_argument("--seed", type=seed(), default=1, help="random seed, 1 .. 2^32-1 (default 1)")
     r.add_argument(
         "--backend", choices=("serial", "threads", "processes", "ray"), default="threads",
         help="where the gait evaluations run (default threads)",
     )  # fmt: skip
-    r.add_argument("--workers", type=_pos("--workers"), default=None,
+    r.add_argument("--workers", type=parallel("--workers"), default=None,
                    help="parallel workers (default: every core)")
     r.add_argument("--address", default=None, help="Ray cluster address (--backend ray)")
     r.add_argument("--docs", type=Path, default=None, metavar="DIR",
@@ -224,10 +224,34 @@ def print_optimum(rec: dict) -> None:
     print("params (deg): " + ", ".join(f"{k} {v:.2f}" for k, v in rec["params_deg"].items()))
 
 
+#: Flags each sweep uses, and their defaults; a flag of the other sweep is refused.
+SWEEP_FLAGS = {
+    "fig10": {"resolution": 40, "flush_every": 5.0},
+    "fig13": {"budget": 200, "seed": 1, "speed": 4.0, "speed_tol": 0.05},
+}
+
+
+def _sweep_flags(args) -> None:
+    """Refuse the other sweep's flags (never silently ignore them); fill in the defaults."""
+    other = "fig13" if args.figure == "fig10" else "fig10"
+    for name in SWEEP_FLAGS[other]:
+        if getattr(args, name) is not None:
+            flag = "--" + name.replace("_", "-")
+            raise LizardInputError(f"{flag} is for sweep {other} only; sweep {args.figure} "
+                                   "does not use it")  # fmt: skip
+    for name, default in SWEEP_FLAGS[args.figure].items():
+        if getattr(args, name) is None:
+            setattr(args, name, default)
+    if args.figure == "fig10" and args.flush_every < 0:
+        raise LizardInputError(f"--flush-every must be >= 0 s, got {args.flush_every:g}")
+
+
 def cmd_sweep(args) -> int:
     """Run ``lizard-mj sweep fig10|fig13``."""
     from lizard_mj.biomech import gait, sweeps
     from lizard_mj.biomech.parallel import Evaluator
+
+    _sweep_flags(args)
     out = writable(args.out)
     command = command_line()
     if args.figure == "fig10":

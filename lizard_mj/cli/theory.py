@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from lizard_mj.cli.argtypes import number
+from lizard_mj.cli.argtypes import integer, number, parallel
 from lizard_mj.cli.common import writable
 from lizard_mj.cli.render import add_video_options
 from lizard_mj.errors import LizardInputError
@@ -110,14 +110,14 @@ def add_parsers(sub) -> None:
     t.add_argument(
         "--warmup-periods",
         metavar="N",
-        type=int,
+        type=integer("--warmup-periods", 0, 100),
         default=1,
         help="periods simulated before the measured one (default: 1)",
     )
     t.add_argument(
         "--threads",
         metavar="N",
-        type=int,
+        type=parallel("--threads"),
         default=None,
         help="threads for the batched rollouts (default: all cores)",
     )
@@ -175,6 +175,11 @@ def cmd_theory(args) -> int:
         if args.video.suffix.lower() != ".mp4":
             raise LizardInputError(f"--video must name an .mp4 file, got {args.video}")
         check_video(args.camera, args.fps, args.slowdown, args.width, args.height)
+    from lizard_mj.three_link.sim import ThreeLinkSim
+
+    # The integrator and the step are checked here, before the progress bar and any work.
+    ThreeLinkSim(morphs[names[0]], cfg, integrator=args.integrator, timestep=args.timestep,
+                 nthread=1)  # fmt: skip
     out = writable(args.out)
     records = study.run_variants(
         morphs, out, cfg, grm_max=grm, evaluate_only=evaluate, starts=starts,

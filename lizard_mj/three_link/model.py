@@ -18,7 +18,7 @@ import numpy as np
 from lizard_mj import paper
 from lizard_mj.errors import LizardInputError, lookup
 from lizard_mj.mjutil import set_integration, set_servo_gains
-from lizard_mj.paths import mjcf_path
+from lizard_mj.paths import load_spec
 
 LINKS = ("anterior", "posterior", "tail")
 JOINTS = ("root_x", "root_y", "root_yaw", "waist", "tail")
@@ -137,7 +137,7 @@ def make_spec(
         An uncompiled :class:`mujoco.MjSpec` (angles in radians).
     """
     morph.validate()
-    spec = mujoco.MjSpec.from_file(str(mjcf_path("three_link_scene.xml")))
+    spec = load_spec("three_link_scene.xml")
     spec.compiler.degree = False
     (l1, l2, l3), (m1, m2, m3), (w1, w2, w3) = morph.lengths, morph.masses, morph.widths
 

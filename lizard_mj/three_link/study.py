@@ -6,7 +6,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -19,7 +18,8 @@ from scipy.optimize import minimize
 
 from lizard_mj import reference
 from lizard_mj.errors import LizardInputError
-from lizard_mj.records import json_default, versions
+from lizard_mj.outputs import OutputSet
+from lizard_mj.records import versions
 from lizard_mj.three_link import appendix_a1
 from lizard_mj.three_link import optimize as optimize_mod
 from lizard_mj.three_link.model import Morphology
@@ -355,16 +355,19 @@ def run_theory(
 
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
-        files = []
-        if figures:
-            from lizard_mj.three_link import figures as figs
+        with OutputSet(out_dir) as out:
+            names = []
+            if figures:
+                from lizard_mj.three_link import figures as figs
 
-            files.append(figs.fig5_snapshots(sim, ev, out_dir / "fig5_snapshots.png", variant_name))
-            files.append(figs.fig6_comparison(sim, ev, out_dir / "fig6_phases.png"))
-            files.append(figs.torques(sim, ev, rigid, out_dir / "torques.png"))
-        record["figures"] = [p.name for p in files]
-        save_series(ev, out_dir / "series.npz")
-        (out_dir / "theory.json").write_text(json.dumps(record, indent=2, default=json_default))
+                figs.fig5_snapshots(sim, ev, out.path("fig5_snapshots.png"), variant_name)
+                figs.fig6_comparison(sim, ev, out.path("fig6_phases.png"))
+                figs.torques(sim, ev, rigid, out.path("torques.png"))
+                names = ["fig5_snapshots.png", "fig6_phases.png", "torques.png"]
+            record["figures"] = names
+            save_series(ev, out.path("series.npz"))
+            out.write_json("theory.json", record)
+            out.commit(last=["theory.json"])
     return record
 
 
@@ -475,6 +478,8 @@ def run_variants(
                 bar.update(1)
             records.append(rec)
     if len(names) > 1:
-        (out / "summary.json").write_text(json.dumps(records, indent=2, default=json_default))
-        (out / "summary.md").write_text(format_table(records) + "\n")
+        with OutputSet(out) as files:
+            files.write_text("summary.md", format_table(records) + "\n")
+            files.write_json("summary.json", records)
+            files.commit(last=["summary.json"])
     return records

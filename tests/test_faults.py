@@ -1,0 +1,245 @@
+"""Faults, not inputs: kills mid-write, two runs into one folder, lost or corrupt sweep files,
+a full disk. A folder holds the old result set or the new one, never a mix; finished work is
+never lost; a result never claims settings it was not made with."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from lizard_mj import outputs
+
+GAIT_SET = ("gait.json", "series.npz", "fig12_tiptoe.png", "torques.png")
+
+
+def _cli(*argv, env=None, check=True):
+    r = subprocess.run([sys.executable, "-m", "lizard_mj.cli", *map(str, argv)],
+                       capture_output=True, text=True, env={**os.environ, **(env or {})},
+                       timeout=600)  # fmt: skip
+    if check and r.returncode != 0:
+        raise AssertionError(r.stderr)
+    return r
+
+
+def _stable(o):
+    """A result JSON without what depends on when and where it ran (times, command line)."""
+    if isinstance(o, dict):
+        return {k: _stable(v) for k, v in o.items()
+                if k != "command" and "wall" not in k and not k.startswith("t_")
+                and k != "cmaes_time_to_1pct_s"}  # fmt: skip
+    if isinstance(o, list):
+        return [_stable(v) for v in o]
+    return o
+
+
+def _hashes(folder: Path, names) -> dict[str, str | None]:
+    """Each file's fingerprint: its bytes, or for JSON its content less times and paths."""
+    out = {}
+    for n in names:
+        p = folder / n
+        if not p.exists():
+            out[n] = None
+        elif p.suffix == ".json":
+            out[n] = json.dumps(_stable(json.loads(p.read_text())), sort_keys=True)
+        else:
+            out[n] = hashlib.sha256(p.read_bytes()).hexdigest()
+    return out
+
+
+#: Run the CLI in a child that SIGKILLs itself just before its k-th os.replace: a kill at
+#: each step of a commit (the journal, then each file, the describing JSON last).
+_KILL_AT_REPLACE = """
+import os, signal, sys
+k = int(sys.argv[1]); n = [0]
+real = os.replace
+def replace(a, b):
+    n[0] += 1
+    if n[0] == k:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return real(a, b)
+os.replace = replace
+from lizard_mj.cli import main
+sys.exit(main(sys.argv[2:]))
+"""
+
+
+def _killed_at(k: int, *argv) -> int:
+    r = subprocess.run([sys.executable, "-c", _KILL_AT_REPLACE, str(k), *map(str, argv)],
+                       capture_output=True, text=True, timeout=600)  # fmt: skip
+    return r.returncode
+
+
+@pytest.fixture(scope="module")
+def gait_sets(tmp_path_factory):
+    """The authors' and the optimum's gait sets, each written once cleanly."""
+    base = tmp_path_factory.mktemp("gait_sets")
+    for preset in ("authors", "optimum"):
+        _cli("gait", "--preset", preset, "--out", base / preset, "--quiet")
+    return {p: _hashes(base / p, GAIT_SET) for p in ("authors", "optimum")}
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 5])  # 5: the last rename, gait.json
+def test_gait_killed_at_each_step_of_its_commit_leaves_old_or_new(tmp_path, gait_sets, k):
+    out = tmp_path / "run"
+    _cli("gait", "--preset", "authors", "--out", out, "--quiet")
+    rc = _killed_at(k, "gait", "--preset", "optimum", "--out", out, "--quiet")
+    assert rc == -signal.SIGKILL
+    outputs.recover(out)  # what every reader and the next run do first
+    now = _hashes(out, GAIT_SET)
+    assert now in (gait_sets["authors"], gait_sets["optimum"]), (k, now)
+    # k = 1 is the journal itself: the kill came before the commit, the old set stands
+    assert (now == gait_sets["authors"]) == (k == 1)
+    # the next run into the folder clears what the killed one left
+    _cli("gait", "--preset", "authors", "--out", out, "--quiet", "--no-figures")
+    assert not [p for p in out.rglob("*") if p.name.startswith(outputs.TMP_PREFIX)]
+
+
+def test_gait_killed_from_outside_at_random_times(tmp_path, gait_sets):
+    out = tmp_path / "run"
+    _cli("gait", "--preset", "authors", "--out", out, "--quiet")
+    for delay in (1.0, 1.8, 2.4, 3.0):
+        p = subprocess.Popen([sys.executable, "-m", "lizard_mj.cli", "gait", "--preset",
+                              "optimum", "--out", str(out), "--quiet"])  # fmt: skip
+        time.sleep(delay)
+        p.send_signal(signal.SIGKILL)
+        p.wait()
+        outputs.recover(out)
+        assert _hashes(out, GAIT_SET) in (gait_sets["authors"], gait_sets["optimum"]), delay
+
+
+def test_optimize_killed_mid_commit_never_mixes_runs(tmp_path):
+    out = tmp_path / "opt"
+    args = ("optimize", "--budget", "10", "--restarts", "0", "--backend", "serial", "--quiet")
+    _cli(*args, "--seed", "1", "--out", out)
+    names = ["optimum.json", "convergence.png", *(f"gait/{n}" for n in GAIT_SET)]
+    old = _hashes(out, names)
+    ref = tmp_path / "ref"
+    _cli(*args, "--seed", "2", "--out", ref)
+    new = _hashes(ref, names)
+    assert old != new
+    for k in (1, 3, 7):  # before the commit, inside it, at its last rename (optimum.json)
+        rc = _killed_at(k, *args, "--seed", "2", "--out", out)
+        assert rc == -signal.SIGKILL
+        outputs.recover(out)
+        assert _hashes(out, names) in (old, new), k
+        rec = json.loads((out / "optimum.json").read_text())
+        gait = json.loads((out / "gait" / "gait.json").read_text())
+        assert rec["params"] == gait["params"]  # optimum.json describes this gait/
+        _cli(*args, "--seed", "1", "--out", out)  # back to the old set for the next kill
+
+
+def test_render_killed_before_its_rename_keeps_the_old_video(tmp_path):
+    video = tmp_path / "run.mp4"
+    args = ("render", "--periods", "1", "--width", "64", "--height", "48", "--fps", "10",
+            "--quiet", "--out", video)  # fmt: skip
+    _cli(*args[:-2], "--preset", "authors", *args[-2:])
+    old = video.read_bytes()
+    rc = _killed_at(1, *args[:-2], "--preset", "optimum", *args[-2:])
+    assert rc == -signal.SIGKILL and video.read_bytes() == old
+    _cli(*args[:-2], "--preset", "optimum", *args[-2:])
+    assert video.read_bytes() != old
+    assert not list(tmp_path.glob(f"{outputs.TMP_PREFIX}*"))
+
+
+def test_two_runs_into_one_folder_one_refused_the_other_intact(tmp_path, gait_sets):
+    out = tmp_path / "run"
+    first = subprocess.Popen([sys.executable, "-m", "lizard_mj.cli", "gait", "--preset",
+                              "optimum", "--out", str(out), "--quiet"])  # fmt: skip
+    lock = out / outputs.LOCK_NAME
+    for _ in range(600):  # until the first run holds the folder
+        if lock.exists() and lock.read_text().strip() == str(first.pid):
+            break
+        time.sleep(0.01)
+    second = _cli("gait", "--preset", "authors", "--out", out, "--quiet", check=False)
+    assert first.wait() == 0
+    assert second.returncode == 2
+    err = second.stderr.strip().splitlines()
+    assert len(err) == 1 and f"pid {first.pid}" in err[0] and "in use" in err[0]
+    assert _hashes(out, GAIT_SET) == gait_sets["optimum"]
+
+
+def _sweep(out, *extra, env=None, check=True):
+    return _cli("sweep", "fig10", "--resolution", "3", "--amplitudes", "10", "--backend",
+                "serial", "--quiet", "--flush-every", "0", "--out", out, *extra, env=env,
+                check=check)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def clean_sweep(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep") / "clean"
+    _sweep(out)
+    return pq.read_table(out / "fig10.parquet").to_pylist()
+
+
+def test_resume_without_meta_is_refused(tmp_path, clean_sweep):
+    out = tmp_path / "s"
+    _sweep(out)
+    (out / "fig10.meta.json").unlink()
+    r = _sweep(out, "--resume", check=False)
+    assert r.returncode == 2 and "fig10.meta.json is missing" in r.stderr
+    (out / "fig10.meta.json").write_text("{not json")
+    r = _sweep(out, "--resume", check=False)
+    assert r.returncode == 2 and "not readable" in r.stderr
+
+
+def test_a_part_of_other_settings_is_refused(tmp_path):
+    out, other = tmp_path / "s", tmp_path / "o"
+    _sweep(out)
+    _cli("sweep", "fig10", "--resolution", "2", "--amplitudes", "10", "--backend", "serial",
+         "--quiet", "--flush-every", "0", "--out", other)  # fmt: skip
+    stray = next((other / "fig10.parts").glob("part-*.parquet"))
+    stray.rename(out / "fig10.parts" / "part-999999-1.parquet")
+    r = _sweep(out, "--resume", check=False)
+    assert r.returncode == 2 and "made with other settings" in r.stderr
+
+
+def test_a_corrupt_part_is_reported_and_recomputed(tmp_path, clean_sweep):
+    out = tmp_path / "s"
+    _sweep(out)
+    parts = sorted((out / "fig10.parts").glob("part-*.parquet"))
+    parts[1].write_bytes(parts[1].read_bytes()[:20])  # a truncated file
+    (out / "fig10.parquet").unlink()
+    r = _sweep(out, "--resume")
+    assert "is corrupt" in r.stderr and "computed again" in r.stderr
+    assert pq.read_table(out / "fig10.parquet").to_pylist() == clean_sweep
+
+
+#: A sweep whose disk fills after ``n`` parts: pyarrow's writes fail with ENOSPC.
+_FULL_DISK = """
+import errno, sys
+import pyarrow.parquet as pq
+n = int(sys.argv[1]); count = [0]
+real = pq.write_table
+def write_table(*a, **k):
+    count[0] += 1
+    if count[0] > n:
+        raise OSError(errno.ENOSPC, "No space left on device")
+    return real(*a, **k)
+pq.write_table = write_table
+from lizard_mj.cli import main
+sys.exit(main(sys.argv[2:]))
+"""
+
+
+def test_a_full_disk_loses_no_finished_point(tmp_path, clean_sweep):
+    out = tmp_path / "s"
+    argv = ["sweep", "fig10", "--resolution", "3", "--amplitudes", "10", "--backend", "serial",
+            "--quiet", "--flush-every", "0", "--out", str(out)]  # fmt: skip
+    r = subprocess.run([sys.executable, "-c", _FULL_DISK, "4", *argv], capture_output=True,
+                       text=True, timeout=600)  # fmt: skip
+    assert r.returncode == 2
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1 and "no space left" in err[0], r.stderr
+    kept = sorted((out / "fig10.parts").glob("part-*.parquet"))
+    assert len(kept) == 4  # every point finished before the disk filled is on disk
+    r = _sweep(out, "--resume")
+    assert pq.read_table(out / "fig10.parquet").to_pylist() == clean_sweep
