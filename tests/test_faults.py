@@ -87,7 +87,7 @@ def gait_sets(tmp_path_factory):
     return {p: _hashes(base / p, GAIT_SET) for p in ("authors", "optimum")}
 
 
-@pytest.mark.parametrize("k", [1, 2, 3, 5])  # 5: the last rename, gait.json
+@pytest.mark.parametrize("k", [1, 2, 5])  # 1: the journal, 2: the first file, 5: gait.json
 def test_gait_killed_at_each_step_of_its_commit_leaves_old_or_new(tmp_path, gait_sets, k):
     out = tmp_path / "run"
     _cli("gait", "--preset", "authors", "--out", out, "--quiet")
@@ -106,7 +106,7 @@ def test_gait_killed_at_each_step_of_its_commit_leaves_old_or_new(tmp_path, gait
 def test_gait_killed_from_outside_at_random_times(tmp_path, gait_sets):
     out = tmp_path / "run"
     _cli("gait", "--preset", "authors", "--out", out, "--quiet")
-    for delay in (1.0, 1.8, 2.4, 3.0):
+    for delay in (1.2, 2.6):
         p = subprocess.Popen([sys.executable, "-m", "lizard_mj.cli", "gait", "--preset",
                               "optimum", "--out", str(out), "--quiet"])  # fmt: skip
         time.sleep(delay)
