@@ -311,16 +311,18 @@ def polish(
     maxiter: int = 30,
     step: float = 1e-3,
     free: Sequence[bool] | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> SearchResult:
     """SLSQP (scipy) from ``x``, forward-difference gradients (one batch per gradient).
 
-    ``step`` is the difference step in box widths. The contact schedule moves in whole time
+    ``step`` is the difference step in box widths; ``progress`` is called with the number of
+    evaluations just done. The contact schedule moves in whole time
     steps, so the objective is piecewise smooth with small jumps; the polish reports what it
     found and is kept only where it lowered f.
     """
     from scipy.optimize import minimize
 
-    tr = _Tracker.make(evaluator, x, bounds, free, hold, 10**9, None)
+    tr = _Tracker.make(evaluator, x, bounds, free, hold, 10**9, progress)
 
     def f_and_grad(u: np.ndarray) -> tuple[float, np.ndarray]:
         pts = [u] + [np.clip(u + step * e, 0.0, 1.0) for e in np.eye(len(u))]

@@ -63,7 +63,8 @@ def run_optimize(
         best = res
         pol = None
         if polish and not res.interrupted:
-            p = opt.polish(ev, res.x, bounds=bounds, hold=hold)
+            with tqdm(desc="slsqp", unit="gait", disable=quiet) as pbar:
+                p = opt.polish(ev, res.x, bounds=bounds, hold=hold, progress=pbar.update)
             pol = {
                 "before_f": res.f, "after_f": p.f, "improved": p.f < res.f,
                 "relative_change": (p.f - res.f) / res.f, "evaluations": p.evaluations,
