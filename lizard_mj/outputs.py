@@ -177,11 +177,21 @@ class _Lock:
             os.close(self.fd)
 
 
+def _is_ours(name: str) -> bool:
+    """A temporary name this package makes: ``.tmp-<pid>-<final name>``."""
+    head, _, rest = name.removeprefix(TMP_PREFIX).partition("-")
+    return name.startswith(TMP_PREFIX) and head.isdigit() and bool(rest)
+
+
 def _remove_stale(folder: Path) -> None:
-    """Temporary files of runs that were killed before their commit (we own the folder)."""
-    for p in folder.rglob(f"{TMP_PREFIX}*"):
-        if p.is_file():
-            p.unlink(missing_ok=True)
+    """Temporary files of runs killed before their commit (we own the folder).
+
+    Looked for in the folder and its subfolders one level down, where result sets live.
+    """
+    for d in (folder, *(c for c in folder.iterdir() if c.is_dir() and not c.is_symlink())):
+        for p in d.glob(f"{TMP_PREFIX}*"):
+            if p.is_file() and _is_ours(p.name):
+                p.unlink(missing_ok=True)
 
 
 @contextlib.contextmanager
@@ -232,7 +242,8 @@ def owned_file(path: Path) -> Iterator[Path]:
     lock = _Lock(parent / f".{path.name}.lock", str(path))
     try:
         for stale in parent.glob(f"{TMP_PREFIX}*-{path.name}"):  # of killed runs: we own it
-            stale.unlink(missing_ok=True)
+            if _is_ours(stale.name):
+                stale.unlink(missing_ok=True)
         yield path
     finally:
         lock.release()

@@ -243,3 +243,15 @@ def test_a_full_disk_loses_no_finished_point(tmp_path, clean_sweep):
     assert len(kept) == 4  # every point finished before the disk filled is on disk
     r = _sweep(out, "--resume")
     assert pq.read_table(out / "fig10.parquet").to_pylist() == clean_sweep
+
+
+def test_owning_a_folder_removes_only_our_stale_temporaries(tmp_path):
+    (tmp_path / "gait").mkdir()
+    ours = [tmp_path / ".tmp-123-gait.json", tmp_path / "gait" / ".tmp-9-series.npz"]
+    theirs = [tmp_path / ".tmp-notes", tmp_path / ".tmp-x-y", tmp_path / "a" / "b" / ".tmp-1-z"]
+    for p in ours + theirs:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text("x")
+    with outputs.owned_folder(tmp_path):
+        pass
+    assert not any(p.exists() for p in ours) and all(p.exists() for p in theirs)
