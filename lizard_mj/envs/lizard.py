@@ -41,6 +41,7 @@ contact switches, which happen at the exact physics step they would in a step-by
 from __future__ import annotations
 
 import collections
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -154,6 +155,8 @@ class Physics(dm_mujoco.Physics):
         sim = _gait_sim()
         plan = sim.plan(setup.gait)
         m = _compile(sim, setup)
+        # An action's target path spans one control step of the model's physics steps.
+        setup = dataclasses.replace(setup, substeps=round(_CONTROL_TIMESTEP / m.opt.timestep))
         m.body_pos[sim.root][2] = plan.hip_height
         _limit_strength(m, [setup.gait, preset("authors")])
         physics = cls.from_model(wrapper.MjModel(m))
@@ -443,8 +446,7 @@ class _Lizard(base.Task):
     def setup(cls, gait: GaitParams) -> Setup:
         """The physics set-up this task runs on."""
         return Setup(gait=gait, controlled=tuple(cls.controlled), schedule=cls.schedule,
-                     rate_reference=cls.rate_reference, activation_s=cls.activation_s,
-                     substeps=round(_CONTROL_TIMESTEP / 1e-5))  # fmt: skip
+                     rate_reference=cls.rate_reference, activation_s=cls.activation_s)  # fmt: skip
 
     def action_spec(self, physics: Physics):
         """Position targets (rad): the gait's own range of each joint widened by 15 deg.
