@@ -23,6 +23,7 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from lizard_mj.errors import LizardInputError
+from lizard_mj.records import to_json
 
 LOCK_NAME = ".lizard-mj.lock"
 JOURNAL_NAME = ".lizard-mj.commit.json"
@@ -42,20 +43,36 @@ def _fsync_file(path: Path) -> None:
         os.fsync(f.fileno())
 
 
-def write_atomic(path: Path, data: str | bytes) -> None:
-    """Write one file whole or not at all (temporary name, fsync, rename)."""
+def temp_name(path: Path) -> Path:
+    """The temporary name of ``path`` while this process writes it (same folder, same suffix)."""
+    return path.with_name(f"{TMP_PREFIX}{os.getpid()}-{path.name}")
+
+
+@contextlib.contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """A temporary path to write ``path`` to; on success fsynced and renamed into place.
+
+    On an error (a kill, a full disk) the temporary file is removed and ``path`` keeps what it
+    held before.
+    """
     path = Path(path)
-    tmp = path.with_name(f"{TMP_PREFIX}{os.getpid()}-{path.name}")
-    mode = "wb" if isinstance(data, bytes) else "w"
+    tmp = temp_name(path)
     try:
-        with open(tmp, mode) as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
+        yield tmp
+        _fsync_file(tmp)
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def write_atomic(path: Path, data: str | bytes) -> None:
+    """Write one file whole or not at all (:func:`atomic_path`)."""
+    with atomic_path(path) as tmp:
+        if isinstance(data, bytes):
+            tmp.write_bytes(data)
+        else:
+            tmp.write_text(data)
 
 
 def os_error(exc: OSError, what: str) -> LizardInputError:
@@ -107,8 +124,7 @@ class OutputSet:
         """A temporary path to write ``name`` to (same suffix, beside the final file)."""
         final = self.final(name)
         final.parent.mkdir(parents=True, exist_ok=True)
-        tmp = final.with_name(f"{TMP_PREFIX}{os.getpid()}-{final.name}")
-        self._files[final] = tmp
+        tmp = self._files[final] = temp_name(final)
         return tmp
 
     def write_text(self, name: str, text: str) -> None:
@@ -117,8 +133,6 @@ class OutputSet:
 
     def write_json(self, name: str, obj) -> None:
         """Stage a JSON file (RFC 8259: non-finite numbers written as null, see ``to_json``)."""
-        from lizard_mj.records import to_json
-
         self.write_text(name, to_json(obj))
 
     def commit(self, last: Iterable[str] = ()) -> None:
@@ -183,7 +197,7 @@ def _is_ours(name: str) -> bool:
     return name.startswith(TMP_PREFIX) and head.isdigit() and bool(rest)
 
 
-def _remove_stale(folder: Path) -> None:
+def remove_stale(folder: Path) -> None:
     """Temporary files of runs killed before their commit (we own the folder).
 
     Looked for in the folder and its subfolders one level down, where result sets live.
@@ -216,7 +230,7 @@ def owned_folder(out: Path) -> Iterator[Path]:
     lock = _Lock(out / LOCK_NAME, str(out))  # held by another run: leave the folder be
     try:
         recover(out)
-        _remove_stale(out)
+        remove_stale(out)
         yield out
     except BaseException:
         lock.release()

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from lizard_mj.errors import LizardInputError
-from lizard_mj.outputs import TMP_PREFIX
+from lizard_mj.outputs import atomic_path
 
 CAMERAS = ("top", "side", "track", "quad")
 #: Free cameras of the quad view (front and perspective have no fixed camera in the scene).
@@ -81,16 +81,8 @@ def write_mp4(path: Path, frames: Sequence[np.ndarray], fps: float) -> Path:
     if path.suffix.lower() != ".mp4":
         raise LizardInputError(f"--out must name an .mp4 file, got {path}")
     path.parent.mkdir(parents=True, exist_ok=True)
-    # The video appears whole or not at all: a kill or a full disk leaves the old file.
-    tmp = path.with_name(f"{TMP_PREFIX}{os.getpid()}-{path.name}")
-    try:
+    with atomic_path(path) as tmp:  # a kill or a full disk leaves the old video
         mediapy.write_video(tmp, list(frames), fps=fps)
-        with open(tmp, "rb") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return path
 
 

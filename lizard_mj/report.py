@@ -17,7 +17,9 @@ import sys
 import time
 from pathlib import Path
 
-from lizard_mj.records import versions, writable_dir
+from lizard_mj import paper
+from lizard_mj.outputs import write_atomic
+from lizard_mj.records import to_json, versions, writable_dir
 
 QUICK = {
     "theory_variants": "a", "budget": 300, "fig10_amplitudes": (10.0, 40.0),
@@ -65,9 +67,8 @@ def reproduce(
     say("[1/6] three-link study (section 2)")
     names = (list(three_link_model.VARIANTS) if mode["theory_variants"] == "all"
              else [mode["theory_variants"]])  # fmt: skip
-    theory_out = writable_dir(out / "theory" / ("a" if quick else ""))
-    three_link_study.run_variants({n: three_link_model.variant(n) for n in names}, theory_out,
-                                  quiet=True)  # fmt: skip
+    three_link_study.run_variants({n: three_link_model.variant(n) for n in names},
+                                  out / "theory" / ("a" if quick else ""), quiet=True)  # fmt: skip
     timings["theory"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -114,19 +115,10 @@ def reproduce(
 
     (out / "envs").mkdir(exist_ok=True)
     table = {**undulation_table(seed), "versions": versions(), "command": command}
-    from lizard_mj.records import to_json
-
-    _write_text(out / "envs" / "undulate.json", to_json(table))
+    write_atomic(out / "envs" / "undulate.json", to_json(table))
     timings["envs"] = time.perf_counter() - t
     return write_report(out, quick=quick, timings=timings, command=command,
                         backend=backend)  # fmt: skip
-
-
-def _write_text(path: Path, text: str) -> None:
-    """Write ``text`` whole or not at all (temporary file, fsync, rename)."""
-    from lizard_mj.outputs import write_atomic
-
-    write_atomic(path, text)
 
 
 def _fmt(v, spec: str = ".3g") -> str:
@@ -137,11 +129,11 @@ def _fmt(v, spec: str = ".3g") -> str:
     return format(v, spec)
 
 
-def _diff(ours, paper, pct: bool = False) -> str:
-    if ours is None or paper is None:
+def _diff(ours, theirs, pct: bool = False) -> str:
+    if ours is None or theirs is None:
         return "n/a"
-    d = ours - paper
-    rel = f" ({100 * d / paper:+.0f} %)" if paper else ""
+    d = ours - theirs
+    rel = f" ({100 * d / theirs:+.0f} %)" if theirs else ""
     return f"{d:+.3g}{rel if not pct else ''}"
 
 
@@ -159,15 +151,10 @@ def write_report(
     backend: str = "threads",
 ) -> Path:  # fmt: skip
     """Read the results in ``out`` and write ``out/report.md``."""
-    from lizard_mj.paper import (
-        FIG6_PHASE_ERROR_T,
-        FIG12_MODEL_MM,
-        FIG12_REAL_MM,
-        FIG13_PAPER,
-        TABLE5,
-    )
     from lizard_mj.store import read_table
-    from lizard_mj.three_link.study import format_table
+
+    TABLE5, FIG13_PAPER = paper.TABLE5, paper.FIG13_PAPER
+    FIG12_MODEL_MM, FIG12_REAL_MM = paper.FIG12_MODEL_MM, paper.FIG12_REAL_MM
 
     tag = "-quick" if quick else ""
     th = json.loads((out / "theory" / "a" / "theory.json").read_text())
@@ -179,19 +166,19 @@ def write_report(
 
     rows: list[tuple[str, str, str, str, str]] = []
     # Three-link model (Fig 6): phase differences to the real lizard, in periods.
-    for joint, paper in FIG6_PHASE_ERROR_T.items():
+    for joint, stated in paper.FIG6_PHASE_ERROR_T.items():
         ours = th.get(f"phase_error_{joint}_T")
         shown = _fmt(ours) if ours is not None else "n/a (no reference data found)"
-        rows.append((f"3-link (a): {joint} phase vs real lizard (periods T)", _fmt(paper),
-                     "0 (reference)", shown, _diff(ours, paper)))  # fmt: skip
+        rows.append((f"3-link (a): {joint} phase vs real lizard (periods T)", _fmt(stated),
+                     "0 (reference)", shown, _diff(ours, stated)))  # fmt: skip
     rows.append(("3-link (a): S-shaped undulation", "yes", "yes",
                  "yes" if th.get("s_shape") else "no", ""))  # fmt: skip
     # Table 5 on the authors' preset.
-    for key, label, unit, paper, real, sd in TABLE5:
+    for key, label, unit, theirs, real, sd in TABLE5:
         scale = 100.0 if key == "duty_factor" else 1.0
         ours = ga[key] * scale
-        rows.append((f"Table 5, authors' preset: {label} ({unit})", _fmt(paper, "g"),
-                     f"{real:g} ± {sd:g}", _fmt(ours, ".1f"), _diff(ours, paper)))  # fmt: skip
+        rows.append((f"Table 5, authors' preset: {label} ({unit})", _fmt(theirs, "g"),
+                     f"{real:g} ± {sd:g}", _fmt(ours, ".1f"), _diff(ours, theirs)))  # fmt: skip
     for ax in "xyz":
         ours = ga["tiptoe_extent_mm"][ax]
         rows.append((f"Fig 12 tiptoe extent {ax} (mm)", _fmt(FIG12_MODEL_MM[ax]),
@@ -206,11 +193,11 @@ def write_report(
     full = op["optimum_full_run"]
     rows.append(("optimum: speed (m/s)", "4.0", "4.0 ± 0.1", _fmt(full["speed_m_s"], ".3f"),
                  _diff(full["speed_m_s"], 4.0)))  # fmt: skip
-    for key, label, unit, paper, real, sd in TABLE5[1:]:
+    for key, label, unit, theirs, real, sd in TABLE5[1:]:
         scale = 100.0 if key == "duty_factor" else 1.0
         ours = full[key] * scale
-        rows.append((f"optimum: {label} ({unit})", _fmt(paper, "g"), f"{real:g} ± {sd:g}",
-                     _fmt(ours, ".1f"), _diff(ours, paper)))  # fmt: skip
+        rows.append((f"optimum: {label} ({unit})", _fmt(theirs, "g"), f"{real:g} ± {sd:g}",
+                     _fmt(ours, ".1f"), _diff(ours, theirs)))  # fmt: skip
     # Fig 13 end points.
     lo, hi = f13[0], f13[-1]
     for key, label in (("stride_length_mm", "stride length (mm)"),
@@ -250,8 +237,6 @@ def write_report(
     table = ["| quantity | paper's model | real lizard | ours | difference (ours − paper) |",
              "|---|---|---|---|---|"]  # fmt: skip
     table += [f"| {a} | {b} | {c} | {d} | {e} |" for a, b, c, d, e in rows]
-    from lizard_mj import paper
-
     v, T_ms = paper.RUN_SPEED, paper.GAIT_PERIOD * 1e3
     t5 = {row[0]: row[3] for row in TABLE5}
     L_lo, L_hi = FIG13_PAPER["stride_length_mm"]
@@ -314,7 +299,7 @@ def write_report(
         f"{n_fail} of {len(f10)} grid points cannot be run (a joint cannot follow its plan, "
         "or a leg posture cannot land) and are grey.",
         "",
-        *_three_link_section(out, th, format_table),
+        *_three_link_section(out, th),
         *_gait_section(ga),
         *_envs_section(out),
         "## Figures",
@@ -331,13 +316,13 @@ def write_report(
     lines.append("Versions: " + ", ".join(f"{k} {v}" for k, v in versions().items()) + ".")
     lines.append("")
     path = out / "report.md"
-    _write_text(path, "\n".join(lines))
+    write_atomic(path, "\n".join(lines))
     return path
 
 
-def _three_link_section(out: Path, th: dict, format_table) -> list[str]:
+def _three_link_section(out: Path, th: dict) -> list[str]:
     """The three-link study: every variant, and how its phases compare with Fig 6."""
-    from lizard_mj.paper import FIG6_PHASE_ERROR_T
+    from lizard_mj.three_link.study import format_table
 
     summary = out / "theory" / "summary.json"
     records = json.loads(summary.read_text()) if summary.is_file() else [th]
@@ -358,11 +343,12 @@ def _three_link_section(out: Path, th: dict, format_table) -> list[str]:
     ]
     if th.get("reference_available"):
         tw = th.get("tail_minus_waist_phase_T") or {}
+        stated = paper.FIG6_PHASE_ERROR_T
         lines.append(
             f"- **Phases against Fig 6.** Ours are {th['phase_error_waist_T']:.3f} T (waist) "
             f"and {th['phase_error_tail_T']:.3f} T (tail) from the real lizard; the paper "
-            f"states {FIG6_PHASE_ERROR_T['waist']:g} T and {FIG6_PHASE_ERROR_T['tail']:g} T for "
-            "its model, and the digitised curves of its model "
+            f"states {stated['waist']:g} T and {stated['tail']:g} T for its model, and the "
+            "digitised curves of its model "
             f"give {th['paper_model_phase_error_waist_T']:.4f} T and "
             f"{th['paper_model_phase_error_tail_T']:.3f} T read at the pelvis sine's origin, so "
             f"the data are read as the paper meant them. The tail-minus-waist phase, which "
@@ -447,5 +433,5 @@ def publish(out: Path, docs: Path) -> Path:
 
     text = re.sub(r"!\[([^\]]*)\]\(([^)]+)\)", move, text)
     path = docs / "results.md"
-    _write_text(path, text)
+    write_atomic(path, text)
     return path

@@ -21,22 +21,15 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from lizard_mj.errors import LizardInputError
-from lizard_mj.outputs import write_atomic
+from lizard_mj.outputs import atomic_path, remove_stale, write_atomic
 from lizard_mj.records import json_default, to_json
 
 META_KEY = b"lizard_mj"
 
 
 def _atomic_write_table(table: pa.Table, path: Path) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    pq.write_table(table, tmp)
-    with open(tmp, "rb") as f:
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def _atomic_write_text(text: str, path: Path) -> None:
-    write_atomic(path, text)
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp)
 
 
 class ResultStore:
@@ -84,11 +77,12 @@ class ResultStore:
                         "--out"
                     )
         self.parts.mkdir(parents=True, exist_ok=True)
-        for tmp in self.parts.glob("*.tmp"):  # a write that a kill interrupted
+        remove_stale(self.parts)  # writes that a kill interrupted
+        for tmp in self.parts.glob("*.tmp"):  # and those of folders written before
             tmp.unlink()
         self.corrupt: list[str] = []
         self._check_parts()
-        _atomic_write_text(to_json(self.meta), self.meta_path)
+        write_atomic(self.meta_path, to_json(self.meta))
         self._rows: list[dict] = []
         self._nparts = max((int(p.name.split("-")[1]) for p in self.parts.glob("part-*.parquet")),
                            default=0)  # fmt: skip
@@ -168,7 +162,7 @@ class ResultStore:
         self.flush()
         if extra_meta:
             self.meta.update(json.loads(json.dumps(extra_meta, default=json_default)))
-            _atomic_write_text(to_json(self.meta), self.meta_path)
+            write_atomic(self.meta_path, to_json(self.meta))
         rows = sorted(self.done(), key=lambda r: int(r["index"]))
         table = pa.Table.from_pylist(rows).replace_schema_metadata(self._schema_meta())
         _atomic_write_table(table, self.final)

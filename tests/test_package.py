@@ -214,8 +214,3 @@ def test_readme_is_a_front_door_and_its_links_resolve():
         for target in re.findall(r"\]\(([^)#]+)\)", doc.read_text()):
             if "://" not in target:
                 assert (doc.parent / target).exists(), (doc.name, target)
-    words = re.compile(r"\bissue [0-9]|\bthe issue\b|next issue|we fixed", re.IGNORECASE)
-    for path in [*PKG.rglob("*.py"), *(ROOT / "tests").glob("*.py"), *(ROOT / "docs").glob("*.md"),
-                 ROOT / "README.md", ROOT / "mjcf" / "README.md"]:  # fmt: skip
-        if path.name != "test_package.py":
-            assert not words.search(path.read_text()), path

@@ -18,6 +18,7 @@ set the gait (Table 4, :class:`GaitParams`); the rest is fixed as in the authors
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 from dataclasses import asdict, dataclass, fields
@@ -27,6 +28,7 @@ import numpy as np
 
 from lizard_mj import paper
 from lizard_mj.errors import LizardInputError, lookup
+from lizard_mj.outputs import recover
 
 #: Table 4 names, in Table 4 order (radians).
 PARAM_NAMES = (
@@ -98,12 +100,8 @@ class GaitParams:
     def from_json(cls, path: str | Path) -> GaitParams:
         """Read ``{"params": {...}}`` or a flat ``{name: radians}`` JSON file."""
         p = Path(path)
-        try:  # a result folder a killed run was committing is finished first
-            from lizard_mj.outputs import recover
-
+        with contextlib.suppress(OSError):  # a folder a killed run was committing: finish it
             recover(p.parent)
-        except OSError:
-            pass
         try:
             data = json.loads(p.read_text(encoding="utf-8"))
         except FileNotFoundError:

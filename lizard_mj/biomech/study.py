@@ -11,17 +11,13 @@ from pathlib import Path
 
 import numpy as np
 
-from lizard_mj import paper
 from lizard_mj.biomech.gait import PARAM_NAMES, GaitConfig, GaitParams
 from lizard_mj.biomech.kinematic_stance import kinematic_stride
 from lizard_mj.biomech.model import COST_JOINTS, PAPER_JOINTS, SIDES, Morphology
 from lizard_mj.biomech.sim import GaitRun, GaitSim
 from lizard_mj.outputs import OutputSet
+from lizard_mj.paper import FIG12_MODEL_MM, FIG12_REAL_MM, TABLE5
 from lizard_mj.records import versions
-
-TABLE5 = paper.TABLE5
-FIG12_MODEL_MM = paper.FIG12_MODEL_MM
-FIG12_REAL_MM = paper.FIG12_REAL_MM
 
 
 def _segments(mask: np.ndarray) -> list[tuple[int, int]]:

@@ -27,18 +27,15 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from lizard_mj import paper
 from lizard_mj.biomech import optimize as opt
 from lizard_mj.biomech.gait import PARAM_NAMES, GaitParams
 from lizard_mj.biomech.parallel import RESULT_KEYS, Evaluator
 from lizard_mj.errors import LizardInputError
 from lizard_mj.outputs import OutputSet
+from lizard_mj.paper import FIG10_AMPLITUDES_DEG, FIG10_RESOLUTION, FIG13_AMPLITUDES_DEG
 from lizard_mj.records import versions
 from lizard_mj.store import ResultStore
 
-FIG10_AMPLITUDES_DEG = paper.FIG10_AMPLITUDES_DEG
-FIG10_RESOLUTION = paper.FIG10_RESOLUTION
-FIG13_AMPLITUDES_DEG = paper.FIG13_AMPLITUDES_DEG
 LEG_PARAMS = PARAM_NAMES[4:]
 
 

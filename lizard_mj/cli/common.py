@@ -1,10 +1,9 @@
-"""What every ``lizard-mj`` command shares: one-line parser errors, the output folder check."""
+"""What every ``lizard-mj`` command shares: one-line parser errors, the command line."""
 
 from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 
 class Parser(argparse.ArgumentParser):
@@ -13,11 +12,6 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str):
         """Print one line and exit 2."""
         self.exit(2, f"lizard-mj: error: {message} (see {self.prog} --help)\n")
-
-
-def writable(out: Path) -> Path:
-    """``out``: the output folder that ``main`` created and owns for this run."""
-    return Path(out)
 
 
 def command_line() -> list[str]:

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from lizard_mj.cli.argtypes import integer, number
-from lizard_mj.cli.common import command_line, writable
+from lizard_mj.cli.common import command_line
 
 HELP_GAIT = """\
 Biomechanical model (paper sections 3-4, appendix A2): 15 bodies, 33 DOFs, run forward in
@@ -87,7 +87,7 @@ def cmd_gait(args) -> int:
     params = gait.preset(args.preset) if args.preset else gait.GaitParams.from_json(args.params)
     morph = model.morphology(args.morphology)
     cfg = gait.GaitConfig(periods=args.periods, yaw_hold=args.yaw_hold).validate()
-    out = writable(args.out)
+    out = args.out
     rec = study.run_gait(
         params,
         preset=args.preset,

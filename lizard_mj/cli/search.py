@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 
 from lizard_mj.cli.argtypes import integer, number, parallel, seed
-from lizard_mj.cli.common import command_line, writable
+from lizard_mj.cli.common import command_line
 from lizard_mj.errors import LizardInputError
 
 HELP_OPTIMIZE = """\
@@ -195,7 +195,7 @@ def cmd_optimize(args) -> int:
 
     spec = _spec(args, None)
     hold = _hold(args)
-    out = writable(args.out)
+    out = args.out
     rec = run_optimize(
         out, spec=spec, backend=args.backend, workers=args.workers, address=args.address,
         budget=args.budget, seed=args.seed, sigma0=args.sigma0, start=args.start,
@@ -252,7 +252,7 @@ def cmd_sweep(args) -> int:
     from lizard_mj.biomech.parallel import Evaluator
 
     _sweep_flags(args)
-    out = writable(args.out)
+    out = args.out
     command = command_line()
     if args.figure == "fig10":
         spec = _spec(args, 2e-5)
@@ -295,7 +295,7 @@ def cmd_reproduce(args) -> int:
                             backend=args.backend, workers=args.workers,
                             address=args.address, quiet=args.quiet)  # fmt: skip
     if args.docs is not None:
-        path = report.publish(out, writable(args.docs))
+        path = report.publish(out, args.docs)
     if not args.quiet:
         print(f"wrote {path}")
     return 0

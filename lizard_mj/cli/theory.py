@@ -6,7 +6,6 @@ import argparse
 from pathlib import Path
 
 from lizard_mj.cli.argtypes import integer, number, parallel
-from lizard_mj.cli.common import writable
 from lizard_mj.cli.render import add_video_options
 from lizard_mj.errors import LizardInputError
 
@@ -180,7 +179,7 @@ def cmd_theory(args) -> int:
     # The integrator and the step are checked here, before the progress bar and any work.
     ThreeLinkSim(morphs[names[0]], cfg, integrator=args.integrator, timestep=args.timestep,
                  nthread=1)  # fmt: skip
-    out = writable(args.out)
+    out = args.out
     records = study.run_variants(
         morphs, out, cfg, grm_max=grm, evaluate_only=evaluate, starts=starts,
         integrator=args.integrator, timestep=args.timestep, nthread=args.threads,

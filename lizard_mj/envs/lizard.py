@@ -206,7 +206,7 @@ class Physics(dm_mujoco.Physics):
         # How far a hind toe in its swing posture (135 deg, toe forward and down) is below
         # its ankle: the gait model's stance rule compares that toe with the ground.
         self._swing_drop = sim.hind_foot_len * math.sin(sim.cfg.hind_ankle_angle)
-        self._nfull = mujoco.mj_stateSize(m, _FULL)
+        self._nfull = mujoco.mj_stateSize(m, _FULL)  # the rollouts' start state
         self._ninputs = mujoco.mj_stateSize(m, _INPUTS)
 
     # ------------------------------------------------------------ features
@@ -279,8 +279,7 @@ class Physics(dm_mujoco.Physics):
             d.act[self._actadr] = q0
         self._sync()
         mujoco.mj_forward(m, d)
-        mujoco.mj_kinematics(m, d)
-        self._switch(self._want(0, None))  # a foot in stance at t = 0 lands now
+        self._switch(self._want(0))  # a foot in stance at t = 0 lands now
 
     def set_action(self, action: np.ndarray) -> None:
         """Targets (rad) of the controlled servos for the end of the next control step."""
@@ -295,13 +294,19 @@ class Physics(dm_mujoco.Physics):
         self.sim.set_phase(tuple(bool(v) for v in self.data.eq_active[self.sim.eq]),
                            self.model.ptr)  # fmt: skip
 
-    def _want(self, k: int, foot_z: np.ndarray | None) -> list[bool]:
-        """Stance wanted after plan step ``k - 1``: the plan's, or the rule on ``foot_z``."""
+    def _down(self, foot_z: np.ndarray) -> np.ndarray:
+        """The gait model's stance rule on ankle heights ``foot_z`` (m).
+
+        A hind foot is down while its ankle is no higher than the foot's swing-posture drop,
+        i.e. while its toe in the swing posture would touch the ground.
+        """
+        return foot_z - self._swing_drop <= 0.0
+
+    def _want(self, k: int) -> list[bool]:
+        """Stance wanted at plan step ``k``: the plan's, or the rule on the live kinematics."""
         if self.setup.schedule == "plan":
             return [bool(v) for v in self.plan.stance[k % self._n_period]]
-        if foot_z is None:
-            foot_z = self.data.xpos[self._foot_body, 2]
-        return [bool(z - self._swing_drop <= 0.0) for z in foot_z]
+        return [bool(v) for v in self._down(self.data.xpos[self._foot_body, 2])]
 
     def _switch(self, want: list[bool]) -> None:
         """Touch-downs and lift-offs to reach ``want`` (kinematics must be current)."""
@@ -325,7 +330,6 @@ class Physics(dm_mujoco.Physics):
         if self._actadr is not None:
             # The servos act on the filtered targets; the filter runs in MuJoCo (act).
             ctrl[:, idx] = a2
-            filtered = None
         else:
             # Position along the control step: 0 when the action was set, 1 at its end.
             j = k - u[self._ud_k] + np.arange(-1, nstep)
@@ -339,12 +343,11 @@ class Physics(dm_mujoco.Physics):
             cap = self._rate_cap[idx]
             rate = np.clip(np.diff(path, axis=0) / self._dt, -cap, cap)
             lead = self.sim.servo_lead[idx] if st.rate_reference else 0.0
-            filtered = path[1:]
-            ctrl[:, idx] = filtered + lead * rate
+            ctrl[:, idx] = path[1:] + lead * rate
         if "waist" in st.controlled:
             # The GRM servo keeps the pelvis on 20 deg sin(wt): root_yaw = pelvis - waist.
             w = list(st.controlled).index("waist")
-            waist = ctrl[:, self._waist] if filtered is not None else self._act_path(w, nstep)
+            waist = ctrl[:, self._waist] if self._actadr is None else self._act_path(w, nstep)
             ctrl[:, self._yaw] = (self._plan_ctrl[ks, self._yaw] + self._plan_ctrl[ks, self._waist]
                                   - waist)  # fmt: skip
         return ctrl
@@ -365,15 +368,19 @@ class Physics(dm_mujoco.Physics):
             a = a + (c - a) / tau * tau * f
         return out
 
-    def _rollout(self, start: np.ndarray, warm: np.ndarray, inputs: np.ndarray) -> tuple:
+    def _rollout(self, start: np.ndarray, warm: np.ndarray, inputs: np.ndarray,
+                 sensors: bool = False) -> np.ndarray | None:  # fmt: skip
+        """Run ``inputs`` from ``start`` in this physics' data; each step's sensors if asked.
+
+        The states along the way are not kept: the data holds the last one.
+        """
         m, d = self.model.ptr, self.data.ptr
         n = len(inputs)
-        state = np.empty((1, n, self._nfull))
-        sens = np.empty((1, n, m.nsensordata))
+        sens = np.empty((1, n, m.nsensordata)) if sensors else None
         rollout.rollout([m], [d], start[None], inputs[None], control_spec=_INPUTS, nstep=n,
-                        initial_warmstart=warm[None], state=state, sensordata=sens,
+                        initial_warmstart=warm[None], state=None, sensordata=sens,
                         skip_checks=True)  # fmt: skip
-        return state[0], sens[0]
+        return None if sens is None else sens[0]
 
     def step(self, nstep: int = 1) -> None:
         """``nstep`` physics steps, split only where a foot lands or lifts off."""
@@ -398,24 +405,23 @@ class Physics(dm_mujoco.Physics):
                 inputs[:, : m.nu] = ctrl[j : j + n]
                 inputs[:, m.nu : m.nu + m.neq] = d.eq_active
                 inputs[:, m.nu + m.neq :] = d.mocap_pos.reshape(-1)
-                _, sens = self._rollout(start, warm, inputs)
-                if self.setup.schedule == "events":
+                events = self.setup.schedule == "events"
+                sens = self._rollout(start, warm, inputs, sensors=events)
+                if events:
                     # Foot heights after each step: the next step's sensors, and for the last
                     # step the kinematics of the state the rollout ended in.
                     mujoco.mj_kinematics(m, d)
                     z = np.vstack([sens[1:, self._foot_z],
                                    d.xpos[self._foot_body, 2][None]])  # fmt: skip
-                    flips = np.flatnonzero(np.any((z - self._swing_drop <= 0.0) != active,
-                                                  axis=1)).tolist()  # fmt: skip
+                    flips = np.flatnonzero(np.any(self._down(z) != active, axis=1)).tolist()
                     if flips and flips[0] + 1 < n:  # redo up to that step: exact continuation
                         n = flips[0] + 1
                         self._rollout(start, warm, inputs[:n])
-                    if flips:
                         mujoco.mj_kinematics(m, d)
-                        self._switch(self._want(0, None))
-                elif n < nstep - j or flips:
+                elif flips:
                     mujoco.mj_kinematics(m, d)
-                    self._switch(self._want(self.plan_step(), None))
+                if flips:
+                    self._switch(self._want(self.plan_step()))
                 j += n
 
 
