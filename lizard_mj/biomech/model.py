@@ -66,6 +66,11 @@ class Morphology:
         masses: Mass of the same links (kg).
         shoulder: Shoulder offset (shoulderX, shoulderY) from body1's centre (m), appendix A2.
         pelvis: Hip offset (pelvicX, pelvicY) from body2's centre (m), appendix A2.
+        segment_shape: ``cylinder`` (the paper: each segment a homogeneous cylinder of the
+            link's length and width) or ``box`` (the authors' code, whose inertia matrices
+            take each segment as a cuboid, length x width x height, height = width:
+            m (L^2 + W^2) / 12 about a transverse axis where a cylinder has
+            m (L^2 + 3 W^2 / 4) / 12).
     """
 
     name: str = "paper"
@@ -74,6 +79,7 @@ class Morphology:
     masses: tuple[float, ...] = paper.TABLE2_MASSES
     shoulder: tuple[float, float] = paper.SHOULDER_OFFSET
     pelvis: tuple[float, float] = paper.PELVIS_OFFSET
+    segment_shape: str = "cylinder"
 
     LINKS = (
         "body1", "body2", "body3", "fore_femur", "fore_tibia", "fore_foot",
@@ -92,6 +98,9 @@ class Morphology:
         for label, v in (("shoulder", self.shoulder), ("pelvis", self.pelvis)):
             if len(v) != 2 or not all(math.isfinite(c) for c in v):
                 raise LizardInputError(f"{label} offset: need 2 finite values (m)")
+        if self.segment_shape not in SEGMENT_SHAPES:
+            raise LizardInputError(f"segment shape must be one of {', '.join(SEGMENT_SHAPES)}, "
+                                   f"got {self.segment_shape!r}")  # fmt: skip
         return self
 
     def link(self, name: str) -> tuple[float, float, float]:
@@ -116,8 +125,12 @@ class Morphology:
             "shoulder_offset_mm": [round(v * 1e3, 6) for v in d["shoulder"]],
             "pelvis_offset_mm": [round(v * 1e3, 6) for v in d["pelvis"]],
             "total_mass_g": round(self.total_mass * 1e3, 6),
+            "segment_shape": self.segment_shape,
         }
 
+
+#: Segment shapes whose inertia a morphology may take (:class:`Morphology`).
+SEGMENT_SHAPES = ("cylinder", "box")
 
 #: Table 2 (default) and the morphology of the authors' public code (RunLizard.m: bodyL, bodyM,
 #: shopelP = [shoulderX, shoulderY, pelvicX, pelvicY] = [0, 7, -6, 6] mm).
@@ -234,10 +247,16 @@ def make_spec(
     spec = load_spec("scene.xml")
     spec.compiler.degree = False
 
+    box = morph.segment_shape == "box"
+
     def cyl(geom: str, end: tuple[float, float, float], width: float, mass: float) -> None:
         g = spec.geom(geom)
         g.fromto = [0, 0, 0, *end]
-        g.size = [width / 2, 0, 0]
+        if box:  # a cuboid width x width across, as the authors' inertia matrices have it
+            g.type = mujoco.mjtGeom.mjGEOM_BOX
+            g.size = [width / 2, width / 2, 0]
+        else:
+            g.size = [width / 2, 0, 0]
         g.mass = mass
 
     l1, w1, m1 = morph.link("body1")

@@ -12,12 +12,12 @@ import argparse
 import contextlib
 import sys
 
-from lizard_mj.cli import gait, render, search, theory
+from lizard_mj.cli import crosscheck, gait, render, search, theory
 from lizard_mj.cli.common import Parser
 from lizard_mj.errors import LizardInputError
 
 #: Command modules, in the order ``--help`` lists their commands.
-MODULES = (theory, gait, search, render)
+MODULES = (theory, gait, search, render, crosscheck)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,1 @@
+"""The 33-DOF model against the authors' MATLAB code, run under GNU Octave."""

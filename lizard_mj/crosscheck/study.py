@@ -1,0 +1,478 @@
+"""``lizard-mj crosscheck``: our model beside the authors' code, gait by gait.
+
+For each gait: their RunLizard.m under Octave (:mod:`.authors_run`), then on our side
+
+* **kinematics**: their stance and flight rules on our model's kinematics
+  (:func:`.compare.sliding_pin`) against their joint points J1..J20, stance flags, ground
+  height and centre of mass, step by step; the Table 5 quantities of theirs, of that replica,
+  of our no-slip kinematic reference and of our forward MuJoCo run;
+* **inertia**: their joint-space inertia A (A1Mat..A15Mat) and gravity vector g against
+  MuJoCo's, written in their coordinates, at postures of their run;
+* **torques**: over a window of steps, their Tor against their own rules evaluated on MuJoCo's
+  dynamics (flight: :func:`.compare.flight_torques`; stance:
+  :func:`.compare.stance_torques`), with the conditioning of their stance projection.
+
+The morphology is the authors' code's (``authors-code``), with box segments and no ankle
+armature for the dynamics (what their matrices hold); the kinematics do not depend on either.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from lizard_mj.biomech.gait import GaitConfig, GaitParams, preset
+from lizard_mj.biomech.model import MORPHOLOGIES, compile_model
+from lizard_mj.crosscheck import authors_run, compare
+from lizard_mj.errors import LizardInputError
+
+#: Steps per period in their code (PeriodNum) and periods run (RunLizard.m).
+THEIR_STEPS = 1000
+THEIR_PERIODS = 4
+
+
+def default_gaits() -> list[tuple[str, GaitParams]]:
+    """The published gait, our optimum and three variations of the published gait.
+
+    ``authors-body-still``: waist and tail amplitudes 2 deg (Fig 13's first point);
+    ``authors-body-40``: both 40 deg (Fig 13's last point); ``authors-long-legs``: the hip z,
+    hip y and knee amplitudes 1.2 times the published ones.
+    """
+    a = preset("authors")
+    d2, d40 = math.radians(2.0), math.radians(40.0)
+    still = dataclasses.replace(a, waist_amplitude=d2, tail_amplitude=-d2)
+    big = dataclasses.replace(a, waist_amplitude=d40, tail_amplitude=-d40)
+    legs = dataclasses.replace(
+        a, hip_z_amplitude=1.2 * a.hip_z_amplitude, hip_y_amplitude=1.2 * a.hip_y_amplitude,
+        knee_amplitude=1.2 * a.knee_amplitude,
+    )  # fmt: skip
+    return [("authors", a), ("optimum", preset("optimum")), ("authors-body-still", still),
+            ("authors-body-40", big), ("authors-long-legs", legs.validate())]  # fmt: skip
+
+
+def parse_window(text: str | None) -> tuple[int, int] | None:
+    """``START:STOP`` (their 1-based steps, STOP exclusive) -> (first, last) inclusive."""
+    if text is None:
+        return None
+    try:
+        a, b = (int(v) for v in text.split(":"))
+    except ValueError:
+        n = THEIR_STEPS * THEIR_PERIODS
+        raise LizardInputError(
+            f"--torque-window must be START:STOP (their step numbers, 1..{n}), got {text!r}"
+        ) from None
+    n = THEIR_STEPS * THEIR_PERIODS
+    if not (3 <= a < b <= n + 1) or b - a > 400:
+        raise LizardInputError(
+            f"--torque-window {text}: need 3 <= START < STOP <= {n + 1} and at most 400 steps "
+            "(their torque pass takes about a second a step)"
+        )
+    return a, b - 1
+
+
+def _window_around_liftoff(cont: np.ndarray) -> tuple[int, int]:
+    """40 steps of the last period around the left foot's lift-off (stance and flight)."""
+    n = len(cont)
+    last = np.arange(n - THEIR_STEPS, n)
+    on = cont[last] == 1
+    off = np.flatnonzero(on[:-1] & ~on[1:])
+    i = int(last[off[0]]) + 1 if off.size else n - THEIR_STEPS // 2  # 0-based lift-off step
+    a = max(3, i - 20 + 1)
+    return a, min(n, a + 39)
+
+
+def _their_kinematics(run: authors_run.AuthorsRun) -> dict:
+    a = run.arrays
+    return {"points": run.points, "cont": a["Cont"].astype(int), "com": a["Com"].T,
+            "ground": float(a["LizHeight"][0]), "q": a["q"].T}  # fmt: skip
+
+
+def _max_diff(a: np.ndarray, b: np.ndarray, start: int) -> dict:
+    d = np.abs(np.asarray(a)[start:] - np.asarray(b)[start:])
+    k = np.unravel_index(int(d.argmax()), d.shape)
+    return {"max_abs": float(d.max()), "at_step": int(k[0]) + start + 1}
+
+
+def _metric_rows(theirs: dict, others: dict[str, dict]) -> dict:
+    rows = {}
+    for key in ("stride_length_mm", "speed_m_s", "stride_width_mm", "duty_factor",
+                "both_feet_up", "hip_height_mm"):  # fmt: skip
+        t = theirs[key]
+        rows[key] = {"authors_code": t}
+        for name, m in others.items():
+            v = m.get(key, float("nan"))
+            rows[key][name] = v
+            rows[key][f"{name}_rel_diff"] = (v - t) / abs(t) if t else float("nan")
+    for ax in "xyz":
+        key = f"tiptoe_extent_{ax}_mm"
+        rows[key] = {"authors_code": theirs["tiptoe_extent_mm"][ax]}
+        for name, m in others.items():
+            ext = m.get("tiptoe_extent_mm")
+            rows[key][name] = ext[ax] if ext else float("nan")
+    return rows
+
+
+def _torque_check(model: mujoco.MjModel, run: authors_run.AuthorsRun) -> dict:
+    a = run.arrays
+    q, dq, d2q, tor, frc = a["q"].T, a["dq"].T, a["d2q"].T, a["Tor"].T, a["For"].T
+    cont = a["Cont"].astype(int)
+    first, last = run.window
+    data = mujoco.MjData(model)
+    rows = []
+    ours = np.zeros((last - first + 1, 33))
+    for k, step in enumerate(range(first, last + 1)):
+        i = step - 1
+        dyn = compare.dynamics_in_their_coordinates(model, q[i], dq[i], data)
+        data.qvel[:] = 0.0
+        mujoco.mj_forward(model, data)
+        gravity = dyn["Jm"].T @ data.qfrc_bias
+        if cont[i] == 0:
+            tau, _ = compare.flight_torques(dyn, d2q[i])
+            reaction, cond = None, None
+        else:
+            side = "left" if cont[i] == 1 else "right"
+            Jc, jdqd = compare.contact_jacobian(model, dyn, side, data)
+            tau, reaction = compare.stance_torques(dyn, d2q[i], Jc, jdqd, gravity)
+            Ainv = np.linalg.inv(dyn["A"])
+            IP = np.eye(33) - Jc.T @ np.linalg.inv(Jc @ Ainv @ Jc.T) @ Jc @ Ainv
+            sv = np.linalg.svd(IP, compute_uv=False)
+            cond = {"rank_tol_1e-9": int((sv > 1e-9 * sv[0]).sum()), "smallest_sv": float(sv[-1])}
+        ours[k] = tau
+        theirs = tor[i]
+        peak = float(np.abs(theirs[3:]).max())
+        diff = np.abs(tau - theirs)
+        row = {
+            "step": step, "phase": "flight" if cont[i] == 0 else "stance",
+            "their_peak_Nm": peak, "max_abs_diff_Nm": float(diff[3:].max()),
+            "max_rel_diff": float(diff[3:].max() / peak) if peak else float("nan"),
+            "worst_joint": compare.THEIR_JOINTS[3 + int(diff[3:].argmax())],
+            "their_virtual_max": float(np.abs(theirs[:3]).max()),
+        }
+        if reaction is not None:
+            slot = slice(0, 6)
+            row["their_reaction"] = [float(v) for v in frc[i, slot]]
+            row["our_reaction"] = [float(v) for v in reaction]
+            row["projection"] = cond
+        rows.append(row)
+    flight = [r for r in rows if r["phase"] == "flight"]
+    stance = [r for r in rows if r["phase"] == "stance"]
+
+    def worst(rs):
+        return max(rs, key=lambda r: r["max_rel_diff"]) if rs else None
+
+    return {
+        "window": [first, last], "steps": rows,
+        "flight_max_rel_diff": worst(flight)["max_rel_diff"] if flight else None,
+        "stance_max_rel_diff": worst(stance)["max_rel_diff"] if stance else None,
+        "flight_worst": worst(flight), "stance_worst": worst(stance),
+        "series": {"theirs": tor[first - 1 : last], "ours": ours},
+    }
+
+
+def _inertia_check(repo: Path, model: mujoco.MjModel, q: np.ndarray) -> dict:
+    steps = [len(q) - THEIR_STEPS + k for k in (0, 250, 500, 750)]
+    mats = authors_run.octave_matrices(repo, q[steps], authors_run.read_morphology(repo))
+    out = {"steps": [s + 1 for s in steps], "A_max_scaled_diff": 0.0, "g_max_rel_diff": 0.0}
+    worst = None
+    for k, s in enumerate(steps):
+        dyn = compare.dynamics_in_their_coordinates(model, q[s], np.zeros(33))
+        data = mujoco.MjData(model)
+        data.qpos[:] = dyn["qpos"]
+        mujoco.mj_forward(model, data)
+        A, At = dyn["A"], mats["A"][k]
+        g, gt = dyn["Jm"].T @ data.qfrc_bias, mats["g"][k]
+        scale = np.sqrt(np.outer(np.diag(At), np.diag(At)))
+        R = np.abs(A - At) / scale
+        r, c = np.unravel_index(int(R.argmax()), R.shape)
+        if R.max() > out["A_max_scaled_diff"]:
+            out["A_max_scaled_diff"] = float(R.max())
+            worst = {"row": compare.THEIR_JOINTS[r], "col": compare.THEIR_JOINTS[c],
+                     "ours": float(A[r, c]), "theirs": float(At[r, c]), "step": s + 1}  # fmt: skip
+        out["g_max_rel_diff"] = max(out["g_max_rel_diff"],
+                                    float(np.abs(g - gt).max() / np.abs(gt).max()))  # fmt: skip
+        diag = np.abs(np.diag(A) - np.diag(At)) / np.diag(At)
+        out.setdefault("diag_rel_diff", {})
+        for j, v in enumerate(diag):
+            name = compare.THEIR_JOINTS[j]
+            out["diag_rel_diff"][name] = max(out["diag_rel_diff"].get(name, 0.0), float(v))
+    out["A_worst"] = worst
+    return out
+
+
+def crosscheck_gait(repo: Path, name: str, params: GaitParams,
+                    window: tuple[int, int] | None, progress=None) -> dict:  # fmt: skip
+    """Everything the cross-check compares for one gait (see the module docstring)."""
+    from lizard_mj.biomech.sim import GaitSim
+    from lizard_mj.biomech.study import measure
+
+    cfg = GaitConfig()
+    morph = MORPHOLOGIES["authors-code"]
+    dt = cfg.period / THEIR_STEPS
+    model = compile_model(morph)
+    foot = morph.link("hind_foot")[0]
+    replica = compare.sliding_pin(model, compare.their_plan(params, cfg, THEIR_STEPS), foot,
+                                  cfg.hind_ankle_angle, THEIR_PERIODS)  # fmt: skip
+    if window is None:  # the replica's contact flags are theirs (checked below)
+        window = _window_around_liftoff(replica["cont"])
+    run = authors_run.run_authors(repo, params.vector(), periods=THEIR_PERIODS, window=window,
+                                  progress=progress)  # fmt: skip
+    theirs = _their_kinematics(run)
+    start = 2  # their first two steps are drawn with the yaw of the step before
+    kinematics = {
+        "points_J1_J20_m": _max_diff(replica["points"], theirs["points"], start),
+        "com_m": _max_diff(replica["com"], theirs["com"], start),
+        "q": _max_diff(replica["q"], theirs["q"], start),
+        "stance_flag_mismatches": int((replica["cont"] != theirs["cont"]).sum()),
+        "ground_height_m": abs(replica["ground"] - theirs["ground"]),
+    }
+    m_theirs = compare.gait_metrics(theirs["points"], theirs["cont"], theirs["com"],
+                                    theirs["ground"], THEIR_STEPS, dt)  # fmt: skip
+    m_replica = compare.gait_metrics(replica["points"], replica["cont"], replica["com"],
+                                     replica["ground"], THEIR_STEPS, dt)  # fmt: skip
+    sim = GaitSim(morph, cfg)
+    fwd = sim.run(params)
+    ours = measure(sim, fwd)
+    plan = fwd.plan
+    fwd_m = {
+        "stride_length_mm": ours["stride_length_mm"], "speed_m_s": ours["speed_m_s"],
+        "stride_width_mm": ours["stride_width_mm"], "duty_factor": ours["duty_factor"],
+        "both_feet_up": float((~plan.stance.any(axis=1)).mean()),
+        "hip_height_mm": ours["hip_height_mm"], "tiptoe_extent_mm": ours["tiptoe_extent_mm"],
+    }  # fmt: skip
+    nosl = {"stride_length_mm": ours["kinematic_stride_length_mm"],
+            "speed_m_s": ours["kinematic_speed_m_s"]}  # fmt: skip
+    slide_theirs = compare.toe_slide(theirs["points"], theirs["cont"], dt)
+    slide_replica = compare.toe_slide(replica["points"], replica["cont"], dt)
+    dyn_model = compile_model(dataclasses.replace(morph, segment_shape="box"))
+    dyn_model.dof_armature[:] = 0.0  # their matrices have none
+    cyl_model = compile_model(morph)
+    cyl_model.dof_armature[:] = 0.0
+    torques = _torque_check(dyn_model, run)
+    torques_cyl = _torque_check(cyl_model, run)
+    inertia = _inertia_check(repo, dyn_model, theirs["q"])
+    inertia_cyl = _inertia_check(repo, cyl_model, theirs["q"])
+    series = torques.pop("series")
+    torques_cyl.pop("series")
+    return {
+        "gait": name,
+        "params": params.as_dict(),
+        "octave_seconds": run.seconds,
+        "kinematics": kinematics,
+        "metrics": _metric_rows(m_theirs, {
+            "our_sliding_replica": m_replica, "our_no_slip_reference": nosl,
+            "our_forward_model": fwd_m,
+        }),
+        "toe_slide": {
+            "authors_code": slide_theirs, "our_sliding_replica": slide_replica,
+            "our_forward_model_max_mm": ours["toe_slip_mm_max"],
+        },
+        "inertia_box": inertia,
+        "inertia_cylinder": inertia_cyl,
+        "torques_box": torques,
+        "torques_cylinder": torques_cyl,
+        "_figures": {"theirs": theirs, "replica": replica, "forward": fwd, "sim": sim,
+                     "torque_series": series, "window": torques["window"]},
+    }
+
+
+def _fmt(v, digits: int = 4) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    if isinstance(v, int):
+        return str(v)
+    return f"{v:.{digits}g}"
+
+
+def markdown(records: list[dict], repo_commit: str | None) -> str:
+    """``crosscheck.md``: the readable tables (numbers from ``crosscheck.json``)."""
+    lines = [
+        "# Cross-check against the authors' code",
+        "",
+        "Written by `lizard-mj crosscheck` (their RunLizard.m under GNU Octave, snapshot "
+        f"{repo_commit or 'of unknown commit'}). Our side: the `authors-code` morphology.",
+        "",
+        "## Kinematics: their stance rule on our model (step by step, steps 3 on)",
+        "",
+        "| gait | J1..J20 max diff (m) | COM max diff (m) | stance flags differing | "
+        "ground height diff (m) |",
+        "|---|---|---|---|---|",
+    ]
+    for r in records:
+        k = r["kinematics"]
+        lines.append(f"| {r['gait']} | {_fmt(k['points_J1_J20_m']['max_abs'], 3)} | "
+                     f"{_fmt(k['com_m']['max_abs'], 3)} | {k['stance_flag_mismatches']} | "
+                     f"{_fmt(k['ground_height_m'], 3)} |")  # fmt: skip
+    lines += [
+        "",
+        "## Stride (last period): theirs, our replica of their rule, our no-slip models",
+        "",
+        "| gait | quantity | authors' code | our sliding replica | our no-slip kinematic | "
+        "our forward MuJoCo |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in records:
+        for key in ("stride_length_mm", "speed_m_s", "stride_width_mm", "duty_factor",
+                    "both_feet_up", "hip_height_mm"):  # fmt: skip
+            row = r["metrics"][key]
+            lines.append(
+                f"| {r['gait']} | {key} | {_fmt(row['authors_code'])} | "
+                f"{_fmt(row['our_sliding_replica'])} | {_fmt(row['our_no_slip_reference'])} | "
+                f"{_fmt(row['our_forward_model'])} |"
+            )
+    lines += [
+        "",
+        "## Their stance toe slides; ours does not",
+        "",
+        "| gait | their toe slide max (mm) | at lift-off (mm) | lift-off toe speed (m/s) | "
+        "replica max (mm) | our forward model max (mm) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in records:
+        s = r["toe_slide"]
+        lines.append(
+            f"| {r['gait']} | {_fmt(s['authors_code']['max_mm'])} | "
+            f"{_fmt(s['authors_code']['end_mm'])} | {_fmt(s['authors_code']['liftoff_speed_m_s'])}"
+            f" | {_fmt(s['our_sliding_replica']['max_mm'])} | "
+            f"{_fmt(s['our_forward_model_max_mm'])} |"
+        )
+    lines += [
+        "",
+        "## Dynamics in their coordinates",
+        "",
+        "Inertia: largest |A_ours - A_theirs| / sqrt(A_ii A_jj) over four postures of their "
+        "last period; gravity: largest |g_ours - g_theirs| / max |g_theirs|. Torques: their "
+        "Tor against their own rule evaluated on MuJoCo's dynamics, largest difference over "
+        "the window / the step's peak |Tor| (the virtual joints excluded).",
+        "",
+        "| gait | segments | A scaled diff (worst entry) | g rel diff | flight torque rel diff "
+        "| stance torque rel diff | rank of their (I - P) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in records:
+        for shape in ("box", "cylinder"):
+            inn, tq = r[f"inertia_{shape}"], r[f"torques_{shape}"]
+            worst = inn["A_worst"] or {}
+            rank = (tq["stance_worst"] or {}).get("projection", {}).get("rank_tol_1e-9")
+            lines.append(
+                f"| {r['gait']} | {shape} | {_fmt(inn['A_max_scaled_diff'], 3)} "
+                f"({worst.get('row', '-')}, {worst.get('col', '-')}) | "
+                f"{_fmt(inn['g_max_rel_diff'], 3)} | {_fmt(tq['flight_max_rel_diff'], 3)} | "
+                f"{_fmt(tq['stance_max_rel_diff'], 3)} | {_fmt(rank)} of 33 |"
+            )
+    lines += ["", "Figures: `toe_paths_<gait>.png` (their drawn hind toes, our replica and our "
+              "forward run, top view), `torques_<gait>.png` (their torques and ours over the "
+              "window).", ""]  # fmt: skip
+    return "\n".join(lines)
+
+
+def figures(record: dict, toe_png: Path, torque_png: Path) -> None:
+    """Toe paths (top view) and the torque window of one gait."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    f = record["_figures"]
+    n = THEIR_STEPS
+    fig, ax = plt.subplots(figsize=(8, 4.2), constrained_layout=True)
+    runs = ((f["theirs"]["points"], "authors' code (drawn toe)", "-"),
+            (f["replica"]["points"], "our replica of their rule", "--"))
+    for pts, label, style in runs:
+        for j, side in ((15, "left"), (19, "right")):
+            ax.plot(pts[-2 * n :, j, 0] * 1e3, pts[-2 * n :, j, 1] * 1e3, style,
+                    label=f"{label}, {side}")  # fmt: skip
+    fwd, sim = f["forward"], f["sim"]
+    toe = fwd.toe[-2 * sim.n_period :]  # our world; theirs = HEADING @ ours
+    start = compare.HEADING @ fwd.toe[-2 * sim.n_period, 0]
+    off = f["theirs"]["points"][-2 * n, 15, :2] - start[:2]
+    for i, side in enumerate(("left", "right")):
+        p = toe[:, i] @ compare.HEADING.T
+        ax.plot((p[:, 0] + off[0]) * 1e3, (p[:, 1] + off[1]) * 1e3, ":",
+                label=f"our forward MuJoCo (no slip), {side}")  # fmt: skip
+    ax.set_xlabel("x in their frame (mm; the lizard runs toward -x)")
+    ax.set_ylabel("y (mm)")
+    ax.set_title(f"{record['gait']}: hind toes over the last two periods")
+    ax.legend(fontsize=7)
+    fig.savefig(toe_png, dpi=110)
+    plt.close(fig)
+
+    s = f["torque_series"]
+    first, last = f["window"]
+    steps = np.arange(first, last + 1)
+    joints = ("waist", "tail", "hind_left_hip_z", "hind_left_hip_x", "hind_left_hip_y",
+              "hind_left_knee")  # fmt: skip
+    fig, axes = plt.subplots(2, 3, figsize=(10, 5), sharex=True, constrained_layout=True)
+    for ax, name in zip(axes.ravel(), joints, strict=True):
+        j = compare.THEIR_JOINTS.index(name)
+        ax.plot(steps, s["theirs"][:, j], label="authors' code")
+        ax.plot(steps, s["ours"][:, j], "--", label="their rule on MuJoCo (box segments)")
+        ax.set_title(name, fontsize=9)
+        ax.set_ylabel("N m")
+    for ax in axes[1]:
+        ax.set_xlabel("their step")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(f"{record['gait']}: joint torques over steps {first}-{last}")
+    fig.savefig(torque_png, dpi=110)
+    plt.close(fig)
+
+
+def repo_commit(repo: Path) -> str | None:
+    """The snapshot's git commit, when the folder is a git checkout."""
+    import subprocess
+
+    try:
+        out = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True,
+                             text=True, timeout=10)  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None if out.returncode == 0 else None
+
+
+def run_crosscheck(
+    repo: Path, gaits: list[tuple[str, GaitParams]], out, window: tuple[int, int] | None,
+    command: list[str], progress: bool = True,
+) -> dict:
+    """Cross-check every gait into the output set ``out`` (:class:`~lizard_mj.outputs.OutputSet`).
+
+    Stages ``crosscheck.md``, the figures and ``crosscheck.json`` (the owner commits it last).
+    """
+    from tqdm import tqdm
+
+    from lizard_mj.records import versions
+
+    repo = authors_run.check_repo(repo)
+    authors_run.find_octave()
+    records = []
+    total = THEIR_STEPS * THEIR_PERIODS
+    for name, params in gaits:
+        bar = tqdm(total=total, desc=f"authors' code: {name}", unit="step", disable=not progress)
+
+        def step(i, bar=bar):
+            bar.update(i - bar.n)
+
+        try:
+            rec = crosscheck_gait(repo, name, params, window, progress=step)
+        finally:
+            bar.close()
+        safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
+        figures(rec, out.path(f"toe_paths_{safe}.png"), out.path(f"torques_{safe}.png"))
+        rec.pop("_figures")
+        records.append(rec)
+    commit = repo_commit(repo)
+    doc = {
+        "gaits": records,
+        "authors_repo": str(repo),
+        "authors_commit": commit,
+        "morphology": MORPHOLOGIES["authors-code"].as_dict(),
+        "their_steps_per_period": THEIR_STEPS,
+        "their_periods": THEIR_PERIODS,
+        "versions": versions(),
+        "command": command,
+    }
+    out.write_text("crosscheck.md", markdown(records, commit))
+    out.write_json("crosscheck.json", doc)
+    return doc

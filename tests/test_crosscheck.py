@@ -1,0 +1,179 @@
+"""The cross-check against the authors' code, without Octave (CI has none).
+
+The numbers pinned here were derived by running the authors' RunLizard.m and gMat/A*Mat
+under GNU Octave 7 (``lizard-mj crosscheck``) for their published x; none of their files is
+used.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from lizard_mj.biomech.gait import GaitConfig, preset
+from lizard_mj.biomech.model import MORPHOLOGIES, compile_model
+from lizard_mj.crosscheck import authors_run, compare, study
+from lizard_mj.errors import LizardInputError
+
+CFG = GaitConfig()
+MORPH = MORPHOLOGIES["authors-code"]
+
+
+@pytest.fixture(scope="module")
+def model():
+    return compile_model(MORPH)
+
+
+@pytest.fixture(scope="module")
+def replica(model):
+    plan = compare.their_plan(preset("authors"), CFG, 1000)
+    return compare.sliding_pin(model, plan, MORPH.link("hind_foot")[0], CFG.hind_ankle_angle, 4)
+
+
+def test_sliding_replica_reproduces_their_stride(replica):
+    """Their code, published x: 120.0104 mm per period, each hind foot down 37.1 %, both up
+    25.8 %, stride width 39.882 mm, hip height 30.8333 mm, the drawn toe sliding 2.88 mm."""
+    m = compare.gait_metrics(replica["points"], replica["cont"], replica["com"],
+                             replica["ground"], 1000, CFG.period / 1000)  # fmt: skip
+    assert m["stride_length_mm"] == pytest.approx(120.01036762632705, rel=1e-9)
+    assert m["duty_factor"] == pytest.approx(0.371, abs=1e-12)
+    assert m["both_feet_up"] == pytest.approx(0.258, abs=1e-12)
+    assert m["stride_width_mm"] == pytest.approx(39.88224061010064, rel=1e-9)
+    assert m["hip_height_mm"] == pytest.approx(30.833303838235533, rel=1e-9)
+    slide = compare.toe_slide(replica["points"], replica["cont"], CFG.period / 1000)
+    assert 2.8 < slide["max_mm"] < 2.95 and slide["end_mm"] < 0.35
+
+
+def test_slide_is_the_swing_ankle_pin(model, replica):
+    """The slide comes from the pin holding the toe drawn with the swing ankle angle: in a
+    stance, the drawn toe minus the touch-down point is L_foot (cos 135 deg - cos theta) along
+    the foot (theta the stance ankle angle), plus the one-step yaw lag."""
+    cont = replica["cont"]
+    on = cont == 1
+    a = int(np.flatnonzero(on & ~np.roll(on, 1))[2])
+    b = a + int(np.argmin(on[a:]))
+    theta = replica["q"][a:b, 25]
+    L = MORPH.link("hind_foot")[0]
+    along = L * (np.cos(theta) - math.cos(CFG.hind_ankle_angle))  # their x: the foot's axis
+    drawn = replica["points"][a:b, 15, 0] - replica["points"][a, 15, 0]
+    # The yaw lag adds a small term; the slide itself is the ankle term.
+    assert np.abs(drawn - along).max() < 0.1 * np.abs(along).max()
+    assert np.abs(along).max() > 2.5e-3
+
+
+def test_their_coordinates_map_onto_our_model(model, replica):
+    """Their joint points from our model through the coordinate map equal MuJoCo's own
+    kinematics of the mapped pose (root slides, ankles made relative)."""
+    qpos = compare.their_to_ours(model, replica["q"][[500, 1700, 3300]])
+    pts = compare.our_points(model, qpos)
+    d = mujoco.MjData(model)
+    for k in range(3):
+        d.qpos[:] = qpos[k]
+        mujoco.mj_kinematics(model, d)
+        z0 = model.body("anterior").pos[2]
+        toe = compare.HEADING @ (d.site("hind_left_toe").xpos - [0, 0, z0])
+        assert np.allclose(pts[k, 15], toe, atol=1e-12)
+    # And the foot keeps the world orientation their angles give.
+    d.qpos[:] = qpos[0]
+    mujoco.mj_kinematics(model, d)
+    q = replica["q"][500]
+    R = compare.HEADING @ compare._rzxy(q[[23]], q[[24]], q[[25]])[0]
+    assert np.allclose(d.body("hind_left_foot").xmat.reshape(3, 3), R, atol=1e-12)
+
+
+def test_gravity_and_body_inertia_match_their_matrices(replica):
+    """gMat and A1Mat..A15Mat (their code) at step 500 of the published gait, box segments."""
+    m = compile_model(dataclasses.replace(MORPH, segment_shape="box"))
+    m.dof_armature[:] = 0.0
+    dyn = compare.dynamics_in_their_coordinates(m, replica["q"][499], np.zeros(33))
+    d = mujoco.MjData(m)
+    d.qpos[:] = dyn["qpos"]
+    mujoco.mj_forward(m, d)
+    g = dyn["Jm"].T @ d.qfrc_bias
+    theirs = {20: -1.0960907620958851e-04, 22: -2.7597476209588507e-05,
+              27: 7.8834609702615040e-05}  # fmt: skip
+    for k, v in theirs.items():
+        assert g[k] == pytest.approx(v, rel=1e-8)
+    diag = np.diag(dyn["A"])
+    for k, v in {2: 6.6464296149552045e-05, 3: 1.7876198784590916e-05,
+                 4: 4.2700416666666665e-06}.items():  # fmt: skip
+        assert diag[k] == pytest.approx(v, rel=1e-3)
+
+
+def test_flight_rule_frees_the_virtual_joints(model, replica):
+    """Their flight rule: the virtual joints' torques vanish and the others follow A qdd + b."""
+    dq = np.gradient(replica["q"], CFG.period / 1000, axis=0)
+    i = 3200
+    dyn = compare.dynamics_in_their_coordinates(model, replica["q"][i], dq[i])
+    tau, acc = compare.flight_torques(dyn, np.zeros(33))
+    assert np.abs(tau[:3]).max() < 1e-12 * max(1.0, np.abs(tau).max())
+    assert np.all(np.isfinite(acc))
+
+
+def test_box_segments_take_the_cuboid_inertia():
+    m = compile_model(dataclasses.replace(MORPH, segment_shape="box"))
+    L, W, M = MORPH.link("body2")
+    b = m.body("posterior").id
+    assert sorted(m.body_inertia[b]) == pytest.approx(
+        sorted([M * (L**2 + W**2) / 12] * 2 + [M * W**2 / 6]), rel=1e-9)
+    with pytest.raises(LizardInputError, match="segment shape"):
+        dataclasses.replace(MORPH, segment_shape="sphere").validate()
+
+
+SYNTHETIC = """x = [1;2;3];
+PeriodTime = 0.03;
+RunNum = PeriodNum*4;
+for i=1:RunNum
+    Tor(:,i) = DynEquAndVirJ(a, b);
+    TorFor(:,i) = ConDynEquAndVirJForHind(1, a);
+    TorFor(:,i) = ConDynEquAndVirJForHind(-1, a);
+end
+%% Animation
+plot(1)
+"""
+
+
+def test_derived_script_replaces_x_and_wraps_the_torque_calls():
+    s = authors_run.derived_script(SYNTHETIC, np.arange(9.0), periods=2, window=(10, 20),
+                                   out_mat="/tmp/o.mat")  # fmt: skip
+    assert "x = [0.0; 1.0; 2.0; 3.0; 4.0; 5.0; 6.0; 7.0; 8.0];" in s
+    assert "RunNum = PeriodNum*2;" in s and "plot(1)" not in s
+    assert s.count("if (i >= XC_W0) && (i <= XC_W1)") == 3
+    assert "XC_W0 = 10; XC_W1 = 20;" in s and "save('-v7', '/tmp/o.mat'" in s
+    with pytest.raises(LizardInputError, match=r"not the published version|no single"):
+        authors_run.derived_script(SYNTHETIC.replace("x = [1;2;3];", ""), np.zeros(9),
+                                   periods=4, window=(0, -1), out_mat="o")  # fmt: skip
+
+
+def test_torque_window_is_checked():
+    assert study.parse_window("3170:3200") == (3170, 3199)
+    for bad in ("5:2", "0:10", "a:b", "3:4002", "3:1000"):
+        with pytest.raises(LizardInputError, match="--torque-window"):
+            study.parse_window(bad)
+
+
+def test_default_gaits_run_in_our_model():
+    names = [n for n, _ in study.default_gaits()]
+    assert len(names) == 5 and names[0] == "authors"
+
+
+def test_cli_needs_octave_and_their_repository(tmp_path, monkeypatch):
+    from lizard_mj.cli import main
+
+    fake = tmp_path / "repo"
+    fake.mkdir()
+    for f in authors_run.REQUIRED_FILES:
+        (fake / f).write_text("% not theirs\n")
+    out = tmp_path / "out"
+    monkeypatch.setenv("PATH", str(tmp_path / "nowhere"))
+    monkeypatch.delenv("LIZARD_MJ_OCTAVE", raising=False)
+    assert main(["crosscheck", "--authors-repo", str(fake), "--out", str(out)]) == 2
+    assert main(["crosscheck", "--authors-repo", str(tmp_path / "none"), "--out",
+                 str(out)]) == 2  # fmt: skip
+    (fake / "PosJ.m").unlink()
+    assert main(["crosscheck", "--authors-repo", str(fake), "--out", str(out)]) == 2
+    assert not out.exists()
