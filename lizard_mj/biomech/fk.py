@@ -87,3 +87,16 @@ def batch_kinematics(
                 p = anchor - R @ model.jnt_pos[j]
         pos[b], mat[b] = p, R
     return pos[ids].transpose(1, 0, 2), mat[ids].transpose(1, 0, 2, 3)
+
+
+def batch_com(model: mujoco.MjModel, xpos: np.ndarray, xmat: np.ndarray) -> np.ndarray:
+    """Centre of mass of the whole model for many poses, (n, 3) (m).
+
+    Args:
+        model: The model.
+        xpos: :func:`batch_kinematics` positions of every body, (n, nbody, 3).
+        xmat: Its orientations, (n, nbody, 3, 3).
+    """
+    com = np.einsum("nbij,bj->nbi", xmat, model.body_ipos) + xpos
+    mass = model.body_mass
+    return (com * mass[None, :, None]).sum(axis=1) / mass.sum()

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lizard_mj.biomech.fk import batch_kinematics
+from lizard_mj.biomech.fk import batch_com, batch_kinematics
 
 
 def kinematic_stride(sim, plan) -> dict[str, float]:
@@ -29,9 +29,7 @@ def kinematic_stride(sim, plan) -> dict[str, float]:
     qpos = np.zeros((n, m.nq))
     qpos[:, sim.hinge_qpos] = plan.q
     xpos, xmat = batch_kinematics(m, qpos)
-    mass = m.body_mass
-    com = np.einsum("nbij,bj->nbi", xmat, m.body_ipos) + xpos
-    com = (com * mass[None, :, None]).sum(axis=1) / mass.sum()  # relative to the root
+    com = batch_com(m, xpos, xmat)  # relative to the root
     toe = np.zeros((n, 2, 3))
     for i, sid in enumerate(sim.toe_site):
         b = m.site_bodyid[sid]

@@ -249,7 +249,7 @@ def make_spec(
 
     box = morph.segment_shape == "box"
 
-    def cyl(geom: str, end: tuple[float, float, float], width: float, mass: float) -> None:
+    def segment(geom: str, end: tuple[float, float, float], width: float, mass: float) -> None:
         g = spec.geom(geom)
         g.fromto = [0, 0, 0, *end]
         if box:  # a cuboid width x width across, as the authors' inertia matrices have it
@@ -262,9 +262,9 @@ def make_spec(
     l1, w1, m1 = morph.link("body1")
     l2, w2, m2 = morph.link("body2")
     l3, w3, m3 = morph.link("body3")
-    cyl("anterior", (l1, 0, 0), w1, m1)
-    cyl("posterior", (l2, 0, 0), w2, m2)
-    cyl("tail", (l3, 0, 0), w3, m3)
+    segment("anterior", (l1, 0, 0), w1, m1)
+    segment("posterior", (l2, 0, 0), w2, m2)
+    segment("tail", (l3, 0, 0), w3, m3)
     spec.body("posterior").pos = [l1, 0, 0]
     spec.body("tail").pos = [l2, 0, 0]
     spec.site("pelvis").pos = [l2 / 2, 0, 0]
@@ -278,11 +278,11 @@ def make_spec(
             s = -1.0 if side == "left" else 1.0  # left limbs on the local -y side
             n = f"{limb}_{side}"
             spec.body(f"{n}_femur").pos = [half + ox, s * oy, 0]
-            cyl(f"{n}_femur", (0, s * lf, 0), wf, mf)
+            segment(f"{n}_femur", (0, s * lf, 0), wf, mf)
             spec.body(f"{n}_tibia").pos = [0, s * lf, 0]
-            cyl(f"{n}_tibia", (d * lt, 0, 0), wt, mt)
+            segment(f"{n}_tibia", (d * lt, 0, 0), wt, mt)
             spec.body(f"{n}_foot").pos = [d * lt, 0, 0]
-            cyl(f"{n}_foot", (d * lp, 0, 0), wp, mp)
+            segment(f"{n}_foot", (d * lp, 0, 0), wp, mp)
             spec.site(f"{n}_toe").pos = [d * lp, 0, 0]
 
     compiled = spec.compile()

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
+
+PRESET_HELP = ("a named gait: 'authors' (the authors' published optimum) or 'optimum' (our "
+               "CMA-ES optimum of Eq 21 at 4 m/s)")  # fmt: skip
 
 
 class Parser(argparse.ArgumentParser):
@@ -17,3 +21,17 @@ class Parser(argparse.ArgumentParser):
 def command_line() -> list[str]:
     """The command line of this run, as results record it."""
     return ["lizard-mj", *sys.argv[1:]]
+
+
+def add_gait_source(p: argparse.ArgumentParser, params_help: str) -> None:
+    """The gait a command runs: ``--preset NAME`` or ``--params FILE.json`` (one of them)."""
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--preset", help=PRESET_HELP)
+    src.add_argument("--params", type=Path, metavar="FILE.json", help=params_help)
+
+
+def gait_params(args):
+    """The :class:`~lizard_mj.biomech.gait.GaitParams` that ``add_gait_source``'s flags name."""
+    from lizard_mj.biomech import gait
+
+    return gait.preset(args.preset) if args.preset else gait.GaitParams.from_json(args.params)

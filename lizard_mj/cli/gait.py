@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from lizard_mj.cli.argtypes import integer, number
-from lizard_mj.cli.common import command_line
+from lizard_mj.cli.common import add_gait_source, command_line, gait_params
 
 HELP_GAIT = """\
 Biomechanical model (paper sections 3-4, appendix A2): 15 bodies, 33 DOFs, run forward in
@@ -35,14 +35,8 @@ def add_parsers(sub) -> None:
         description=HELP_GAIT,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    src = g.add_mutually_exclusive_group(required=True)
-    src.add_argument("--preset", help="a named gait: 'authors' (the authors' published "
-                     "optimum) or 'optimum' (our CMA-ES optimum of Eq 21 at 4 m/s)")
-    src.add_argument(
-        "--params",
-        type=Path,
-        metavar="FILE.json",
-        help="JSON file with the nine parameters by name, in radians (flat, or under 'params')",
+    add_gait_source(
+        g, "JSON file with the nine parameters by name, in radians (flat, or under 'params')"
     )
     g.add_argument("--out", type=Path, required=True, help="output folder")
     g.add_argument(
@@ -84,7 +78,7 @@ def cmd_gait(args) -> int:
     """Run ``lizard-mj gait``."""
     from lizard_mj.biomech import gait, model, study
 
-    params = gait.preset(args.preset) if args.preset else gait.GaitParams.from_json(args.params)
+    params = gait_params(args)
     morph = model.morphology(args.morphology)
     cfg = gait.GaitConfig(periods=args.periods, yaw_hold=args.yaw_hold).validate()
     out = args.out

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from lizard_mj.cli.argtypes import integer, number
+from lizard_mj.cli.common import add_gait_source, gait_params
 
 HELP_RENDER = """\
 Render a gait of the 33-DOF model offscreen (mujoco.Renderer on EGL: MUJOCO_GL=egl by
@@ -42,12 +43,8 @@ def add_parsers(sub) -> None:
     r = sub.add_parser("render", help="offscreen MP4 of a gait on the 33-DOF model",
                        description=HELP_RENDER,
                        formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    src = r.add_mutually_exclusive_group(required=True)
-    src.add_argument("--preset", help="a named gait: 'authors' (the authors' published "
-                     "optimum) or 'optimum' (our CMA-ES optimum of Eq 21 at 4 m/s)")
-    src.add_argument("--params", type=Path, metavar="FILE.json",
-                     help="JSON with the nine Table 4 parameters by name (rad), flat or under "
-                     "'params' (gait.json and optimum.json work)")  # fmt: skip
+    add_gait_source(r, "JSON with the nine Table 4 parameters by name (rad), flat or under "
+                    "'params' (gait.json and optimum.json work)")  # fmt: skip
     r.add_argument("--out", type=Path, required=True, help="output .mp4 file")
     r.add_argument("--periods", type=integer("--periods", 1, 100), default=2,
                    help="stride periods shown (T = 30 ms each; default 2)")
@@ -57,14 +54,13 @@ def add_parsers(sub) -> None:
 
 def cmd_render(args) -> int:
     """Run ``lizard-mj render``."""
-    from lizard_mj.biomech import gait
     from lizard_mj.errors import LizardInputError
     from lizard_mj.render import check_video, gait_video
 
     if args.out.suffix.lower() != ".mp4":  # before any simulation
         raise LizardInputError(f"--out must name an .mp4 file, got {args.out}")
     check_video(args.camera, args.fps, args.slowdown, args.width, args.height)
-    params = gait.preset(args.preset) if args.preset else gait.GaitParams.from_json(args.params)
+    params = gait_params(args)
     info = gait_video(params, args.out, camera=args.camera, periods=args.periods, fps=args.fps,
                       slowdown=args.slowdown, width=args.width, height=args.height,
                       progress=not args.quiet)  # fmt: skip

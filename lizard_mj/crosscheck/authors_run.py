@@ -50,6 +50,20 @@ _TORQUE_CALL = re.compile(
 _ANIMATION = "%% Animation"
 _LOOP = "for i=1:RunNum"
 
+#: The morphology arrays of their RunLizard.m are read from it, not typed here.
+_MORPH_NAMES = ("bodyM", "lforeM", "rforeM", "lhindM", "rhindM", "bodyL", "lforeL", "rforeL",
+                "lhindL", "rhindL", "bodyW", "lforeW", "rforeW", "lhindW", "rhindW", "bodyH",
+                "lforeH", "rforeH", "lhindH", "rhindH", "shopelP")  # fmt: skip
+#: Their matrix functions' morphology arguments, in their order.
+_MORPH_ARGS = ", ".join(_MORPH_NAMES)
+
+
+def _octave_command(octave: str, repo: Path, folder: str, script: str) -> list[str]:
+    """Octave running ``folder/script.m`` with their repository on its path."""
+    return [octave, "--no-gui", "--quiet", "--no-window-system", "--eval",
+            f"addpath('{repo}'); cd('{folder}'); {script}"]  # fmt: skip
+
+
 SAVED = ("Q", "q", "dq", "d2q", "Tor", "For", "Cont", "Com", "LizHeight", "T",
          *(f"PointJ{k}" for k in range(1, 21)))  # fmt: skip
 
@@ -129,11 +143,6 @@ class AuthorsRun:
     octave: str
 
     @property
-    def nstep(self) -> int:
-        """Steps run."""
-        return int(self.arrays["Q"].shape[1])
-
-    @property
     def points(self) -> np.ndarray:
         """Joint points J1..J20, shape (n, 20, 3) (m, their world frame)."""
         return np.stack([self.arrays[f"PointJ{k}"].T for k in range(1, 21)], axis=1)
@@ -166,8 +175,7 @@ def run_authors(repo: Path, x, *, periods: int = 4, window: tuple[int, int] = (0
         script = derived_script(source, np.asarray(x, float), periods=periods, window=window,
                                 out_mat=out_mat)  # fmt: skip
         (Path(tmp) / "lizard_xc_run.m").write_text(script, encoding="utf-8")
-        cmd = [octave, "--no-gui", "--quiet", "--no-window-system", "--eval",
-               f"addpath('{repo}'); cd('{tmp}'); lizard_xc_run"]  # fmt: skip
+        cmd = _octave_command(octave, repo, tmp, "lizard_xc_run")
         t0 = time.perf_counter()
         lines: list[str] = []
         env = {**os.environ, "OCTAVE_HISTFILE": os.devnull}
@@ -242,8 +250,7 @@ printf('XC_DONE\\n');
 """
         (Path(tmp) / "lizard_xc_mats.m").write_text(script, encoding="utf-8")
         res = subprocess.run(
-            [octave, "--no-gui", "--quiet", "--no-window-system", "--eval",
-             f"addpath('{repo}'); cd('{tmp}'); lizard_xc_mats"],
+            _octave_command(octave, repo, tmp, "lizard_xc_mats"),
             capture_output=True, text=True, cwd=tmp, timeout=600,
         )  # fmt: skip
         if "XC_DONE" not in res.stdout or not os.path.exists(out):
@@ -255,14 +262,6 @@ printf('XC_DONE\\n');
             "g": np.asarray(raw["g"], float).reshape(-1, 33)}  # fmt: skip
 
 
-_MORPH_ARGS = ("bodyM, lforeM, rforeM, lhindM, rhindM, bodyL, lforeL, rforeL, lhindL, rhindL, "
-               "bodyW, lforeW, rforeW, lhindW, rhindW, bodyH, lforeH, rforeH, lhindH, rhindH, "
-               "shopelP")  # fmt: skip
-
-#: The morphology arrays of their RunLizard.m are read from it, not typed here.
-_MORPH_NAMES = ("bodyM", "lforeM", "rforeM", "lhindM", "rhindM", "bodyL", "lforeL", "rforeL",
-                "lhindL", "rhindL", "bodyW", "lforeW", "rforeW", "lhindW", "rhindW", "bodyH",
-                "lforeH", "rforeH", "lhindH", "rhindH", "shopelP")  # fmt: skip
 
 
 def read_morphology(repo: Path) -> dict[str, list[float]]:

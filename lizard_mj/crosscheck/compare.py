@@ -25,7 +25,7 @@ import math
 import mujoco
 import numpy as np
 
-from lizard_mj.biomech.fk import batch_kinematics
+from lizard_mj.biomech.fk import batch_com, batch_kinematics
 from lizard_mj.biomech.gait import joint_motion
 from lizard_mj.biomech.model import SIDES
 from lizard_mj.biomech.sim import zxy_angles
@@ -139,20 +139,24 @@ def dynamics_in_their_coordinates(model: mujoco.MjModel, q: np.ndarray, dq: np.n
 
     Returns:
         ``A`` (33, 33) joint-space inertia, ``bias`` (33,) Coriolis, centrifugal and gravity
-        forces (their b + g), ``Jm`` the map's Jacobian, ``qpos``/``qvel`` ours.
+        forces (their b + g), ``gravity`` (33,) the gravity part alone (their g), ``Jm`` the
+        map's Jacobian, ``qpos``/``qvel`` ours.
     """
     d = mujoco.MjData(model) if data is None else data
     Jm = map_jacobian(model, q)
     c = map_curvature(model, q, dq)
     d.qpos[:] = their_to_ours(model, q)[0]
+    d.qvel[:] = 0.0
+    mujoco.mj_forward(model, d)
+    gravity = Jm.T @ d.qfrc_bias
     d.qvel[:] = Jm @ dq
     mujoco.mj_forward(model, d)
     M = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, d, M)
     A = Jm.T @ M @ Jm
     bias = Jm.T @ (d.qfrc_bias + M @ c)
-    return {"A": A, "bias": bias, "Jm": Jm, "curv": c, "qpos": d.qpos.copy(),
-            "qvel": d.qvel.copy(), "M": M}  # fmt: skip
+    return {"A": A, "bias": bias, "gravity": gravity, "Jm": Jm, "curv": c,
+            "qpos": d.qpos.copy(), "qvel": d.qvel.copy()}  # fmt: skip
 
 
 def flight_torques(dyn: dict, d2q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -202,10 +206,7 @@ def com_offset(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
     """Centre of mass relative to the root (head), their world frame, (n, 3)."""
     q = np.array(qpos, dtype=float, copy=True)
     q[:, :2] = 0.0
-    xpos, xmat = batch_kinematics(model, q)
-    com = np.einsum("nbij,bj->nbi", xmat, model.body_ipos) + xpos
-    mass = model.body_mass
-    c = (com * mass[None, :, None]).sum(axis=1) / mass.sum()
+    c = batch_com(model, *batch_kinematics(model, q))
     c[:, 2] -= float(model.body_pos[model.body("anterior").id][2])
     return c @ HEADING.T
 
@@ -333,21 +334,6 @@ def toe_slide(points: np.ndarray, cont: np.ndarray, dt: float) -> dict:
     return out
 
 
-__all__ = [
-    "HEADING",
-    "POINTS",
-    "SIDES",
-    "com_offset",
-    "dynamics_in_their_coordinates",
-    "flight_torques",
-    "gait_metrics",
-    "map_jacobian",
-    "our_points",
-    "sliding_pin",
-    "their_to_ours",
-    "toe_slide",
-]  # fmt: skip
-
 
 def contact_jacobian(
     model: mujoco.MjModel, dyn: dict, side: str, data: mujoco.MjData | None = None
@@ -374,8 +360,9 @@ def contact_jacobian(
     return Jt, jdqd
 
 
-def stance_torques(dyn: dict, d2q: np.ndarray, Jc: np.ndarray, jdqd: np.ndarray,
-                   gravity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def stance_torques(
+    dyn: dict, d2q: np.ndarray, Jc: np.ndarray, jdqd: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Their stance rule (ConDynEquAndVirJForHind.m, Eqs 11-20) on MuJoCo's dynamics.
 
     Operational-space projection with the foot's 6-row Jacobian: with Lambda = (J A^-1
@@ -390,12 +377,11 @@ def stance_torques(dyn: dict, d2q: np.ndarray, Jc: np.ndarray, jdqd: np.ndarray,
         d2q: Their joint accelerations (the virtual joints' are replaced).
         Jc: Contact Jacobian, :func:`contact_jacobian`.
         jdqd: Its J-dot q-dot term.
-        gravity: Their g (the gravity part of ``dyn['bias']``), (33,).
 
     Returns:
-        (torques (33,), reaction (6,)).
+        (torques (33,), reaction (6,), singular values of I - P, largest first).
     """
-    A, bg = dyn["A"], dyn["bias"]
+    A, bg, gravity = dyn["A"], dyn["bias"], dyn["gravity"]
     b = bg - gravity
     Ainv = np.linalg.inv(A)
     Lam = np.linalg.inv(Jc @ Ainv @ Jc.T)
@@ -409,4 +395,4 @@ def stance_torques(dyn: dict, d2q: np.ndarray, Jc: np.ndarray, jdqd: np.ndarray,
     acc[:3] = np.linalg.solve(V[:3, :3], -(bgh[:3] + V[:3, 3:] @ acc[3:]))
     tau = np.linalg.lstsq(IP, A @ acc + b + gravity + H, rcond=None)[0]
     f = Lam @ Jc @ Ainv @ tau - mu - pg
-    return tau, f
+    return tau, f, np.linalg.svd(IP, compute_uv=False)

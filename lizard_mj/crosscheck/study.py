@@ -127,19 +127,13 @@ def _torque_check(model: mujoco.MjModel, run: authors_run.AuthorsRun) -> dict:
     for k, step in enumerate(range(first, last + 1)):
         i = step - 1
         dyn = compare.dynamics_in_their_coordinates(model, q[i], dq[i], data)
-        data.qvel[:] = 0.0
-        mujoco.mj_forward(model, data)
-        gravity = dyn["Jm"].T @ data.qfrc_bias
         if cont[i] == 0:
             tau, _ = compare.flight_torques(dyn, d2q[i])
             reaction, cond = None, None
         else:
             side = "left" if cont[i] == 1 else "right"
             Jc, jdqd = compare.contact_jacobian(model, dyn, side, data)
-            tau, reaction = compare.stance_torques(dyn, d2q[i], Jc, jdqd, gravity)
-            Ainv = np.linalg.inv(dyn["A"])
-            IP = np.eye(33) - Jc.T @ np.linalg.inv(Jc @ Ainv @ Jc.T) @ Jc @ Ainv
-            sv = np.linalg.svd(IP, compute_uv=False)
+            tau, reaction, sv = compare.stance_torques(dyn, d2q[i], Jc, jdqd)
             cond = {"rank_tol_1e-9": int((sv > 1e-9 * sv[0]).sum()), "smallest_sv": float(sv[-1])}
         ours[k] = tau
         theirs = tor[i]
@@ -153,8 +147,7 @@ def _torque_check(model: mujoco.MjModel, run: authors_run.AuthorsRun) -> dict:
             "their_virtual_max": float(np.abs(theirs[:3]).max()),
         }
         if reaction is not None:
-            slot = slice(0, 6)
-            row["their_reaction"] = [float(v) for v in frc[i, slot]]
+            row["their_reaction"] = [float(v) for v in frc[i, :6]]
             row["our_reaction"] = [float(v) for v in reaction]
             row["projection"] = cond
         rows.append(row)
@@ -173,18 +166,15 @@ def _torque_check(model: mujoco.MjModel, run: authors_run.AuthorsRun) -> dict:
     }
 
 
-def _inertia_check(repo: Path, model: mujoco.MjModel, q: np.ndarray) -> dict:
-    steps = [len(q) - THEIR_STEPS + k for k in (0, 250, 500, 750)]
-    mats = authors_run.octave_matrices(repo, q[steps], authors_run.read_morphology(repo))
+def _inertia_check(model: mujoco.MjModel, q: np.ndarray, steps: list[int], mats: dict) -> dict:
+    """MuJoCo's A and g in their coordinates against theirs (``mats``) at ``q[steps]``."""
     out = {"steps": [s + 1 for s in steps], "A_max_scaled_diff": 0.0, "g_max_rel_diff": 0.0}
     worst = None
+    data = mujoco.MjData(model)
     for k, s in enumerate(steps):
-        dyn = compare.dynamics_in_their_coordinates(model, q[s], np.zeros(33))
-        data = mujoco.MjData(model)
-        data.qpos[:] = dyn["qpos"]
-        mujoco.mj_forward(model, data)
+        dyn = compare.dynamics_in_their_coordinates(model, q[s], np.zeros(33), data)
         A, At = dyn["A"], mats["A"][k]
-        g, gt = dyn["Jm"].T @ data.qfrc_bias, mats["g"][k]
+        g, gt = dyn["gravity"], mats["g"][k]
         scale = np.sqrt(np.outer(np.diag(At), np.diag(At)))
         R = np.abs(A - At) / scale
         r, c = np.unravel_index(int(R.argmax()), R.shape)
@@ -249,12 +239,15 @@ def crosscheck_gait(repo: Path, name: str, params: GaitParams,
     slide_replica = compare.toe_slide(replica["points"], replica["cont"], dt)
     dyn_model = compile_model(dataclasses.replace(morph, segment_shape="box"))
     dyn_model.dof_armature[:] = 0.0  # their matrices have none
-    cyl_model = compile_model(morph)
+    cyl_model = model  # the replica is done with it: kinematics do not read the armature
     cyl_model.dof_armature[:] = 0.0
     torques = _torque_check(dyn_model, run)
     torques_cyl = _torque_check(cyl_model, run)
-    inertia = _inertia_check(repo, dyn_model, theirs["q"])
-    inertia_cyl = _inertia_check(repo, cyl_model, theirs["q"])
+    # Their matrices at four postures of the last period, once for both segment shapes.
+    steps = [len(theirs["q"]) - THEIR_STEPS + k for k in (0, 250, 500, 750)]
+    mats = authors_run.octave_matrices(repo, theirs["q"][steps], authors_run.read_morphology(repo))
+    inertia = _inertia_check(dyn_model, theirs["q"], steps, mats)
+    inertia_cyl = _inertia_check(cyl_model, theirs["q"], steps, mats)
     series = torques.pop("series")
     torques_cyl.pop("series")
     return {
@@ -444,8 +437,6 @@ def run_crosscheck(
 
     from lizard_mj.records import versions
 
-    repo = authors_run.check_repo(repo)
-    authors_run.find_octave()
     records = []
     total = THEIR_STEPS * THEIR_PERIODS
     for name, params in gaits:
