@@ -21,6 +21,7 @@ INTEGRATORS = {
     "euler": ("Euler", mujoco.mjtIntegrator.mjINT_EULER),
     "implicit": ("implicit", mujoco.mjtIntegrator.mjINT_IMPLICIT),
     "implicitfast": ("implicitfast", mujoco.mjtIntegrator.mjINT_IMPLICITFAST),
+    "discrete": ("discrete", mujoco.mjtIntegrator.mjINT_DISCRETE),
 }
 
 

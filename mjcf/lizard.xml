@@ -26,9 +26,14 @@
   20 deg sin(2 pi t / T). Gains: mjcf/README.md (derived from the joint-space inertia by
   make_spec; the values here are those for Table 2).
 
-  Stance: a connect equality pins each hind toe to a mocap anchor (weld-style, no slip),
-  switched on at touch-down by lizard_mj.biomech.sim. The body moves in the horizontal plane
-  at constant height; the ground (scene.xml) is placed by the simulator at z = 0 with the body
+  Stance (weld-style, no slip; Eq 11's J_c of the foot's position and angle): the anchor, a
+  mocap body, is put on the landing foot (toe position, foot orientation) at touch-down by
+  lizard_mj.biomech.sim, and two connect equalities hold the toe and a point beside it on
+  the foot's transverse axis (the ankle y axis) to it: the foot can neither slide nor turn
+  about the vertical nor roll, and it pitches about the toe as Fig 8 has it. Their force and
+  moment on the foot are the GRF and the GRM. The "connect" stance (the toe alone pinned, no
+  ground moment) keeps the second equality off. The body moves in the horizontal plane at
+  constant height; the ground (scene.xml) is placed by the simulator at z = 0 with the body
   plane at the hip height of the gait (section 3B).
 -->
 <mujoco model="lizard">
@@ -75,16 +80,18 @@
         <default class="toe"><site rgba="0.1 0.1 0.1 1"/></default>
       </default>
       <!-- Stance: no slip; a stiff, critically damped constraint (mjcf/README.md). -->
-      <equality solref="0.00003 1" solimp="0.9999 0.9999 0.001 0.5 2"/>
+      <equality solref="0.00002 1" solimp="0.9999 0.9999 0.001 0.5 2"/>
     </default>
   </default>
 
   <worldbody>
     <body name="hind_left_anchor" mocap="true" pos="0 0 0">
       <site name="hind_left_anchor" size="0.0015" material="anchor" group="2"/>
+      <site name="hind_left_anchor_lateral" pos="0 0.013 0" size="0.0008" material="anchor" group="2"/>
     </body>
     <body name="hind_right_anchor" mocap="true" pos="0 0 0">
       <site name="hind_right_anchor" size="0.0015" material="anchor" group="2"/>
+      <site name="hind_right_anchor_lateral" pos="0 0.013 0" size="0.0008" material="anchor" group="2"/>
     </body>
 
     <body name="anterior" pos="0 0 0.03" quat="0 0 0 1" childclass="lizard">
@@ -115,6 +122,7 @@
                 <joint name="hind_left_ankle_y" class="ankle_y" axis="0 1 0"/>
                 <geom name="hind_left_foot" fromto="0 0 0 0.013 0 0" size="0.00175" mass="8e-05" material="foot"/>
                 <site name="hind_left_toe" pos="0.013 0 0" class="toe"/>
+                <site name="hind_left_toe_lateral" pos="0.013 0.013 0"/>
               </body>
             </body>
           </body>
@@ -132,6 +140,7 @@
                 <joint name="hind_right_ankle_y" class="ankle_y" axis="0 1 0"/>
                 <geom name="hind_right_foot" fromto="0 0 0 0.013 0 0" size="0.00175" mass="8e-05" material="foot"/>
                 <site name="hind_right_toe" pos="0.013 0 0" class="toe"/>
+                <site name="hind_right_toe_lateral" pos="0.013 0.013 0"/>
               </body>
             </body>
           </body>
@@ -178,6 +187,13 @@
              active="false" class="lizard"/>
     <connect name="hind_right_stance" site1="hind_right_toe" site2="hind_right_anchor"
              active="false" class="lizard"/>
+    <!-- With the point beside the toe on the foot's transverse axis held too, the foot keeps
+         its heading and roll (the ground's twisting moment, the GRM) and pitches about the
+         toe only (Fig 8); active only in the weld stance. -->
+    <connect name="hind_left_stance_twist" site1="hind_left_toe_lateral"
+             site2="hind_left_anchor_lateral" active="false" class="lizard"/>
+    <connect name="hind_right_stance_twist" site1="hind_right_toe_lateral"
+             site2="hind_right_anchor_lateral" active="false" class="lizard"/>
   </equality>
 
   <actuator>

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from lizard_mj import paths
-from lizard_mj.biomech import fk, gait, model, sim, study
+from lizard_mj.biomech import fk, gait, model, momentum, sim, study
 from lizard_mj.cli import main
 from lizard_mj.errors import LizardInputError
 
@@ -46,9 +46,13 @@ def test_sizes_and_names_are_pinned():
     for a in range(m.nu):  # every actuator named like its joint
         assert m.actuator(a).name == m.joint(m.actuator_trnid[a, 0]).name
     assert {m.actuator(a).name for a in range(m.nu)} == set(model.ACTUATED)
+    assert m.neq == 4 and m.nmocap == 2
     for side in ("left", "right"):
         assert m.site(f"hind_{side}_toe").id >= 0
+        assert m.site(f"hind_{side}_toe_lateral").id >= 0
         assert m.equality(f"hind_{side}_stance").id >= 0
+        assert m.equality(f"hind_{side}_stance_twist").id >= 0
+    assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_DISCRETE
 
 
 def test_masses_match_table2():
@@ -85,21 +89,82 @@ def test_batch_kinematics_is_mujocos(sim_and_run):
         np.testing.assert_allclose(xmat[k].reshape(-1, 9), d.xmat, atol=1e-14)
 
 
-def test_toe_forces_are_the_stance_constraint_rows(sim_and_run):
+def test_foot_force_and_moment_are_the_stance_constraint_rows(sim_and_run):
+    """The GRF is the two stance equalities' forces on the foot, the GRM their moment."""
     s, run = sim_and_run
     m, d = s.model, mujoco.MjData(s.model)
     k = run.window.start + int(np.flatnonzero(run.stance[run.window, 0])[5])
     d.qpos[:], d.qvel[:], d.qacc[:] = run.qpos[k], run.qvel[k], run.qacc[k]
-    d.eq_active[:] = run.stance[k]
+    d.eq_active[:] = [*run.stance[k], *run.stance[k]]  # toe and twist, left and right
     d.mocap_pos[:] = run.anchors[k]
+    d.mocap_quat[:] = run.anchor_quat[k]
     s.set_phase(run.stance[k])
     mujoco.mj_inverse(m, d)
     s.set_phase((False, False))
-    rows = np.flatnonzero(
-        (d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
-        & (d.efc_id[: d.nefc] == m.equality("hind_left_stance").id)
-    )
-    np.testing.assert_allclose(run.grf[k - run.window.start, 0], d.efc_force[rows], rtol=1e-9)
+
+    def rows(name):
+        return d.efc_force[np.flatnonzero(
+            (d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+            & (d.efc_id[: d.nefc] == m.equality(name).id)
+        )]  # fmt: skip
+
+    f_toe, f_lat = rows("hind_left_stance"), rows("hind_left_stance_twist")
+    r = k - run.window.start
+    np.testing.assert_allclose(run.grf[r, 0], f_toe + f_lat, rtol=1e-9)
+    arm = d.site_xpos[m.site("hind_left_toe_lateral").id] - d.site_xpos[m.site("hind_left_toe").id]
+    np.testing.assert_allclose(run.foot_moment[r, 0], np.cross(arm, f_lat), rtol=1e-9)
+    assert abs(run.foot_moment[r, 0, 2]) > 1e-3  # the ground twists the foot: a GRM
+
+
+def test_welded_foot_neither_moves_nor_turns(metrics):
+    """From touch-down to lift-off the foot keeps its place, heading and roll (Eq 11's J_c).
+
+    The weld is MuJoCo's soft equality (time constant 2e-5 s, two steps): the toe stays
+    within 3.5e-4 mm of its anchor; the foot's transverse axis turns by 8e-6 rad at most, the
+    constraint's response to the foot's own rotation rates (halving the step gives 3e-6 rad).
+    """
+    assert metrics["toe_slip_3d_mm_max"] * 1e-3 < 1e-6  # m
+    assert metrics["foot_turn_rad_max"] < 1e-5
+    # The ground supplies the stance GRM through the foot; the head servo, none of it.
+    assert metrics["grm_foot_peak_Nm"] > 0.1
+    assert metrics["grm_head_peak_stance_Nm"] < 1e-8 * metrics["grm_foot_peak_Nm"]
+    assert metrics["grm_head_share_stance"] < 1e-8
+
+
+def test_yaw_momentum_balance(sim_and_run):
+    """The GRM the weld supplies is what the body's yaw needs: dL_z/dt about the centre of
+    mass (from kinematics alone) equals the ground's moments about it plus the head servo's
+    (from the inverse pass), to 1e-6 of their peak, in stance and in flight."""
+    s, run = sim_and_run
+    st = run.stance[run.window]
+    steps = np.arange(0, len(st), 7)
+    b = momentum.yaw_balance(s, run, steps)
+    peak = np.abs(b["external"]).max()
+    assert np.abs(b["rate"] - b["external"]).max() < 1e-6 * peak
+    stance = st[steps].any(axis=1)
+    assert np.abs(b["head"][stance]).max() < 1e-8 * peak  # in stance the ground alone
+    assert np.abs(b["ground_couple"][stance]).max() > 0.1 * peak
+    assert np.abs(b["root"]).max() < 1e-6 * peak  # nothing pushes the root
+
+
+def test_connect_stance_and_yaw_free_in_flight():
+    """Today's other contact models: a point toe (the GRM from the head servo, none from
+    the foot), and no external moment in flight (the yaw free there)."""
+    c = sim.GaitSim(cfg=gait.GaitConfig(stance="connect"))
+    rc = c.run(gait.preset("authors"))
+    mc = study.measure(c, rc)
+    assert np.abs(rc.foot_moment).max() == 0.0
+    assert mc["grm_head_share_stance"] == pytest.approx(1.0)
+    assert mc["toe_slip_3d_mm_max"] * 1e-3 < 1e-6 and mc["fwd_inv_max_rel_err"] < 1e-6
+    f = sim.GaitSim(cfg=gait.GaitConfig(yaw_hold="stance"))
+    rf = f.run(gait.preset("authors"))
+    mf = study.measure(f, rf)
+    assert mf["grm_head_peak_flight_Nm"] < 1e-9 and mf["grm_head_peak_stance_Nm"] < 1e-9
+    b = momentum.yaw_balance(f, rf, np.arange(0, f.n_period, 11))
+    flight = ~rf.stance[rf.window][np.arange(0, f.n_period, 11)].any(axis=1)
+    # Nothing external in flight: the angular momentum about the centre of mass is kept.
+    assert np.abs(b["rate"][flight]).max() < 1e-6 * np.abs(b["external"]).max()
+    assert mf["mujoco_warnings"] == {} and mf["fwd_inv_max_rel_err"] < 1e-6
 
 
 def test_no_warning_and_periodic_touchdowns(sim_and_run):
@@ -121,8 +186,8 @@ def test_flight_centre_of_mass_coasts(metrics):
 
 
 def test_inverse_dynamics_reproduces_forward_forces(metrics):
-    # Tolerance 1e-6 of the peak servo torque (measured 1.2e-7: discrete-time inverse of the
-    # implicitfast step, mjENBL_INVDISCRETE, with the soft stance constraint).
+    # Tolerance 1e-6 of the peak servo torque (measured < 1e-10: discrete-time inverse of the
+    # discrete step, mjENBL_INVDISCRETE, with the welded stance foot).
     assert metrics["fwd_inv_max_rel_err"] < 1e-6
     # The unactuated root slides carry (almost) nothing against toe forces of ~15 N.
     assert metrics["root_slide_force_max_N"] < 1e-4
@@ -166,8 +231,12 @@ def test_stiff_servos_approach_the_kinematic_model(metrics):
     assert abs(ms["stride_length_mm"] - kin) < abs(metrics["stride_length_mm"] - kin)
 
 
-def test_grm_on_the_pelvis(metrics):
-    s = sim.GaitSim(grm_at="pelvis")
+def test_grm_on_the_pelvis():
+    # Where the head servo's moment acts matters where it acts in stance: a connect stance.
+    cfg = gait.GaitConfig(stance="connect")
+    root = sim.GaitSim(cfg=cfg)
+    metrics = study.measure(root, root.run(gait.preset("authors")))
+    s = sim.GaitSim(cfg=cfg, grm_at="pelvis")
     m = s.model
     assert m.nu == 31 and "pelvis_yaw" in s.act_names and "root_yaw" not in s.act_names
     run = s.run(gait.preset("authors"))
@@ -197,7 +266,7 @@ def test_bit_identical_reruns(sim_and_run):
 def test_halving_the_timestep(metrics):
     half = sim.GaitSim(timestep=0.5e-5)
     mh = study.measure(half, half.run(gait.preset("authors")))
-    # Measured: stride -0.05 %, cost -0.84 % (first order in dt).
+    # Measured: stride -0.02 %, cost +0.2 %.
     assert mh["stride_length_mm"] == pytest.approx(metrics["stride_length_mm"], rel=0.01)
     assert mh["cost_eq21"] == pytest.approx(metrics["cost_eq21"], rel=0.01)
 

@@ -171,6 +171,20 @@ def preset(name: str) -> GaitParams:
     return lookup(PRESETS, name, "preset")
 
 
+#: Stance contact models: ``weld``, the paper's (Eq 11: J_c is the Jacobian of the foot's
+#: position and angle, f_c the reaction force and moment): from touch-down to lift-off the
+#: foot is held in position, heading and roll and pitches about the toe as Fig 8 has it; the
+#: ground's moment on it is the GRM. ``connect``: the toe alone is pinned (a point contact,
+#: no ground moment; the GRM servo at the head holds the yaw in stance too).
+STANCE_MODELS = ("weld", "connect")
+
+#: When the pelvis yaw is held on 20 deg sin(2 pi t / T): ``always``, as the paper
+#: prescribes it, by the ground through the stance foot and by the GRM servo at the head in
+#: flight (and in a ``connect`` stance); ``stance``, only while a hind foot is on the ground
+#: (no external moment in flight: the yaw moves as the body's angular momentum lets it).
+YAW_HOLDS = ("always", "stance")
+
+
 @dataclass(frozen=True)
 class GaitConfig:
     """Fixed settings of the gait (SI units, rad).
@@ -181,9 +195,10 @@ class GaitConfig:
         hind_ankle_angle: World-frame hind foot angle about y in swing (rad), 135 deg.
         speed: Forward speed (m/s) the run starts at; the stance legs set it from then on.
         periods: Periods simulated; the last one is measured.
-        yaw_hold: ``always``: the root_yaw servo holds the pelvis yaw all stride, as the paper
-            prescribes it; ``stance``: only while a hind foot is on the ground (no external
-            moment in flight, the physical choice).
+        yaw_hold: When the pelvis yaw is held (:data:`YAW_HOLDS`): ``always`` (the paper) or
+            ``stance`` only (no external moment in flight, the physical choice).
+        stance: Stance contact model (:data:`STANCE_MODELS`): ``weld`` (the paper's) or
+            ``connect`` (the toe alone pinned).
     """
 
     period: float = paper.GAIT_PERIOD
@@ -192,6 +207,7 @@ class GaitConfig:
     speed: float = paper.RUN_SPEED
     periods: int = 4
     yaw_hold: str = "always"
+    stance: str = "weld"
 
     def validate(self) -> GaitConfig:
         """Raise :class:`LizardInputError` on a value the model cannot run with."""
@@ -206,8 +222,10 @@ class GaitConfig:
                 raise LizardInputError(f"{name} must be in [{lo:g}, {hi:g}] {unit}, got {v:g}")
         if not (isinstance(self.periods, int) and 2 <= self.periods <= 1000):
             raise LizardInputError(f"periods must be an integer in [2, 1000], got {self.periods}")
-        if self.yaw_hold not in ("always", "stance"):
+        if self.yaw_hold not in YAW_HOLDS:
             raise LizardInputError(f"yaw_hold must be 'always' or 'stance', got {self.yaw_hold!r}")
+        if self.stance not in STANCE_MODELS:
+            raise LizardInputError(f"stance must be 'weld' or 'connect', got {self.stance!r}")
         return self
 
 

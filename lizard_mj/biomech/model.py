@@ -9,7 +9,10 @@ Naming scheme (pinned by the tests): bodies ``anterior``, ``posterior``, ``tail`
 ``{fore|hind}_{left|right}_{femur|tibia|foot}``; joints ``root_x``, ``root_y``, ``root_yaw``,
 ``waist``, ``tail``, ``fore_{side}_shoulder_{z|x|y}``, ``hind_{side}_hip_{z|x|y}``,
 ``{limb}_{side}_knee``, ``{limb}_{side}_ankle_{z|x|y}``; every actuator is named like its joint;
-toe sites ``{limb}_{side}_toe``; stance equalities ``hind_{side}_stance``.
+toe sites ``{limb}_{side}_toe``; stance equalities ``hind_{side}_stance`` (the toe) and
+``hind_{side}_stance_twist`` (the point ``hind_{side}_toe_lateral`` beside it, which with the
+first holds the foot's heading and roll: the weld stance of
+:class:`lizard_mj.biomech.gait.GaitConfig`).
 """
 
 from __future__ import annotations
@@ -202,6 +205,39 @@ def stance_inertia(model: mujoco.MjModel) -> np.ndarray:
     return out
 
 
+def weld_stance_inertia(model: mujoco.MjModel) -> np.ndarray:
+    """Inertia (kg m^2) a hind ankle z or x servo drives with its foot welded, actuator order.
+
+    With the foot held in heading and roll (the ``weld`` stance), the stance ankle's z and x
+    joints turn the whole animal about their axes: its inertia about the axis line through
+    the joint, sum over bodies of ``a^T I_b a + m_b |(c_b - p) x a|^2``, at the ``home``
+    pose. These joints carry the ground's moment (the GRM) to the body; with their swing
+    gains (a foot's inertia, 1e-9 kg m^2) they would give way by tens of degrees. Zero for
+    every other actuator.
+    """
+    d = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, d, model.key("home").id)
+    mujoco.mj_forward(model, d)
+    bodies = [b for b in range(1, model.nbody) if model.body_mocapid[b] < 0]
+    out = np.zeros(model.nu)
+    for a in range(model.nu):
+        if model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT:
+            continue
+        j = model.actuator_trnid[a, 0]
+        name = model.joint(j).name
+        if not name.startswith("hind_") or name.endswith("ankle_y"):
+            continue
+        axis, p = d.xaxis[j], d.xanchor[j]
+        total = 0.0
+        for b in bodies:
+            R = d.ximat[b].reshape(3, 3)
+            i_axis = float(axis @ R @ np.diag(model.body_inertia[b]) @ R.T @ axis)
+            arm = np.cross(d.xipos[b] - p, axis)
+            total += i_axis + float(model.body_mass[b]) * float(arm @ arm)
+        out[a] = total
+    return out
+
+
 #: Where the external yaw moment that holds the pelvis yaw (the GRM) acts: ``root``, on the
 #: paper's virtual yaw joint q3 at the head; ``pelvis``, on the pelvis (body2), through a
 #: fixed tendon root_yaw + waist (= the pelvis yaw), whose servo replaces root_yaw's.
@@ -284,6 +320,9 @@ def make_spec(
             spec.body(f"{n}_foot").pos = [d * lt, 0, 0]
             segment(f"{n}_foot", (d * lp, 0, 0), wp, mp)
             spec.site(f"{n}_toe").pos = [d * lp, 0, 0]
+            if limb == "hind":  # the weld stance's second point, one foot length beside the toe
+                spec.site(f"{n}_toe_lateral").pos = [d * lp, lp, 0]
+                spec.site(f"{n}_anchor_lateral").pos = [0, lp, 0]
 
     compiled = spec.compile()
     inertia = servo_inertia(compiled) + stance_inertia(compiled)
@@ -319,10 +358,18 @@ def make_spec(
     return spec
 
 
+#: Integrators of the biomechanical model, the default first. ``discrete`` (MuJoCo >= 3.13)
+#: solves the constraints and the implicit servo update in one metric, M + hD + h^2 K, so a
+#: welded foot and the stiff servos that brace its leg stay stable (implicitfast solves the
+#: constraint in M and lets them chatter); for all of them ``mjENBL_INVDISCRETE`` makes
+#: ``mj_inverse`` the exact inverse of a step.
+INTEGRATORS = ("discrete", "implicitfast", "implicit", "Euler")
+
+
 def compile_model(
     morph: Morphology = MORPHOLOGIES["paper"],
     *,
-    integrator: str = "implicitfast",
+    integrator: str = INTEGRATORS[0],
     timestep: float | None = None,
     servo_bandwidth: float = SERVO_BANDWIDTH,
     grm_at: str = "root",
@@ -332,7 +379,7 @@ def compile_model(
 
     Args:
         morph: Sizes and masses.
-        integrator: ``implicitfast`` (default), ``implicit`` or ``Euler``: the integrators for
+        integrator: One of :data:`INTEGRATORS` (``discrete`` by default): the integrators for
             which MuJoCo's discrete-time inverse dynamics (``mjENBL_INVDISCRETE``) is exact.
         timestep: Step size (s); the file's 1e-5 s (T / 3000) when None.
         servo_bandwidth: Servo bandwidth (rad/s), see :func:`make_spec`.
@@ -344,5 +391,5 @@ def compile_model(
     """
     spec = make_spec(morph, servo_bandwidth=servo_bandwidth, grm_at=grm_at,
                      activation_filter=activation_filter)  # fmt: skip
-    set_integration(spec, integrator, timestep, ("implicitfast", "implicit", "Euler"))
+    set_integration(spec, integrator, timestep, INTEGRATORS)
     return spec.compile()

@@ -51,7 +51,8 @@ class EvalSpec:
         timestep: Simulation step (s); None keeps the model's 1e-5 s.
         grm_at: Where the ground-reaction yaw moment acts: ``root`` or ``pelvis``.
         yaw_hold: ``always`` or ``stance`` (:class:`~lizard_mj.biomech.gait.GaitConfig`).
-        integrator: ``implicitfast`` or ``implicit``.
+        stance: ``weld`` or ``connect`` (:class:`~lizard_mj.biomech.gait.GaitConfig`).
+        integrator: One of :data:`~lizard_mj.biomech.model.INTEGRATORS`.
         period: Stride period T (s).
         speed: Start speed (m/s).
     """
@@ -60,7 +61,8 @@ class EvalSpec:
     timestep: float | None = None
     grm_at: str = "root"
     yaw_hold: str = "always"
-    integrator: str = "implicitfast"
+    stance: str = "weld"
+    integrator: str = "discrete"
     period: float = 0.03
     speed: float = 4.0
 
@@ -70,7 +72,8 @@ class EvalSpec:
 
     def config(self) -> GaitConfig:
         """The gait settings of this spec."""
-        return GaitConfig(period=self.period, speed=self.speed, yaw_hold=self.yaw_hold)
+        return GaitConfig(period=self.period, speed=self.speed, yaw_hold=self.yaw_hold,
+                          stance=self.stance)  # fmt: skip
 
     def build(self):
         """A fresh :class:`~lizard_mj.biomech.sim.GaitSim` for this spec."""

@@ -46,18 +46,23 @@ from lizard_mj.biomech.gait import GaitConfig, GaitParams, joint_motion
 from lizard_mj.biomech.model import (
     ACTUATED,
     COST_JOINTS,
+    INTEGRATORS,
     MORPHOLOGIES,
     SERVO_BANDWIDTH,
+    SERVO_DAMPING,
     SIDES,
     Morphology,
     compile_model,
+    weld_stance_inertia,
 )
 from lizard_mj.errors import LizardInputError
 from lizard_mj.mjutil import warning_counts
 
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 _S = mujoco.mjtState
-CONTROL_SPEC = int(_S.mjSTATE_CTRL | _S.mjSTATE_MOCAP_POS | _S.mjSTATE_EQ_ACTIVE)
+CONTROL_SPEC = int(
+    _S.mjSTATE_CTRL | _S.mjSTATE_MOCAP_POS | _S.mjSTATE_MOCAP_QUAT | _S.mjSTATE_EQ_ACTIVE
+)
 #: A joint this far off its planned angle (rad) means the run is not the motion asked for.
 MAX_TRACKING_ERROR = math.radians(20.0)
 
@@ -115,7 +120,10 @@ class GaitRun:
     results ``tau`` (joint torques, nv: ``mj_inverse``'s generalized forces less the GRM's
     share; 0 on the slides and on root_yaw), ``grm`` (the external yaw moment holding the
     pelvis, N m), ``grf`` (toe reaction force on each hind foot, world frame, N) and
-    ``window`` (slice of the run's steps).
+    ``window`` (slice of the run's steps). In a ``weld`` stance ``foot_moment`` is the moment
+    the ground applies to each hind foot about its toe (world frame, N m; its z component is
+    the GRM through that foot) and ``anchor_quat`` the anchors' orientations (the foot's at
+    touch-down).
     """
 
     params: GaitParams
@@ -127,6 +135,7 @@ class GaitRun:
     ctrl: np.ndarray
     stance: np.ndarray
     anchors: np.ndarray
+    anchor_quat: np.ndarray
     toe: np.ndarray
     com: np.ndarray
     com_vel: np.ndarray
@@ -136,6 +145,7 @@ class GaitRun:
     tau: np.ndarray
     grm: np.ndarray
     grf: np.ndarray
+    foot_moment: np.ndarray
     qfrc_inverse: np.ndarray
     touchdowns: list[dict] = field(default_factory=list)
     warnings: dict[str, int] = field(default_factory=dict)
@@ -148,9 +158,10 @@ class GaitSim:
     Args:
         morph: Sizes and masses (Table 2 by default).
         cfg: Gait settings.
-        integrator: ``implicitfast`` (default) or ``implicit``; ``Euler`` is accepted but its
-            explicit servo damping is unstable with these gains (the run then stops with
-            an error). These are the integrators for which ``mjENBL_INVDISCRETE`` is exact.
+        integrator: ``discrete`` (default), ``implicitfast`` or ``implicit``
+            (:data:`~lizard_mj.biomech.model.INTEGRATORS`); ``Euler`` is accepted but its
+            explicit servo damping is unstable with these gains (the run then stops with an
+            error). For all of them ``mjENBL_INVDISCRETE`` is exact.
         timestep: Step (s); None keeps the file's T / 3000 = 1e-5 s.
         servo_bandwidth: PD servo bandwidth (rad/s), ``mjcf/README.md``.
         stance_timeconst: Time constant of the stance constraint (s); None keeps the file's
@@ -165,7 +176,7 @@ class GaitSim:
         morph: Morphology = MORPHOLOGIES["paper"],
         cfg: GaitConfig | None = None,
         *,
-        integrator: str = "implicitfast",
+        integrator: str = INTEGRATORS[0],
         timestep: float | None = None,
         servo_bandwidth: float = SERVO_BANDWIDTH,
         stance_timeconst: float | None = None,
@@ -234,8 +245,14 @@ class GaitSim:
         kv = -m.actuator_biasprm[:, 2]
         self.servo_lead = kv / kp  # ctrl = q_d + (kv/kp) qdot_d: PD on both errors with one input
         self.toe_site = [m.site(f"hind_{s}_toe").id for s in SIDES]
+        self.lateral_site = [m.site(f"hind_{s}_toe_lateral").id for s in SIDES]
+        self.foot_body = [m.body(f"hind_{s}_foot").id for s in SIDES]
         self.eq = [m.equality(f"hind_{s}_stance").id for s in SIDES]
+        self.eq_twist = [m.equality(f"hind_{s}_stance_twist").id for s in SIDES]
+        self.weld = self.cfg.stance == "weld"
         self.ankle_y_dof = [m.jnt_dofadr[m.joint(f"hind_{s}_ankle_y").id] for s in SIDES]
+        self.ankle_z_dof = [m.jnt_dofadr[m.joint(f"hind_{s}_ankle_z").id] for s in SIDES]
+        self.yaw_dof = int(m.jnt_dofadr[m.joint("root_yaw").id])
         self.mocap = [m.body_mocapid[m.body(f"hind_{s}_anchor").id] for s in SIDES]
         self.hind_foot_len = self.morph.link("hind_foot")[0]
         # What the plan reads of the model for every evaluation: the legs' tibia bodies, the
@@ -250,14 +267,29 @@ class GaitSim:
         self.yaw_act = self.act_names.index(grm_name)
         self.ankle_y_act = [self.act_names.index(f"hind_{s}_ankle_y") for s in SIDES]
         self._gains = (m.actuator_gainprm.copy(), m.actuator_biasprm.copy())
+        self._phase_cache: dict[tuple[bool, bool], tuple[np.ndarray, np.ndarray]] = {}
+        # A welded leg carries the ground's moment to the body: its servos brace with the
+        # gains of the whole animal's inertia about their axes where these are the larger
+        # (model.weld_stance_inertia); its ankle z is passive, as its ankle y is.
+        i_weld = weld_stance_inertia(m)
+        self._weld_brace = [
+            [self.act_names.index(f"hind_{s}_{j}")
+             for j in ("hip_z", "hip_x", "hip_y", "knee", "ankle_x")] for s in SIDES
+        ]  # fmt: skip
+        self._weld_passive = [self.act_names.index(f"hind_{s}_ankle_z") for s in SIDES]
+        kp0, kv0 = m.actuator_gainprm[:, 0], -m.actuator_biasprm[:, 2]
+        self._weld_kp = np.maximum(kp0, servo_bandwidth**2 * i_weld)
+        self._weld_kv = np.maximum(kv0, 2 * SERVO_DAMPING * servo_bandwidth * i_weld)
         sens = {m.sensor(i).name: (m.sensor_adr[i], m.sensor_dim[i]) for i in range(m.nsensor)}
         self._s = sens
         self._act_sensor = np.array([sens[f"{a}_torque"][0] for a in self.act_names])
-        # Sensor columns of the cost joints' servo forces (actuators are named like joints).
-        self._cost_sensor = self._act_sensor[[self.act_names.index(j) for j in COST_JOINTS]]
-        # Control vector layout follows mjtState's bit order: ctrl, eq_active, mocap_pos.
+        # Actuator columns of the cost joints' servo forces (actuators are named like joints).
+        self._cost_cols = [self.act_names.index(j) for j in COST_JOINTS]
+        # Control vector layout follows mjtState's bit order: ctrl, eq_active, mocap_pos,
+        # mocap_quat.
         self._c_eq = slice(m.nu, m.nu + m.neq)
         self._c_mocap = slice(m.nu + m.neq, m.nu + m.neq + 3 * m.nmocap)
+        self._c_quat = slice(self._c_mocap.stop, self._c_mocap.stop + 4 * m.nmocap)
 
     # ------------------------------------------------------------------ plan
     def plan(self, params: GaitParams) -> Plan:
@@ -357,11 +389,14 @@ class GaitSim:
     ) -> tuple[list[int], list[int], tuple[np.ndarray, np.ndarray] | None]:  # fmt: skip
         """Touch-downs and lift-offs that take the stance (``eq_active``) of ``data`` to ``want``.
 
-        A landing toe's anchor (its mocap body) goes exactly where the toe is, so the
-        ``connect`` equality starts with no error (a toe found a hair below the ground at the
-        first stance step stays there, rather than being pulled up by the constraint, an
-        impulse that only the solver's stiffness would size); then every pinned toe takes the
-        braced plastic impact of :meth:`impact`. A lift-off switches the toe's equality off.
+        A landing toe's anchor (its mocap body) goes exactly where the toe is, turned as the
+        foot is, so the stance equalities start with no error (a toe found a hair below the
+        ground at the first stance step stays there, rather than being pulled up by the
+        constraint, an impulse that only the solver's stiffness would size); then every pinned
+        toe takes the
+        braced plastic impact of :meth:`impact`. The toe's equality holds the toe; in a ``weld``
+        stance the second (``hind_{side}_stance_twist``) holds the foot's heading and roll too.
+        A lift-off switches both off.
         The kinematics of ``data`` must be current. The servo set-up of the new phase is the
         caller's (:meth:`set_phase`).
 
@@ -381,9 +416,12 @@ class GaitSim:
         for i in range(2):
             if want[i] and not active[i]:
                 d.mocap_pos[self.mocap[i]] = d.site_xpos[self.toe_site[i]]
+                d.mocap_quat[self.mocap[i]] = d.xquat[self.foot_body[i]]
                 d.eq_active[self.eq[i]] = 1
+                d.eq_active[self.eq_twist[i]] = int(self.weld)
             elif active[i] and not want[i]:
                 d.eq_active[self.eq[i]] = 0
+                d.eq_active[self.eq_twist[i]] = 0
         pinned = [i for i in range(2) if want[i]]
         hit = self.impact(pinned, d, robust=robust, model=m) if landing else None
         return landing, pinned, hit
@@ -395,31 +433,44 @@ class GaitSim:
         """Plastic touch-down of the pinned toes ``active`` with braced joints.
 
         The joints hold their rates through the impact (the servos brace, as the paper's
-        kinematic stance does); the root slides and the landing feet's passive ankle y take the jump
-        that stops each toe: with F those DOFs, ``M_FF dqdot_F = J_F^T lambda`` and
-        ``J dqdot = -J qdot``. Returns the toe impulses lambda (N s, (k, 3)) and the impulse
-        each DOF's joint carries, ``(M dqdot - J^T lambda)`` (N m s; N s on the slides).
+        kinematic stance does); the root slides and the pinned feet's passive ankle y take the
+        jump that stops each toe: with F those DOFs, ``M_FF dqdot_F = J_F^T lambda`` and
+        ``J dqdot = -J qdot``. In a ``weld`` stance J also holds the rows of the foot's angular
+        velocity about its long axis and its normal (the foot stops turning but for its pitch
+        about the toe), and F also holds root_yaw (in stance the ground holds the yaw) and each
+        pinned foot's passive ankle z. Returns the toe impulses (N s, (k, 3)) and the impulse each
+        DOF's joint carries, ``(M dqdot - J^T lambda)`` (N m s; N s on the slides).
 
         In a singular landing posture (the free DOFs cannot stop every toe velocity
         component) this raises; with ``robust=True`` (the dm_control tasks, whose policies
-        may land anyhow) it takes the least-squares impulse with directions weaker than 1e-3
-        of the strongest left out, and leaves the rest to the stance constraint. ``model``:
+        may land anyhow) it takes the least-squares impulse with directions weaker than 1e-7
+        of the strongest left out (a welded landing's weakest is 8e-5: the light foot's
+        passive ankle against the body), and leaves the rest to the stance constraint. ``model``:
         as :meth:`initial_state`.
         """
         m, d = (self.model if model is None else model), (self.data if data is None else data)
         mujoco.mj_forward(m, d)
-        J = np.zeros((3 * len(active), m.nv))
+        per = 5 if self.weld else 3  # constraint rows per pinned foot
+        J = np.zeros((per * len(active), m.nv))
+        free = list(self.slide_dof) + ([self.yaw_dof] if self.weld else [])
+        jr = np.zeros((3, m.nv))
         for r, i in enumerate(active):
-            mujoco.mj_jacSite(m, d, J[3 * r : 3 * r + 3], None, self.toe_site[i])
-        free = list(self.slide_dof)
-        for i in active:
+            mujoco.mj_jacSite(m, d, J[per * r : per * r + 3], None, self.toe_site[i])
             free.append(self.ankle_y_dof[i])  # the passive stance ankle y
+            if self.weld:
+                mujoco.mj_jacBody(m, d, None, jr, self.foot_body[i])
+                axes = d.xmat[self.foot_body[i]].reshape(3, 3)[:, [0, 2]].T  # long axis, normal
+                # rows as the velocity of a point one foot length out: one unit with the toe's
+                J[per * r + 3 : per * r + 5] = self.hind_foot_len * (axes @ jr)
+                free.append(self.ankle_z_dof[i])
         M = np.zeros((m.nv, m.nv))
         mujoco.mj_fullM(m, d, M)
         JF = J[:, free]
         A = np.linalg.solve(M[np.ix_(free, free)], JF.T)
-        if robust:  # truncate near-singular directions: bounded impulses
-            lam = -np.linalg.lstsq(JF @ A, J @ d.qvel, rcond=1e-3)[0]
+        if robust or JF.shape[0] > JF.shape[1]:
+            # truncate near-singular directions (bounded impulses); with more rows than free
+            # DOFs (both feet down) the least-squares impulse, the rest left to the constraint
+            lam = -np.linalg.lstsq(JF @ A, J @ d.qvel, rcond=1e-7)[0]
         else:
             try:
                 lam = -np.linalg.solve(JF @ A, J @ d.qvel)
@@ -431,14 +482,15 @@ class GaitSim:
         dq[free] = A @ lam
         d.qvel[:] = d.qvel + dq
         carried = M @ dq - J.T @ lam
-        return lam.reshape(-1, 3), carried
+        return lam.reshape(-1, per)[:, :3], carried
 
     def _forward(self, plan: Plan, nstep: int) -> tuple:
         """The forward run of ``nstep`` steps on ``plan``, chunked between contact switches.
 
         Returns ``(start, after, sensor, anchors, control, stance, touchdowns, warnings)``:
         the state at each step's start and end (mjSTATE_FULLPHYSICS), sensor data, stance
-        anchors, the control sequence (servo inputs, eq_active, mocap_pos), stance flags.
+        anchors (positions, (n, 2, 3), and orientations, (n, 2, 4)), the control sequence
+        (servo inputs, eq_active, mocap_pos, mocap_quat), stance flags.
 
         Raises:
             LizardInputError: the run diverges or a joint cannot follow its plan.
@@ -456,7 +508,8 @@ class GaitSim:
         after = np.empty((nstep, nstate))
         sensor = np.empty((nstep, m.nsensordata))
         anchors = np.zeros((nstep, 2, 3))
-        control = np.zeros((nstep, m.nu + 3 * m.nmocap + m.neq))
+        anchor_quat = np.zeros((nstep, 2, 4))
+        control = np.zeros((nstep, self._c_quat.stop))
         control[:, : m.nu] = np.tile(ctrl, (reps, 1))[:nstep]
         switch = np.flatnonzero(np.any(stance[1:] != stance[:-1], axis=1)) + 1
         bounds = [0, *switch.tolist(), nstep]
@@ -486,8 +539,10 @@ class GaitSim:
                     td["joint_impulse_Nms"] = joint_impulse
             self.set_phase(active)
             anchors[k0:k1] = d.mocap_pos[self.mocap]
+            anchor_quat[k0:k1] = d.mocap_quat[self.mocap]
             control[k0:k1, self._c_eq] = d.eq_active
             control[k0:k1, self._c_mocap] = d.mocap_pos.reshape(-1)
+            control[k0:k1, self._c_quat] = d.mocap_quat.reshape(-1)
             mujoco.mj_getState(m, d, start[k0], STATE_SPEC)
             rollout.rollout(  # shapes are right by construction: skip the wrapper's checks
                 [m], [rd], start[None, k0], control[None, k0:k1], control_spec=CONTROL_SPEC,
@@ -498,6 +553,7 @@ class GaitSim:
             mujoco.mj_setState(m, d, after[k1 - 1], STATE_SPEC)
             d.eq_active[:] = control[k1 - 1, self._c_eq]
             d.mocap_pos[:] = control[k1 - 1, self._c_mocap].reshape(-1, 3)
+            d.mocap_quat[:] = control[k1 - 1, self._c_quat].reshape(-1, 4)
             if not np.all(np.isfinite(after[k1 - 1])):
                 break
         self.set_phase((False, False))
@@ -513,6 +569,8 @@ class GaitSim:
         every = np.arange(0, nstep, 5)  # every 5th step catches a joint that lost it
         qpos = start[every, 1 : 1 + m.nq]
         err = np.abs(qpos[:, self.hinge_qpos] - plan.q[every % self.n_period])
+        if self.cfg.yaw_hold == "stance":  # the yaw is not held in flight: an outcome
+            err[:, self.hinge_names.index("root_yaw")] = 0.0
         worst = int(np.argmax(err.max(axis=0)))
         if err[:, worst].max() > MAX_TRACKING_ERROR:
             raise LizardInputError(
@@ -521,7 +579,7 @@ class GaitSim:
                 f"{math.degrees(MAX_TRACKING_ERROR):.0f} deg); the motion is too fast or the "
                 "legs leave their workspace"
             )
-        return start, after, sensor, anchors, control, stance, touchdowns, warnings
+        return start, after, sensor, (anchors, anchor_quat), control, stance, touchdowns, warnings
 
     def run(
         self, params: GaitParams, *, inverse: bool = True, inverse_window: str = "last"
@@ -544,7 +602,7 @@ class GaitSim:
         params.validate()
         plan = self.plan(params)
         fw = self._forward(plan, self.nstep)
-        start, after, sensor, anchors, control, stance, touchdowns, warnings = fw
+        start, after, sensor, (anchors, anchor_quat), control, stance, touchdowns, warnings = fw
         ctrl = control[:, : m.nu]
         #: Initial state and the open-loop control sequence of the last run (for benchmarks).
         self.last_inputs = (start[0].copy(), control.copy())
@@ -552,27 +610,29 @@ class GaitSim:
         qpos = start[:, 1 : 1 + nq]
         qvel = start[:, 1 + nq : 1 + nq + nv]
         w = self.window if inverse_window == "last" else slice(0, self.nstep)
-        # accelerations are needed for the inverse pass only
-        qacc = np.full_like(qvel, np.nan)
-        qacc[w] = (after[w, 1 + nq : 1 + nq + nv] - qvel[w]) / self.dt
+        qacc = (after[:, 1 + nq : 1 + nq + nv] - qvel) / self.dt
 
         def sens(name: str) -> np.ndarray:
             adr, dim = self._s[name]
             return sensor[:, adr : adr + dim]
 
         toe = np.stack([sens(f"hind_{s}_toe") for s in SIDES], axis=1)
-        act_force = sensor[:, self._act_sensor]
+        # The servo forces that act over each step (implicit_share).
+        act_force = sensor[:, self._act_sensor] - self.implicit_share(stance, qvel, qacc)
         out = GaitRun(
             params=params, plan=plan, t=self.t.copy(), qpos=qpos, qvel=qvel, qacc=qacc,
-            ctrl=ctrl, stance=stance, anchors=anchors, toe=toe, com=sens("com").copy(),
+            ctrl=ctrl, stance=stance, anchors=anchors, anchor_quat=anchor_quat, toe=toe,
+            com=sens("com").copy(),
             com_vel=sens("com_vel").copy(), pelvis=sens("pelvis").copy(),
             actuator_force=act_force, window=w,
             tau=np.zeros((0, nv)), grm=np.zeros(0), grf=np.zeros((0, 2, 3)),
-            qfrc_inverse=np.zeros((0, nv)), touchdowns=touchdowns, warnings=warnings,
+            foot_moment=np.zeros((0, 2, 3)), qfrc_inverse=np.zeros((0, nv)),
+            touchdowns=touchdowns, warnings=warnings,
         )  # fmt: skip
         if inverse:
-            out.qfrc_inverse, out.grf = self.inverse(out)
-            out.tau, out.grm = self.joint_torques(out.qfrc_inverse)
+            out.qfrc_inverse, out.grf, out.foot_moment = self.inverse(out)
+            share = self.implicit_share(stance[w], qvel[w], qacc[w])
+            out.tau, out.grm = self.joint_torques(out.qfrc_inverse, share)
         out.wall_s = time.perf_counter() - t0
         return out
 
@@ -583,7 +643,8 @@ class GaitSim:
         Each landing is a plastic impact that leaves the root's velocity set by the leg's
         rates (:meth:`impact`), so from the second foot's first landing on the run repeats
         with the period to within the servos' tracking transient: one period measured from
-        there costs what the last of a 4-period run does to 5e-4 (a test holds it to 1e-3).
+        there costs what the last of a 4-period run does to 2.6e-3 at worst over random gaits
+        (a test holds it to 3e-3).
         """
         st = plan.stance
         # A foot's first stance step is its first landing (step 0 when it starts in stance).
@@ -612,8 +673,13 @@ class GaitSim:
         plan = self.plan(params)
         n = self.n_period
         k0 = self.settle_step(plan)
-        sensor = self._forward(plan, k0 + n)[2][k0:]
-        sq = sensor[:, self._cost_sensor] ** 2
+        start, after, sensor, _, _, stance, _, _ = self._forward(plan, k0 + n)
+        m = self.model
+        v0 = start[k0:, 1 + m.nq : 1 + m.nq + m.nv]
+        acc = (after[k0:, 1 + m.nq : 1 + m.nq + m.nv] - v0) / self.dt
+        acting = sensor[k0:, self._act_sensor] - self.implicit_share(stance[k0:], v0, acc)
+        sensor = sensor[k0:]
+        sq = acting[:, self._cost_cols] ** 2
         adr = self._s["com_vel"][0]
         speed = float(np.linalg.norm(sensor[:, adr : adr + 2].mean(axis=0)))
         per = dict(zip(COST_JOINTS, sq.mean(axis=0).tolist(), strict=True))
@@ -637,37 +703,101 @@ class GaitSim:
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self.toe_site[i], v, 0)
         return float(np.linalg.norm(v[3:]))
 
+    def head_holds_yaw(self, stance: tuple[bool, bool] | np.ndarray) -> bool:
+        """Whether the GRM servo at the head acts in this contact phase (:meth:`set_phase`)."""
+        if any(stance):
+            return not self.weld
+        return self.cfg.yaw_hold == "always"
+
     def set_phase(
         self, stance: tuple[bool, bool] | np.ndarray, model: mujoco.MjModel | None = None
     ) -> None:
         """Servo set-up for a contact phase: which servos act.
 
         A stance foot's ankle y servo is off (the ankle is passive and the pinned toe sets it,
-        Fig 8b); the GRM servo on root_yaw is off in flight when ``yaw_hold="stance"``.
+        Fig 8b). The GRM servo on root_yaw (the external yaw moment at the head) is off in a
+        ``weld`` stance (the ground holds the yaw through the foot) and in flight when
+        ``yaw_hold="stance"``.
         """
         m = self.model if model is None else model
-        gain, bias = self._gains
+        gain, bias = self.phase_gains(stance)
         m.actuator_gainprm[:] = gain
         m.actuator_biasprm[:] = bias
-        off = []
-        if self.cfg.yaw_hold == "stance" and not any(stance):
-            off.append(self.yaw_act)
-        off += [self.ankle_y_act[i] for i in range(2) if stance[i]]
-        m.actuator_gainprm[off] = 0.0
-        m.actuator_biasprm[off] = 0.0
+
+    def phase_gains(self, stance: tuple[bool, bool] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``actuator_gainprm`` and ``actuator_biasprm`` of a contact phase (:meth:`set_phase`)."""
+        key = (bool(stance[0]), bool(stance[1]))
+        if key not in self._phase_cache:
+            gain, bias = (a.copy() for a in self._gains)
+            off = [] if self.head_holds_yaw(key) else [self.yaw_act]
+            off += [self.ankle_y_act[i] for i in range(2) if key[i]]
+            if self.weld:
+                off += [self._weld_passive[i] for i in range(2) if key[i]]
+                brace = [a for i in range(2) if key[i] for a in self._weld_brace[i]]
+                gain[brace, 0] = self._weld_kp[brace]
+                bias[brace, 1] = -self._weld_kp[brace]
+                bias[brace, 2] = -self._weld_kv[brace]
+            gain[off] = 0.0
+            bias[off] = 0.0
+            self._phase_cache[key] = (gain, bias)
+        return self._phase_cache[key]
+
+    def implicit_share(
+        self, stance: np.ndarray, qvel: np.ndarray, qacc: np.ndarray
+    ) -> np.ndarray:  # fmt: skip
+        """What the integrator takes off each servo force over a step (N m), (n, nu).
+
+        MuJoCo's implicit integrators apply a position servo's force at the state the step
+        ends in, not the one it starts in (``actuator_force`` and ``mj_inverse`` give the
+        latter): ``discrete`` evaluates kp (ctrl - l) - kv l' at (q + h v', v'),
+        ``implicitfast`` and ``implicit`` the damping at v' = v + h a. The force that acts
+        over the step (and moves the body) is the start force less
+        ``kp h (l' + h l'') + kv h l''`` (``discrete``) or ``kv h l''``; with Euler nothing.
+        These acting forces do not depend on the integrator (to 0.5 % for the published
+        gait) where the start forces of ``discrete`` are up to twice them, so every torque
+        and cost of this package is an acting one.
+
+        Args:
+            stance: Stance flags per step (n, 2): the servo set-up of each step.
+            qvel: Velocities at the steps' start (n, nv).
+            qacc: The steps' accelerations, (v' - v) / h (n, nv).
+        """
+        h = self.dt
+        integ = self.integrator.lower()
+        share = np.zeros((len(qvel), self.model.nu))
+        if integ == "euler":
+            return share
+        lv = qvel[:, self.hinge_dof] @ self.act_map.T
+        la = qacc[:, self.hinge_dof] @ self.act_map.T
+        codes = np.asarray(stance, dtype=int) @ np.array([1, 2])
+        for code in np.unique(codes):
+            rows = codes == code
+            gain, bias = self.phase_gains((bool(code & 1), bool(code & 2)))
+            kp, kv = gain[:, 0], -bias[:, 2]
+            share[rows] = kv * h * la[rows]
+            if integ == "discrete":
+                share[rows] += kp * h * (lv[rows] + h * la[rows])
+        return share
 
     # --------------------------------------------------------------- inverse
-    def joint_torques(self, qfrc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def joint_torques(
+        self, qfrc: np.ndarray, share: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
         """Split ``mj_inverse``'s generalized forces into joint torques and the GRM.
 
-        Only the GRM acts on root_yaw (q3), so the GRM is qfrc[q3] over its coefficient there;
-        the joint torques are what is left once the GRM's share (its coefficients on q3 and,
-        for ``grm_at="pelvis"``, on the waist) is taken away.
+        ``share`` (:meth:`implicit_share`, per actuator) is taken off first, so that the
+        torques are those that act over each step. Only the GRM acts on root_yaw (q3), so the
+        GRM is qfrc[q3] over its coefficient there; the joint torques are what is left once
+        the GRM's share (its coefficients on q3 and, for ``grm_at="pelvis"``, on the waist)
+        is taken away.
 
         Returns:
             ``tau`` (n, nv), joint torques (N m; zero on the slides and on q3), and ``grm``
-            (n,), the external yaw moment (N m).
+            (n,), the GRM servo's moment at the head (N m).
         """
+        qfrc = qfrc.copy()
+        if share is not None:
+            qfrc[:, self.hinge_dof] -= share @ self.act_map
         q3 = self.hinge_names.index("root_yaw")
         grm = qfrc[:, self.hinge_dof[q3]] / self.grm_map[q3]
         tau = qfrc.copy()
@@ -685,22 +815,26 @@ class GaitSim:
 
         Returns:
             ``qfrc_inverse`` (nwindow, nv): generalized forces that must act (N m; N for the
-            slides, ideally zero), and ``grf`` (nwindow, 2, 3): the reaction force on each hind
-            toe (N, world frame; zero in swing). :meth:`joint_torques` splits the first.
+            slides, ideally zero), ``grf`` (nwindow, 2, 3): the reaction force on each hind
+            foot (N, world frame; zero in swing) and ``foot_moment`` (nwindow, 2, 3): the
+            ground's moment on each hind foot about its toe (N m, world frame; zero in swing
+            and in a ``connect`` stance). :meth:`joint_torques` splits the first.
         """
         w = run.window
         n = w.stop - w.start
         tau = np.zeros((n, self.model.nv))
         grf = np.zeros((n, 2, 3))
+        moment = np.zeros((n, 2, 3))
         cuts = np.linspace(0, n, len(self._inv) + 1).astype(int)
         blocks = [(mm, d, a, b) for (mm, d), a, b in zip(self._inv, cuts[:-1], cuts[1:],
                                                          strict=True)]  # fmt: skip
-        list(self._pool.map(lambda blk: self._inverse_block(run, *blk, tau, grf), blocks))
-        return tau, grf
+        list(self._pool.map(lambda blk: self._inverse_block(run, *blk, tau, grf, moment),
+                            blocks))  # fmt: skip
+        return tau, grf, moment
 
     def _inverse_block(
         self, run: GaitRun, m: mujoco.MjModel, d: mujoco.MjData, a: int, b: int,
-        tau: np.ndarray, grf: np.ndarray,
+        tau: np.ndarray, grf: np.ndarray, moment: np.ndarray,
     ) -> None:  # fmt: skip
         m.body_pos[:] = self.model.body_pos
         m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)  # not read here
@@ -717,13 +851,35 @@ class GaitSim:
                 phase = st
                 self.set_phase(st, m)
                 d.eq_active[self.eq] = st
+                d.eq_active[self.eq_twist] = [v and self.weld for v in st]
                 d.mocap_pos[self.mocap] = run.anchors[k]
+                d.mocap_quat[self.mocap] = run.anchor_quat[k]
             mujoco.mj_inverse(m, d)
             tau[r] = d.qfrc_inverse
-            # Equality rows come first in MuJoCo's constraint arrays, in equality order,
-            # three per active connect: the force on each stance toe (world frame).
-            row = 0
-            for i in range(2):
-                if st[i]:
-                    grf[r, i] = d.efc_force[row : row + 3]
-                    row += 3
+            if any(st):
+                grf[r], moment[r] = self.foot_wrench(m, d)
+
+    def foot_wrench(self, m: mujoco.MjModel, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """The ground's force (N) and moment about the toe (N m) on each hind foot, world frame.
+
+        From the stance equalities' forces in ``d`` (after ``mj_forward`` or ``mj_inverse``):
+        each ``connect`` row triple is the force on its foot site. The toe's and the lateral
+        point's forces add up to the GRF; the lateral point's force about the toe is the moment
+        (along the line between the two points it has none: that component of the pair is the
+        solver's, not the ground's).
+        """
+        force = np.zeros((2, 3))
+        moment = np.zeros((2, 3))
+        rows = np.flatnonzero(d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+        ids = d.efc_id[rows]
+        for i in range(2):
+            f_toe = d.efc_force[rows[ids == self.eq[i]]]
+            if f_toe.size == 0:
+                continue
+            force[i] = f_toe
+            f_lat = d.efc_force[rows[ids == self.eq_twist[i]]]
+            if f_lat.size:
+                force[i] += f_lat
+                arm = d.site_xpos[self.lateral_site[i]] - d.site_xpos[self.toe_site[i]]
+                moment[i] = np.cross(arm, f_lat)
+        return force, moment

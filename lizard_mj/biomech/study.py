@@ -9,11 +9,13 @@ import math
 import sys
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
+from lizard_mj.biomech.fk import batch_kinematics
 from lizard_mj.biomech.gait import PARAM_NAMES, GaitConfig, GaitParams
 from lizard_mj.biomech.kinematic_stance import kinematic_stride
-from lizard_mj.biomech.model import COST_JOINTS, PAPER_JOINTS, SIDES, Morphology
+from lizard_mj.biomech.model import COST_JOINTS, INTEGRATORS, PAPER_JOINTS, SIDES, Morphology
 from lizard_mj.biomech.sim import GaitRun, GaitSim
 from lizard_mj.outputs import OutputSet
 from lizard_mj.paper import FIG12_MODEL_MM, FIG12_REAL_MM, TABLE5
@@ -65,24 +67,43 @@ def measure(sim: GaitSim, run: GaitRun) -> dict:
     slip_max = float((slip * st).max() * 1e3)
     slip3_max = float((slip3 * st).max() * 1e3)
 
-    # Tracking: every hinge joint but a stance foot's passive ankle y.
+    # Tracking: every hinge joint but a stance foot's passive ankles (y; z too when welded)
+    # and, when the yaw is not held in flight, root_yaw (its flight is an outcome).
     err = run.qpos[w][:, sim.hinge_qpos] - np.tile(run.plan.q, (sim.cfg.periods, 1))[w]
     mask = np.ones_like(err, dtype=bool)
     for i, side in enumerate(SIDES):
-        mask[st[:, i], sim.hinge_names.index(f"hind_{side}_ankle_y")] = False
+        for a in "yz" if sim.weld else "y":
+            mask[st[:, i], sim.hinge_names.index(f"hind_{side}_ankle_{a}")] = False
+    yaw_col = sim.hinge_names.index("root_yaw")
+    yaw_err = float(np.degrees(np.abs(err[:, yaw_col]).max()))
+    if sim.cfg.yaw_hold == "stance":
+        mask[:, yaw_col] = False
     track_rms = float(np.degrees(np.sqrt(np.mean(err[mask] ** 2))))
     track_max = float(np.degrees(np.abs(err[mask]).max()))
 
-    # Forward actuator forces vs inverse dynamics, as generalized forces on every hinge.
-    inv = run.qfrc_inverse[:, sim.hinge_dof]
+    # Forward actuator forces vs inverse dynamics, as generalized forces on every hinge (both
+    # as they act over the step: the integrator's implicit share off both).
+    share = sim.implicit_share(run.stance[w], run.qvel[w], run.qacc[w])
+    inv = run.qfrc_inverse[:, sim.hinge_dof] - share @ sim.act_map
     fwd = run.actuator_force[w] @ sim.act_map
     rel_err = float(np.abs(inv - fwd).max() / max(np.abs(fwd).max(), 1e-300))
     slides = float(np.abs(run.qfrc_inverse[:, sim.slide_dof]).max())
 
-    yaw = run.grm
+    # The GRM: the external yaw moment, the ground's through the stance feet (their couples
+    # about the vertical) plus the GRM servo's at the head (the paper's prescription in
+    # flight; in a connect stance also in stance, where the point contact has none).
+    head = run.grm
+    foot = run.foot_moment[:, :, 2].sum(axis=1)
+    yaw = head + foot
     flight = ~st.any(axis=1)
-    grm_flight = float(np.abs(yaw[flight]).max()) if flight.any() else 0.0
-    grm_stance = float(np.abs(yaw[~flight]).max()) if (~flight).any() else 0.0
+
+    def peak(x: np.ndarray, where: np.ndarray) -> float:
+        return float(np.abs(x[where]).max()) if where.any() else 0.0
+
+    grm_flight, grm_stance = peak(yaw, flight), peak(yaw, ~flight)
+    head_abs = float(np.abs(head[~flight]).sum())
+    share = head_abs / (head_abs + float(np.abs(foot[~flight]).sum()) + 1e-300)
+    turn = foot_turn(sim, run)
 
     # Flight: the centre of mass coasts (relative change of its horizontal velocity).
     flight_dev = 0.0
@@ -135,6 +156,12 @@ def measure(sim: GaitSim, run: GaitRun) -> dict:
         "grm_peak_Nm": float(np.abs(yaw).max()),
         "grm_peak_stance_Nm": grm_stance,
         "grm_peak_flight_Nm": grm_flight,
+        "grm_foot_peak_Nm": float(np.abs(foot).max()),
+        "grm_head_peak_stance_Nm": peak(head, ~flight),
+        "grm_head_peak_flight_Nm": peak(head, flight),
+        "grm_head_share_stance": share,
+        "foot_turn_rad_max": turn,
+        "pelvis_yaw_error_max_deg": yaw_err,
         "grf_peak_N": float(np.linalg.norm(grf, axis=-1).max()),
         "toe_slip_mm_max": slip_max,
         "toe_slip_3d_mm_max": slip3_max,
@@ -151,6 +178,34 @@ def measure(sim: GaitSim, run: GaitRun) -> dict:
         "steps": sim.nstep,
         "wall_s": run.wall_s,
     }
+
+
+def foot_turn(sim: GaitSim, run: GaitRun) -> float:
+    """Largest turn of a stance foot off its anchor but for its pitch about the toe (rad).
+
+    The angle between the foot's transverse axis (its ankle y axis, which the weld stance
+    holds) and the anchor's, over the measured window: zero for a perfect weld; in a
+    ``connect`` stance the foot turns freely.
+    """
+    w = run.window
+    st = run.stance[w]
+    if not st.any():
+        return 0.0
+    qpos = run.qpos[w]
+    _, xmat = batch_kinematics(sim.model, qpos, sim.foot_body)
+    worst = 0.0
+    for i in range(2):
+        k = np.flatnonzero(st[:, i])
+        if not k.size:
+            continue
+        y = xmat[k, i, :, 1]
+        ya = np.zeros((len(k), 9))
+        for n, q in enumerate(run.anchor_quat[w][k, i]):
+            mujoco.mju_quat2Mat(ya[n], q)
+        ya = ya.reshape(-1, 3, 3)[:, :, 1]
+        cross = np.linalg.norm(np.cross(y, ya), axis=1)
+        worst = max(worst, float(np.arcsin(np.clip(cross, 0.0, 1.0)).max()))
+    return worst
 
 
 def table5(metrics: dict) -> str:
@@ -191,9 +246,13 @@ def series(sim: GaitSim, run: GaitRun) -> dict[str, np.ndarray]:
         "pelvis_m": run.pelvis[w],
         "stance": run.stance[w],
         "grf_N": run.grf,
-        # The toe is a point contact: the stance foot's reaction moment about the vertical is
-        # the GRM servo's torque; in flight that torque is the paper's prescription.
-        "grm_Nm": run.grm,
+        # The GRM: the ground's couple about the vertical through each stance foot
+        # (grm_foot_Nm, weld stance) plus the GRM servo's at the head (grm_head_Nm: the
+        # paper's prescription in flight, and a connect stance's whole GRM).
+        "grm_Nm": run.grm + run.foot_moment[:, :, 2].sum(axis=1),
+        "grm_head_Nm": run.grm,
+        "grm_foot_Nm": run.foot_moment[:, :, 2],
+        "foot_moment_Nm": run.foot_moment,
         "com_m": run.com[w],
         "com_vel_m_s": run.com_vel[w],
     }
@@ -205,7 +264,7 @@ def run_gait(
     preset: str | None,
     morph: Morphology,
     cfg: GaitConfig,
-    integrator: str = "implicitfast",
+    integrator: str = INTEGRATORS[0],
     timestep: float | None = None,
     grm_at: str = "root",
     out_dir: Path | OutputSet | None = None,
@@ -233,6 +292,7 @@ def run_gait(
             "start_speed_m_s": cfg.speed,
             "periods": cfg.periods,
             "yaw_hold": cfg.yaw_hold,
+            "stance": cfg.stance,
             "grm_at": grm_at,
             "integrator": integrator,
         },

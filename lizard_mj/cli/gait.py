@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from lizard_mj.cli.argtypes import integer, number
-from lizard_mj.cli.common import add_gait_source, command_line, gait_params
+from lizard_mj.cli.common import add_contact_model, add_gait_source, command_line, gait_params
 
 HELP_GAIT = """\
 Biomechanical model (paper sections 3-4, appendix A2): 15 bodies, 33 DOFs, run forward in
@@ -54,15 +54,12 @@ def add_parsers(sub) -> None:
         help="MuJoCo time step in s (default 1e-5 = T/3000); must divide T = 0.03 s",
     )  # fmt: skip
     g.add_argument(
-        "--integrator", default="implicitfast",
-        help="MuJoCo integrator: implicitfast (default) or implicit (10x better momentum "
-        "conservation in flight, 1.5x slower); Euler is unstable with these servo gains",
+        "--integrator", default="discrete",
+        help="MuJoCo integrator: discrete (default: constraints and implicit servos solved "
+        "together, stable with a welded foot), implicitfast or implicit; Euler is unstable "
+        "with these servo gains",
     )  # fmt: skip
-    g.add_argument(
-        "--yaw-hold", choices=("always", "stance"), default="always",
-        help="when the GRM servo holds the pelvis yaw: all stride as the paper prescribes "
-        "(default) or only while a hind foot is on the ground",
-    )  # fmt: skip
+    add_contact_model(g)
     g.add_argument(
         "--grm-at", choices=("root", "pelvis"), default="root",
         help="where the GRM (the external yaw moment holding the pelvis yaw) acts: on the "
@@ -80,7 +77,8 @@ def cmd_gait(args) -> int:
 
     params = gait_params(args)
     morph = model.morphology(args.morphology)
-    cfg = gait.GaitConfig(periods=args.periods, yaw_hold=args.yaw_hold).validate()
+    cfg = gait.GaitConfig(periods=args.periods, yaw_hold=args.yaw_hold,
+                          stance=args.stance).validate()  # fmt: skip
     out = args.out
     rec = study.run_gait(
         params,
@@ -96,7 +94,8 @@ def cmd_gait(args) -> int:
     )
     if not args.quiet:
         source = args.preset or args.params
-        print(f"gait: {source}, morphology {morph.name}, GRM on the {args.grm_at}")
+        print(f"gait: {source}, morphology {morph.name}, {args.stance} stance, yaw held "
+              f"{args.yaw_hold}")
         print(study.table5(rec))
         print(
             f"\ncost Eq 21 {rec['cost_eq21']:.4g} N^2 m^2, "

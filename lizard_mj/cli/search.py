@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 
 from lizard_mj.cli.argtypes import integer, number, parallel, seed
-from lizard_mj.cli.common import command_line
+from lizard_mj.cli.common import add_contact_model, command_line
 from lizard_mj.errors import LizardInputError
 
 HELP_OPTIMIZE = """\
@@ -79,6 +79,7 @@ def _add_engine(p: argparse.ArgumentParser, default_timestep: str) -> None:
                    help="Ray cluster address, e.g. ray://head:10001 (--backend ray only)")
     p.add_argument("--morphology", default="paper",
                    help="'paper' (Table 2, default) or 'authors-code'")  # fmt: skip
+    add_contact_model(p)
     p.add_argument(
         "--grm-at", choices=("root", "pelvis"), default="root",
         help="where the GRM acts: the paper's virtual yaw joint at the head (default) or "
@@ -174,8 +175,9 @@ def _spec(args, default_timestep: float | None):
     from lizard_mj.biomech.parallel import EvalSpec
 
     morphology(args.morphology)  # a clear error for an unknown name, before any worker
-    return EvalSpec(morphology=args.morphology, grm_at=args.grm_at,
-                    timestep=args.timestep if args.timestep is not None else default_timestep)
+    step = args.timestep if args.timestep is not None else default_timestep
+    return EvalSpec(morphology=args.morphology, grm_at=args.grm_at, stance=args.stance,
+                    yaw_hold=args.yaw_hold, timestep=step)  # fmt: skip
 
 
 def _hold(args):

@@ -57,7 +57,7 @@ from mujoco import rollout
 
 from lizard_mj import paper
 from lizard_mj.biomech.gait import GaitConfig, GaitParams, preset
-from lizard_mj.biomech.model import COST_JOINTS, MORPHOLOGIES, SIDES, make_spec
+from lizard_mj.biomech.model import COST_JOINTS, INTEGRATORS, MORPHOLOGIES, SIDES, make_spec
 from lizard_mj.biomech.sim import GaitSim
 from lizard_mj.mjutil import set_integration
 
@@ -77,8 +77,10 @@ _S = mujoco.mjtState
 #: What ``get_state`` / ``set_state`` carry by default: everything that decides the next step.
 STATE_SIG = int(_S.mjSTATE_INTEGRATION)
 _FULL = int(_S.mjSTATE_FULLPHYSICS)
-#: The inputs a rollout sets per step (mjtState order: ctrl, eq_active, mocap_pos).
-_INPUTS = int(_S.mjSTATE_CTRL | _S.mjSTATE_EQ_ACTIVE | _S.mjSTATE_MOCAP_POS)
+#: The inputs a rollout sets per step (mjtState order: ctrl, eq_active, mocap_pos,
+#: mocap_quat).
+_INPUTS = int(_S.mjSTATE_CTRL | _S.mjSTATE_EQ_ACTIVE | _S.mjSTATE_MOCAP_POS
+              | _S.mjSTATE_MOCAP_QUAT)  # fmt: skip
 
 SUITE = containers.TaggedTasks()
 
@@ -124,14 +126,15 @@ def _peak_forces(gait: GaitParams) -> np.ndarray:
 def _compile(sim: GaitSim, setup: Setup) -> mujoco.MjModel:
     """The task's model: the gait model's, with what the task adds.
 
-    The activation filter of the controlled servos, slots for the action history
-    (``userdata``) and hind-foot position sensors for the stance rule.
+    The activation filter of the controlled servos, slots for the action history and the
+    servo forces of the last step (``userdata``) and hind-foot position sensors for the
+    stance rule.
     """
     tau = setup.activation_s
     filt = tuple((n, tau) for n in setup.controlled) if tau else ()
     spec = make_spec(sim.morph, activation_filter=filt)
-    set_integration(spec, sim.integrator, None, ("implicitfast", "implicit", "Euler"))
-    spec.nuserdata = 3 * len(setup.controlled) + 1
+    set_integration(spec, sim.integrator, None, INTEGRATORS)
+    spec.nuserdata = 3 * len(setup.controlled) + 1 + sim.model.nu
     for s in SIDES:
         spec.add_sensor(name=f"hind_{s}_foot_pos", type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
                         objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=f"hind_{s}_foot")  # fmt: skip
@@ -196,6 +199,7 @@ class Physics(dm_mujoco.Physics):
         self._ud_target, self._ud_prev, self._ud_prev2 = (slice(i * nc, (i + 1) * nc)
                                                           for i in range(3))  # fmt: skip
         self._ud_k = 3 * nc  # the plan step at which the current action was set
+        self._ud_force = slice(3 * nc + 1, 3 * nc + 1 + m.nu)  # servo forces of the last step
         self._actadr = m.actuator_actadr[self._ctrl_idx] if setup.activation_s else None
         self._foot_body = [m.body(f"hind_{s}_foot").id for s in SIDES]
         com_vel = m.sensor("com_vel").id
@@ -239,17 +243,50 @@ class Physics(dm_mujoco.Physics):
         """Rates of the 31 hinge joints (rad/s), actuator order."""
         return self.data.actuator_velocity.copy()
 
+    def acting_forces(self) -> np.ndarray:
+        """The servo forces (N m) that acted over the last physics step, actuator order.
+
+        Kept in ``userdata`` by :meth:`step` (so ``copy`` and ``set_state`` carry them), as
+        :meth:`_law_forces` gave them at the end of the step, before a touch-down or lift-off
+        changed the servo set-up.
+        """
+        return self.data.userdata[self._ud_force].copy()
+
+    def _law_forces(self) -> np.ndarray:
+        """The servo forces that acted over the step that ended in this state (N m).
+
+        MuJoCo's ``discrete`` integrator applies a servo's force at the state a step ends in
+        (:meth:`~lizard_mj.biomech.sim.GaitSim.implicit_share`): the force law at this state
+        with the inputs of that step, clamped to the servo's strength. With another integrator
+        these are ``actuator_force``.
+        """
+        m, d = self.model.ptr, self.data.ptr
+        if m.opt.integrator != mujoco.mjtIntegrator.mjINT_DISCRETE:
+            return d.actuator_force.copy()
+        jnt = m.actuator_trnid[:, 0]
+        gear = m.actuator_gear[:, 0]
+        length = gear * d.qpos[m.jnt_qposadr[jnt]]
+        rate = gear * d.qvel[m.jnt_dofadr[jnt]]
+        inp = d.ctrl.copy()
+        filt = m.actuator_actadr >= 0
+        inp[filt] = d.act[m.actuator_actadr[filt]]
+        f = (m.actuator_gainprm[:, 0] * inp + m.actuator_biasprm[:, 0]
+             + m.actuator_biasprm[:, 1] * length + m.actuator_biasprm[:, 2] * rate)  # fmt: skip
+        lim = m.actuator_forcelimited.astype(bool)
+        f[lim] = np.clip(f[lim], m.actuator_forcerange[lim, 0], m.actuator_forcerange[lim, 1])
+        return f
+
     def joint_torques(self) -> np.ndarray:
-        """Servo torques of q4..q33 (N m): the inverse-dynamics torques of Eq 21."""
-        return self.data.actuator_force[self._cost_act].copy()
+        """Servo torques of q4..q33 (N m) over the last step: the torques of Eq 21."""
+        return self.acting_forces()[self._cost_act]
 
     def squared_torque(self) -> float:
         """Sum of the squared torques of q4..q33 (N^2 m^2), the integrand of Eq 21."""
         return float(np.sum(self.joint_torques() ** 2))
 
     def grm(self) -> float:
-        """Ground-reaction yaw moment: the GRM servo's torque on q3 (N m)."""
-        return float(self.data.actuator_force[self._yaw])
+        """The GRM servo's moment on q3 (N m): in flight, and in a ``connect`` stance."""
+        return float(self.acting_forces()[self._yaw])
 
     def gait_phase(self) -> np.ndarray:
         """(sin, cos) of the stride phase 2 pi t / T."""
@@ -279,6 +316,7 @@ class Physics(dm_mujoco.Physics):
             d.act[self._actadr] = q0
         self._sync()
         mujoco.mj_forward(m, d)
+        d.userdata[self._ud_force] = d.actuator_force
         self._switch(self._want(0))  # a foot in stance at t = 0 lands now
 
     def set_action(self, action: np.ndarray) -> None:
@@ -404,7 +442,8 @@ class Physics(dm_mujoco.Physics):
                 inputs = np.empty((n, self._ninputs))
                 inputs[:, : m.nu] = ctrl[j : j + n]
                 inputs[:, m.nu : m.nu + m.neq] = d.eq_active
-                inputs[:, m.nu + m.neq :] = d.mocap_pos.reshape(-1)
+                inputs[:, m.nu + m.neq : m.nu + m.neq + 3 * m.nmocap] = d.mocap_pos.reshape(-1)
+                inputs[:, m.nu + m.neq + 3 * m.nmocap :] = d.mocap_quat.reshape(-1)
                 events = self.setup.schedule == "events"
                 sens = self._rollout(start, warm, inputs, sensors=events)
                 if events:
@@ -420,6 +459,7 @@ class Physics(dm_mujoco.Physics):
                         mujoco.mj_kinematics(m, d)
                 elif flips:
                     mujoco.mj_kinematics(m, d)
+                d.userdata[self._ud_force] = self._law_forces()
                 if flips:
                     self._switch(self._want(self.plan_step()))
                 j += n
