@@ -67,6 +67,8 @@ def test_theory_optimises_from_given_start(tmp_path):
                 "0",
                 "15",
                 "3.1416",
+                "--grm-max",
+                "rigid",  # the unbent body's GRM bound, which never binds: one fast search
                 "--no-figures",
                 *FAST,
             ]
@@ -75,6 +77,7 @@ def test_theory_optimises_from_given_start(tmp_path):
     )
     rec = json.loads((tmp_path / "theory.json").read_text())
     assert rec["converged"] is True and rec["s_shape"] is True
+    assert rec["grm_bound"]["mode"] == "rigid"
     assert rec["cost"] < 0.01 * rec["cost_rigid"]
     if rec["reference_available"]:
         assert 0 <= rec["phase_error_waist_T"] <= 0.5 and 0 <= rec["phase_error_tail_T"] <= 0.5

@@ -177,3 +177,30 @@ def test_cli_needs_octave_and_their_repository(tmp_path, monkeypatch):
     (fake / "PosJ.m").unlink()
     assert main(["crosscheck", "--authors-repo", str(fake), "--out", str(out)]) == 2
     assert not out.exists()
+
+
+@pytest.mark.parametrize("name", ["authors", "optimum"])
+def test_sliding_pin_reference_is_their_stride(name):
+    """Our own plan and kinematics with the authors' sliding pin, at their step T/1000, give
+    their stride (the published gait's 120.0104 mm pinned above, to 1e-9) and their stance
+    flags exactly; the paper's fixed tiptoe strides 8.7 % longer."""
+    from lizard_mj.biomech.kinematic_stance import kinematic_stride, sliding_pin
+    from lizard_mj.biomech.sim import GaitSim
+
+    p = preset(name)
+    cfg = GaitConfig(periods=4)
+    s = GaitSim(MORPHOLOGIES["authors-code"], cfg, timestep=cfg.period / 1000)
+    plan = s.plan(p)
+    rep = compare.sliding_pin(s.model, compare.their_plan(p, cfg, 1000), s.hind_foot_len,
+                              cfg.hind_ankle_angle, 4)  # fmt: skip
+    slid = kinematic_stride(s, plan, pin="sliding")["stride_length_mm"]
+    n = s.n_period
+    assert slid == pytest.approx(np.linalg.norm(rep["com"][-1, :2] - rep["com"][-1 - n, :2]) * 1e3,
+                                 rel=1e-9)  # fmt: skip
+    assert np.array_equal(sliding_pin(s, plan, 4)["cont"], rep["cont"])
+    if name == "authors":
+        assert slid == pytest.approx(120.01036762632705, rel=1e-9)
+        fixed = kinematic_stride(s, plan)["stride_length_mm"]
+        assert fixed == pytest.approx(130.48, rel=1e-3)
+    with pytest.raises(LizardInputError, match="pin must be"):
+        kinematic_stride(s, plan, pin="glued")

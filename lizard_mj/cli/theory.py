@@ -81,10 +81,10 @@ def add_parsers(sub) -> None:
     t.add_argument(
         "--grm-max",
         metavar="{rigid,min,none,N_M}",
-        default="rigid",
-        help="bound on the peak ground reaction moment |M_z|: 'rigid' (the unbent "
-        "body's peak, default), 'min' (5%% above the smallest reachable peak), "
-        "'none', or a value in N m",
+        default="min",
+        help="bound on the peak ground reaction moment |M_z|: 'min' (default: 5%% above "
+        "the smallest reachable peak, the paper's 'GRM set to a minimum value', section "
+        "2C), 'rigid' (the unbent body's peak; it never binds), 'none', or a value in N m",
     )
     t.add_argument(
         "--first-stance",

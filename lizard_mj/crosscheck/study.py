@@ -196,6 +196,7 @@ def _inertia_check(model: mujoco.MjModel, q: np.ndarray, steps: list[int], mats:
 def crosscheck_gait(repo: Path, name: str, params: GaitParams,
                     window: tuple[int, int] | None, progress=None) -> dict:  # fmt: skip
     """Everything the cross-check compares for one gait (see the module docstring)."""
+    from lizard_mj.biomech.kinematic_stance import kinematic_stride, sliding_pin
     from lizard_mj.biomech.sim import GaitSim
     from lizard_mj.biomech.study import measure
 
@@ -235,6 +236,12 @@ def crosscheck_gait(repo: Path, name: str, params: GaitParams,
     }  # fmt: skip
     nosl = {"stride_length_mm": ours["kinematic_stride_length_mm"],
             "speed_m_s": ours["kinematic_speed_m_s"]}  # fmt: skip
+    # Our kinematic reference with the authors' sliding pin, on our own plan at their step.
+    sim_k = GaitSim(morph, dataclasses.replace(cfg, periods=THEIR_PERIODS), timestep=dt)
+    plan_k = sim_k.plan(params)
+    slid = kinematic_stride(sim_k, plan_k, pin="sliding")
+    kinematics["our_plan_sliding_pin_flag_mismatches"] = int(
+        (sliding_pin(sim_k, plan_k, THEIR_PERIODS)["cont"] != theirs["cont"]).sum())
     slide_theirs = compare.toe_slide(theirs["points"], theirs["cont"], dt)
     slide_replica = compare.toe_slide(replica["points"], replica["cont"], dt)
     dyn_model = compile_model(dataclasses.replace(morph, segment_shape="box"))
@@ -256,7 +263,8 @@ def crosscheck_gait(repo: Path, name: str, params: GaitParams,
         "octave_seconds": run.seconds,
         "kinematics": kinematics,
         "metrics": _metric_rows(m_theirs, {
-            "our_sliding_replica": m_replica, "our_no_slip_reference": nosl,
+            "our_sliding_replica": m_replica, "our_sliding_pin_reference": slid,
+            "our_no_slip_reference": nosl,
             "our_forward_model": fwd_m,
         }),
         "toe_slide": {
@@ -291,21 +299,26 @@ def markdown(records: list[dict], repo_commit: str | None) -> str:
         "## Kinematics: their stance rule on our model (step by step, steps 3 on)",
         "",
         "| gait | J1..J20 max diff (m) | COM max diff (m) | stance flags differing | "
-        "ground height diff (m) |",
-        "|---|---|---|---|---|",
+        "ground height diff (m) | our plan's flags (sliding pin) differing |",
+        "|---|---|---|---|---|---|",
     ]
     for r in records:
         k = r["kinematics"]
         lines.append(f"| {r['gait']} | {_fmt(k['points_J1_J20_m']['max_abs'], 3)} | "
                      f"{_fmt(k['com_m']['max_abs'], 3)} | {k['stance_flag_mismatches']} | "
-                     f"{_fmt(k['ground_height_m'], 3)} |")  # fmt: skip
+                     f"{_fmt(k['ground_height_m'], 3)} | "
+                     f"{k.get('our_plan_sliding_pin_flag_mismatches', 'n/a')} |")  # fmt: skip
     lines += [
         "",
-        "## Stride (last period): theirs, our replica of their rule, our no-slip models",
+        "## Stride (last period): theirs, our replica of their rule, our models",
         "",
-        "| gait | quantity | authors' code | our sliding replica | our no-slip kinematic | "
-        "our forward MuJoCo |",
-        "|---|---|---|---|---|---|",
+        "The sliding-pin reference is our own plan and kinematics "
+        "(`kinematic_stride(..., pin=\"sliding\")`) at their step T/1000; the no-slip "
+        "kinematic reference and the forward model are the paper's fixed tiptoe.",
+        "",
+        "| gait | quantity | authors' code | our sliding replica | our sliding-pin reference "
+        "| our no-slip kinematic | our forward MuJoCo |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in records:
         for key in ("stride_length_mm", "speed_m_s", "stride_width_mm", "duty_factor",
@@ -313,8 +326,9 @@ def markdown(records: list[dict], repo_commit: str | None) -> str:
             row = r["metrics"][key]
             lines.append(
                 f"| {r['gait']} | {key} | {_fmt(row['authors_code'])} | "
-                f"{_fmt(row['our_sliding_replica'])} | {_fmt(row['our_no_slip_reference'])} | "
-                f"{_fmt(row['our_forward_model'])} |"
+                f"{_fmt(row['our_sliding_replica'])} | "
+                f"{_fmt(row.get('our_sliding_pin_reference', float('nan')))} | "
+                f"{_fmt(row['our_no_slip_reference'])} | {_fmt(row['our_forward_model'])} |"
             )
     lines += [
         "",

@@ -217,7 +217,7 @@ def run_theory(
     morph: Morphology,
     cfg: TheoryConfig | None = None,
     *,
-    grm_max: str | float = "rigid",
+    grm_max: str | float = "min",
     evaluate_only: np.ndarray | None = None,
     starts: tuple[tuple[float, float, float, float], ...] = DEFAULT_STARTS,
     integrator: str = "RK4",
@@ -234,9 +234,10 @@ def run_theory(
         variant_name: Label for the report (``a``..``e`` or ``custom``).
         morph: Link sizes and masses.
         cfg: Gait settings; :class:`TheoryConfig` defaults when None.
-        grm_max: Bound on peak |M_z|: ``"rigid"`` (the unbent body's peak: undulation may not
-            make the ground work harder than a stiff body), ``"min"`` (5 % above the smallest
-            peak any undulation reaches: the paper's "GRM set to a minimum value"),
+        grm_max: Bound on peak |M_z|: ``"min"`` (default: 5 % above the smallest peak any
+            undulation reaches, the paper's section 2C, "in the optimization process, the GRM
+            (M_z) is set to a minimum value"), ``"rigid"`` (the unbent body's peak: undulation
+            may not make the ground work harder than a stiff body; it never binds),
             ``"none"``, or a number (N m).
         evaluate_only: Evaluate this ``[a1, b1, a2, b2]`` (rad) instead of optimising.
         starts: SLSQP starts (rad).
@@ -412,7 +413,7 @@ def run_variants(
     out: Path,
     cfg: TheoryConfig | None = None,
     *,
-    grm_max: str | float = "rigid",
+    grm_max: str | float = "min",
     evaluate_only: np.ndarray | None = None,
     starts: tuple = DEFAULT_STARTS,
     integrator: str = "RK4",
