@@ -2,7 +2,8 @@
 
 Runs the authors' preset (``lizard-mj gait --preset authors``) once per setting and prints a
 markdown table: the baseline, then one change each in the servo bandwidth, the stance
-constraint's time constant, the integrator, the time step, the yaw hold and the morphology.
+constraint's time constant, the integrator, the time step, the yaw hold, the stance contact
+and the morphology.
 The kinematic quantities (stride, speed) should not move; the cost tells how much of Eq 21
 is set by our choices rather than by the gait.
 
@@ -18,16 +19,17 @@ from pathlib import Path
 from lizard_mj.biomech import gait, model, sim, study
 
 SETTINGS = [
-    ("baseline (1500 rad/s, tc 3e-5 s, implicitfast, dt 1e-5 s)", {}, {}),
+    ("baseline (weld stance, 1500 rad/s, tc 2e-5 s, discrete, dt 1e-5 s)", {}, {}),
     ("servo bandwidth 1000 rad/s", {"servo_bandwidth": 1000.0}, {}),
     ("servo bandwidth 2250 rad/s", {"servo_bandwidth": 2250.0}, {}),
-    ("stance time constant 6e-5 s", {"stance_timeconst": 6e-5}, {}),
-    ("stance time constant 1.5e-5 s (dt 5e-6 s)", {"stance_timeconst": 1.5e-5,
-                                                   "timestep": 5e-6}, {}),
+    ("stance time constant 4e-5 s", {"stance_timeconst": 4e-5}, {}),
+    ("stance time constant 1e-5 s (dt 5e-6 s)", {"stance_timeconst": 1e-5,
+                                                 "timestep": 5e-6}, {}),
     ("integrator implicit", {"integrator": "implicit"}, {}),
     ("time step 5e-6 s", {"timestep": 5e-6}, {}),
-    ("yaw held in stance only", {}, {"yaw_hold": "stance"}),
-    ("GRM on the pelvis", {"grm_at": "pelvis"}, {}),
+    ("yaw free in flight (no external moment)", {}, {"yaw_hold": "stance"}),
+    ("connect stance (the toe alone pinned)", {}, {"stance": "connect"}),
+    ("connect stance, GRM on the pelvis", {"grm_at": "pelvis"}, {"stance": "connect"}),
     ("morphology authors-code", {"morph": model.morphology("authors-code")}, {}),
 ]
 KEYS = (
@@ -36,7 +38,8 @@ KEYS = (
     ("speed_m_s", "speed (m/s)", "{:.2f}"),
     ("grf_peak_N", "peak toe force (N)", "{:.0f}"),
     ("grm_peak_Nm", "GRM peak (N m)", "{:.2f}"),
-    ("toe_slip_mm_max", "slip (mm)", "{:.3f}"),
+    ("grm_head_peak_flight_Nm", "head servo peak in flight (N m)", "{:.2f}"),
+    ("toe_slip_mm_max", "slip (mm)", "{:.4f}"),
     ("tracking_rms_deg", "tracking rms (°)", "{:.2f}"),
     ("flight_com_velocity_max_rel_change", "flight Δv/v", "{:.1e}"),
 )

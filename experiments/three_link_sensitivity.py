@@ -1,8 +1,9 @@
 """How robust is the three-link optimum? Re-optimise variant (a) under changed assumptions.
 
-Cases: the paper's settings; no GRF; ten times the GRF; the other foot first; the pelvis
-amplitude at both ends of Kubo et al.'s range (11.7 and 25.8 deg); the GRM bound at its
-minimum reachable value; and MuJoCo's Euler integrator. Writes
+Cases: the paper's settings (the GRM bound at its minimum reachable value, section 2C); no
+GRF; ten times the GRF; the other foot first; the pelvis amplitude at both ends of Kubo et
+al.'s range (11.7 and 25.8 deg); the GRM bounded by the unbent body's peak instead; and
+MuJoCo's Euler integrator. Writes
 OUT/sensitivity.json and OUT/sensitivity.md and prints the table.
 
 Usage: python experiments/three_link_sensitivity.py [--out DIR]
@@ -33,14 +34,14 @@ args.out.mkdir(parents=True, exist_ok=True)
 
 base = TheoryConfig()
 cases = {
-    "paper settings": (base, "rigid", "RK4"),
-    "no GRF": (replace(base, fx_peak=0.0, fy_peak=0.0), "rigid", "RK4"),
-    "GRF x10": (replace(base, fx_peak=0.3, fy_peak=0.2), "rigid", "RK4"),
-    "right foot first": (replace(base, first_stance="right"), "rigid", "RK4"),
-    "pelvis 11.7 deg": (replace(base, pelvis_amplitude=math.radians(11.7)), "rigid", "RK4"),
-    "pelvis 25.8 deg": (replace(base, pelvis_amplitude=math.radians(25.8)), "rigid", "RK4"),
-    "GRM at its minimum": (base, "min", "RK4"),
-    "Euler integrator": (base, "rigid", "Euler"),
+    "paper settings (GRM at its minimum)": (base, "min", "RK4"),
+    "no GRF": (replace(base, fx_peak=0.0, fy_peak=0.0), "min", "RK4"),
+    "GRF x10": (replace(base, fx_peak=0.3, fy_peak=0.2), "min", "RK4"),
+    "right foot first": (replace(base, first_stance="right"), "min", "RK4"),
+    "pelvis 11.7 deg": (replace(base, pelvis_amplitude=math.radians(11.7)), "min", "RK4"),
+    "pelvis 25.8 deg": (replace(base, pelvis_amplitude=math.radians(25.8)), "min", "RK4"),
+    "GRM bounded by the unbent body's peak": (base, "rigid", "RK4"),
+    "Euler integrator": (base, "min", "Euler"),
 }
 rows = []
 for name, (cfg, grm, integ) in tqdm(cases.items(), desc="cases"):

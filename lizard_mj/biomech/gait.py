@@ -152,16 +152,17 @@ PHASE_LIMIT = 2 * math.pi * 100
 
 #: Named gaits (Table 4 order, rad): ``authors``, the authors' published optimum
 #: (RunLizard.m); ``optimum``, the best gait our CMA-ES found for Eq 21 at 4 m/s on this model
-#: (paper morphology, GRM at the root), as printed by
+#: (paper morphology, weld stance, yaw held all stride), as printed by
 #: ``lizard-mj optimize --out DIR --budget 8000 --restarts 4`` (seed 1, MuJoCo 4.0.1):
-#: cost_eq21 0.008814 N^2 m^2 at 3.950 m/s (the authors' gait: 0.4061 at 4.50 m/s). The tests
-#: re-evaluate it; ``lizard-mj optimize`` finds it again from the authors' gait.
+#: cost_eq21 0.01045 N^2 m^2 at 3.950 m/s (the authors' gait:
+#: 0.717 at 4.44 m/s). The tests re-evaluate it; ``lizard-mj optimize``
+#: finds it again from the authors' gait.
 PRESETS: dict[str, GaitParams] = {
     "authors": GaitParams.from_vector(list(paper.AUTHORS_X)),
     "optimum": GaitParams.from_vector([
-        0.6301716115440043, 0.13656153702066387, -0.6223341789465315, 5.9715836523919865,
-        0.1831070119555236, -0.3199475020734688, 0.4552502396080055, -0.7620363462283286,
-        0.17114927541632663,
+        0.653868742575878, -0.541481417351735, -0.6679480133834486,
+        0.3413322543376869, 0.6445680132740739, 0.450113973487263,
+        0.5612502427006772, -0.7923679799784561, 0.45946617297775605,
     ]),
 }
 
