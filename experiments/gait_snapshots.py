@@ -30,7 +30,8 @@ def main() -> None:
     s = sim.GaitSim()
     run = s.run(gait.preset("authors"), inverse=False)
     m, d = s.model, mujoco.MjData(s.model)
-    anchor_sites = [m.site(f"hind_{side}_anchor").id for side in sim.SIDES]
+    anchor_sites = [[m.site(f"hind_{side}_anchor{x}").id for x in ("", "_lateral")]
+                    for side in sim.SIDES]
     w = run.window
     st = run.stance[w]
     # Middle of the longest run of each phase in the measured period.
@@ -47,8 +48,9 @@ def main() -> None:
             k += w.start
             d.qpos[:] = run.qpos[k]
             d.mocap_pos[:] = run.anchors[k]
-            for i, sid in enumerate(anchor_sites):
-                m.site_rgba[sid, 3] = 1.0 if run.stance[k, i] else 0.0
+            d.mocap_quat[:] = run.anchor_quat[k]
+            for i, sids in enumerate(anchor_sites):
+                m.site_rgba[sids, 3] = 1.0 if run.stance[k, i] else 0.0
             mujoco.mj_forward(m, d)
             views = []
             for cam in ("tracking", "top", "side"):

@@ -204,3 +204,32 @@ def test_sliding_pin_reference_is_their_stride(name):
         assert fixed == pytest.approx(130.48, rel=1e-3)
     with pytest.raises(LizardInputError, match="pin must be"):
         kinematic_stride(s, plan, pin="glued")
+
+
+def test_leg_inertia_difference_is_traced():
+    """Their joint-space inertia at the published plan's first step (numbers read from their
+    A1Mat..A15Mat under Octave): the femora's axial moment is a cuboid's across-the-length
+    one (compare.their_femur_inertia), and the fore leg joints also carry the fore foot's own
+    moment m (L^2 + W^2) / 12 although their foot angles are world-fixed."""
+    theirs = {"hind_left_hip_y": 7.1062004714e-08, "hind_right_hip_y": 3.7295992017e-08,
+              "fore_left_shoulder_y": 1.0323333333e-08, "fore_left_knee": 7.83e-09}  # fmt: skip
+    morph = MORPHOLOGIES["authors-code"]
+    q = compare.their_plan(preset("authors"), GaitConfig(), 1000)[0]
+
+    def diag(m):
+        m.dof_armature[:] = 0.0
+        A = compare.dynamics_in_their_coordinates(m, q, np.zeros(33))["A"]
+        return {n: A[compare.THEIR_JOINTS.index(n)][compare.THEIR_JOINTS.index(n)]
+                for n in theirs}  # fmt: skip
+
+    box = dataclasses.replace(morph, segment_shape="box")
+    plain = diag(compile_model(box))
+    femur = diag(compare.their_femur_inertia(compile_model(box), morph))
+    for n in ("hind_right_hip_y", "fore_left_shoulder_y"):
+        assert plain[n] < 0.8 * theirs[n]  # the untraced difference: over 20 %
+    for n in ("hind_left_hip_y", "hind_right_hip_y"):
+        assert femur[n] == pytest.approx(theirs[n], rel=0.03)  # the hind foot is pitched
+    length, width, mass = morph.link("fore_foot")
+    own = mass * (length**2 + width**2) / 12
+    for n in ("fore_left_shoulder_y", "fore_left_knee"):
+        assert femur[n] + own == pytest.approx(theirs[n], rel=1e-6)

@@ -278,6 +278,27 @@ def sliding_pin(model: mujoco.MjModel, q_plan: np.ndarray, foot_len: float, ankl
     return {"q": q_final, "cont": cont, "com": com, "points": points, "ground": ground}
 
 
+def their_femur_inertia(model: mujoco.MjModel, morph) -> mujoco.MjModel:
+    """``model`` (box segments) with the femora's inertia as their A*Mat files have it.
+
+    Their A10Mat..A15Mat give each femur, about the hip y axis (the femur's own long axis:
+    the hip y term has no m d^2 part), the moment m (H^2 + L^2) / 12, which is a cuboid's
+    about an axis across its length; about its long axis a cuboid has m (W^2 + H^2) / 12.
+    That is the cuboid tensor of a link along x, diag(W^2 + H^2, L^2 + H^2, L^2 + W^2) m / 12,
+    used in the femur's frame, where the femur lies along y. This sets that tensor (in place;
+    the tibiae and feet lie along x, where the two agree) and returns the model.
+    """
+    for limb in ("fore", "hind"):
+        length, width, mass = morph.link(f"{limb}_femur")
+        inertia = mass / 12 * np.array([2 * width**2, length**2 + width**2,
+                                        length**2 + width**2])  # fmt: skip
+        for side in SIDES:
+            b = model.body(f"{limb}_{side}_femur").id
+            model.body_inertia[b] = inertia
+            model.body_iquat[b] = [1.0, 0.0, 0.0, 0.0]
+    return model
+
+
 def gait_metrics(points: np.ndarray, cont: np.ndarray, com: np.ndarray, ground: float,
                  period_steps: int, dt: float) -> dict:  # fmt: skip
     """Table 5 quantities of a run in their format (last period measured).

@@ -186,9 +186,12 @@ def _inertia_check(model: mujoco.MjModel, q: np.ndarray, steps: list[int], mats:
                                     float(np.abs(g - gt).max() / np.abs(gt).max()))  # fmt: skip
         diag = np.abs(np.diag(A) - np.diag(At)) / np.diag(At)
         out.setdefault("diag_rel_diff", {})
+        out.setdefault("diag_theirs_minus_ours", {})
         for j, v in enumerate(diag):
             name = compare.THEIR_JOINTS[j]
-            out["diag_rel_diff"][name] = max(out["diag_rel_diff"].get(name, 0.0), float(v))
+            if v >= out["diag_rel_diff"].get(name, -1.0):
+                out["diag_rel_diff"][name] = float(v)
+                out["diag_theirs_minus_ours"][name] = float(At[j, j] - A[j, j])
     out["A_worst"] = worst
     return out
 
@@ -255,6 +258,10 @@ def crosscheck_gait(repo: Path, name: str, params: GaitParams,
     mats = authors_run.octave_matrices(repo, theirs["q"][steps], authors_run.read_morphology(repo))
     inertia = _inertia_check(dyn_model, theirs["q"], steps, mats)
     inertia_cyl = _inertia_check(cyl_model, theirs["q"], steps, mats)
+    femur_model = compare.their_femur_inertia(
+        compile_model(dataclasses.replace(morph, segment_shape="box")), morph)
+    femur_model.dof_armature[:] = 0.0
+    inertia_femur = _inertia_check(femur_model, theirs["q"], steps, mats)
     series = torques.pop("series")
     torques_cyl.pop("series")
     return {
@@ -273,6 +280,7 @@ def crosscheck_gait(repo: Path, name: str, params: GaitParams,
         },
         "inertia_box": inertia,
         "inertia_cylinder": inertia_cyl,
+        "inertia_box_their_femur_axis": inertia_femur,
         "torques_box": torques,
         "torques_cylinder": torques_cyl,
         "_figures": {"theirs": theirs, "replica": replica, "forward": fwd, "sim": sim,
@@ -370,6 +378,42 @@ def markdown(records: list[dict], repo_commit: str | None) -> str:
                 f"{_fmt(inn['g_max_rel_diff'], 3)} | {_fmt(tq['flight_max_rel_diff'], 3)} | "
                 f"{_fmt(tq['stance_max_rel_diff'], 3)} | {_fmt(rank)} of 33 |"
             )
+    lines += [
+        "",
+        "The leg-joint difference is traced: their A*Mat files give each femur, about its own "
+        "long axis (the hip and shoulder y axes), a cuboid's moment about an axis *across* its "
+        "length, m (H^2 + L^2) / 12, where m (W^2 + H^2) / 12 is right "
+        "(`compare.their_femur_inertia`). With that term as theirs the worst entry falls to:",
+        "",
+        "| gait | A scaled diff, box, their femur axis (worst entry) | largest diagonal left |",
+        "|---|---|---|",
+    ]
+    for r in records:
+        inn = r.get("inertia_box_their_femur_axis")
+        if not inn:
+            continue
+        worst = inn["A_worst"] or {}
+        diag = max(inn["diag_rel_diff"].items(), key=lambda kv: kv[1])
+        lines.append(f"| {r['gait']} | {_fmt(inn['A_max_scaled_diff'], 3)} "
+                     f"({worst.get('row', '-')}, {worst.get('col', '-')}) | "
+                     f"{diag[0]} {_fmt(diag[1], 3)} |")  # fmt: skip
+    morph = MORPHOLOGIES["authors-code"]
+    length, width, mass = morph.link("fore_foot")
+    own = mass * (length**2 + width**2) / 12
+    left = [r["inertia_box_their_femur_axis"]["diag_theirs_minus_ours"] for r in records
+            if r.get("inertia_box_their_femur_axis")]  # fmt: skip
+    if left:
+        lines += [
+            "",
+            "What is left on the fore knee and shoulder y diagonals, theirs less ours, is "
+            f"{_fmt(left[0]['fore_left_knee'], 4)} and "
+            f"{_fmt(left[0]['fore_left_shoulder_y'], 4)} kg m^2 (first gait); the fore foot's "
+            f"own moment of inertia m (L^2 + W^2) / 12 is {_fmt(own, 4)} kg m^2. Their A counts "
+            "each foot's own rotation in the leg joints' entries, as if the foot turned with "
+            "the leg, while their kinematics hold the foot's angles world-fixed (absolute "
+            "ankle angles): the foot's kinetic energy is taken with an angular velocity its "
+            "orientation does not have.",
+        ]
     lines += ["", "Figures: `toe_paths_<gait>.png` (their drawn hind toes, our replica and our "
               "forward run, top view), `torques_<gait>.png` (their torques and ours over the "
               "window).", ""]  # fmt: skip
