@@ -34,7 +34,8 @@ bench: setup
 
 ## The full study (~15 min on 2 cores), published as docs/results.md with its figures.
 results: setup
-	$(BIN)/lizard-mj reproduce --out $(OUT)/full --docs docs
+	$(BIN)/lizard-mj reproduce --out $(OUT)/full --docs docs \
+	  $(if $(wildcard docs/crosscheck/crosscheck.json),--crosscheck docs/crosscheck/crosscheck.json)
 
 lint: setup
 	$(BIN)/ruff check lizard_mj tests experiments

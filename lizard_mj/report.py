@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from lizard_mj import paper
+from lizard_mj.errors import LizardInputError
 from lizard_mj.outputs import write_atomic
 from lizard_mj.records import to_json, versions, writable_dir
 
@@ -39,11 +40,14 @@ FIG10_TIMESTEP = 2e-5
 def reproduce(
     out: Path, *, quick: bool = False, resume: bool = False, seed: int = 1,
     backend: str = "threads", workers: int | None = None, address: str | None = None,
-    quiet: bool = False, mode: dict | None = None,
+    quiet: bool = False, mode: dict | None = None, crosscheck: Path | None = None,
 ) -> Path:  # fmt: skip
     """Run every study into ``out`` and write ``out/report.md``; returns its path.
 
     ``mode`` overrides entries of :data:`QUICK` / :data:`FULL` (grid sizes, budgets).
+    ``crosscheck``: a ``crosscheck.json`` of ``lizard-mj crosscheck`` (it needs GNU Octave and
+    the authors' code, so it is not run here); it is copied to ``out/crosscheck/`` and its
+    table goes into the report.
     """
     from lizard_mj.biomech import gait, study, sweeps
     from lizard_mj.biomech.model import morphology
@@ -55,6 +59,10 @@ def reproduce(
 
     out = writable_dir(Path(out))
     mode = {**(QUICK if quick else FULL), **(mode or {})}
+    if crosscheck is not None:
+        cc = read_crosscheck(Path(crosscheck))
+        (out / "crosscheck").mkdir(exist_ok=True)
+        write_atomic(out / "crosscheck" / "crosscheck.json", to_json(cc))
     tag = "-quick" if quick else ""
     timings: dict[str, float] = {}
     command = ["lizard-mj", *sys.argv[1:]]
@@ -301,6 +309,7 @@ def write_report(
         "",
         *_three_link_section(out, th),
         *_gait_section(ga),
+        *_crosscheck_section(out),
         *_envs_section(out),
         "## Figures",
         "",
@@ -373,17 +382,75 @@ def _three_link_section(out: Path, th: dict) -> list[str]:
     return [*lines, ""]
 
 
+def read_crosscheck(path: Path) -> dict:
+    """A ``crosscheck.json`` of ``lizard-mj crosscheck``; one clear error if it is not one."""
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise LizardInputError(f"cross-check file not found: {path}") from None
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        raise LizardInputError(f"cannot read cross-check file {path}: "
+                               f"{str(e).splitlines()[0][:80]}") from None  # fmt: skip
+    if not (isinstance(doc, dict) and isinstance(doc.get("gaits"), list) and doc["gaits"]):
+        raise LizardInputError(f"{path} is not a crosscheck.json of lizard-mj crosscheck")
+    return doc
+
+
+def _crosscheck_section(out: Path) -> list[str]:
+    """The authors' code beside ours, from ``out/crosscheck/crosscheck.json`` if it is there."""
+    path = out / "crosscheck" / "crosscheck.json"
+    if not path.is_file():
+        return []
+    doc = json.loads(path.read_text(encoding="utf-8"))
+    rows = ["| gait | stride, their code (mm) | our sliding-pin reference | our no-slip "
+            "kinematic | our forward model | their toe slide (mm) | leg inertia diff: box / "
+            "their femur axis | rank of their stance (I - P) |",
+            "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in doc["gaits"]:
+        m = r["metrics"]["stride_length_mm"]
+        fem = (r.get("inertia_box_their_femur_axis") or {}).get("A_max_scaled_diff")
+        rank = ((r["torques_box"].get("stance_worst") or {}).get("projection") or {}).get(
+            "rank_tol_1e-9")
+        rows.append(
+            f"| {r['gait']} | {m['authors_code']:.2f} | "
+            f"{_fmt(m.get('our_sliding_pin_reference'), '.2f')} | "
+            f"{m['our_no_slip_reference']:.2f} | {m['our_forward_model']:.2f} | "
+            f"{r['toe_slide']['authors_code']['max_mm']:.2f} | "
+            f"{r['inertia_box']['A_max_scaled_diff']:.2f} / {_fmt(fem, '.2f')} | "
+            f"{_fmt(rank)} of 33 |")  # fmt: skip
+    return [
+        "## The authors' code beside ours (`lizard-mj crosscheck`)",
+        "",
+        f"Their RunLizard.m under GNU Octave (snapshot {doc.get('authors_commit') or 'n/a'}), "
+        "the authors' code morphology, last of four periods; the details are in the "
+        "cross-check's own `crosscheck.md`.",
+        "",
+        *rows,
+        "",
+    ]
+
+
 def _gait_section(ga: dict) -> list[str]:
     """The authors' preset on the 33-DOF model: the physics checks behind Table 5."""
     per = ga.get("cost_per_joint") or {}
     waist = per.get("waist", float("nan"))
+    cfg = ga.get("config") or {}
+    legs = ga["cost_eq21"] - waist - per.get("tail", float("nan"))
     return [
         "## The 33-DOF model on the authors' preset (sections 3-4)",
         "",
+        f"Stance: {cfg.get('stance', 'n/a')}, yaw held {cfg.get('yaw_hold', 'n/a')}, "
+        f"integrator {cfg.get('integrator', 'n/a')}. "
         f"Eq 21 cost {ga['cost_eq21']:.4g} N² m², the waist {waist:.3g} of it "
-        f"({100 * waist / ga['cost_eq21']:.0f} %); periodic to {ga['periodicity_rel']:.1g} "
-        f"between the last two periods; GRM peak {ga['grm_peak_Nm']:.3g} N m; peak toe force "
-        f"{ga['grf_peak_N']:.3g} N; toe slip {ga['toe_slip_mm_max']:.3f} mm; tracking "
+        f"({100 * waist / ga['cost_eq21']:.0f} %), the legs {legs:.3g}; periodic to "
+        f"{ga['periodicity_rel']:.1g} between the last two periods. The GRM through the stance "
+        f"foot peaks at {_fmt(ga.get('grm_foot_peak_Nm'))} N m and the head servo's share of "
+        f"it in stance is {_fmt(ga.get('grm_head_share_stance'), '.1g')}; in flight the head "
+        f"servo holds the prescribed yaw with up to {_fmt(ga.get('grm_head_peak_flight_Nm'))} "
+        f"N m. The yaw balance about the centre of mass closes to "
+        f"{_fmt(ga.get('yaw_balance_max_rel_err'), '.1g')} of its peak; the stance foot turns "
+        f"by {_fmt(ga.get('foot_turn_rad_max'), '.1g')} rad at most. Peak toe force "
+        f"{ga['grf_peak_N']:.3g} N; toe slip {ga['toe_slip_mm_max']:.4f} mm; tracking "
         f"{ga['tracking_rms_deg']:.2f}° rms; forward and inverse dynamics agree to "
         f"{ga['fwd_inv_max_rel_err']:.1e} of the peak torque; MuJoCo warnings: "
         f"{ga['mujoco_warnings'] or 'none'}. The authors' kinematic stance on the same plan "

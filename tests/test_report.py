@@ -29,3 +29,36 @@ def test_envs_section_reads_the_undulate_table(tmp_path):
     lines = report._envs_section(tmp_path)
     assert "| the optimum's own sines | 460.3 | 3.905 | 0.009343 |" in lines
     assert report._envs_section(tmp_path / "nowhere") == []
+
+
+def _crosscheck_doc() -> dict:
+    stride = {"authors_code": 120.0104, "our_sliding_pin_reference": 120.0104,
+              "our_no_slip_reference": 130.48, "our_forward_model": 134.0}  # fmt: skip
+    return {"authors_commit": "ae0d83a", "gaits": [{
+        "gait": "authors", "metrics": {"stride_length_mm": stride},
+        "toe_slide": {"authors_code": {"max_mm": 2.88}},
+        "inertia_box": {"A_max_scaled_diff": 0.40},
+        "inertia_box_their_femur_axis": {"A_max_scaled_diff": 0.14},
+        "torques_box": {"stance_worst": {"projection": {"rank_tol_1e-9": 27}}},
+    }]}  # fmt: skip
+
+
+def test_crosscheck_table_in_the_report(tmp_path):
+    (tmp_path / "crosscheck").mkdir()
+    (tmp_path / "crosscheck" / "crosscheck.json").write_text(json.dumps(_crosscheck_doc()))
+    text = "\n".join(report._crosscheck_section(tmp_path))
+    assert "| authors | 120.01 | 120.01 | 130.48 | 134.00 | 2.88 | 0.40 / 0.14 | 27 of 33 |" in text
+    assert report._crosscheck_section(tmp_path / "nowhere") == []
+
+
+def test_reproduce_refuses_a_bad_crosscheck_file(tmp_path, capfd):
+    from lizard_mj.cli import main
+
+    bad = tmp_path / "x.json"
+    bad.write_text(json.dumps({"gaits": []}))
+    for path, match in ((tmp_path / "none.json", "cross-check file not found"),
+                        (bad, "is not a crosscheck.json")):  # fmt: skip
+        assert main(["reproduce", "--out", str(tmp_path / "o"), "--crosscheck", str(path)]) == 2
+        err = capfd.readouterr().err.strip()
+        assert match in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "o").exists()

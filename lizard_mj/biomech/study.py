@@ -16,6 +16,7 @@ from lizard_mj.biomech.fk import batch_kinematics
 from lizard_mj.biomech.gait import PARAM_NAMES, GaitConfig, GaitParams
 from lizard_mj.biomech.kinematic_stance import kinematic_stride
 from lizard_mj.biomech.model import COST_JOINTS, INTEGRATORS, PAPER_JOINTS, SIDES, Morphology
+from lizard_mj.biomech.momentum import yaw_balance
 from lizard_mj.biomech.sim import GaitRun, GaitSim
 from lizard_mj.outputs import OutputSet
 from lizard_mj.paper import FIG12_MODEL_MM, FIG12_REAL_MM, TABLE5
@@ -136,6 +137,10 @@ def measure(sim: GaitSim, run: GaitRun) -> dict:
         default=0.0,
     )  # fmt: skip
     kin = kinematic_stride(sim, run.plan)
+    # The yaw balance about the centre of mass (momentum.yaw_balance), every 7th step.
+    bal = yaw_balance(sim, run, np.arange(0, w.stop - w.start, 7))
+    bal_err = float(np.abs(bal["rate"] - bal["external"]).max()
+                    / max(np.abs(bal["external"]).max(), 1e-300))  # fmt: skip
     return {
         "speed_m_s": speed,
         "stride_length_mm": stride_len * 1e3,
@@ -162,6 +167,7 @@ def measure(sim: GaitSim, run: GaitRun) -> dict:
         "grm_head_share_stance": share,
         "foot_turn_rad_max": turn,
         "pelvis_yaw_error_max_deg": yaw_err,
+        "yaw_balance_max_rel_err": bal_err,
         "grf_peak_N": float(np.linalg.norm(grf, axis=-1).max()),
         "toe_slip_mm_max": slip_max,
         "toe_slip_3d_mm_max": slip3_max,

@@ -77,7 +77,7 @@ def cmd_crosscheck(args) -> int:
         writable_dir(args.docs)
         with OutputSet(args.docs) as docs:
             pngs = sorted(p.name for p in args.out.glob("*.png"))
-            for name in pngs:
+            for name in [*pngs, "crosscheck.json"]:
                 shutil.copyfile(args.out / name, docs.path(f"crosscheck/{name}"))
             md = (args.out / "crosscheck.md").read_text(encoding="utf-8")
             md += "\n" + "\n".join(f"![{n}](crosscheck/{n})" for n in pngs) + "\n"

@@ -167,6 +167,9 @@ def add_parsers(sub) -> None:
     r.add_argument("--docs", type=Path, default=None, metavar="DIR",
                    help="also publish the report as DIR/results.md with its figures in "
                    "DIR/results/ (the project's docs/results.md is made this way)")
+    r.add_argument("--crosscheck", type=Path, default=None, metavar="FILE",
+                   help="a crosscheck.json of 'lizard-mj crosscheck' (GNU Octave and the "
+                   "authors' code; not run here) whose table the report includes")
     r.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
@@ -293,9 +296,12 @@ def cmd_reproduce(args) -> int:
     from lizard_mj import report
 
     out = args.out
+    if args.crosscheck is not None:
+        report.read_crosscheck(args.crosscheck)  # a bad file is one line, before any study
     path = report.reproduce(out, quick=args.quick, resume=args.resume, seed=args.seed,
                             backend=args.backend, workers=args.workers,
-                            address=args.address, quiet=args.quiet)  # fmt: skip
+                            address=args.address, quiet=args.quiet,
+                            crosscheck=args.crosscheck)  # fmt: skip
     if args.docs is not None:
         path = report.publish(out, args.docs)
     if not args.quiet:
