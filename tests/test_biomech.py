@@ -371,3 +371,19 @@ def test_a_motionless_leg_is_not_a_gait():
     p.update(hip_z_amplitude=0.0, hip_x_amplitude=0.0, hip_y_amplitude=0.0, knee_amplitude=0.0)
     with pytest.raises(LizardInputError, match="never leave the ground"):
         sim.GaitSim().run(gait.GaitParams.from_mapping(p))
+
+
+def test_yaw_budget_closes(sim_and_run):
+    """Where the yaw goes: the segments' angular momenta about the centre of mass add up to
+    MuJoCo's whole-body one, and their rate of change is the external moment (to 1e-6)."""
+    s, run = sim_and_run
+    b = momentum.yaw_budget(s, run)
+    summ = b["summary"]
+    total = np.abs(b["L_z"]["total"]).max()
+    assert summ["sum_matches_total_max_abs"] < 1e-12 * total
+    assert summ["closure_max_rel_err"] < 1e-6
+    assert set(summ["L_z_amplitude_kg_m2_s"]) == {*momentum.SEGMENTS, "total"}
+    # The authors' gait turns its segments together; the tail carries most of the yaw.
+    amp = summ["L_z_amplitude_kg_m2_s"]
+    assert summ["total_over_sum"] > 0.5
+    assert amp["tail"] == max(amp[k] for k in momentum.SEGMENTS)

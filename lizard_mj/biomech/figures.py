@@ -41,15 +41,21 @@ def torques(sim: GaitSim, run: GaitRun, path: Path) -> None:
     w = run.window
     t = (run.t[w] - run.t[w][0]) * 1e3
     groups = {
-        "body and GRM": ("GRM", "waist", "tail"),
+        "body and GRM": ("GRM, ground", "GRM servo, head", "waist", "tail"),
         "left hind leg": tuple(n for n in sim.hinge_names if n.startswith("hind_left")),
     }
     fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     st = run.stance[w]
     for ax, (title, names) in zip(axes, groups.items(), strict=True):
         for n in names:
-            y = run.grm if n == "GRM" else run.tau[:, sim.hinge_dof[sim.hinge_names.index(n)]]
-            ax.plot(t, y, lw=1, label=f"GRM (on the {sim.grm_at})" if n == "GRM" else n)
+            if n == "GRM, ground":  # the ground's couple about the vertical through the feet
+                y = run.foot_moment[:, :, 2].sum(axis=1)
+            elif n == "GRM servo, head":
+                y = run.grm
+            else:
+                y = run.tau[:, sim.hinge_dof[sim.hinge_names.index(n)]]
+            label = f"GRM servo (on the {sim.grm_at})" if n == "GRM servo, head" else n
+            ax.plot(t, y, lw=1, label=label)
         for col, side in ((0, "left"), (1, "right")):
             ax.fill_between(t, 0, 1, where=st[:, col], transform=ax.get_xaxis_transform(),
                             alpha=0.08 if side == "left" else 0.04, color="k", lw=0)  # fmt: skip
@@ -62,6 +68,38 @@ def torques(sim: GaitSim, run: GaitRun, path: Path) -> None:
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
+
+
+def yaw_budget(budget: dict, stance, path: Path, title: str = "") -> None:
+    """Where the yaw goes: segment angular momenta about the COM, their sum, the moment.
+
+    Each segment's angular momentum about the vertical through the centre of mass over the
+    measured period, their sum (kg m^2/s shown as g m^2/s), and the external moment (N m).
+    """
+    t = (budget["t_s"] - budget["t_s"][0]) * 1e3
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    for name, lz in budget["L_z"].items():
+        style = {"lw": 2.2, "color": "k"} if name == "total" else {"lw": 1}
+        axes[0].plot(t, lz * 1e3, label=name.replace("_", " "), **style)
+    axes[0].set_ylabel("L_z about the COM (g m^2/s)")
+    ratio = budget["summary"]["total_over_sum"]
+    axes[0].set_title(f"{title} angular momentum about the vertical through the centre of "
+                      f"mass (total / sum of amplitudes {ratio:.2f})".strip(),
+                      fontsize=9)  # fmt: skip
+    axes[0].legend(fontsize=7, ncol=4)
+    axes[1].plot(t, budget["external_Nm"], color="tab:red",
+                 label="external moment about the COM (ground + head servo)")
+    for ax in axes:
+        for col, alpha in ((0, 0.08), (1, 0.04)):
+            ax.fill_between(t, 0, 1, where=stance[:, col], transform=ax.get_xaxis_transform(),
+                            alpha=alpha, color="k", lw=0)  # fmt: skip
+        ax.grid(alpha=0.3)
+    axes[1].set_ylabel("N m")
+    axes[1].legend(fontsize=7)
+    axes[1].set_xlabel("time in the measured period (ms; shaded: left stance darker)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def fig10_heatmaps(rows: list[dict], path: Path) -> None:

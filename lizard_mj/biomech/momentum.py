@@ -93,3 +93,85 @@ def yaw_balance(sim, run, steps: np.ndarray | None = None) -> dict[str, np.ndarr
         m.body_pos[sim.root][2] = m_body_z
     out["external"] = out["ground_couple"] + out["ground_force"] + out["head"] + out["root"]
     return out
+
+
+#: Segments of the yaw budget: name -> bodies (the fore legs together: they are held still).
+SEGMENTS = {
+    "anterior_body": ("anterior",),
+    "pelvis": ("posterior",),
+    "tail": ("tail",),
+    "hind_left_leg": ("hind_left_femur", "hind_left_tibia", "hind_left_foot"),
+    "hind_right_leg": ("hind_right_femur", "hind_right_tibia", "hind_right_foot"),
+    "fore_legs": tuple(f"fore_{s}_{p}" for s in ("left", "right")
+                       for p in ("femur", "tibia", "foot")),
+}
+
+
+def segment_angmom(model: mujoco.MjModel, data: mujoco.MjData, root: int) -> dict[str, float]:
+    """Each segment's angular momentum about the vertical through the centre of mass.
+
+    In kg m^2/s, from ``data``'s current qpos and qvel (its kinematics are recomputed), about
+    the whole animal's centre of mass. Per body: I_b omega_b (about its own centre of mass) + m_b (c_b - c) x v_b, z components.
+    """
+    total, com = _angmom(model, data, root)
+    vel = np.zeros(6)
+    out = {}
+    for name, bodies in SEGMENTS.items():
+        lz = 0.0
+        for b in bodies:
+            bid = model.body(b).id
+            # Velocity at the body's centre of mass, world frame: (omega, v).
+            mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, bid, vel, 0)
+            R = data.ximat[bid].reshape(3, 3)
+            spin = R @ (model.body_inertia[bid] * (R.T @ vel[:3]))
+            arm = data.xipos[bid] - com
+            lz += float(spin[2] + model.body_mass[bid] * (arm[0] * vel[4] - arm[1] * vel[3]))
+        out[name] = lz
+    out["total"] = total
+    return out
+
+
+def yaw_budget(sim, run, every: int = 5) -> dict:
+    """Where the yaw goes over the measured period (beyond the paper).
+
+    Each segment's angular momentum about the vertical through the centre of mass, and the
+    moments from outside that change the sum. Returns ``t_s`` and, per segment and for the ``total``, ``L_z`` (kg m^2/s) every
+    ``every``-th step of the measured window; ``summary``: each segment's amplitude (half its
+    peak-to-peak), the total's, how much of the segments' summed amplitude the total keeps
+    (``total_over_sum``: 0 when the segments cancel, 1 when they turn together), the peaks of
+    the ground's moment about the centre of mass and of the head servo's, and
+    ``closure_max_rel_err`` (the rate of change of the summed momenta against the external
+    moments, :func:`yaw_balance`, largest difference over their peak).
+    """
+    m = sim.model
+    d = mujoco.MjData(m)
+    w = run.window
+    idx = np.arange(0, w.stop - w.start, every)
+    z0 = float(m.body_pos[sim.root][2])
+    series: dict[str, list[float]] = {k: [] for k in (*SEGMENTS, "total")}
+    try:
+        m.body_pos[sim.root][2] = run.plan.hip_height
+        for r in idx:
+            d.qpos[:], d.qvel[:] = run.qpos[w.start + r], run.qvel[w.start + r]
+            for k, v in segment_angmom(m, d, sim.root).items():
+                series[k].append(v)
+    finally:
+        m.body_pos[sim.root][2] = z0
+    arr = {k: np.array(v) for k, v in series.items()}
+    bal = yaw_balance(sim, run, idx)
+    amp = {k: float(np.ptp(v) / 2) for k, v in arr.items()}
+    seg_sum = sum(amp[k] for k in SEGMENTS)
+    err = np.abs(bal["rate"] - bal["external"]).max() / max(np.abs(bal["external"]).max(), 1e-300)
+    summary = {
+        "L_z_amplitude_kg_m2_s": amp,
+        "total_over_sum": amp["total"] / seg_sum if seg_sum > 0 else float("nan"),
+        "ground_moment_about_com_peak_Nm": float(
+            np.abs(bal["ground_couple"] + bal["ground_force"]).max()),
+        "ground_couple_peak_Nm": float(np.abs(bal["ground_couple"]).max()),
+        "head_moment_peak_Nm": float(np.abs(bal["head"]).max()),
+        "closure_max_rel_err": float(err),
+        "sum_matches_total_max_abs": float(
+            np.abs(sum(arr[k] for k in SEGMENTS) - arr["total"]).max()),
+    }
+    return {"t_s": run.t[w][idx], "L_z": arr, "external_Nm": bal["external"],
+            "summary": summary}

@@ -16,7 +16,7 @@ from lizard_mj.biomech.fk import batch_kinematics
 from lizard_mj.biomech.gait import PARAM_NAMES, GaitConfig, GaitParams
 from lizard_mj.biomech.kinematic_stance import kinematic_stride
 from lizard_mj.biomech.model import COST_JOINTS, INTEGRATORS, PAPER_JOINTS, SIDES, Morphology
-from lizard_mj.biomech.momentum import yaw_balance
+from lizard_mj.biomech.momentum import yaw_balance, yaw_budget
 from lizard_mj.biomech.sim import GaitRun, GaitSim
 from lizard_mj.outputs import OutputSet
 from lizard_mj.paper import FIG12_MODEL_MM, FIG12_REAL_MM, TABLE5
@@ -285,6 +285,8 @@ def run_gait(
     sim = GaitSim(morph, cfg, integrator=integrator, timestep=timestep, grm_at=grm_at)
     run = sim.run(params)
     metrics = measure(sim, run)
+    budget = yaw_budget(sim, run)
+    metrics["yaw_budget"] = budget["summary"]
     rec = {
         **metrics,
         "preset": preset,
@@ -311,16 +313,17 @@ def run_gait(
         "command": command if command is not None else sys.argv,
     }
     if isinstance(out_dir, OutputSet):  # part of the caller's set: it commits
-        _stage_gait(out_dir, sim, run, rec, figures)
+        _stage_gait(out_dir, sim, run, rec, figures, budget)
     elif out_dir is not None:
         Path(out_dir).mkdir(parents=True, exist_ok=True)
         with OutputSet(out_dir) as out:
-            _stage_gait(out, sim, run, rec, figures)
+            _stage_gait(out, sim, run, rec, figures, budget)
             out.commit(last=["gait.json"])
     return rec
 
 
-def _stage_gait(out: OutputSet, sim: GaitSim, run: GaitRun, rec: dict, figures: bool) -> None:
+def _stage_gait(out: OutputSet, sim: GaitSim, run: GaitRun, rec: dict, figures: bool,
+                budget: dict) -> None:  # fmt: skip
     """``series.npz``, the figures and ``gait.json`` (which describes them) into ``out``."""
     np.savez_compressed(out.path("series.npz"), **series(sim, run))
     if figures:
@@ -328,4 +331,8 @@ def _stage_gait(out: OutputSet, sim: GaitSim, run: GaitRun, rec: dict, figures: 
 
         fig.tiptoe(sim, run, out.path("fig12_tiptoe.png"))
         fig.torques(sim, run, out.path("torques.png"))
+        w = run.window
+        every = len(run.t[w]) // len(budget["t_s"]) if len(budget["t_s"]) else 1
+        fig.yaw_budget(budget, run.stance[w][::every][: len(budget["t_s"])],
+                       out.path("yaw_budget.png"), title=rec.get("preset") or "")
     out.write_json("gait.json", rec)
