@@ -111,7 +111,8 @@ def segment_angmom(model: mujoco.MjModel, data: mujoco.MjData, root: int) -> dic
     """Each segment's angular momentum about the vertical through the centre of mass.
 
     In kg m^2/s, from ``data``'s current qpos and qvel (its kinematics are recomputed), about
-    the whole animal's centre of mass. Per body: I_b omega_b (about its own centre of mass) + m_b (c_b - c) x v_b, z components.
+    the whole animal's centre of mass. Per body: I_b omega_b (about its own centre of mass)
+    + m_b (c_b - c) x v_b, z components.
     """
     total, com = _angmom(model, data, root)
     vel = np.zeros(6)
@@ -135,8 +136,8 @@ def yaw_budget(sim, run, every: int = 5) -> dict:
     """Where the yaw goes over the measured period (beyond the paper).
 
     Each segment's angular momentum about the vertical through the centre of mass, and the
-    moments from outside that change the sum. Returns ``t_s`` and, per segment and for the ``total``, ``L_z`` (kg m^2/s) every
-    ``every``-th step of the measured window; ``summary``: each segment's amplitude (half its
+    moments from outside that change the sum. Returns ``t_s`` and, per segment and for the
+    ``total``, ``L_z`` (kg m^2/s) every ``every``-th step of the measured window; ``summary``: each segment's amplitude (half its
     peak-to-peak), the total's, how much of the segments' summed amplitude the total keeps
     (``total_over_sum``: 0 when the segments cancel, 1 when they turn together), the peaks of
     the ground's moment about the centre of mass and of the head servo's, and
