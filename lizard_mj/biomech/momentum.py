@@ -136,13 +136,16 @@ def yaw_budget(sim, run, every: int = 5) -> dict:
     """Where the yaw goes over the measured period (beyond the paper).
 
     Each segment's angular momentum about the vertical through the centre of mass, and the
-    moments from outside that change the sum. Returns ``t_s`` and, per segment and for the
-    ``total``, ``L_z`` (kg m^2/s) every ``every``-th step of the measured window;
-    ``summary``: each segment's amplitude (half its peak-to-peak), the total's, how much of the segments' summed amplitude the total keeps
-    (``total_over_sum``: 0 when the segments cancel, 1 when they turn together), the peaks of
-    the ground's moment about the centre of mass and of the head servo's, and
-    ``closure_max_rel_err`` (the rate of change of the summed momenta against the external
-    moments, :func:`yaw_balance`, largest difference over their peak).
+    moments from outside that change the sum.
+
+    Returns:
+        ``t_s`` and ``L_z``: per segment and for the ``total`` (kg m^2/s), every
+        ``every``-th step of the measured window; ``external_Nm``; ``summary``: each
+        segment's amplitude (half its peak-to-peak) and the total's, ``total_over_sum`` (how
+        much of the segments' summed amplitude the total keeps: 0 when they cancel, 1 when
+        they turn together), the peaks of the ground's moment about the centre of mass and
+        of the head servo's, and ``closure_max_rel_err`` (the rate of change of the summed
+        momenta against the external moments, :func:`yaw_balance`, over their peak).
     """
     m = sim.model
     d = mujoco.MjData(m)
