@@ -6,8 +6,8 @@ feature methods, :class:`base.Task` subclasses, and factory functions (:func:`ru
 :class:`dm_control.rl.control.Environment`.
 
 * ``run``: the actions are position targets (rad) for the 30 servoed joints q4..q33 (waist,
-  tail, fore and hind legs); the pelvis yaw follows 20 deg sin(2 pi t / T) through the GRM
-  servo on q3, as in the paper. The targets reach the servos through a first-order
+  tail, fore and hind legs); the pelvis yaw follows 20 deg sin(2 pi t / T), as in the paper:
+  through the welded stance foot on the ground, through the GRM servo on q3 in flight. The targets reach the servos through a first-order
   activation filter (3 ms, a muscle's activation time) that is MuJoCo actuator dynamics
   (``dyntype="filterexact"``), as flybody does. Reward: forward speed near 4 m/s times a
   squared-torque term, in [0, 1].
@@ -21,16 +21,18 @@ Stance contacts behave as in :class:`~lizard_mj.biomech.sim.GaitSim` and use its
 mechanics (:meth:`~lizard_mj.biomech.sim.GaitSim.initial_state`,
 :meth:`~lizard_mj.biomech.sim.GaitSim.switch_stance` with its impact,
 :meth:`~lizard_mj.biomech.sim.GaitSim.set_phase`):
-a hind toe that lands is pinned where it is (a ``connect`` equality to a mocap anchor) with a
-plastic, braced impact, and its ankle y servo goes passive. In ``undulate`` the stance
+a hind foot that lands is welded where it is (two ``connect`` equalities to a mocap anchor
+turned as the foot: it keeps its place, heading and roll and pitches about the toe) with a
+plastic, braced impact; its ankle y and z servos go passive and the rest of its leg braces. In ``undulate`` the stance
 schedule is the gait plan's (kinematic, as in the gait model); in ``run`` the gait model's
 rule is applied to the live state after every physics step: a hind foot is in stance while
 its toe, with the foot in the swing posture (135 deg), would be at or below the ground, i.e.
 while its ankle is lower than that foot's drop.
 
 Everything that decides the next step lives in ``MjData``: the plan's clock is
-``data.time``, the stance is ``eq_active`` with the anchors in ``mocap_pos``, the
-``undulate`` action history is ``userdata`` and the ``run`` activation filter is ``act``; the
+``data.time``, the stance is ``eq_active`` with the anchors in ``mocap_pos`` and
+``mocap_quat``, the ``undulate`` action history and the servo forces of the last step are
+``userdata`` and the ``run`` activation filter is ``act``; the
 servo set-up of a contact phase is re-derived from ``eq_active`` before each step. So
 ``physics.copy()`` steps like the original and ``get_state()`` / ``set_state()`` (all of
 ``mjSTATE_INTEGRATION`` by default) round-trip bit for bit. A control step's physics steps
