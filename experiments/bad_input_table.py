@@ -166,6 +166,12 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
         ("render params a folder", ["render", "--params", str(f["dir"]), "--out",
                                     str(tmp / "p.mp4")], {}),
         ("reproduce seed 0", ["reproduce", "--seed", "0", "--out", o], {}),
+        ("cross-check file missing", ["reproduce", "--crosscheck", str(tmp / "none.json"),
+                                      "--out", o], {}),
+        ("cross-check file not JSON", ["reproduce", "--crosscheck", str(f["badjson"]),
+                                       "--out", o], {}),
+        ("unknown stance contact", ["gait", "--preset", "authors", "--stance", "glue",
+                                    "--out", o], {}),
         ("reproduce zero workers", ["reproduce", "--workers", "0", "--out", o], {}),
         ("unknown command", ["swim", "--out", o], {}),
     ]

@@ -257,6 +257,8 @@ def write_report(
         ("CMA-ES convergence (Eq 21 + speed penalty)", "optimize/convergence.png"),
         ("Fig 12 at our Eq 21 optimum", "optimize/gait/fig12_tiptoe.png"),
         ("Joint torques at our Eq 21 optimum", "optimize/gait/torques.png"),
+        ("Where the yaw goes, authors' preset", "gait/yaw_budget.png"),
+        ("Where the yaw goes, our Eq 21 optimum", "optimize/gait/yaw_budget.png"),
         ("Fig 10: cost maps over waist and tail motion", f"fig10{tag}/fig10.png"),
         ("Fig 13: locomotion vs undulation amplitude", f"fig13{tag}/fig13.png"),
     ]
@@ -308,7 +310,7 @@ def write_report(
         "or a leg posture cannot land) and are grey.",
         "",
         *_three_link_section(out, th),
-        *_gait_section(ga),
+        *_gait_section(ga, _read_json(out / "optimize" / "gait" / "gait.json")),
         *_crosscheck_section(out),
         *_envs_section(out),
         "## Figures",
@@ -372,12 +374,17 @@ def _three_link_section(out: Path, th: dict) -> list[str]:
         lines.append("- **Phases against Fig 6:** not compared (no reference data found).")
     if a1:
         r, u = a1.get("at_result", {}), a1.get("at_unbent_body", {})
+        nan = float("nan")
+        grm_abs = r.get("grm", nan) * th["grm_peak_Nm"]
         lines.append(
             "- **The paper's own equations** (appendix A1, Eqs 22-36, solved without MuJoCo on "
             f"MuJoCo's trajectory) give the same torques and GRM to "
-            f"{100 * max(u.values(), default=float('nan')):.2f} % of the peak for the unbent "
-            f"body and {100 * max(r.values(), default=float('nan')):.1f} % at the optimum, "
-            "whose torques are near the discretisation floor."
+            f"{100 * max(u.values(), default=nan):.2f} % of the peak for the unbent body; at "
+            f"the optimum the waist and tail torques to {100 * r.get('waist_torque', nan):.2f}"
+            f" and {100 * r.get('tail_torque', nan):.2f} %, and the GRM, held near zero by "
+            f"the bound (peak {th['grm_peak_Nm']:.2g} N m), to "
+            f"{100 * r.get('grm', nan):.0f} % of that peak: {grm_abs:.1g} N m, "
+            f"{100 * grm_abs / th['grm_peak_rigid_Nm']:.2f} % of the unbent body's peak."
         )
     return [*lines, ""]
 
@@ -430,7 +437,28 @@ def _crosscheck_section(out: Path) -> list[str]:
     ]
 
 
-def _gait_section(ga: dict) -> list[str]:
+def _yaw_line(ga: dict, og: dict | None) -> str:
+    """Where the yaw goes (``yaw_budget`` of gait.json), the authors' preset and our optimum."""
+    parts = []
+    for name, rec in (("the authors' preset", ga), ("our optimum", og)):
+        yb = (rec or {}).get("yaw_budget")
+        if not yb:
+            continue
+        amp = yb["L_z_amplitude_kg_m2_s"]
+        segs = {k: v for k, v in amp.items() if k != "total"}
+        top = max(segs, key=segs.get)
+        parts.append(f"{name} keeps {100 * yb['total_over_sum']:.0f} % of its segments' summed "
+                     f"amplitude (the {top.replace('_', ' ')} the largest, "
+                     f"{1e3 * segs[top]:.2g} g m^2/s; closure {yb['closure_max_rel_err']:.0g})")
+    if not parts:
+        return ""
+    return ("- **Where the yaw goes** (beyond the paper; `yaw_budget` in gait.json and "
+            "`yaw_budget.png`): each segment's angular momentum about the vertical through the "
+            "centre of mass, and how much of it survives in the whole animal's: "
+            + "; ".join(parts) + ". Where the segments cancel, the ground has less to supply.")
+
+
+def _gait_section(ga: dict, og: dict | None = None) -> list[str]:
     """The authors' preset on the 33-DOF model: the physics checks behind Table 5."""
     per = ga.get("cost_per_joint") or {}
     waist = per.get("waist", float("nan"))
@@ -458,7 +486,13 @@ def _gait_section(ga: dict) -> list[str]:
         f"{ga['stride_length_mm']:.1f} mm: compliant servos let the body run ahead of the "
         "plan; stiffer ones converge to the kinematic stride).",
         "",
+        *([line, ""] if (line := _yaw_line(ga, og)) else []),
     ]
+
+
+def _read_json(path: Path) -> dict | None:
+    """A JSON result file, or None where it is absent."""
+    return json.loads(path.read_text(encoding="utf-8")) if path.is_file() else None
 
 
 def _envs_section(out: Path) -> list[str]:

@@ -7,8 +7,9 @@ feature methods, :class:`base.Task` subclasses, and factory functions (:func:`ru
 
 * ``run``: the actions are position targets (rad) for the 30 servoed joints q4..q33 (waist,
   tail, fore and hind legs); the pelvis yaw follows 20 deg sin(2 pi t / T), as in the paper:
-  through the welded stance foot on the ground, through the GRM servo on q3 in flight. The targets reach the servos through a first-order
-  activation filter (3 ms, a muscle's activation time) that is MuJoCo actuator dynamics
+  through the welded stance foot on the ground, through the GRM servo on q3 in flight. The
+  targets reach the servos through a first-order activation filter (3 ms, a muscle's
+  activation time) that is MuJoCo actuator dynamics
   (``dyntype="filterexact"``), as flybody does. Reward: forward speed near 4 m/s times a
   squared-torque term, in [0, 1].
 * ``undulate``: the actions are the waist and tail targets only; the legs follow a sine gait
@@ -23,9 +24,10 @@ mechanics (:meth:`~lizard_mj.biomech.sim.GaitSim.initial_state`,
 :meth:`~lizard_mj.biomech.sim.GaitSim.set_phase`):
 a hind foot that lands is welded where it is (two ``connect`` equalities to a mocap anchor
 turned as the foot: it keeps its place, heading and roll and pitches about the toe) with a
-plastic, braced impact; its ankle y and z servos go passive and the rest of its leg braces. In ``undulate`` the stance
-schedule is the gait plan's (kinematic, as in the gait model); in ``run`` the gait model's
-rule is applied to the live state after every physics step: a hind foot is in stance while
+plastic, braced impact; its ankle y and z servos go passive and the rest of its leg braces.
+In ``undulate`` the stance schedule is the gait plan's (kinematic, as in the gait model); in
+``run`` the gait model's rule is applied to the live state after every physics step: a hind
+foot is in stance while
 its toe, with the foot in the swing posture (135 deg), would be at or below the ground, i.e.
 while its ankle is lower than that foot's drop.
 
