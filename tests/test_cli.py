@@ -158,3 +158,19 @@ def test_all_variants_table(tmp_path, monkeypatch):
     assert (tmp_path / "summary.md").read_text().startswith("| variant |")
     for v in "abcde":
         assert (tmp_path / v / "theory.json").is_file()
+
+
+def test_theory_default_is_the_papers_grm_setting(tmp_path):
+    """Section 2C: "the GRM (M_z) is set to a minimum value". The default bound is 5 % above
+    the smallest reachable peak; the optimum is the S-shape of Fig 5 with the waist swinging
+    twice the tail, and its tail-minus-waist phase is within the paper's 0.050 T of the real
+    lizard's (measured: waist 39.8 deg, tail 20.1 deg, 0.034 T)."""
+    assert main(["theory", "--out", str(tmp_path), "--no-figures", *FAST]) == 0
+    rec = json.loads((tmp_path / "theory.json").read_text())
+    assert rec["grm_bound"]["mode"] == "min" and rec["grm_bound_active"] is True
+    assert rec["grm_peak_Nm"] < 0.01 * rec["grm_peak_rigid_Nm"]
+    assert rec["converged"] is True and rec["s_shape"] is True
+    assert rec["waist_amplitude_deg"] == pytest.approx(39.8, abs=1.0)
+    assert rec["tail_amplitude_deg"] == pytest.approx(20.1, abs=1.0)
+    if rec["reference_available"]:
+        assert rec["relative_phase_error_T"] < 0.05

@@ -263,6 +263,9 @@ def run_theory(
         bound = None
     elif grm_max == "rigid":
         bound = rigid.grm_peak
+    elif grm_max == "min" and evaluate_only is not None:
+        bound = None  # an evaluated point is not bounded: no search for the smallest GRM
+        grm_info.update(note="not searched: the point is evaluated, not optimised")
     elif grm_max == "min":
         gmin, xmin = grm_min(sim, progress=progress)
         bound = 1.05 * gmin
