@@ -831,6 +831,11 @@ class GaitSim:
             foot (N, world frame; zero in swing) and ``foot_moment`` (nwindow, 2, 3): the
             ground's moment on each hind foot about its toe (N m, world frame; zero in swing
             and in a ``connect`` stance). :meth:`joint_torques` splits the first.
+
+        Each stance equality's three constraint rows are the force on its foot site: the toe's
+        and the lateral point's add up to the GRF, and the lateral point's force about the toe
+        is the moment (along the line between the two points the pair has a component that is
+        the solver's, not the ground's; it has no moment about the toe).
         """
         w = run.window
         n = w.stop - w.start
@@ -853,13 +858,20 @@ class GaitSim:
         k0 = run.window.start
         mujoco.mj_resetData(m, d)
         phase = None
+        # Per step, the stance equalities' row forces in a fixed layout (three slots per
+        # equality, in equality order) and the foot sites; the wrench follows after the loop.
+        efc = np.zeros((b - a, 3 * m.neq))
+        sites = [*self.toe_site, *self.lateral_site]
+        where = np.zeros((b - a, 4, 3))
+        src = dst = np.zeros(0, dtype=int)
         for r in range(a, b):
             k = k0 + r
             d.qpos[:] = run.qpos[k]
             d.qvel[:] = run.qvel[k]
             d.qacc[:] = run.qacc[k]
             st = (bool(run.stance[k, 0]), bool(run.stance[k, 1]))
-            if st != phase:  # servos and equalities change only at contact switches
+            new_phase = st != phase
+            if new_phase:  # servos and equalities change only at contact switches
                 phase = st
                 self.set_phase(st, m)
                 d.eq_active[self.eq] = st
@@ -868,30 +880,16 @@ class GaitSim:
                 d.mocap_quat[self.mocap] = run.anchor_quat[k]
             mujoco.mj_inverse(m, d)
             tau[r] = d.qfrc_inverse
-            if any(st):
-                grf[r], moment[r] = self.foot_wrench(m, d)
-
-    def foot_wrench(self, m: mujoco.MjModel, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """The ground's force (N) and moment about the toe (N m) on each hind foot, world frame.
-
-        From the stance equalities' forces in ``d`` (after ``mj_forward`` or ``mj_inverse``):
-        each ``connect`` row triple is the force on its foot site. The toe's and the lateral
-        point's forces add up to the GRF; the lateral point's force about the toe is the moment
-        (along the line between the two points it has none: that component of the pair is the
-        solver's, not the ground's).
-        """
-        force = np.zeros((2, 3))
-        moment = np.zeros((2, 3))
-        rows = np.flatnonzero(d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
-        ids = d.efc_id[rows]
+            if new_phase:  # where each equality's rows are (equality rows come first)
+                rows = np.flatnonzero(d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+                ids = d.efc_id[rows]
+                src = np.concatenate([rows[ids == e] for e in range(m.neq)])
+                dst = np.concatenate([3 * e + np.arange((ids == e).sum()) for e in range(m.neq)])
+            if src.size:
+                efc[r - a, dst] = d.efc_force[src]
+                where[r - a] = d.site_xpos[sites]
         for i in range(2):
-            f_toe = d.efc_force[rows[ids == self.eq[i]]]
-            if f_toe.size == 0:
-                continue
-            force[i] = f_toe
-            f_lat = d.efc_force[rows[ids == self.eq_twist[i]]]
-            if f_lat.size:
-                force[i] += f_lat
-                arm = d.site_xpos[self.lateral_site[i]] - d.site_xpos[self.toe_site[i]]
-                moment[i] = np.cross(arm, f_lat)
-        return force, moment
+            f_toe = efc[:, 3 * self.eq[i] : 3 * self.eq[i] + 3]
+            f_lat = efc[:, 3 * self.eq_twist[i] : 3 * self.eq_twist[i] + 3]
+            grf[a:b, i] = f_toe + f_lat
+            moment[a:b, i] = np.cross(where[:, 2 + i] - where[:, i], f_lat)
