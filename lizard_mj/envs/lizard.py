@@ -22,9 +22,11 @@ Stance contacts behave as in :class:`~lizard_mj.biomech.sim.GaitSim` and use its
 mechanics (:meth:`~lizard_mj.biomech.sim.GaitSim.initial_state`,
 :meth:`~lizard_mj.biomech.sim.GaitSim.switch_stance` with its impact,
 :meth:`~lizard_mj.biomech.sim.GaitSim.set_phase`):
-a hind foot that lands is welded where it is (two ``connect`` equalities to a mocap anchor
-turned as the foot: it keeps its place, heading and roll and pitches about the toe) with a
-plastic, braced impact; its ankle y and z servos go passive and the rest of its leg braces.
+a hind foot that lands is welded where it is (``undulate``: two ``connect`` equalities to a
+mocap anchor turned as the foot; it keeps its place, heading and roll and pitches about the
+toe; its ankle y and z servos go passive and the rest of its leg braces) or pinned at the toe
+(``run``, whose random whole-body targets would drive a welded leg's light segments against
+the weld), with a plastic, braced impact.
 In ``undulate`` the stance schedule is the gait plan's (kinematic, as in the gait model); in
 ``run`` the gait model's rule is applied to the live state after every physics step: a hind
 foot is in stance while
@@ -98,6 +100,7 @@ class Setup:
         controlled: Actuators the agent drives (names).
         schedule: ``plan`` (the gait plan's stance) or ``events`` (the stance rule on the
             live state).
+        stance: Stance contact of the gait model (``weld``, the default, or ``connect``).
         rate_reference: Controlled servos get the target path's rate as their rate reference.
         activation_s: Time constant of the controlled servos' activation filter (s); 0: none.
         substeps: Physics steps of one control step (the span of an action's target path).
@@ -106,23 +109,24 @@ class Setup:
     gait: GaitParams
     controlled: tuple[str, ...]
     schedule: str = "plan"
+    stance: str = "weld"
     rate_reference: bool = True
     activation_s: float = 0.0
     substeps: int = 50
 
 
-def _gait_sim() -> GaitSim:
+def _gait_sim(stance: str = "weld") -> GaitSim:
     """The gait model the environments use: paper morphology, 2 periods, no inverse pool."""
-    return GaitSim(MORPHOLOGIES["paper"], GaitConfig(periods=2), nthread=1)
+    return GaitSim(MORPHOLOGIES["paper"], GaitConfig(periods=2, stance=stance), nthread=1)
 
 
 @functools.lru_cache(maxsize=16)
-def _peak_forces(gait: GaitParams) -> np.ndarray:
+def _peak_forces(gait: GaitParams, stance: str = "weld") -> np.ndarray:
     """Largest |servo force| of each actuator over a 2-period run of ``gait`` (N m).
 
     Cached: every environment of the same gait would run the same simulation again.
     """
-    out = np.abs(_gait_sim().run(gait, inverse=False).actuator_force).max(axis=0)
+    out = np.abs(_gait_sim(stance).run(gait, inverse=False).actuator_force).max(axis=0)
     out.setflags(write=False)
     return out
 
@@ -159,13 +163,13 @@ class Physics(dm_mujoco.Physics):
     @classmethod
     def make(cls, setup: Setup) -> Physics:
         """Physics of the paper morphology for ``setup``."""
-        sim = _gait_sim()
+        sim = _gait_sim(setup.stance)
         plan = sim.plan(setup.gait)
         m = _compile(sim, setup)
         # An action's target path spans one control step of the model's physics steps.
         setup = dataclasses.replace(setup, substeps=round(_CONTROL_TIMESTEP / m.opt.timestep))
         m.body_pos[sim.root][2] = plan.hip_height
-        _limit_strength(m, [setup.gait, preset("authors")])
+        _limit_strength(m, [setup.gait, preset("authors")], setup.stance)
         physics = cls.from_model(wrapper.MjModel(m))
         physics._configure(sim, plan, setup)
         return physics
@@ -469,14 +473,14 @@ class Physics(dm_mujoco.Physics):
                 j += n
 
 
-def _limit_strength(m: mujoco.MjModel, gaits: list[GaitParams]) -> None:
+def _limit_strength(m: mujoco.MjModel, gaits: list[GaitParams], stance: str = "weld") -> None:
     """Give every servo a force range: its strength.
 
     ``STRENGTH`` times the largest torque it needs in ``gaits`` (the forward servo forces of a
     2-period run, :func:`_peak_forces`), and at least its force at a 0.1 rad error. The gaits
     run as before (never clipped); a policy cannot ask a 10 g lizard for arbitrary torques.
     """
-    peak = np.max([_peak_forces(g) for g in gaits], axis=0)
+    peak = np.max([_peak_forces(g, stance) for g in gaits], axis=0)
     limit = np.maximum(STRENGTH * peak, 0.1 * m.actuator_gainprm[:, 0])
     m.actuator_forcelimited[:] = 1
     m.actuator_forcerange[:, 0] = -limit
@@ -489,6 +493,7 @@ class _Lizard(base.Task):
     #: Actuators the agent drives (names), set by the subclass.
     controlled: tuple[str, ...] = ()
     schedule = "plan"
+    stance = "weld"
     rate_reference = True
     activation_s = 0.0
 
@@ -496,6 +501,7 @@ class _Lizard(base.Task):
     def setup(cls, gait: GaitParams) -> Setup:
         """The physics set-up this task runs on."""
         return Setup(gait=gait, controlled=tuple(cls.controlled), schedule=cls.schedule,
+                     stance=cls.stance,
                      rate_reference=cls.rate_reference, activation_s=cls.activation_s)  # fmt: skip
 
     def action_spec(self, physics: Physics):
@@ -565,6 +571,11 @@ class Run(_Lizard):
 
     controlled = COST_JOINTS
     schedule = "events"
+    #: The toe alone pinned: random targets on every joint of a welded foot's leg drive its
+    #: light segments against the weld (accelerations past 1e10 rad/s^2 within 20 control
+    #: steps of uniform random actions; tests/test_envs.py). ``undulate``'s legs follow the
+    #: gait and stand on the paper's weld.
+    stance = "connect"
     #: Actions reach the servos through a first-order activation filter (s), MuJoCo actuator
     #: dynamics: without it a policy's 0.5 ms target steps over the whole range excite the
     #: stiff hip servos past what the 1e-5 s step resolves.
