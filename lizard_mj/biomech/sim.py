@@ -765,9 +765,9 @@ class GaitSim:
         ``implicitfast`` and ``implicit`` the damping at v' = v + h a. The force that acts
         over the step (and moves the body) is the start force less
         ``kp h (l' + h l'') + kv h l''`` (``discrete``) or ``kv h l''``; with Euler nothing.
-        These acting forces do not depend on the integrator (to 0.5 % for the published
-        gait) where the start forces of ``discrete`` are up to twice them, so every torque
-        and cost of this package is an acting one.
+        These acting forces hardly depend on the integrator (the published gait on the point
+        contact: Eq 21 cost 0.4029 with ``discrete``, 0.4037 with ``implicitfast``;
+        ``mjcf/README.md``), so every torque and cost of this package is an acting one.
 
         Args:
             stance: Stance flags per step (n, 2): the servo set-up of each step.
