@@ -121,9 +121,9 @@ def sliding_pin(sim, plan, periods: int) -> dict[str, np.ndarray]:
     foot = np.array([-math.cos(a), 0.0]) * lh  # heading Rz(pi) Ry(a) e_x, horizontal part
     toe_old = np.zeros((nstep, 2, 2))
     root_xy = xpos[k, sim.root, :2]
-    for i, body in enumerate(sim._tibia[2:]):  # the hind tibiae
-        ankle = xpos[k, body] + np.einsum("nij,j->ni", xmat[k, body], sim._foot_off[2 + i])
-        rel = ankle[:, :2] - root_xy
+    _, ankles = sim.leg_frames(q)
+    for i, side in enumerate(("left", "right")):
+        rel = ankles[("hind", side)][k, :2] - root_xy
         turned = np.stack([c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1]], 1)
         toe_old[:, i] = root_xy + turned + foot
     st = plan.stance[k]

@@ -206,14 +206,14 @@ def stance_inertia(model: mujoco.MjModel) -> np.ndarray:
 
 
 def weld_stance_inertia(model: mujoco.MjModel) -> np.ndarray:
-    """Inertia (kg m^2) a hind ankle z or x servo drives with its foot welded, actuator order.
+    """Inertia (kg m^2) a hind-leg servo drives with its foot welded, actuator order.
 
-    With the foot held in heading and roll (the ``weld`` stance), the stance ankle's z and x
-    joints turn the whole animal about their axes: its inertia about the axis line through
-    the joint, sum over bodies of ``a^T I_b a + m_b |(c_b - p) x a|^2``, at the ``home``
-    pose. These joints carry the ground's moment (the GRM) to the body; with their swing
-    gains (a foot's inertia, 1e-9 kg m^2) they would give way by tens of degrees. Zero for
-    every other actuator.
+    With the foot held in heading and roll (the ``weld`` stance), a stance leg's joints turn
+    the whole animal about their axes: its inertia about the axis line through the joint,
+    sum over bodies of ``a^T I_b a + m_b |(c_b - p) x a|^2``, at the ``home`` pose. These
+    joints carry the ground's moment (the GRM) to the body; with their swing gains (the
+    ankle's: a foot's inertia, 1e-9 kg m^2) they would give way by tens of degrees. Zero for
+    the ankle y (passive in stance) and every actuator off the hind legs.
     """
     d = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, d, model.key("home").id)

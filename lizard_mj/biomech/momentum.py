@@ -56,41 +56,36 @@ def yaw_balance(sim, run, steps: np.ndarray | None = None) -> dict[str, np.ndarr
         slides' force), each (n,).
     """
     m = sim.model
-    d = mujoco.MjData(m)
-    m_body_z = float(m.body_pos[sim.root][2])
+    d = mujoco.MjData(m)  # the body plane's height does not matter: only x, y arms enter
     w = run.window
     idx = np.arange(w.stop - w.start) if steps is None else np.asarray(steps)
     out = {k: np.zeros(len(idx)) for k in
            ("rate", "external", "ground_couple", "ground_force", "head", "root")}  # fmt: skip
     q3 = sim.hinge_names.index("root_yaw")
     h = DIFF_STEP
-    try:
-        m.body_pos[sim.root][2] = run.plan.hip_height
-        for n, r in enumerate(idx):
-            k = w.start + r
-            q, v, a = run.qpos[k], run.qvel[k], run.qacc[k]
-            d.qpos[:], d.qvel[:] = q + h * v, v + h * a
-            lp, _ = _angmom(m, d, sim.root)
-            d.qpos[:], d.qvel[:] = q - h * v, v - h * a
-            lm, _ = _angmom(m, d, sim.root)
-            d.qpos[:], d.qvel[:] = q, v
-            _, com = _angmom(m, d, sim.root)
-            out["rate"][n] = (lp - lm) / (2 * h)
-            couple = force = 0.0
-            for i in range(2):
-                arm = d.site_xpos[sim.toe_site[i]] - com
-                force += float(np.cross(arm, run.grf[r, i])[2])
-                couple += float(run.foot_moment[r, i, 2])
-            out["ground_couple"][n] = couple
-            out["ground_force"][n] = force
-            out["head"][n] = float(run.grm[r]) * float(sim.grm_map[q3])
-            f_root = np.zeros(3)
-            for dof in sim.slide_dof:  # slide axes, world frame
-                f_root += run.qfrc_inverse[r, dof] * d.xaxis[m.dof_jntid[dof]]
-            out["root"][n] = float(np.cross(d.xanchor[m.dof_jntid[sim.slide_dof[0]]] - com,
-                                            f_root)[2])  # fmt: skip
-    finally:
-        m.body_pos[sim.root][2] = m_body_z
+    for n, r in enumerate(idx):
+        k = w.start + r
+        q, v, a = run.qpos[k], run.qvel[k], run.qacc[k]
+        d.qpos[:], d.qvel[:] = q + h * v, v + h * a
+        lp, _ = _angmom(m, d, sim.root)
+        d.qpos[:], d.qvel[:] = q - h * v, v - h * a
+        lm, _ = _angmom(m, d, sim.root)
+        d.qpos[:], d.qvel[:] = q, v
+        _, com = _angmom(m, d, sim.root)
+        out["rate"][n] = (lp - lm) / (2 * h)
+        couple = force = 0.0
+        for i in range(2):
+            arm = d.site_xpos[sim.toe_site[i]] - com
+            force += float(np.cross(arm, run.grf[r, i])[2])
+            couple += float(run.foot_moment[r, i, 2])
+        out["ground_couple"][n] = couple
+        out["ground_force"][n] = force
+        out["head"][n] = float(run.grm[r]) * float(sim.grm_map[q3])
+        f_root = np.zeros(3)
+        for dof in sim.slide_dof:  # slide axes, world frame
+            f_root += run.qfrc_inverse[r, dof] * d.xaxis[m.dof_jntid[dof]]
+        out["root"][n] = float(np.cross(d.xanchor[m.dof_jntid[sim.slide_dof[0]]] - com,
+                                        f_root)[2])  # fmt: skip
     out["external"] = out["ground_couple"] + out["ground_force"] + out["head"] + out["root"]
     return out
 
@@ -139,28 +134,24 @@ def yaw_budget(sim, run, every: int = 5) -> dict:
     moments from outside that change the sum.
 
     Returns:
-        ``t_s`` and ``L_z``: per segment and for the ``total`` (kg m^2/s), every
-        ``every``-th step of the measured window; ``external_Nm``; ``summary``: each
-        segment's amplitude (half its peak-to-peak) and the total's, ``total_over_sum`` (how
-        much of the segments' summed amplitude the total keeps: 0 when they cancel, 1 when
-        they turn together), the peaks of the ground's moment about the centre of mass and
-        of the head servo's, and ``closure_max_rel_err`` (the rate of change of the summed
-        momenta against the external moments, :func:`yaw_balance`, over their peak).
+        ``steps`` (indices into the measured window, every ``every``-th), ``t_s`` and
+        ``L_z``: per segment and for the ``total`` (kg m^2/s) at those steps;
+        ``external_Nm``; ``summary``: each segment's amplitude (half its peak-to-peak) and
+        the total's, ``total_over_sum`` (how much of the segments' summed amplitude the total
+        keeps: 0 when they cancel, 1 when they turn together), the peaks of the ground's
+        moment about the centre of mass and of the head servo's, and
+        ``closure_max_rel_err`` (the rate of change of the summed momenta against the
+        external moments, :func:`yaw_balance`, over their peak).
     """
     m = sim.model
     d = mujoco.MjData(m)
     w = run.window
     idx = np.arange(0, w.stop - w.start, every)
-    z0 = float(m.body_pos[sim.root][2])
     series: dict[str, list[float]] = {k: [] for k in (*SEGMENTS, "total")}
-    try:
-        m.body_pos[sim.root][2] = run.plan.hip_height
-        for r in idx:
-            d.qpos[:], d.qvel[:] = run.qpos[w.start + r], run.qvel[w.start + r]
-            for k, v in segment_angmom(m, d, sim.root).items():
-                series[k].append(v)
-    finally:
-        m.body_pos[sim.root][2] = z0
+    for r in idx:
+        d.qpos[:], d.qvel[:] = run.qpos[w.start + r], run.qvel[w.start + r]
+        for k, v in segment_angmom(m, d, sim.root).items():
+            series[k].append(v)
     arr = {k: np.array(v) for k, v in series.items()}
     bal = yaw_balance(sim, run, idx)
     amp = {k: float(np.ptp(v) / 2) for k, v in arr.items()}
@@ -177,5 +168,5 @@ def yaw_budget(sim, run, every: int = 5) -> dict:
         "sum_matches_total_max_abs": float(
             np.abs(sum(arr[k] for k in SEGMENTS) - arr["total"]).max()),
     }
-    return {"t_s": run.t[w][idx], "L_z": arr, "external_Nm": bal["external"],
+    return {"steps": idx, "t_s": run.t[w][idx], "L_z": arr, "external_Nm": bal["external"],
             "summary": summary}

@@ -297,11 +297,7 @@ class GaitSim:
         self._act_sensor = np.array([sens[f"{a}_torque"][0] for a in self.act_names])
         # Actuator columns of the cost joints' servo forces (actuators are named like joints).
         self._cost_cols = [self.act_names.index(j) for j in COST_JOINTS]
-        # Control vector layout follows mjtState's bit order: ctrl, eq_active, mocap_pos,
-        # mocap_quat.
-        self._c_eq = slice(m.nu, m.nu + m.neq)
-        self._c_mocap = slice(m.nu + m.neq, m.nu + m.neq + 3 * m.nmocap)
-        self._c_quat = slice(self._c_mocap.stop, self._c_mocap.stop + 4 * m.nmocap)
+        self._ncontrol = mujoco.mj_stateSize(m, CONTROL_SPEC)
 
     # ------------------------------------------------------------------ plan
     def plan(self, params: GaitParams) -> Plan:
@@ -323,9 +319,7 @@ class GaitSim:
         # The body plane's height is set per gait (hip_height); plan from the file's, so that
         # a plan does not depend on the gait run before it, not even in the last bit.
         m.body_pos[self.root][2] = self._root_z0
-        xpos, xmat = batch_kinematics(m, qpos, self._tibia)
-        tib = {leg: xmat[:, j] for j, leg in enumerate(legs)}
-        ankle = {leg: xpos[:, j] + xmat[:, j] @ self._foot_off[j] for j, leg in enumerate(legs)}
+        tib, ankle = self.leg_frames(qpos)
         body_z = float(m.body_pos[self.root][2])
         heading = _rz(math.pi)  # the authors' world frame in ours (x tailward -> headward)
         swing_abs = {"fore": heading, "hind": heading @ _ry(cfg.hind_ankle_angle)}
@@ -357,6 +351,19 @@ class GaitSim:
         self._check_ranges(q)
         return Plan(q=q, qd=qd, stance=stance, ground=ground, hip_height=-ground,
                     swing_toe_z=toe_z)  # fmt: skip
+
+    def leg_frames(self, qpos: np.ndarray) -> tuple[dict, dict]:
+        """Each leg's tibia orientation (n, 3, 3) and ankle point (n, 3) for poses (n, nq).
+
+        Keyed by ``(limb, side)``; world frame, from the model's forward kinematics
+        (:func:`~lizard_mj.biomech.fk.batch_kinematics`). The ankles' own angles do not move
+        either.
+        """
+        xpos, xmat = batch_kinematics(self.model, qpos, self._tibia)
+        tib = {leg: xmat[:, j] for j, leg in enumerate(self._legs)}
+        ankle = {leg: xpos[:, j] + xmat[:, j] @ self._foot_off[j]
+                 for j, leg in enumerate(self._legs)}  # fmt: skip
+        return tib, ankle
 
     def _check_ranges(self, q: np.ndarray) -> None:
         m = self.model
@@ -521,7 +528,8 @@ class GaitSim:
         sensor = np.empty((nstep, m.nsensordata))
         anchors = np.zeros((nstep, 2, 3))
         anchor_quat = np.zeros((nstep, 2, 4))
-        control = np.zeros((nstep, self._c_quat.stop))
+        control = np.zeros((nstep, self._ncontrol))
+        inputs = np.empty(self._ncontrol)  # ctrl, eq_active, mocap_pos, mocap_quat
         control[:, : m.nu] = np.tile(ctrl, (reps, 1))[:nstep]
         switch = np.flatnonzero(np.any(stance[1:] != stance[:-1], axis=1)) + 1
         bounds = [0, *switch.tolist(), nstep]
@@ -552,9 +560,8 @@ class GaitSim:
             self.set_phase(active)
             anchors[k0:k1] = d.mocap_pos[self.mocap]
             anchor_quat[k0:k1] = d.mocap_quat[self.mocap]
-            control[k0:k1, self._c_eq] = d.eq_active
-            control[k0:k1, self._c_mocap] = d.mocap_pos.reshape(-1)
-            control[k0:k1, self._c_quat] = d.mocap_quat.reshape(-1)
+            mujoco.mj_getState(m, d, inputs, CONTROL_SPEC)
+            control[k0:k1, m.nu :] = inputs[m.nu :]  # the chunk's stance and anchors
             mujoco.mj_getState(m, d, start[k0], STATE_SPEC)
             rollout.rollout(  # shapes are right by construction: skip the wrapper's checks
                 [m], [rd], start[None, k0], control[None, k0:k1], control_spec=CONTROL_SPEC,
@@ -563,9 +570,7 @@ class GaitSim:
             )  # fmt: skip
             start[k0 + 1 : k1] = after[k0 : k1 - 1]
             mujoco.mj_setState(m, d, after[k1 - 1], STATE_SPEC)
-            d.eq_active[:] = control[k1 - 1, self._c_eq]
-            d.mocap_pos[:] = control[k1 - 1, self._c_mocap].reshape(-1, 3)
-            d.mocap_quat[:] = control[k1 - 1, self._c_quat].reshape(-1, 4)
+            mujoco.mj_setState(m, d, control[k1 - 1], CONTROL_SPEC)
             if not np.all(np.isfinite(after[k1 - 1])):
                 break
         self.set_phase((False, False))
@@ -622,15 +627,13 @@ class GaitSim:
         qpos = start[:, 1 : 1 + nq]
         qvel = start[:, 1 + nq : 1 + nq + nv]
         w = self.window if inverse_window == "last" else slice(0, self.nstep)
-        qacc = (after[:, 1 + nq : 1 + nq + nv] - qvel) / self.dt
+        qacc, share, act_force = self._acting(start, after, sensor, stance)
 
         def sens(name: str) -> np.ndarray:
             adr, dim = self._s[name]
             return sensor[:, adr : adr + dim]
 
         toe = np.stack([sens(f"hind_{s}_toe") for s in SIDES], axis=1)
-        # The servo forces that act over each step (implicit_share).
-        act_force = sensor[:, self._act_sensor] - self.implicit_share(stance, qvel, qacc)
         out = GaitRun(
             params=params, plan=plan, t=self.t.copy(), qpos=qpos, qvel=qvel, qacc=qacc,
             ctrl=ctrl, stance=stance, anchors=anchors, anchor_quat=anchor_quat, toe=toe,
@@ -643,8 +646,7 @@ class GaitSim:
         )  # fmt: skip
         if inverse:
             out.qfrc_inverse, out.grf, out.foot_moment = self.inverse(out)
-            share = self.implicit_share(stance[w], qvel[w], qacc[w])
-            out.tau, out.grm = self.joint_torques(out.qfrc_inverse, share)
+            out.tau, out.grm = self.joint_torques(out.qfrc_inverse, share[w])
         out.wall_s = time.perf_counter() - t0
         return out
 
@@ -686,10 +688,7 @@ class GaitSim:
         n = self.n_period
         k0 = self.settle_step(plan)
         start, after, sensor, _, _, stance, _, _ = self._forward(plan, k0 + n)
-        m = self.model
-        v0 = start[k0:, 1 + m.nq : 1 + m.nq + m.nv]
-        acc = (after[k0:, 1 + m.nq : 1 + m.nq + m.nv] - v0) / self.dt
-        acting = sensor[k0:, self._act_sensor] - self.implicit_share(stance[k0:], v0, acc)
+        _, _, acting = self._acting(start[k0:], after[k0:], sensor[k0:], stance[k0:])
         sensor = sensor[k0:]
         sq = acting[:, self._cost_cols] ** 2
         adr = self._s["com_vel"][0]
@@ -708,6 +707,20 @@ class GaitSim:
             "hip_height_mm": plan.hip_height * 1e3,
             "steps": k0 + n,
         }
+
+    def _acting(self, start: np.ndarray, after: np.ndarray, sensor: np.ndarray,
+                stance: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+        """Each step's acceleration and the servo forces that act over it.
+
+        From the forward run's states at the steps' start and end (mjSTATE_FULLPHYSICS rows),
+        its sensor rows and stance flags. Returns ``qacc`` (n, nv), the integrator's share
+        (:meth:`implicit_share`, n, nu) and the acting forces, the start forces less it.
+        """
+        nq, nv = self.model.nq, self.model.nv
+        qvel = start[:, 1 + nq : 1 + nq + nv]
+        qacc = (after[:, 1 + nq : 1 + nq + nv] - qvel) / self.dt
+        share = self.implicit_share(stance, qvel, qacc)
+        return qacc, share, sensor[:, self._act_sensor] - share
 
     def _toe_speed(self, i: int) -> float:
         m, d = self.model, self.data
@@ -807,17 +820,16 @@ class GaitSim:
             ``tau`` (n, nv), joint torques (N m; zero on the slides and on q3), and ``grm``
             (n,), the GRM servo's moment at the head (N m).
         """
-        qfrc = qfrc.copy()
-        if share is not None:
-            qfrc[:, self.hinge_dof] -= share @ self.act_map
-        q3 = self.hinge_names.index("root_yaw")
-        grm = qfrc[:, self.hinge_dof[q3]] / self.grm_map[q3]
         tau = qfrc.copy()
+        if share is not None:
+            tau[:, self.hinge_dof] -= share @ self.act_map
+        q3 = self.hinge_names.index("root_yaw")
+        grm = tau[:, self.hinge_dof[q3]] / self.grm_map[q3]
         tau[:, self.hinge_dof] -= np.outer(grm, self.grm_map)
         tau[:, self.slide_dof] = 0.0
         return tau, grm
 
-    def inverse(self, run: GaitRun) -> tuple[np.ndarray, np.ndarray]:
+    def inverse(self, run: GaitRun) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Inverse dynamics over the measured window (Eqs 10-20) with ``mj_inverse``.
 
         The window is split into contiguous blocks, one per thread (``mj_inverse`` releases

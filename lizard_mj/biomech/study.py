@@ -16,7 +16,7 @@ from lizard_mj.biomech.fk import batch_kinematics
 from lizard_mj.biomech.gait import PARAM_NAMES, GaitConfig, GaitParams
 from lizard_mj.biomech.kinematic_stance import kinematic_stride
 from lizard_mj.biomech.model import COST_JOINTS, INTEGRATORS, PAPER_JOINTS, SIDES, Morphology
-from lizard_mj.biomech.momentum import yaw_balance, yaw_budget
+from lizard_mj.biomech.momentum import yaw_budget
 from lizard_mj.biomech.sim import GaitRun, GaitSim
 from lizard_mj.outputs import OutputSet
 from lizard_mj.paper import FIG12_MODEL_MM, FIG12_REAL_MM, TABLE5
@@ -30,8 +30,12 @@ def _segments(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(edges[::2], edges[1::2], strict=True))
 
 
-def measure(sim: GaitSim, run: GaitRun) -> dict:
-    """Every gait metric of ``gait.json`` from one run (see the module doc for the window)."""
+def measure(sim: GaitSim, run: GaitRun, budget: dict | None = None) -> dict:
+    """Every gait metric of ``gait.json`` from one run (see the module doc for the window).
+
+    ``budget``: the run's :func:`~lizard_mj.biomech.momentum.yaw_budget`, computed here when
+    not given (its closure is ``yaw_balance_max_rel_err``).
+    """
     w = run.window
     st = run.stance[w]
     names = sim.act_names
@@ -83,9 +87,8 @@ def measure(sim: GaitSim, run: GaitRun) -> dict:
     track_max = float(np.degrees(np.abs(err[mask]).max()))
 
     # Forward actuator forces vs inverse dynamics, as generalized forces on every hinge (both
-    # as they act over the step: the integrator's implicit share off both).
-    share = sim.implicit_share(run.stance[w], run.qvel[w], run.qacc[w])
-    inv = run.qfrc_inverse[:, sim.hinge_dof] - share @ sim.act_map
+    # as they act over the step: the joint torques plus the GRM servo's share).
+    inv = run.tau[:, sim.hinge_dof] + np.outer(run.grm, sim.grm_map)
     fwd = run.actuator_force[w] @ sim.act_map
     rel_err = float(np.abs(inv - fwd).max() / max(np.abs(fwd).max(), 1e-300))
     slides = float(np.abs(run.qfrc_inverse[:, sim.slide_dof]).max())
@@ -137,10 +140,8 @@ def measure(sim: GaitSim, run: GaitRun) -> dict:
         default=0.0,
     )  # fmt: skip
     kin = kinematic_stride(sim, run.plan)
-    # The yaw balance about the centre of mass (momentum.yaw_balance), every 7th step.
-    bal = yaw_balance(sim, run, np.arange(0, w.stop - w.start, 7))
-    bal_err = float(np.abs(bal["rate"] - bal["external"]).max()
-                    / max(np.abs(bal["external"]).max(), 1e-300))  # fmt: skip
+    if budget is None:
+        budget = yaw_budget(sim, run)
     return {
         "speed_m_s": speed,
         "stride_length_mm": stride_len * 1e3,
@@ -167,7 +168,8 @@ def measure(sim: GaitSim, run: GaitRun) -> dict:
         "grm_head_share_stance": share,
         "foot_turn_rad_max": turn,
         "pelvis_yaw_error_max_deg": yaw_err,
-        "yaw_balance_max_rel_err": bal_err,
+        "yaw_balance_max_rel_err": budget["summary"]["closure_max_rel_err"],
+        "yaw_budget": budget["summary"],
         "grf_peak_N": float(np.linalg.norm(grf, axis=-1).max()),
         "toe_slip_mm_max": slip_max,
         "toe_slip_3d_mm_max": slip3_max,
@@ -284,9 +286,8 @@ def run_gait(
     """
     sim = GaitSim(morph, cfg, integrator=integrator, timestep=timestep, grm_at=grm_at)
     run = sim.run(params)
-    metrics = measure(sim, run)
     budget = yaw_budget(sim, run)
-    metrics["yaw_budget"] = budget["summary"]
+    metrics = measure(sim, run, budget)
     rec = {
         **metrics,
         "preset": preset,
@@ -331,8 +332,6 @@ def _stage_gait(out: OutputSet, sim: GaitSim, run: GaitRun, rec: dict, figures: 
 
         fig.tiptoe(sim, run, out.path("fig12_tiptoe.png"))
         fig.torques(sim, run, out.path("torques.png"))
-        w = run.window
-        every = len(run.t[w]) // len(budget["t_s"]) if len(budget["t_s"]) else 1
-        fig.yaw_budget(budget, run.stance[w][::every][: len(budget["t_s"])],
+        fig.yaw_budget(budget, run.stance[run.window][budget["steps"]],
                        out.path("yaw_budget.png"), title=rec.get("preset") or "")
     out.write_json("gait.json", rec)

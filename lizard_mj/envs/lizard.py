@@ -64,7 +64,7 @@ from mujoco import rollout
 from lizard_mj import paper
 from lizard_mj.biomech.gait import GaitConfig, GaitParams, preset
 from lizard_mj.biomech.model import COST_JOINTS, INTEGRATORS, MORPHOLOGIES, SIDES, make_spec
-from lizard_mj.biomech.sim import GaitSim
+from lizard_mj.biomech.sim import CONTROL_SPEC, GaitSim
 from lizard_mj.mjutil import set_integration
 
 _CONTROL_TIMESTEP = 5e-4  # s
@@ -83,10 +83,9 @@ _S = mujoco.mjtState
 #: What ``get_state`` / ``set_state`` carry by default: everything that decides the next step.
 STATE_SIG = int(_S.mjSTATE_INTEGRATION)
 _FULL = int(_S.mjSTATE_FULLPHYSICS)
-#: The inputs a rollout sets per step (mjtState order: ctrl, eq_active, mocap_pos,
+#: The inputs a rollout sets per step: the gait model's (ctrl, eq_active, mocap_pos,
 #: mocap_quat).
-_INPUTS = int(_S.mjSTATE_CTRL | _S.mjSTATE_EQ_ACTIVE | _S.mjSTATE_MOCAP_POS
-              | _S.mjSTATE_MOCAP_QUAT)  # fmt: skip
+_INPUTS = CONTROL_SPEC
 
 SUITE = containers.TaggedTasks()
 
@@ -448,10 +447,9 @@ class Physics(dm_mujoco.Physics):
                     flips = np.flatnonzero(np.any(after != active, axis=1)).tolist()
                     n = flips[0] + 1 if flips else n
                 inputs = np.empty((n, self._ninputs))
+                mujoco.mj_getState(m, d, inputs[0], _INPUTS)  # this stance and its anchors
+                inputs[1:] = inputs[0]
                 inputs[:, : m.nu] = ctrl[j : j + n]
-                inputs[:, m.nu : m.nu + m.neq] = d.eq_active
-                inputs[:, m.nu + m.neq : m.nu + m.neq + 3 * m.nmocap] = d.mocap_pos.reshape(-1)
-                inputs[:, m.nu + m.neq + 3 * m.nmocap :] = d.mocap_quat.reshape(-1)
                 events = self.setup.schedule == "events"
                 sens = self._rollout(start, warm, inputs, sensors=events)
                 if events:
