@@ -151,10 +151,15 @@ def fig10_heatmaps(rows: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
-def fig13_curves(rows: list[dict], path: Path) -> None:
-    """Fig 13 b-d: stride length, duration, frequency, duty factor and cost vs amplitude."""
+def fig13_curves(rows: list[dict], path: Path, free_period: bool = True) -> None:
+    """Fig 13 b-d: stride length, duration, frequency, duty factor and cost vs amplitude.
+
+    The paper's end points (2 and 40 deg) beside ours; ``free_period`` says in the title
+    whether the period was searched with the legs or held.
+    """
     from lizard_mj.paper import FIG13_PAPER
 
+    rows = [r for r in rows if r.get("ok", True)]
     a = [r["amplitude_deg"] for r in rows]
     panels = [
         ("stride_length_mm", "stride length (mm)", 1.0),
@@ -166,7 +171,7 @@ def fig13_curves(rows: list[dict], path: Path) -> None:
     ]
     fig, axes = plt.subplots(2, 3, figsize=(13, 7))
     for ax, (key, label, scale) in zip(axes.flat, panels, strict=True):
-        ax.plot(a, [r[key] * scale for r in rows], "o-", label="ours (legs re-optimised)")
+        ax.plot(a, [r[key] * scale for r in rows], "o-", label="ours")
         if key in FIG13_PAPER:
             lo, hi = FIG13_PAPER[key]
             ax.plot([2, 40], [lo * scale, hi * scale], "s--", color="tab:red",
@@ -175,7 +180,10 @@ def fig13_curves(rows: list[dict], path: Path) -> None:
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes.flat[0].legend(fontsize=8)
-    fig.suptitle("Fig 13: locomotion vs undulation amplitude (T = 30 ms, speed held)")
+    how = ("legs and stride period re-optimised" if free_period
+           else f"legs re-optimised, T held at {1e3 * rows[0]['period_s']:.0f} ms" if rows
+           else "legs re-optimised, T held")  # fmt: skip
+    fig.suptitle(f"Fig 13: locomotion vs undulation amplitude ({how}, speed held)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

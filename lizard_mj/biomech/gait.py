@@ -35,6 +35,16 @@ PARAM_NAMES = (
     "waist_amplitude", "waist_phase", "tail_amplitude", "tail_phase",
     "hip_z_amplitude", "hip_z_offset", "hip_x_amplitude", "hip_y_amplitude", "knee_amplitude",
 )  # fmt: skip
+#: The optional tenth parameter: the stride period T (s). A gait without it runs at its
+#: simulator's period (T = 0.03 s, section 4); Fig 13's points have periods of their own
+#: (stride duration = stride length / 4 m/s at every amplitude, 24.3 to 34.0 ms).
+PERIOD_PARAM = "period_s"
+#: The nine Table 4 names and the period: a period-free search's vector.
+FREE_PERIOD_NAMES = (*PARAM_NAMES, PERIOD_PARAM)
+#: Bounds of ``period_s`` (s): from half the paper's T = 30 ms (twice its joint rates) to 1.5
+#: times the real lizard's stride duration (80 +- 3 ms, Table 5), so that both the paper's
+#: model (24-34 ms, Fig 13) and the real animal lie well inside.
+PERIOD_BOUNDS_S = (0.015, 0.120)
 
 
 @dataclass(frozen=True)
@@ -51,6 +61,8 @@ class GaitParams:
         hip_x_amplitude: a21, left hip x amplitude (its offset equals it).
         hip_y_amplitude: a22, left hip y amplitude (offset 90 deg).
         knee_amplitude: a23, left knee amplitude.
+        period_s: Stride period T (s), optional (:data:`PERIOD_PARAM`); None runs the gait
+            at its simulator's period (T = 0.03 s). Within :data:`PERIOD_BOUNDS_S`.
     """
 
     waist_amplitude: float
@@ -62,33 +74,44 @@ class GaitParams:
     hip_x_amplitude: float
     hip_y_amplitude: float
     knee_amplitude: float
+    period_s: float | None = None
 
     @classmethod
     def from_vector(cls, x) -> GaitParams:
-        """From the Table 4 vector (9 values, rad)."""
+        """From the Table 4 vector (9 values, rad), or 10 with ``period_s`` (s) last."""
         x = list(x)
-        if len(x) != len(PARAM_NAMES):
-            raise LizardInputError(f"need {len(PARAM_NAMES)} gait parameters, got {len(x)}")
+        if len(x) not in (len(PARAM_NAMES), len(FREE_PERIOD_NAMES)):
+            raise LizardInputError(
+                f"need {len(PARAM_NAMES)} gait parameters (or {len(FREE_PERIOD_NAMES)} with "
+                f"{PERIOD_PARAM}), got {len(x)}"
+            )
         return cls(*(float(v) for v in x)).validate()
 
     @classmethod
     def from_mapping(cls, values: dict) -> GaitParams:
-        """From a mapping of the nine names to radians; unknown or missing names are errors."""
+        """From a mapping of the nine names to radians (and optionally ``period_s`` to seconds).
+
+        Unknown or missing names are errors; a ``period_s`` of null is no period.
+        """
         if not isinstance(values, dict):
             raise LizardInputError("gait parameters must be a JSON object of name: radians")
-        unknown = sorted(set(values) - set(PARAM_NAMES))
+        unknown = sorted(set(values) - set(FREE_PERIOD_NAMES))
         if unknown:
             raise LizardInputError(
-                f"unknown gait parameter {unknown[0]!r}: the names are {', '.join(PARAM_NAMES)}"
+                f"unknown gait parameter {unknown[0]!r}: the names are {', '.join(PARAM_NAMES)} "
+                f"(and optionally {PERIOD_PARAM})"
             )
         missing = [n for n in PARAM_NAMES if n not in values]
         if missing:
             raise LizardInputError(f"missing gait parameter {missing[0]!r}")
         out = {}
-        for n in PARAM_NAMES:
+        names = [*PARAM_NAMES, *([PERIOD_PARAM] if values.get(PERIOD_PARAM) is not None else [])]
+        for n in names:
             v = values[n]
+            unit = "s" if n == PERIOD_PARAM else "rad"
             if isinstance(v, bool) or not isinstance(v, int | float):
-                raise LizardInputError(f"gait parameter {n!r} must be a number (rad), got {v!r}")
+                raise LizardInputError(f"gait parameter {n!r} must be a number ({unit}), "
+                                       f"got {v!r}")  # fmt: skip
             try:
                 out[n] = float(v)
             except OverflowError:
@@ -122,17 +145,36 @@ class GaitParams:
         return cls.from_mapping(data)
 
     def vector(self) -> np.ndarray:
-        """Table 4 vector (rad)."""
-        return np.array([getattr(self, n) for n in PARAM_NAMES])
+        """Table 4 vector (rad), with ``period_s`` (s) appended when the gait has one."""
+        names = PARAM_NAMES if self.period_s is None else FREE_PERIOD_NAMES
+        return np.array([getattr(self, n) for n in names])
 
     def as_dict(self) -> dict[str, float]:
-        """Name -> radians."""
-        return asdict(self)
+        """Name -> radians (and ``period_s`` -> seconds when the gait has a period)."""
+        d = asdict(self)
+        if self.period_s is None:
+            del d[PERIOD_PARAM]
+        return d
+
+    def with_period(self, period_s: float | None) -> GaitParams:
+        """The same joint motion at another stride period (s; None: the simulator's)."""
+        from dataclasses import replace
+
+        return replace(self, period_s=None if period_s is None else float(period_s)).validate()
 
     def validate(self) -> GaitParams:
-        """Raise :class:`LizardInputError` on a non-finite value or an amplitude over 90 deg."""
+        """Raise :class:`LizardInputError` on a non-finite value, an amplitude over 90 deg,
+        a phase past :data:`PHASE_LIMIT` or a period outside :data:`PERIOD_BOUNDS_S`."""
         for f in fields(self):
             v = getattr(self, f.name)
+            if f.name == PERIOD_PARAM:
+                lo, hi = PERIOD_BOUNDS_S
+                if v is not None and not (math.isfinite(v) and lo <= v <= hi):
+                    raise LizardInputError(
+                        f"gait parameter {PERIOD_PARAM!r} must be within [{lo:g}, {hi:g}] s "
+                        f"(stride period), got {v:g}"
+                    )
+                continue
             if not math.isfinite(v):
                 raise LizardInputError(f"gait parameter {f.name!r} must be finite, got {v}")
             if f.name.endswith("amplitude") and abs(v) > math.pi / 2:

@@ -2,7 +2,9 @@
 
 The objective is the cost of Eq 21 (``cost_eq21``: the squared joint torques of q4..q33 summed
 and averaged over one period, N^2 m^2) at the target speed. The period is fixed (T = 30 ms,
-section 4), so the speed is the stride the stance legs sweep divided by T; it is held by a
+section 4) unless the search frees it (a tenth parameter, ``period_s``, within
+:data:`~lizard_mj.biomech.gait.PERIOD_BOUNDS_S`: Fig 13's points have periods of their own);
+the speed is the stride the stance legs sweep divided by T. It is held by a
 **penalty**: ``f = cost_eq21 + w * max(0, |v - v*| - tol)^2`` with v the mean centre-of-mass
 speed, v* = 4 m/s, tol = 0.05 m/s and w = 100 N^2 m^2 / (m/s)^2 (so a gait 0.5 m/s off pays
 ~20 N^2 m^2, fifty times the authors' cost). A gait that cannot be run (a joint past its
@@ -24,7 +26,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from lizard_mj.biomech.gait import PARAM_NAMES
+from lizard_mj.biomech.gait import FREE_PERIOD_NAMES, PARAM_NAMES, PERIOD_BOUNDS_S
 from lizard_mj.biomech.parallel import Evaluator
 from lizard_mj.errors import LizardInputError
 
@@ -75,8 +77,11 @@ def objective(result: dict, hold: SpeedHold) -> float:
     return float(result["cost_eq21"]) + hold.penalty(float(result["speed_m_s"]))
 
 
-def param_bounds(model) -> tuple[np.ndarray, np.ndarray]:
+def param_bounds(model, period: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Box bounds (rad) of the nine Table 4 parameters from the model's joint ranges.
+
+    With ``period=True`` a tenth row bounds ``period_s`` (s) to
+    :data:`~lizard_mj.biomech.gait.PERIOD_BOUNDS_S`.
 
     * waist amplitude in [0, waist range], tail amplitude in [-tail range, 0] (the authors'
       signs; with a free phase the other sign is the same motion);
@@ -107,7 +112,15 @@ def param_bounds(model) -> tuple[np.ndarray, np.ndarray]:
           max(-cap, x_lo / 2), -y_amp, max(-cap, k_lo)]  # fmt: skip
     hi = [min(cap, w_hi), 3 * math.pi, 0.0, 3 * math.pi, min(cap, z_hi), z_hi,
           min(cap, x_hi / 2), y_amp, min(cap, k_hi)]  # fmt: skip
+    if period:
+        lo.append(PERIOD_BOUNDS_S[0])
+        hi.append(PERIOD_BOUNDS_S[1])
     return np.array(lo), np.array(hi)
+
+
+def names_of(x: Sequence[float]) -> tuple[str, ...]:
+    """The parameter names of a search vector: Table 4's nine, or ten with ``period_s``."""
+    return FREE_PERIOD_NAMES if len(x) == len(FREE_PERIOD_NAMES) else PARAM_NAMES
 
 
 @dataclass
@@ -115,7 +128,7 @@ class SearchResult:
     """Outcome of a search.
 
     Attributes:
-        x: Best parameter vector (rad, Table 4 order).
+        x: Best parameter vector (rad, Table 4 order; ``period_s`` in s last, if searched).
         f: Its objective value (N^2 m^2).
         result: Its evaluation (``cost_eq21``, ``speed_m_s``, ...).
         evaluations: Gait evaluations spent.
@@ -136,8 +149,8 @@ class SearchResult:
     interrupted: bool = False
 
     def params(self) -> dict[str, float]:
-        """Best parameters by name (rad)."""
-        return {n: float(v) for n, v in zip(PARAM_NAMES, self.x, strict=True)}
+        """Best parameters by name (rad; ``period_s`` in s)."""
+        return {n: float(v) for n, v in zip(names_of(self.x), self.x, strict=True)}
 
 
 class _BudgetSpentError(Exception):
@@ -169,9 +182,12 @@ class _Tracker:
     ) -> _Tracker:  # fmt: skip
         """A tracker over the ``free`` parameters of ``x`` in the box ``bounds`` (rad)."""
         lo, hi = (np.asarray(b, dtype=float) for b in bounds)
-        mask = np.ones(len(PARAM_NAMES), bool) if free is None else np.asarray(free, bool)
-        hold = (hold or SpeedHold()).validate()
         x = np.asarray(x, dtype=float)
+        if not (len(x) == len(lo) == len(hi)) or len(x) not in (9, 10):
+            raise LizardInputError(f"the start has {len(x)} parameters and the box "
+                                   f"{len(lo)}: they must match (9, or 10 with period_s)")
+        mask = np.ones(len(x), bool) if free is None else np.asarray(free, bool)
+        hold = (hold or SpeedHold()).validate()
         return cls(evaluator, x, mask, lo[mask], hi[mask], hold, budget, progress)
 
     def result(self, stop: str, interrupted: bool) -> SearchResult:
@@ -253,20 +269,21 @@ def cmaes(
 
     Args:
         evaluator: Where the gaits run.
-        x0: Start (rad, Table 4 order); also the values of the parameters not free.
-        bounds: Box (rad), :func:`param_bounds`.
+        x0: Start (rad, Table 4 order; a tenth value is ``period_s``, s); also the values of
+            the parameters not free.
+        bounds: Box (rad), :func:`param_bounds` (with ``period=True`` for ten values).
         budget: Most gait evaluations, all restarts together.
         sigma0: Initial step size, in units of each parameter's box width.
         seed: Random seed (pycma's; the same seed gives the same search).
         hold: Speed hold (default :class:`SpeedHold`).
         restarts: Restarts after the first run, each with twice the population (IPOP).
-        free: Which parameters vary (default all nine).
+        free: Which parameters vary (default all of ``x0``'s).
         random_start: Start each run at a random point of the box (seeded) instead of x0.
         progress: Called with the number of evaluations just done.
     """
     import cma
 
-    check_search(budget, sigma0, len(PARAM_NAMES) if free is None else int(np.sum(free)))
+    check_search(budget, sigma0, len(x0) if free is None else int(np.sum(free)))
     tr = _Tracker.make(evaluator, x0, bounds, free, hold, budget, progress)
     tr.restart = -1  # counted up by pycma's init_callback at the start of each run
     u0 = np.clip(tr.box(tr.base), 0.0, 1.0)

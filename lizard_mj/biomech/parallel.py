@@ -30,7 +30,7 @@ from dataclasses import asdict, dataclass
 
 from threadpoolctl import threadpool_limits
 
-from lizard_mj.biomech.gait import PARAM_NAMES, GaitConfig, GaitParams
+from lizard_mj.biomech.gait import FREE_PERIOD_NAMES, PARAM_NAMES, GaitConfig, GaitParams
 from lizard_mj.biomech.model import morphology
 from lizard_mj.errors import LizardInputError
 
@@ -38,7 +38,7 @@ BACKENDS = ("serial", "threads", "processes", "ray")
 #: Result keys of one evaluation, all floats (NaN where the gait could not be run).
 RESULT_KEYS = (
     "cost_eq21", "cost_waist", "cost_tail", "cost_legs", "speed_m_s", "stride_length_mm",
-    "stride_duration_ms", "stride_frequency_hz", "duty_factor", "hip_height_mm",
+    "stride_duration_ms", "stride_frequency_hz", "duty_factor", "flight_share", "hip_height_mm",
 )  # fmt: skip
 
 
@@ -92,7 +92,10 @@ class EvalSpec:
 
 
 def evaluate_point(sim, x: Sequence[float]) -> dict:
-    """Evaluate the Table 4 vector ``x`` (rad) on ``sim``; a failed gait gives ``ok=False``."""
+    """Evaluate the Table 4 vector ``x`` (rad; a tenth value is ``period_s``, s) on ``sim``.
+
+    A failed gait gives ``ok=False``.
+    """
     try:
         out = sim.evaluate(GaitParams.from_vector(x))
         out = {k: float(out[k]) for k in RESULT_KEYS}
@@ -242,7 +245,8 @@ class Evaluator:
         self._actors = [actor.remote(self.spec) for _ in range(self.workers)]
 
     def map(self, xs: Iterable[Sequence[float]], chunk: int | None = None) -> list[dict]:
-        """Evaluate every vector in ``xs`` (rad, Table 4 order); results in the same order."""
+        """Evaluate every vector in ``xs`` (rad, Table 4 order, optionally ``period_s`` in s
+        last); results in the same order."""
         items = list(xs)
         out: list[dict | None] = [None] * len(items)
         for i, r in self.imap(items, chunk=chunk):
@@ -255,9 +259,10 @@ class Evaluator:
         """Evaluate ``xs``, yielding ``(index, result)`` as chunks finish (any order)."""
         items = [[float(v) for v in x] for x in xs]
         for x in items:
-            if len(x) != len(PARAM_NAMES):
+            if len(x) not in (len(PARAM_NAMES), len(FREE_PERIOD_NAMES)):
                 raise LizardInputError(
-                    f"need {len(PARAM_NAMES)} gait parameters, got {len(x)}"
+                    f"need {len(PARAM_NAMES)} gait parameters (or {len(FREE_PERIOD_NAMES)} "
+                    f"with period_s), got {len(x)}"
                 )
         n = len(items)
         if n == 0:

@@ -1,9 +1,10 @@
 """The torque-minimising gait search as one call (``lizard-mj optimize``, ``reproduce``).
 
 :func:`run_optimize` evaluates the authors' preset, runs CMA-ES (and an optional SLSQP polish)
-over the nine Table 4 parameters with a parallel :class:`~.parallel.Evaluator`, runs the
-optimum in full (4 periods, ``mj_inverse``) into ``OUT/gait/``, and writes ``optimum.json``
-and ``convergence.png``.
+over the nine Table 4 parameters (ten with the stride period free, or nine at a held period of
+its own) with a parallel :class:`~.parallel.Evaluator`, runs the optimum in full (4 periods,
+``mj_inverse``) into ``OUT/gait/``, checks its step (the optimum again at half the step), and
+writes ``optimum.json`` (with Table 5 beside the real lizard) and ``convergence.png``.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from lizard_mj.biomech import figures, gait, study
 from lizard_mj.biomech import optimize as opt
 from lizard_mj.biomech.model import compile_model
 from lizard_mj.biomech.parallel import EvalSpec, Evaluator
+from lizard_mj.errors import LizardInputError
 from lizard_mj.outputs import OutputSet
 from lizard_mj.records import versions
 
@@ -23,7 +25,7 @@ from lizard_mj.records import versions
 def run_optimize(
     out: Path, *, spec: EvalSpec, backend: str, workers: int | None, address: str | None,
     budget: int, seed: int, sigma0: float, start: str, restarts: int, polish: bool, hold,
-    quiet: bool, command: list[str],
+    quiet: bool, command: list[str], free_period: bool = False, period: float | None = None,
 ) -> dict:  # fmt: skip
     """``lizard-mj optimize`` as a function: writes and returns ``optimum.json``'s record.
 
@@ -42,29 +44,42 @@ def run_optimize(
         hold: The speed hold (:class:`~.optimize.SpeedHold`).
         quiet: No progress bar.
         command: The command line recorded in ``optimum.json``.
+        free_period: Search the stride period too (``period_s``, a tenth parameter, within
+            :data:`~lizard_mj.biomech.gait.PERIOD_BOUNDS_S`; it starts at ``spec.period``).
+        period: Hold the stride period at this value (s) instead of ``spec.period``.
     """
     from tqdm import tqdm
 
-    opt.check_search(budget, sigma0)
+    if free_period and period is not None:
+        raise LizardInputError("--free-period and --period exclude each other: the period is "
+                               "either searched or held")  # fmt: skip
+    authors = gait.preset("authors")
+    x0 = authors.vector()
+    free = None
+    if free_period or period is not None:
+        held = spec.period if period is None else period
+        x0 = authors.with_period(held).vector()  # checks the period's bounds
+        free = None if free_period else [True] * len(gait.PARAM_NAMES) + [False]
+    opt.check_search(budget, sigma0, len(x0) if free is None else sum(free))
     spec.build()  # a bad time step is one clear error here, not one per worker
     morph = spec.morph()
-    bounds = opt.param_bounds(compile_model(morph))
-    authors = gait.preset("authors")
+    bounds = opt.param_bounds(compile_model(morph), period=len(x0) > len(gait.PARAM_NAMES))
     t0 = time.perf_counter()
     with Evaluator(spec, backend, workers, address) as ev:
         n_workers = ev.workers
         auth = ev.map([authors.vector()])[0]
         auth_f = opt.objective(auth, hold)
         bar = tqdm(total=budget, desc="cma-es", unit="gait", disable=quiet)
-        res = opt.cmaes(ev, authors.vector(), bounds=bounds, budget=budget, sigma0=sigma0,
-                        seed=seed, hold=hold, restarts=restarts,
+        res = opt.cmaes(ev, x0, bounds=bounds, budget=budget, sigma0=sigma0, seed=seed,
+                        hold=hold, restarts=restarts, free=free,
                         random_start=start == "random", progress=bar.update)  # fmt: skip
         bar.close()
         best = res
         pol = None
         if polish and not res.interrupted:
             with tqdm(desc="slsqp", unit="gait", disable=quiet) as pbar:
-                p = opt.polish(ev, res.x, bounds=bounds, hold=hold, progress=pbar.update)
+                p = opt.polish(ev, res.x, bounds=bounds, hold=hold, free=free,
+                               progress=pbar.update)  # fmt: skip
             pol = {
                 "before_f": res.f, "after_f": p.f, "improved": p.f < res.f,
                 "relative_change": (p.f - res.f) / res.f, "evaluations": p.evaluations,
@@ -73,6 +88,7 @@ def run_optimize(
             if p.f < res.f:
                 best = p
     wall = time.perf_counter() - t0
+    check = timestep_check(spec, best.x, best.result)
     out.mkdir(parents=True, exist_ok=True)
     params = gait.GaitParams.from_vector(best.x)
     with OutputSet(out) as files:  # an error or Ctrl-C leaves the previous result
@@ -83,7 +99,12 @@ def run_optimize(
         t1pct = opt.time_to_within(res.history, res.f)
         rec = {
             "params": best.params(),
-            "params_deg": {k: math.degrees(v) for k, v in best.params().items()},
+            "params_deg": {k: math.degrees(v) for k, v in best.params().items()
+                           if k != gait.PERIOD_PARAM},
+            "free_period": free_period,
+            "period_s": spec.period if params.period_s is None else params.period_s,
+            "period_held_s": None if free_period else (spec.period if period is None
+                                                       else period),
             "cost_eq21": best.result["cost_eq21"],
             "objective": best.f,
             "speed_m_s": best.result["speed_m_s"],
@@ -115,7 +136,10 @@ def run_optimize(
                 "touchdown_toe_speed_m_s", "touchdown_joint_impulse_max_Nms",
                 "cost_share_1ms_after_touchdown")},
             "bounds_rad": {n: [float(lo), float(hi)] for n, lo, hi in
-                           zip(gait.PARAM_NAMES, *bounds, strict=True)},
+                           zip(opt.names_of(x0), *bounds, strict=True)},
+            "table5": study.table5_rows(full),
+            "table5_within_2sd": sum(r["within_2sd"] for r in study.table5_rows(full)),
+            "timestep_check": check,
             "model": spec.as_dict(),
             "backend": backend,
             "workers": n_workers,
@@ -132,3 +156,31 @@ def run_optimize(
     return rec
 
 
+
+
+def timestep_check(spec: EvalSpec, x, result: dict) -> dict:
+    """The gait ``x`` again at half the step (twice the steps per period): relative changes.
+
+    ``cost_rel_change`` and ``stride_rel_change`` are (half step) / (search step) - 1 of
+    ``cost_eq21`` and ``stride_length_mm``; the step is fine where both are under 1 %.
+    """
+    from dataclasses import replace
+
+    from lizard_mj.biomech.parallel import evaluate_point
+
+    sim = spec.build()
+    half = replace(spec, timestep=sim.model.opt.timestep / 2 if spec.timestep is None
+                   else spec.timestep / 2)  # fmt: skip
+    fine = evaluate_point(half.build(), x)
+    if not (fine["ok"] and result.get("ok", True)):
+        return {"ok": False, "error": fine.get("error", "")}
+    period = x[-1] if len(x) > len(gait.PARAM_NAMES) else spec.period
+    return {
+        "ok": True,
+        "steps_per_period": sim.n_period,
+        "timestep_s": period / sim.n_period,
+        "half_timestep_s": period / (2 * sim.n_period),
+        "cost_rel_change": fine["cost_eq21"] / result["cost_eq21"] - 1.0,
+        "stride_rel_change": fine["stride_length_mm"] / result["stride_length_mm"] - 1.0,
+        "half_step_cost_eq21": fine["cost_eq21"],
+    }

@@ -47,7 +47,7 @@ import math
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
@@ -223,6 +223,10 @@ class GaitSim:
         self.nstep = self.n_period * self.cfg.periods
         self.window = slice(self.nstep - self.n_period, self.nstep)
         self.t = self.dt * np.arange(self.nstep)
+        # A gait with a period of its own (GaitParams.period_s) runs on the same number of
+        # steps per period: the step and the stance constraint's time constant scale with it
+        # (use_period); a gait without one runs on exactly these settings.
+        self._base = (self.cfg, self.dt, m.eq_solref.copy())
         self.data = mujoco.MjData(m)
         self.rollout_data = mujoco.MjData(m)
         nthread = max(1, min(nthread or os.cpu_count() or 1, 8))
@@ -299,9 +303,41 @@ class GaitSim:
         self._cost_cols = [self.act_names.index(j) for j in COST_JOINTS]
         self._ncontrol = mujoco.mj_stateSize(m, CONTROL_SPEC)
 
+    # ---------------------------------------------------------------- period
+    def use_period(self, period_s: float | None) -> None:
+        """Run the following gaits at the stride period ``period_s`` (s; None: the base one).
+
+        The number of steps per period stays :attr:`n_period` (3000 at the file's step), so
+        the step becomes ``period_s / n_period`` and an evaluation costs the same at every
+        period; the stance constraint's time constant keeps its number of steps (3 at the
+        file's settings; MuJoCo needs >= 2). ``cfg``, ``dt``, ``t`` and the model's
+        ``opt.timestep`` follow. ``None`` or the base period restores the settings the
+        simulator was built with, bit for bit. :meth:`plan` calls this with the gait's own
+        :attr:`~lizard_mj.biomech.gait.GaitParams.period_s`.
+        """
+        cfg0, dt0, solref0 = self._base
+        if period_s is None or period_s == cfg0.period:
+            cfg, dt, solref = cfg0, dt0, solref0
+        else:
+            cfg = replace(cfg0, period=float(period_s)).validate()
+            dt = cfg.period / self.n_period
+            solref = solref0.copy()
+            solref[:, 0] *= dt / dt0
+        if cfg is self.cfg:
+            return
+        self.cfg, self.dt = cfg, dt
+        self.model.opt.timestep = dt
+        self.model.eq_solref[:] = solref
+        self.t = dt * np.arange(self.nstep)
+
     # ------------------------------------------------------------------ plan
     def plan(self, params: GaitParams) -> Plan:
-        """Kinematic plan of one period (section 3B); raises on a joint driven past its range."""
+        """Kinematic plan of one period (section 3B); raises on a joint driven past its range.
+
+        The gait's own period (``params.period_s``), if it has one, becomes the simulator's
+        (:meth:`use_period`); otherwise the base period is restored.
+        """
+        self.use_period(params.period_s)
         m, cfg = self.model, self.cfg
         n = self.n_period
         t = self.dt * np.arange(n)
@@ -678,7 +714,8 @@ class GaitSim:
             ``speed_m_s`` (mean horizontal centre-of-mass speed), ``stride_length_mm``
             (speed x period: the distance covered in one stride), ``stride_duration_ms``
             (the period: one touch-down of each foot per period), ``stride_frequency_hz``,
-            ``duty_factor`` (stance share of one foot), ``hip_height_mm``, ``steps``.
+            ``duty_factor`` (one hind foot's stance share of its stride), ``flight_share``
+            (share of the period with both hind feet up), ``hip_height_mm``, ``steps``.
 
         Raises:
             LizardInputError: as :meth:`run`.
@@ -704,6 +741,7 @@ class GaitSim:
             "stride_duration_ms": self.cfg.period * 1e3,
             "stride_frequency_hz": 1.0 / self.cfg.period,
             "duty_factor": float(plan.stance[:, 0].mean()),
+            "flight_share": float((~plan.stance.any(axis=1)).mean()),
             "hip_height_mm": plan.hip_height * 1e3,
             "steps": k0 + n,
         }
@@ -866,6 +904,8 @@ class GaitSim:
         tau: np.ndarray, grf: np.ndarray, moment: np.ndarray,
     ) -> None:  # fmt: skip
         m.body_pos[:] = self.model.body_pos
+        m.opt.timestep = self.model.opt.timestep  # the gait's period (use_period)
+        m.eq_solref[:] = self.model.eq_solref
         m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)  # not read here
         k0 = run.window.start
         mujoco.mj_resetData(m, d)

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 
 from lizard_mj.biomech.fk import batch_kinematics
-from lizard_mj.biomech.gait import PARAM_NAMES, GaitConfig, GaitParams
+from lizard_mj.biomech.gait import FREE_PERIOD_NAMES, PARAM_NAMES, GaitConfig, GaitParams
 from lizard_mj.biomech.kinematic_stance import kinematic_stride
 from lizard_mj.biomech.model import COST_JOINTS, INTEGRATORS, PAPER_JOINTS, SIDES, Morphology
 from lizard_mj.biomech.momentum import yaw_budget
@@ -216,6 +216,24 @@ def foot_turn(sim: GaitSim, run: GaitRun) -> float:
     return worst
 
 
+def table5_rows(metrics: dict) -> list[dict]:
+    """Table 5 as records: ours beside the paper's model and the real lizard [13].
+
+    Each row: ``key``, ``quantity``, ``unit``, ``ours``, ``paper_model``, ``real_mean``,
+    ``real_sd`` and ``within_2sd`` (``|ours - real_mean| <= 2 real_sd``). The duty factor is
+    in percent: one hind foot's stance share of its stride.
+    """
+    rows = []
+    for key, label, unit, model, real, sd in TABLE5:
+        v = float(metrics[key]) * (100.0 if key == "duty_factor" else 1.0)
+        rows.append({
+            "key": key, "quantity": label, "unit": unit, "ours": v, "paper_model": model,
+            "real_mean": real, "real_sd": sd,
+            "within_2sd": bool(math.isfinite(v) and abs(v - real) <= 2 * sd),
+        })  # fmt: skip
+    return rows
+
+
 def table5(metrics: dict) -> str:
     """Table 5 side by side: ours, the paper's model, the real lizard (markdown)."""
     rows = ["| quantity | ours | paper's model | real lizard [13] |", "|---|---|---|---|"]
@@ -292,10 +310,10 @@ def run_gait(
         **metrics,
         "preset": preset,
         "params": params.as_dict(),
-        "params_order": list(PARAM_NAMES),
+        "params_order": list(PARAM_NAMES if params.period_s is None else FREE_PERIOD_NAMES),
         "morphology": morph.as_dict(),
         "config": {
-            "period_s": cfg.period,
+            "period_s": sim.cfg.period,  # the gait's own period_s, if it has one
             "pelvis_amplitude_deg": math.degrees(cfg.pelvis_amplitude),
             "hind_ankle_angle_deg": math.degrees(cfg.hind_ankle_angle),
             "start_speed_m_s": cfg.speed,
@@ -307,8 +325,7 @@ def run_gait(
         },
         "touchdowns": run.touchdowns[-2:],
         "table5": [
-            {"key": k, "label": lab, "unit": u, "paper_model": p, "real_mean": r, "real_sd": s}
-            for k, lab, u, p, r, s in TABLE5
+            {"label": r["quantity"], **r} for r in table5_rows(metrics)
         ],
         "versions": versions(),
         "command": command if command is not None else sys.argv,

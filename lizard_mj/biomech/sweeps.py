@@ -9,10 +9,14 @@ only what is missing.
   40 x 40; waist amplitude changes down the grid, tail amplitude across). The legs keep the
   authors' published motion. Joint motion ``A sin(2 pi t / T + b)`` for both joints.
 * **Fig 13**: waist and tail amplitude set equal (the tail with the authors' sign), from 2 to
-  40 deg in 20 steps; at each amplitude the five leg parameters are re-optimised (CMA-ES,
-  warm-started from the previous amplitude's optimum) for Eq 21 at the held speed, the
-  body phases staying the authors'. Stride length, stride duration, stride frequency and
-  duty factor against amplitude (Fig 13 b-d).
+  40 deg in 20 steps; at each amplitude the five leg parameters and the stride period
+  (``period_s``, within :data:`~lizard_mj.biomech.gait.PERIOD_BOUNDS_S`) are re-optimised
+  (CMA-ES, warm-started from the previous amplitude's optimum) for Eq 21 at the held speed,
+  the body phases staying the authors'. At a held speed the stride length, duration and
+  frequency can move only with the period (the paper's points keep duration = stride /
+  4 m/s at every amplitude); ``free_period=False`` holds it at the simulator's T = 30 ms.
+  Stride length, stride duration, stride frequency and duty factor against amplitude
+  (Fig 13 b-d), and their Spearman rank correlations with it (:func:`fig13_trend`).
 """
 
 from __future__ import annotations
@@ -28,7 +32,13 @@ import numpy as np
 from tqdm import tqdm
 
 from lizard_mj.biomech import optimize as opt
-from lizard_mj.biomech.gait import PARAM_NAMES, GaitParams
+from lizard_mj.biomech.gait import (
+    FREE_PERIOD_NAMES,
+    PARAM_NAMES,
+    PERIOD_BOUNDS_S,
+    PERIOD_PARAM,
+    GaitParams,
+)
 from lizard_mj.biomech.parallel import RESULT_KEYS, Evaluator
 from lizard_mj.errors import LizardInputError
 from lizard_mj.outputs import OutputSet
@@ -219,9 +229,10 @@ def run_fig13(
     out: Path, evaluator: Evaluator, *, start: GaitParams,
     amplitudes_deg=FIG13_AMPLITUDES_DEG, budget: int = 200, sigma0: float = 0.08,
     seed: int = 1, hold: opt.SpeedHold | None = None, resume: bool = False,
-    progress: bool = True, command: list[str] | None = None,
+    progress: bool = True, command: list[str] | None = None, free_period: bool = True,
 ) -> dict:  # fmt: skip
-    """Fig 13 sweep into ``out``: ``fig13.parquet``, ``fig13.csv``, ``fig13.png``.
+    """Fig 13 sweep into ``out``: ``fig13.parquet``, ``fig13.csv``, ``fig13.png`` and
+    ``fig13_summary.json`` (:func:`fig13_trend`, written last).
 
     Args:
         out: Output folder.
@@ -236,31 +247,38 @@ def run_fig13(
         resume: Finish a table already in ``out``.
         progress: Show a progress bar.
         command: Command line recorded with the table.
+        free_period: Search the stride period with the legs (the paper's Fig 13, default);
+            False holds it at the evaluator's period (30 ms).
     """
     amps = _check_amplitudes(amplitudes_deg, "--amplitudes")
     hold = (hold or opt.SpeedHold()).validate()
-    opt.check_search(budget, sigma0, len(LEG_PARAMS))  # before anything is written
+    names = FREE_PERIOD_NAMES if free_period else PARAM_NAMES
+    searched = (*LEG_PARAMS, PERIOD_PARAM) if free_period else LEG_PARAMS
+    opt.check_search(budget, sigma0, len(searched))  # before anything is written
     from lizard_mj.biomech.model import compile_model
 
-    bounds = opt.param_bounds(compile_model(evaluator.spec.morph()))
+    bounds = opt.param_bounds(compile_model(evaluator.spec.morph()), period=free_period)
+    period0 = evaluator.spec.period if start.period_s is None else start.period_s
     settings = {
         "amplitudes_deg": amps, "budget_per_amplitude": budget, "sigma0": sigma0,
         "seed": seed, "speed_hold": hold.as_dict(),
         "body_phases_rad": [start.waist_phase, start.tail_phase],
         "start_legs": {k: v for k, v in start.as_dict().items() if k in LEG_PARAMS},
         "rule": "waist amplitude = A, tail amplitude = -A; legs re-optimised (CMA-ES)",
+        "period": ({"free": True, "bounds_s": list(PERIOD_BOUNDS_S), "start_s": period0}
+                   if free_period else {"free": False, "held_s": period0}),
     }  # fmt: skip
     store = ResultStore(out, "fig13", _meta("fig13", evaluator, settings, command),
                         match=("sweep", "settings", "model"), resume=resume)  # fmt: skip
     done = {int(r["index"]): r for r in store.done()}
-    free = np.array([n in LEG_PARAMS for n in PARAM_NAMES])
-    x_prev = start.vector()
+    free = np.array([n in searched for n in names])
+    x_prev = (start.with_period(period0) if free_period else start).vector()
     t0 = time.perf_counter()
     bar = tqdm(total=len(amps) * budget, desc="fig13", unit="gait", disable=not progress)
     try:
         for i, a in enumerate(amps):
             if i in done:
-                x_prev = np.array([done[i][n] for n in PARAM_NAMES])
+                x_prev = np.array([done[i][n] for n in names])
                 bar.update(budget)
                 continue
             x0 = x_prev.copy()
@@ -270,7 +288,8 @@ def run_fig13(
                           progress=bar.update)  # fmt: skip
             if r.interrupted:
                 raise KeyboardInterrupt
-            row = {"index": i, "amplitude_deg": a, **r.params(), "objective": r.f,
+            row = {"index": i, "amplitude_deg": a, "period_s": period0, **r.params(),
+                   "objective": r.f,
                    **{k: r.result.get(k, math.nan) for k in RESULT_KEYS},
                    "ok": bool(r.result.get("ok", False)), "evaluations": r.evaluations,
                    "wall_s": r.wall_s}  # fmt: skip
@@ -283,16 +302,55 @@ def run_fig13(
     wall = time.perf_counter() - t0
     rows = store.finish({"wall_s_last_run": wall})
     cols = ["amplitude_deg", "stride_length_mm", "stride_duration_ms", "stride_frequency_hz",
-            "duty_factor", "speed_m_s", "cost_eq21", "objective", "hip_height_mm",
+            "duty_factor", "period_s", "speed_m_s", "cost_eq21", "objective", "hip_height_mm",
+            "flight_share",
             *PARAM_NAMES, "evaluations"]  # fmt: skip
     from lizard_mj.biomech.figures import fig13_curves
 
+    trend = {**fig13_trend(rows), "free_period": free_period, "wall_s_last_run": wall,
+             "settings": settings, "versions": versions()}  # fmt: skip
     with OutputSet(out) as files:
         with open(files.path("fig13.csv"), "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(cols)
             for r in rows:
                 w.writerow([r[c] for c in cols])
-        fig13_curves(rows, files.path("fig13.png"))
-        files.commit(last=["fig13.csv"])
-    return {"rows": rows, "wall_s": wall, "table": str(store.final)}
+        fig13_curves(rows, files.path("fig13.png"), free_period=free_period)
+        files.write_json("fig13_summary.json", trend)
+        files.commit(last=["fig13.csv", "fig13_summary.json"])
+    return {"rows": rows, "wall_s": wall, "table": str(store.final), "trend": trend}
+
+
+#: Fig 13's quantities whose trend with amplitude :func:`fig13_trend` measures.
+FIG13_TRENDS = ("stride_length_mm", "stride_duration_ms", "stride_frequency_hz", "duty_factor",
+                "flight_share", "period_s", "speed_m_s", "cost_eq21")  # fmt: skip
+
+
+def fig13_trend(rows: list[dict]) -> dict:
+    """Spearman rank correlation of each Fig 13 quantity with the amplitude, and end points.
+
+    Over the rows that ran (``ok``): per quantity ``rho`` and its two-sided ``p`` (scipy's
+    ``spearmanr``), ``first`` and ``last`` (at the smallest and largest amplitude) and the
+    paper's end points where Fig 13 gives them (2 -> 40 deg). A quantity that does not vary
+    (a held period) has no rank correlation: ``rho`` is NaN.
+    """
+    from scipy.stats import spearmanr
+
+    from lizard_mj.paper import FIG13_PAPER
+
+    ok = sorted((r for r in rows if r.get("ok")), key=lambda r: r["amplitude_deg"])
+    out: dict = {"amplitudes": len(ok), "failed": len(rows) - len(ok)}
+    if not ok:
+        return out
+    amp = [r["amplitude_deg"] for r in ok]
+    out["amplitude_deg"] = [amp[0], amp[-1]]
+    for key in FIG13_TRENDS:
+        v = np.array([float(r[key]) for r in ok])
+        rho = p = math.nan
+        if len(v) >= 3 and np.ptp(v) > 0:
+            res = spearmanr(amp, v)
+            rho, p = float(res[0]), float(res[1])
+        out[key] = {"rho": rho, "p": p, "first": float(v[0]), "last": float(v[-1]),
+                    "min": float(v.min()), "max": float(v.max()),
+                    "paper": list(FIG13_PAPER[key]) if key in FIG13_PAPER else None}  # fmt: skip
+    return out

@@ -17,16 +17,23 @@ HELP_OPTIMIZE = """\
 Torque-minimising gait search on the 33-DOF model (paper section 4, Eq 21, Table 4): CMA-ES
 (pycma, bounds from the joint ranges in mjcf/lizard.xml, restarts with a doubled population)
 over the nine Table 4 parameters, minimising the Eq 21 cost (mean over a period of the summed
-squared torques of q4..q33, N^2 m^2) at the target speed. The period is fixed (T = 30 ms), so
-the speed is the stride the legs sweep over T; it is held by a penalty:
+squared torques of q4..q33, N^2 m^2) at the target speed. The period is fixed (T = 30 ms)
+unless --free-period makes it a tenth parameter, period_s, in [15, 120] ms (Fig 13's points
+have periods of their own; the real lizard's stride lasts 80 +- 3 ms), or --period holds it
+at another value. Every period runs on 3000 steps (the step is T/3000). The speed is the
+stride the legs sweep over T; it is held by a penalty:
   f = cost_eq21 + 100 N^2 m^2/(m/s)^2 * max(0, |v - speed| - speed_tol)^2.
-Writes OUT/optimum.json (params by name in rad, cost_eq21, authors_cost_eq21, evaluations,
-wall_s, seed, history, speed reached, polish outcome), OUT/convergence.png, and the optimum's
-full evaluation (4 periods, mj_inverse, Table 5, Fig 12) in OUT/gait/.
+Writes OUT/optimum.json (params by name in rad and period_s in s, cost_eq21,
+authors_cost_eq21, evaluations, wall_s, seed, history, speed reached, polish outcome, table5:
+ours beside the paper's model and the real lizard with whether each is within 2 SD of it,
+timestep_check: the optimum at half the step), OUT/convergence.png, and the optimum's full
+evaluation (4 periods, mj_inverse, Table 5, Fig 12) in OUT/gait/.
 
 examples:
   lizard-mj optimize --out results/opt
   lizard-mj optimize --out results/opt --budget 3000 --seed 2 --start random --polish
+  lizard-mj optimize --out results/opt-free --free-period
+  lizard-mj optimize --out results/opt-80ms --period 0.08   (the real lizard's stride period)
   lizard-mj optimize --out results/opt --backend processes --workers 2"""
 
 HELP_SWEEP = """\
@@ -38,14 +45,20 @@ place) so that a killed sweep rerun with --resume computes only what is missing.
          --resolution^2 points (the paper's panels are 40 x 40). Legs: the authors' gait.
          Writes OUT/fig10.parquet, OUT/fig10.png, OUT/fig10_summary.json.
   fig13: waist = tail amplitude (tail with the authors' sign) from 2 to 40 deg in 20 steps;
-         at each, the five leg parameters re-optimised by CMA-ES for Eq 21 at the held speed.
-         Writes OUT/fig13.parquet, OUT/fig13.csv, OUT/fig13.png (Fig 13 b-d).
+         at each, the five leg parameters and the stride period (15-120 ms) re-optimised by
+         CMA-ES for Eq 21 at the held speed, warm-started from the previous amplitude
+         (--fixed-period holds T at 30 ms). Writes OUT/fig13.parquet, OUT/fig13.csv
+         (amplitude_deg, stride_length_mm, stride_duration_ms, stride_frequency_hz,
+         duty_factor, period_s, speed_m_s, cost_eq21, ...), OUT/fig13.png (Fig 13 b-d
+         beside the paper's end points) and OUT/fig13_summary.json (Spearman rho of each
+         quantity against the amplitude, end points).
 
 examples:
   lizard-mj sweep fig10 --out results/fig10                 (full 4 x 4 x 40 x 40 grid)
   lizard-mj sweep fig10 --out results/fig10q --resolution 8 --amplitudes 10 40
   lizard-mj sweep fig10 --out results/fig10 --resume        (after a kill or Ctrl-C)
-  lizard-mj sweep fig13 --out results/fig13 --budget 200"""
+  lizard-mj sweep fig13 --out results/fig13 --budget 200
+  lizard-mj sweep fig13 --out results/fig13-30ms --fixed-period"""
 
 HELP_REPRODUCE = """\
 The main job: the three-link study (section 2, Figs 5-6), the authors' preset on the 33-DOF
@@ -123,6 +136,12 @@ def add_parsers(sub) -> None:
                    help="CMA-ES restarts after the first run (IPOP, default 2)")
     o.add_argument("--polish", action="store_true",
                    help="polish the CMA-ES optimum with SLSQP (forward-difference gradients)")
+    o.add_argument("--free-period", action="store_true",
+                   help="search the stride period too (period_s in [0.015, 0.12] s, starting "
+                   "at 0.03 s)")  # fmt: skip
+    o.add_argument("--period", type=number("--period"), default=None, metavar="S",
+                   help="hold the stride period at S seconds, in [0.015, 0.12] (default "
+                   "0.03, section 4)")  # fmt: skip
     _add_speed(o)
     _add_engine(o, "1e-5 = T/3000")
 
@@ -144,6 +163,9 @@ def add_parsers(sub) -> None:
                    help="fig13: CMA-ES evaluations per amplitude (default 200)")
     s.add_argument("--seed", type=seed(), default=None,
                    help="fig13: random seed, 1 .. 2^32-1 (default 1)")
+    s.add_argument("--fixed-period", action="store_const", const=True, default=None,
+                   help="fig13: hold the stride period at T = 30 ms (default: searched with "
+                   "the legs, 15-120 ms, as the paper's Fig 13 has it)")  # fmt: skip
     s.add_argument("--flush-every", type=number("--flush-every"), default=None, metavar="S",
                    help="fig10: seconds between writes of finished points to disk (default 5; "
                    "0 writes every point)")  # fmt: skip
@@ -205,7 +227,7 @@ def cmd_optimize(args) -> int:
         out, spec=spec, backend=args.backend, workers=args.workers, address=args.address,
         budget=args.budget, seed=args.seed, sigma0=args.sigma0, start=args.start,
         restarts=args.restarts, polish=args.polish, hold=hold, quiet=args.quiet,
-        command=command_line(),
+        command=command_line(), free_period=args.free_period, period=args.period,
     )  # fmt: skip
     if not args.quiet:
         print_optimum(rec)
@@ -227,12 +249,25 @@ def print_optimum(rec: dict) -> None:
         print(f"SLSQP polish {verdict}: f {p['before_f']:.5g} -> {p['after_f']:.5g} "
               f"({100 * p['relative_change']:+.2f} %, {p['evaluations']} evaluations)")
     print("params (deg): " + ", ".join(f"{k} {v:.2f}" for k, v in rec["params_deg"].items()))
+    if "period_s" in rec:
+        held = "held" if rec.get("period_held_s") is not None else "searched"
+        print(f"stride period {1e3 * rec['period_s']:.2f} ms ({held})")
+    if rec.get("table5"):
+        print(f"Table 5: {rec['table5_within_2sd']} of {len(rec['table5'])} rows within 2 SD "
+              "of the real lizard: " + ", ".join(
+                  f"{r['quantity'].lower()} {r['ours']:.1f} {r['unit']}" for r in rec["table5"]))
+    c = rec.get("timestep_check") or {}
+    if c.get("ok"):
+        print(f"half the step ({c['half_timestep_s']:.3g} s) changes the cost by "
+              f"{100 * c['cost_rel_change']:+.2f} % and the stride by "
+              f"{100 * c['stride_rel_change']:+.2f} %")
 
 
 #: Flags each sweep uses, and their defaults; a flag of the other sweep is refused.
 SWEEP_FLAGS = {
     "fig10": {"resolution": 40, "flush_every": 5.0},
-    "fig13": {"budget": 200, "seed": 1, "speed": 4.0, "speed_tol": 0.05},
+    "fig13": {"budget": 200, "seed": 1, "speed": 4.0, "speed_tol": 0.05,
+              "fixed_period": False},
 }
 
 
@@ -281,14 +316,31 @@ def cmd_sweep(args) -> int:
         s = sweeps.run_fig13(out, ev, start=gait.preset("authors"), amplitudes_deg=amps,
                              budget=args.budget, seed=args.seed, hold=_hold(args),
                              resume=args.resume, progress=not args.quiet,
-                             command=command)  # fmt: skip
+                             command=command, free_period=not args.fixed_period)  # fmt: skip
     if not args.quiet:
         for r in s["rows"]:
             print(f"  {r['amplitude_deg']:5.1f} deg: stride {r['stride_length_mm']:.1f} mm, "
                   f"{r['stride_duration_ms']:.1f} ms, duty {100 * r['duty_factor']:.1f} %, "
                   f"speed {r['speed_m_s']:.3f} m/s, cost {r['cost_eq21']:.4g}")
-        print(f"wrote {s['table']}, {out / 'fig13.csv'} and {out / 'fig13.png'}")
+        print_trend(s["trend"])
+        print(f"wrote {s['table']}, {out / 'fig13.csv'}, {out / 'fig13.png'} and "
+              f"{out / 'fig13_summary.json'}")
     return 0
+
+
+def print_trend(trend: dict) -> None:
+    """The Fig 13 trends: Spearman rho against amplitude and end points, ours and the paper's."""
+    for key, label, scale in (("stride_length_mm", "stride length (mm)", 1.0),
+                              ("stride_duration_ms", "stride duration (ms)", 1.0),
+                              ("stride_frequency_hz", "stride frequency (Hz)", 1.0),
+                              ("duty_factor", "duty factor (%)", 100.0)):  # fmt: skip
+        t = trend.get(key)
+        if not t:
+            continue
+        paper = (f"; paper {t['paper'][0] * scale:.1f} -> {t['paper'][1] * scale:.1f}"
+                 if t.get("paper") else "")  # fmt: skip
+        print(f"  {label}: Spearman rho {t['rho']:+.2f}, {t['first'] * scale:.1f} -> "
+              f"{t['last'] * scale:.1f}{paper}")
 
 
 def cmd_reproduce(args) -> int:
