@@ -206,20 +206,50 @@ def test_sweep_killed_with_sigkill_resumes_without_recomputing(tmp_path):
     assert main(_sweep_cmd(ref_out)[3:]) == 2
 
 
-def test_fig13_sweep_writes_table_csv_and_figure(tmp_path):
+FIG13_COLUMNS = ["amplitude_deg", "stride_length_mm", "stride_duration_ms",
+                 "stride_frequency_hz", "duty_factor", "period_s", "speed_m_s", "cost_eq21"]
+
+
+def test_fig13_sweep_at_the_held_period(tmp_path):
     rc = main(["sweep", "fig13", "--out", str(tmp_path), "--amplitudes", "10", "40",
-               "--budget", "16", "--quiet"])  # fmt: skip
+               "--budget", "16", "--quiet", "--fixed-period"])  # fmt: skip
     assert rc == 0
     lines = (tmp_path / "fig13.csv").read_text().splitlines()
-    assert lines[0].startswith("amplitude_deg,stride_length_mm,stride_duration_ms")
+    assert lines[0].split(",")[: len(FIG13_COLUMNS)] == FIG13_COLUMNS
     assert len(lines) == 3
     rows = pq.read_table(tmp_path / "fig13.parquet").to_pylist()
     for r, a in zip(rows, (10.0, 40.0), strict=True):
-        assert r["ok"]
+        assert r["ok"] and r["pass"] == 1
         assert r["waist_amplitude"] == pytest.approx(math.radians(a))
         assert r["tail_amplitude"] == pytest.approx(-math.radians(a))
-        assert r["stride_duration_ms"] == pytest.approx(30.0)
+        assert r["stride_duration_ms"] == pytest.approx(30.0) and r["period_s"] == 0.03
     assert (tmp_path / "fig13.png").exists()
+    summ = json.loads((tmp_path / "fig13_summary.json").read_text())
+    assert not summ["free_period"] and summ["passes"] == 1
+
+
+def test_fig13_sweep_with_the_period_free(tmp_path, capsys):
+    rc = main(["sweep", "fig13", "--out", str(tmp_path), "--amplitudes", "10", "25", "40",
+               "--budget", "9"])  # fmt: skip
+    assert rc == 0
+    lines = (tmp_path / "fig13.csv").read_text().splitlines()
+    head = lines[0].split(",")
+    assert head[: len(FIG13_COLUMNS)] == FIG13_COLUMNS and len(lines) == 4
+    rows = pq.read_table(tmp_path / "fig13.parquet").to_pylist()
+    assert len(rows) == 6 and [r["pass"] for r in rows] == [1, 1, 1, 2, 2, 2]
+    assert [r["amplitude_deg"] for r in rows[3:]] == [40.0, 25.0, 10.0]
+    kept = sweeps.best_per_amplitude(rows)
+    for line, r in zip(lines[1:], kept, strict=True):
+        vals = dict(zip(head, line.split(","), strict=True))
+        assert float(vals["period_s"]) == r["period_s"]
+        assert float(vals["stride_duration_ms"]) == pytest.approx(1e3 * r["period_s"])
+        others = [q for q in rows if q["amplitude_deg"] == r["amplitude_deg"] and q["ok"]]
+        assert r["objective"] == min(q["objective"] for q in others)
+    assert any(r["period_s"] != 0.03 for r in rows)
+    summ = json.loads((tmp_path / "fig13_summary.json").read_text())
+    assert summ["free_period"] and summ["passes"] == 2 and summ["amplitudes"] == 3
+    assert -1.0 <= summ["stride_length_mm"]["rho"] <= 1.0
+    assert "Spearman rho" in capsys.readouterr().out
 
 
 def test_optimize_cli_writes_the_contract_keys(tmp_path, capsys):
@@ -248,6 +278,8 @@ def test_optimize_cli_writes_the_contract_keys(tmp_path, capsys):
         (["optimize", "--timestep", "7e-6"], "divide the period"),
         (["sweep", "fig10", "--resolution", "1"], "--resolution"),
         (["sweep", "fig13", "--amplitudes", "75"], "amplitudes"),
+        (["sweep", "fig13", "--passes", "3"], "--passes"),
+        (["sweep", "fig10", "--passes", "2"], "--passes is for sweep fig13 only"),
     ],
 )
 def test_cli_errors_are_one_line(tmp_path, capsys, argv, message):

@@ -230,6 +230,7 @@ def run_fig13(
     amplitudes_deg=FIG13_AMPLITUDES_DEG, budget: int = 200, sigma0: float = 0.08,
     seed: int = 1, hold: opt.SpeedHold | None = None, resume: bool = False,
     progress: bool = True, command: list[str] | None = None, free_period: bool = True,
+    passes: int | None = None,
 ) -> dict:  # fmt: skip
     """Fig 13 sweep into ``out``: ``fig13.parquet``, ``fig13.csv``, ``fig13.png`` and
     ``fig13_summary.json`` (:func:`fig13_trend`, written last).
@@ -249,8 +250,14 @@ def run_fig13(
         command: Command line recorded with the table.
         free_period: Search the stride period with the legs (the paper's Fig 13, default);
             False holds it at the evaluator's period (30 ms).
+        passes: 1 (up the amplitudes) or 2 (up, then back down, each amplitude keeping the
+            better search); default 2 with the period free, 1 with it held (the sweep as it
+            was before the period could move).
     """
     amps = _check_amplitudes(amplitudes_deg, "--amplitudes")
+    passes = (2 if free_period else 1) if passes is None else passes
+    if passes not in (1, 2):
+        raise LizardInputError(f"--passes must be 1 or 2, got {passes!r}")
     hold = (hold or opt.SpeedHold()).validate()
     names = FREE_PERIOD_NAMES if free_period else PARAM_NAMES
     searched = (*LEG_PARAMS, PERIOD_PARAM) if free_period else LEG_PARAMS
@@ -267,29 +274,36 @@ def run_fig13(
         "rule": "waist amplitude = A, tail amplitude = -A; legs re-optimised (CMA-ES)",
         "period": ({"free": True, "bounds_s": list(PERIOD_BOUNDS_S), "start_s": period0}
                    if free_period else {"free": False, "held_s": period0}),
+        "passes": passes,
     }  # fmt: skip
     store = ResultStore(out, "fig13", _meta("fig13", evaluator, settings, command),
                         match=("sweep", "settings", "model"), resume=resume)  # fmt: skip
     done = {int(r["index"]): r for r in store.done()}
     free = np.array([n in searched for n in names])
     x_prev = (start.with_period(period0) if free_period else start).vector()
+    # Pass 1 climbs the amplitudes, pass 2 (if any) comes back down from the largest, each
+    # search warm-started from the one before; each amplitude keeps its pass with the lower
+    # objective, so that a trend is not the path the continuation took.
+    order = [(i, i, a) for i, a in enumerate(amps)]
+    if passes == 2:
+        order += [(len(amps) + j, i, amps[i]) for j, i in enumerate(reversed(range(len(amps))))]
     t0 = time.perf_counter()
-    bar = tqdm(total=len(amps) * budget, desc="fig13", unit="gait", disable=not progress)
+    bar = tqdm(total=len(order) * budget, desc="fig13", unit="gait", disable=not progress)
     try:
-        for i, a in enumerate(amps):
-            if i in done:
-                x_prev = np.array([done[i][n] for n in names])
+        for index, i, a in order:
+            if index in done:
+                x_prev = np.array([done[index][n] for n in names])
                 bar.update(budget)
                 continue
             x0 = x_prev.copy()
             x0[0], x0[2] = math.radians(a), -math.radians(a)
             r = opt.cmaes(evaluator, x0, bounds=bounds, budget=budget, sigma0=sigma0,
-                          seed=seed + i, hold=hold, restarts=0, free=free,
+                          seed=seed + index, hold=hold, restarts=0, free=free,
                           progress=bar.update)  # fmt: skip
             if r.interrupted:
                 raise KeyboardInterrupt
-            row = {"index": i, "amplitude_deg": a, "period_s": period0, **r.params(),
-                   "objective": r.f,
+            row = {"index": index, "amplitude_deg": a, "pass": 1 + (index >= len(amps)),
+                   "period_s": period0, **r.params(), "objective": r.f,
                    **{k: r.result.get(k, math.nan) for k in RESULT_KEYS},
                    "ok": bool(r.result.get("ok", False)), "evaluations": r.evaluations,
                    "wall_s": r.wall_s}  # fmt: skip
@@ -300,14 +314,17 @@ def run_fig13(
         store.flush()
         bar.close()
     wall = time.perf_counter() - t0
-    rows = store.finish({"wall_s_last_run": wall})
+    searched_rows = store.finish({"wall_s_last_run": wall})
+    rows = best_per_amplitude(searched_rows)
     cols = ["amplitude_deg", "stride_length_mm", "stride_duration_ms", "stride_frequency_hz",
             "duty_factor", "period_s", "speed_m_s", "cost_eq21", "objective", "hip_height_mm",
             "flight_share",
-            *PARAM_NAMES, "evaluations"]  # fmt: skip
+            *PARAM_NAMES, "evaluations", "pass"]  # fmt: skip
     from lizard_mj.biomech.figures import fig13_curves
 
-    trend = {**fig13_trend(rows), "free_period": free_period, "wall_s_last_run": wall,
+    trend = {**fig13_trend(rows), "free_period": free_period, "passes": passes,
+             "pass_kept": [r["pass"] for r in rows],
+             "pass_gain": pass_gain(searched_rows), "wall_s_last_run": wall,
              "settings": settings, "versions": versions()}  # fmt: skip
     with OutputSet(out) as files:
         with open(files.path("fig13.csv"), "w", newline="") as f:
@@ -319,6 +336,33 @@ def run_fig13(
         files.write_json("fig13_summary.json", trend)
         files.commit(last=["fig13.csv", "fig13_summary.json"])
     return {"rows": rows, "wall_s": wall, "table": str(store.final), "trend": trend}
+
+
+def best_per_amplitude(rows: list[dict]) -> list[dict]:
+    """Of each amplitude's searches (one per pass), the one with the lowest objective, in
+    amplitude order; an amplitude none of whose searches ran keeps its last failed row."""
+    by: dict[float, list[dict]] = {}
+    for r in rows:
+        by.setdefault(float(r["amplitude_deg"]), []).append(r)
+    out = []
+    for a in sorted(by):
+        rs = by[a]
+        ok = [r for r in rs if r["ok"]]
+        out.append(min(ok, key=lambda r: r["objective"]) if ok else rs[-1])
+    return out
+
+
+def pass_gain(rows: list[dict]) -> dict:
+    """How much the second pass changed: per amplitude, objective of pass 2 over pass 1."""
+    one = {r["amplitude_deg"]: r for r in rows if r.get("pass", 1) == 1 and r["ok"]}
+    two = {r["amplitude_deg"]: r for r in rows if r.get("pass", 1) == 2 and r["ok"]}
+    both = sorted(set(one) & set(two))
+    if not both:
+        return {}
+    ratio = [two[a]["objective"] / one[a]["objective"] for a in both]
+    return {"amplitudes": len(both), "objective_ratio_min": float(min(ratio)),
+            "objective_ratio_max": float(max(ratio)),
+            "pass2_better": int(sum(x < 1 for x in ratio))}  # fmt: skip
 
 
 #: Fig 13's quantities whose trend with amplitude :func:`fig13_trend` measures.

@@ -47,7 +47,9 @@ place) so that a killed sweep rerun with --resume computes only what is missing.
   fig13: waist = tail amplitude (tail with the authors' sign) from 2 to 40 deg in 20 steps;
          at each, the five leg parameters and the stride period (15-120 ms) re-optimised by
          CMA-ES for Eq 21 at the held speed, warm-started from the previous amplitude
-         (--fixed-period holds T at 30 ms). Writes OUT/fig13.parquet, OUT/fig13.csv
+         (--fixed-period holds T at 30 ms); with the period free a second pass comes back
+         down from 40 deg and each amplitude keeps the better of its two searches (the
+         trend is then not the continuation's path). Writes OUT/fig13.parquet, OUT/fig13.csv
          (amplitude_deg, stride_length_mm, stride_duration_ms, stride_frequency_hz,
          duty_factor, period_s, speed_m_s, cost_eq21, ...), OUT/fig13.png (Fig 13 b-d
          beside the paper's end points) and OUT/fig13_summary.json (Spearman rho of each
@@ -163,6 +165,10 @@ def add_parsers(sub) -> None:
                    help="fig13: CMA-ES evaluations per amplitude (default 200)")
     s.add_argument("--seed", type=seed(), default=None,
                    help="fig13: random seed, 1 .. 2^32-1 (default 1)")
+    s.add_argument("--passes", type=integer("--passes", 1, 2), default=None,
+                   help="fig13: 1 (up the amplitudes) or 2 (up, then back down from the "
+                   "largest; each amplitude keeps the better search). Default 2 with the "
+                   "period free, 1 with --fixed-period")  # fmt: skip
     s.add_argument("--fixed-period", action="store_const", const=True, default=None,
                    help="fig13: hold the stride period at T = 30 ms (default: searched with "
                    "the legs, 15-120 ms, as the paper's Fig 13 has it)")  # fmt: skip
@@ -267,7 +273,7 @@ def print_optimum(rec: dict) -> None:
 SWEEP_FLAGS = {
     "fig10": {"resolution": 40, "flush_every": 5.0},
     "fig13": {"budget": 200, "seed": 1, "speed": 4.0, "speed_tol": 0.05,
-              "fixed_period": False},
+              "fixed_period": False, "passes": None},
 }
 
 
@@ -316,7 +322,8 @@ def cmd_sweep(args) -> int:
         s = sweeps.run_fig13(out, ev, start=gait.preset("authors"), amplitudes_deg=amps,
                              budget=args.budget, seed=args.seed, hold=_hold(args),
                              resume=args.resume, progress=not args.quiet,
-                             command=command, free_period=not args.fixed_period)  # fmt: skip
+                             command=command, free_period=not args.fixed_period,
+                             passes=args.passes)  # fmt: skip
     if not args.quiet:
         for r in s["rows"]:
             print(f"  {r['amplitude_deg']:5.1f} deg: stride {r['stride_length_mm']:.1f} mm, "
