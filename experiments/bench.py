@@ -27,7 +27,11 @@ and for the gait search and sweeps, in one run on the same points:
 * ``fig10_projected_s``: the full Fig 10 grid (4 x 4 panels x 40 x 40) at the best backend's
   rate, and ``fig10_projected_s_at_1e-5`` at the model's own step (threads);
 * ``cmaes_to_1pct_s``: wall time until a default ``lizard-mj optimize`` search (budget 3000,
-  threads) first comes within 1 % of the cost it ends with.
+  threads) first comes within 1 % of the cost it ends with;
+* ``cmaes_free_period_to_1pct_s``: the same for ``lizard-mj optimize --free-period`` (ten
+  parameters), on the fastest local backend of this run (target <= 2 min on 2 cores);
+* ``fig13_free_period_sweep_s``: the whole default ``lizard-mj sweep fig13`` (period free,
+  20 amplitudes, up and back down, 200 evaluations each) on that backend (target <= 10 min).
 
 and for the dm_control environments (``envs``), each task:
 
@@ -200,6 +204,12 @@ def write_performance(res: dict, path: Path) -> None:
     add("Fig 10 full grid, projected", res.get("fig10_projected_s"), "s")
     add("Fig 10 full grid at 1e-5 s, projected", res.get("fig10_projected_s_at_1e-5"), "s")
     add("CMA-ES (budget 3000) to within 1 %", res.get("cmaes_to_1pct_s"), "s")
+    add(f"CMA-ES with the period free (budget 3000, {res.get('cmaes_free_period_backend')}) "
+        "to within 1 % (`cmaes_free_period_to_1pct_s`)", res.get("cmaes_free_period_to_1pct_s"),
+        "s")  # fmt: skip
+    add(f"Fig 13 sweep, period free, 20 amplitudes x 2 passes x 200 evaluations "
+        f"({res.get('fig13_free_period_backend')})", res.get("fig13_free_period_sweep_s"),
+        "s")  # fmt: skip
     for task, r in (res.get("envs") or {}).items():
         add(f"env `{task}`: control steps (0.5 ms)", r["env_steps_per_s"], "per s")
         add(f"env `{task}`: Physics.step(50) / raw mj_step(50)", r["physics_ratio_vs_mj_step"],
@@ -226,7 +236,7 @@ def write_performance(res: dict, path: Path) -> None:
     tmp.replace(path)
 
 
-def bench_search(points: int, skip_cmaes: bool) -> dict:
+def bench_search(points: int, skip_cmaes: bool, skip_fig13: bool = False) -> dict:
     """Evaluations per second per backend, raw rollout floor, Fig 10 and CMA-ES projections."""
     import importlib.util
 
@@ -296,6 +306,8 @@ def bench_search(points: int, skip_cmaes: bool) -> dict:
     out["fig10_projected_s_at_1e-5"] = n_fig10 / rate_1e5
     print(f"  Fig 10 ({n_fig10} gaits) projected: {out['fig10_projected_s']:.0f} s at "
           f"{FIG10_TIMESTEP:g} s ({best}); {out['fig10_projected_s_at_1e-5']:.0f} s at 1e-5 s")
+    # The period-free search and sweep run on the fastest local backend of this run.
+    fast = max((b for b in rates if b != "ray"), key=rates.get)
     if not skip_cmaes:
         bounds = opt.param_bounds(compile_model())
         with Evaluator(EvalSpec(), "threads") as ev:
@@ -305,6 +317,31 @@ def bench_search(points: int, skip_cmaes: bool) -> dict:
                    cmaes_evaluations=res.evaluations)
         print(f"  CMA-ES (budget 3000, threads): within 1 % of its final f {res.f:.4g} after "
               f"{t1:.1f} s of {res.wall_s:.1f} s")
+        x0 = bgait.preset("authors").with_period(bgait.GaitConfig().period).vector()
+        with Evaluator(EvalSpec(), fast) as ev:
+            ev.map([x0] * ev.workers)  # start the workers outside the timing
+            res = opt.cmaes(ev, x0, bounds=opt.param_bounds(compile_model(), period=True),
+                            budget=3000)  # fmt: skip
+        t1 = opt.time_to_within(res.history, res.f, 0.01)
+        out.update(cmaes_free_period_to_1pct_s=t1, cmaes_free_period_wall_s=res.wall_s,
+                   cmaes_free_period_final_f=res.f, cmaes_free_period_s=float(res.x[-1]),
+                   cmaes_free_period_backend=fast)  # fmt: skip
+        print(f"  CMA-ES with the period free (budget 3000, {fast}): within 1 % of its final "
+              f"f {res.f:.4g} (T = {1e3 * res.x[-1]:.1f} ms) after {t1:.1f} s of "
+              f"{res.wall_s:.1f} s")
+    if not skip_fig13:
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as tmp, Evaluator(EvalSpec(), fast) as ev:
+            ev.map([bgait.preset("authors").vector()] * ev.workers)
+            t = time.perf_counter()
+            s13 = sweeps.run_fig13(Path(tmp) / "fig13", ev, start=bgait.preset("authors"),
+                                   progress=False, command=["bench"])  # fmt: skip
+            wall = time.perf_counter() - t
+        out.update(fig13_free_period_sweep_s=wall, fig13_free_period_backend=fast)
+        rho = s13["trend"]["stride_length_mm"]["rho"]
+        print(f"  Fig 13 with the period free (20 amplitudes x 2 passes x 200, {fast}): "
+              f"{wall:.0f} s; stride vs amplitude Spearman rho {rho:+.2f}")
     return out
 
 
@@ -322,7 +359,9 @@ def main() -> None:
                    help="time the search engine (backends, Fig 10, CMA-ES) only")
     p.add_argument("--points", type=int, default=64,
                    help="Fig 10 grid points per backend timing (default 64)")
-    p.add_argument("--skip-cmaes", action="store_true", help="skip the CMA-ES timing")
+    p.add_argument("--skip-cmaes", action="store_true", help="skip the CMA-ES timings")
+    p.add_argument("--skip-fig13", action="store_true",
+                   help="skip the period-free Fig 13 sweep timing")
     p.add_argument("--only-envs", action="store_true", help="time the dm_control tasks only")
     p.add_argument("--doc", type=Path, default=ROOT / "docs" / "performance.md",
                    help="performance table to write (default docs/performance.md)")
@@ -338,7 +377,7 @@ def main() -> None:
         return
     if not args.only_gait:
         print("gait search engine (Fig 10 grid points)")
-        previous.update(bench_search(args.points, args.skip_cmaes))
+        previous.update(bench_search(args.points, args.skip_cmaes, args.skip_fig13))
         args.out.write_text(json.dumps(previous, indent=2))
     if args.only_search:
         print(f"wrote {args.out}")

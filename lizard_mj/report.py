@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from lizard_mj import paper
+from lizard_mj.biomech.gait import PERIOD_BOUNDS_S as PERIOD_BOUNDS
 from lizard_mj.errors import LizardInputError
 from lizard_mj.outputs import write_atomic
 from lizard_mj.records import to_json, versions, writable_dir
@@ -32,6 +33,9 @@ FULL = {
     "fig10_resolution": 40, "fig13_amplitudes": tuple(float(a) for a in range(2, 41, 2)),
     "fig13_budget": 200,
 }  # fmt: skip
+#: The real lizard's stride duration (s), Table 5 (80 +- 3 ms): the held period of one search.
+REAL_PERIOD_S = 0.080
+
 #: Fig 10's time step (s): T/1500; fig10_summary.json (timestep_check) gives its cost bias
 #: against 1e-5 s.
 FIG10_TIMESTEP = 2e-5
@@ -72,7 +76,7 @@ def reproduce(
             print(msg, flush=True)
 
     t = time.perf_counter()
-    say("[1/6] three-link study (section 2)")
+    say("[1/8] three-link study (section 2)")
     names = (list(three_link_model.VARIANTS) if mode["theory_variants"] == "all"
              else [mode["theory_variants"]])  # fmt: skip
     three_link_study.run_variants({n: three_link_model.variant(n) for n in names},
@@ -80,13 +84,13 @@ def reproduce(
     timings["theory"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    say("[2/6] authors' preset on the 33-DOF model (Table 5, Fig 12)")
+    say("[2/8] authors' preset on the 33-DOF model (Table 5, Fig 12)")
     study.run_gait(gait.preset("authors"), preset="authors", morph=morphology("paper"),
                    cfg=gait.GaitConfig(), out_dir=out / "gait", command=command)  # fmt: skip
     timings["gait"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    say(f"[3/6] CMA-ES search for the Eq 21 optimum (budget {mode['budget']}) + SLSQP polish")
+    say(f"[3/8] CMA-ES search for the Eq 21 optimum (budget {mode['budget']}) + SLSQP polish")
     hold = SpeedHold()
     run_optimize(out / "optimize", spec=EvalSpec(), backend=backend, workers=workers,
                  address=address, budget=mode["budget"], seed=seed, sigma0=0.15,
@@ -94,13 +98,24 @@ def reproduce(
                  command=command)  # fmt: skip
     timings["optimize"] = time.perf_counter() - t
 
+    t = time.perf_counter()
+    say(f"[4/8] the same search with the stride period free, and held at the real lizard's "
+        f"{1e3 * REAL_PERIOD_S:g} ms (budget {mode['budget']} each)")
+    for folder, kw in (("optimize-free-period", {"free_period": True}),
+                       ("optimize-80ms", {"period": REAL_PERIOD_S})):  # fmt: skip
+        run_optimize(out / folder, spec=EvalSpec(), backend=backend, workers=workers,
+                     address=address, budget=mode["budget"], seed=seed, sigma0=0.15,
+                     start="authors", restarts=2, polish=False, hold=hold, quiet=quiet,
+                     command=command, **kw)  # fmt: skip
+    timings["optimize_period"] = time.perf_counter() - t
+
     for name in ("fig10", "fig13"):
         folder = out / f"{name}{tag}"
         if folder.exists() and not resume:
             shutil.rmtree(folder)  # reproduce owns these folders; --resume keeps them
     t = time.perf_counter()
     n10 = len(mode["fig10_amplitudes"]) ** 2 * mode["fig10_resolution"] ** 2
-    say(f"[4/6] Fig 10 sweep ({n10} gaits)")
+    say(f"[5/8] Fig 10 sweep ({n10} gaits)")
     with Evaluator(EvalSpec(timestep=FIG10_TIMESTEP), backend, workers, address) as ev:
         sweeps.run_fig10(out / f"fig10{tag}", ev, legs=gait.preset("authors"),
                          amplitudes_deg=mode["fig10_amplitudes"],
@@ -109,16 +124,25 @@ def reproduce(
     timings["fig10"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    say(f"[5/6] Fig 13 sweep ({len(mode['fig13_amplitudes'])} amplitudes, legs re-optimised)")
+    say(f"[6/8] Fig 13 sweep ({len(mode['fig13_amplitudes'])} amplitudes, legs and stride "
+        "period re-optimised, up and back down)")
     with Evaluator(EvalSpec(), backend, workers, address) as ev:
-        sweeps.run_fig13(out / f"fig13{tag}", ev, start=gait.preset("authors"),
-                         amplitudes_deg=mode["fig13_amplitudes"], budget=mode["fig13_budget"],
-                         seed=seed, hold=hold, resume=resume, progress=not quiet,
-                         command=command)  # fmt: skip
+        s13 = sweeps.run_fig13(out / f"fig13{tag}", ev, start=gait.preset("authors"),
+                               amplitudes_deg=mode["fig13_amplitudes"],
+                               budget=mode["fig13_budget"], seed=seed, hold=hold,
+                               resume=resume, progress=not quiet, command=command)  # fmt: skip
     timings["fig13"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    say("[6/6] dm_control undulate task: the optimum's body sines as the policy")
+    top = max((r for r in s13["rows"] if r["ok"]), key=lambda r: r["amplitude_deg"])
+    say(f"[7/8] Table 5: the Fig 13 optimum at {top['amplitude_deg']:g} deg in full")
+    params = gait.GaitParams.from_mapping({n: top[n] for n in gait.FREE_PERIOD_NAMES})
+    study.run_gait(params, preset=None, morph=morphology("paper"), cfg=gait.GaitConfig(),
+                   out_dir=out / f"table5{tag}", command=command)  # fmt: skip
+    timings["table5"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    say("[8/8] dm_control undulate task: the optimum's body sines as the policy")
     from lizard_mj.envs.policies import undulation_table
 
     (out / "envs").mkdir(exist_ok=True)
@@ -206,7 +230,11 @@ def write_report(
         ours = full[key] * scale
         rows.append((f"optimum: {label} ({unit})", _fmt(theirs, "g"), f"{real:g} ± {sd:g}",
                      _fmt(ours, ".1f"), _diff(ours, theirs)))  # fmt: skip
-    # Fig 13 end points.
+    # Fig 13 end points (each amplitude's better pass) and the trends.
+    from lizard_mj.biomech.sweeps import best_per_amplitude, fig13_trend
+
+    f13 = [r for r in best_per_amplitude(f13) if r["ok"]]
+    trend = fig13_trend(f13)
     lo, hi = f13[0], f13[-1]
     for key, label in (("stride_length_mm", "stride length (mm)"),
                        ("stride_duration_ms", "stride duration (ms)"),
@@ -218,6 +246,12 @@ def write_report(
         rows.append((f"Fig 13: {label} at {lo['amplitude_deg']:g}° → {hi['amplitude_deg']:g}°",
                      f"{p_lo:g} → {p_hi:g}", "n/a", f"{o_lo:.1f} → {o_hi:.1f}",
                      f"{o_lo - p_lo:+.1f} / {o_hi - p_hi:+.1f}"))  # fmt: skip
+    for key, label, sign in (("stride_length_mm", "stride length", "+1"),
+                             ("stride_duration_ms", "stride duration", "+1"),
+                             ("stride_frequency_hz", "stride frequency", "-1")):  # fmt: skip
+        rows.append((f"Fig 13: Spearman ρ of {label} with amplitude",
+                     f"{sign} (monotone: {'falls' if sign == '-1' else 'rises'})", "n/a",
+                     _fmt(trend[key]["rho"], "+.2f"), ""))  # fmt: skip
     # Fig 10: waist vs tail amplitude effect.
     panels = s10["panels"]
     waist_amps = sorted({p["waist_amplitude_deg"] for p in panels})
@@ -260,7 +294,9 @@ def write_report(
         ("Where the yaw goes, authors' preset", "gait/yaw_budget.png"),
         ("Where the yaw goes, our Eq 21 optimum", "optimize/gait/yaw_budget.png"),
         ("Fig 10: cost maps over waist and tail motion", f"fig10{tag}/fig10.png"),
-        ("Fig 13: locomotion vs undulation amplitude", f"fig13{tag}/fig13.png"),
+        ("Fig 13: locomotion vs undulation amplitude (stride period free)",
+         f"fig13{tag}/fig13.png"),
+        ("CMA-ES convergence with the stride period free", "optimize-free-period/convergence.png"),
     ]
     pol = op.get("polish")
     pol_line = "not run"
@@ -289,14 +325,6 @@ def write_report(
         f"paper's Table 5 duration ({t5['stride_duration_ms']:g} ms) and Fig 13 durations "
         f"equal stride length / {v:g} m/s ({L_hi:g} / {v:g} = {L_hi / v:.1f}, {L_lo:g} / {v:g} "
         f"= {L_lo / v:.1f}), not a simulated touch-down interval.",
-        f"- **Fig 13 with the speed held.** Our legs are re-optimised at each amplitude for "
-        f"Eq 21 *at {v:g} m/s* (penalty, ±{op['speed_hold']['tol']:g} m/s), so with T fixed "
-        f"the stride is {v:g} m/s × {T_ms:g} ms ≈ {v * T_ms:g} mm whatever the body does, and "
-        f"the stride duration is T. The paper's rising stride ({L_lo:g} → {L_hi:g} mm) at a "
-        f"fixed T means a rising speed ({L_lo / T_ms:.1f} → {L_hi / T_ms:.1f} m/s): their "
-        "stance is kinematic, as ours is, and their speed was not "
-        "held. What the body motion changes at a held speed is the cost (last panel of "
-        "Fig 13) and the leg motion.",
         f"- **Eq 21 optimum.** CMA-ES ({op['cmaes_evaluations']} evaluations, seed "
         f"{op['seed']}, start: {op['start']}) reaches {op['cost_eq21']:.4g} N² m² at "
         f"{op['speed_m_s']:.3f} m/s against the authors' preset's "
@@ -311,6 +339,7 @@ def write_report(
         "",
         *_three_link_section(out, th),
         *_gait_section(ga, _read_json(out / "optimize" / "gait" / "gait.json")),
+        *_fig13_section(out, tag, ga, f13, trend),
         *_crosscheck_section(out),
         *_envs_section(out),
         "## Figures",
@@ -456,6 +485,121 @@ def _yaw_line(ga: dict, og: dict | None) -> str:
             "`yaw_budget.png`): each segment's angular momentum about the vertical through the "
             "centre of mass, and how much of it survives in the whole animal's: "
             + "; ".join(parts) + ". Where the segments cancel, the ground has less to supply.")
+
+
+def _fig13_section(out: Path, tag: str, ga: dict, f13: list[dict], trend: dict) -> list[str]:
+    """Fig 13 with the period free: the answer, what bounds it, and Table 5 at 40 deg."""
+    L, D, F = (trend[k] for k in ("stride_length_mm", "stride_duration_ms",
+                                  "stride_frequency_hz"))  # fmt: skip
+    P, C, duty, fl = (trend[k] for k in ("period_s", "cost_eq21", "duty_factor",
+                                         "flight_share"))  # fmt: skip
+    lo_b, hi_b = (1e3 * v for v in PERIOD_BOUNDS)
+    amp0, amp1 = trend["amplitude_deg"]
+    rises = L["rho"] > 0.5 and L["last"] > L["first"]
+    if rises and L["rho"] > 0.9:
+        verdict = "Yes: it lengthens with the amplitude, as the paper's Fig 13 has it"
+    elif rises:
+        verdict = ("Partly: it lengthens over the sweep, but not steadily (the paper's Fig 13 "
+                   "rises monotonically)")
+    else:
+        verdict = "No: it does not lengthen with the amplitude as the paper's Fig 13 does"
+    at_bound = [r["amplitude_deg"] for r in f13
+                if r["period_s"] >= PERIOD_BOUNDS[1] * 0.999
+                or r["period_s"] <= PERIOD_BOUNDS[0] * 1.001]  # fmt: skip
+    peak = max(f13, key=lambda r: r["stride_length_mm"])
+    cheap = min(f13, key=lambda r: r["cost_eq21"])
+    fr = _read_json(out / f"fig13{tag}" / "fig13_summary.json") or {}
+    gain = fr.get("pass_gain") or {}
+    on = {k: v for k, v in (fr.get("on_bound") or {}).items() if v}
+    bound_line = ("No searched parameter sits on a bound of its box at any amplitude."
+                  if not on else "On a bound of the search box: " + "; ".join(
+                      f"`{k}` at {len(v)} of {len(f13)} amplitudes" for k, v in on.items())
+                  + (" (the hip y amplitude's bound is ±90°: the leg's fore-aft swing, and "
+                     "with it the stride a period can cover at the held speed, is at its "
+                     "reach)" if "hip_y_amplitude" in on else "") + ".")  # fmt: skip
+    lines = [
+        "## Fig 13 with the stride period free (section 4)",
+        "",
+        "At a held speed the stride length, duration and frequency can move only if the "
+        "period moves (the paper's points keep duration = stride / 4 m/s at every amplitude), "
+        "so the period is searched with the five leg parameters at every amplitude "
+        f"(`lizard-mj sweep fig13`, bounds {lo_b:g}-{hi_b:g} ms, 3000 steps a period), up "
+        f"the amplitudes and back down, each amplitude keeping its better search "
+        f"({gain.get('pass2_better', 'n/a')} of {gain.get('amplitudes', 'n/a')} amplitudes "
+        "improved on the way down; the stride's Spearman ρ with amplitude is "
+        + " and ".join(f"{v:+.2f} in pass {k} alone" for k, v in
+                       (gain.get("stride_length_rho_by_pass") or {}).items())
+        + ").",
+        "",
+        f"**Does the torque-minimising stride lengthen with body undulation at a held "
+        f"4 m/s?** {verdict}. From {amp0:g}° to {amp1:g}° the stride goes "
+        f"{L['first']:.1f} → {L['last']:.1f} mm (Spearman ρ {L['rho']:+.2f}; paper "
+        f"{L['paper'][0]:g} → {L['paper'][1]:g} mm), the duration {D['first']:.1f} → "
+        f"{D['last']:.1f} ms (ρ {D['rho']:+.2f}; paper {D['paper'][0]:g} → {D['paper'][1]:g}) "
+        f"and the frequency {F['first']:.1f} → {F['last']:.1f} Hz (ρ {F['rho']:+.2f}; paper "
+        f"{F['paper'][0]:g} → {F['paper'][1]:g}). The longest stride is "
+        f"{peak['stride_length_mm']:.0f} mm at {peak['amplitude_deg']:g}°; the period spans "
+        f"{1e3 * P['min']:.1f}-{1e3 * P['max']:.1f} ms"
+        + (f" and sits on its bound at {', '.join(f'{a:g}°' for a in at_bound)}"
+           if at_bound else ", inside its bounds at every amplitude") + ".",
+        "",
+        f"- **What sets it.** Eq 21 falls steeply with the period (inertial torques scale as "
+        f"1/T²; the authors' gait costs {ga['cost_eq21']:.3g} N² m² at 30 ms), so "
+        + (f"every amplitude takes a period longer than 30 ms ({1e3 * P['min']:.1f} ms at "
+           f"least) and reaches the held speed with a longer stride than 120 mm. "
+           if P["min"] > paper.GAIT_PERIOD else "the period moves with the legs. ")
+        + f"The cost is lowest at {cheap['amplitude_deg']:g}° "
+        f"({cheap['cost_eq21']:.3g} N² m²) and spans {C['min']:.3g}-{C['max']:.3g} over the "
+        f"sweep (ρ with amplitude {C['rho']:+.2f}). {bound_line}",
+        f"- **Duty factor** is counted as one hind foot's stance share of its stride: "
+        f"{100 * duty['first']:.1f} → {100 * duty['last']:.1f} % (ρ {duty['rho']:+.2f}); "
+        f"both feet are up {100 * fl['first']:.1f} → {100 * fl['last']:.1f} % of the "
+        f"period. On our model the authors' published gait keeps each hind foot down "
+        f"{100 * ga['duty_factor']:.1f} % of the period and both feet up "
+        f"{100 * ga.get('flight_share', float('nan')):.1f} %: the paper's flat 25.7 % is "
+        "the second share, not a duty factor.",
+        "",
+        *_table5_section(out, tag),
+    ]
+    return [*lines, ""]
+
+
+def _table5_section(out: Path, tag: str) -> list[str]:
+    """Table 5: ours (three optima) beside the paper's model and the real lizard."""
+    cols = []
+    top = _read_json(out / f"table5{tag}" / "gait.json")
+    if top:
+        cols.append((f"ours: Fig 13 at {math.degrees(top['params']['waist_amplitude']):.0f}°, "
+                     "period free", top["table5"]))  # fmt: skip
+    for folder, label in (("optimize-free-period", "ours: all ten free"),
+                          ("optimize-80ms", "ours: T held at 80 ms"),
+                          ("optimize", "ours: T held at 30 ms")):  # fmt: skip
+        op = _read_json(out / folder / "optimum.json")
+        if op and op.get("table5"):
+            cols.append((label, op["table5"]))
+    if not cols:
+        return []
+    head = "| quantity | " + " | ".join(c[0] for c in cols) + " | paper's model | real lizard |"
+    lines = ["### Table 5 against the real lizard", "",
+             "Each of ours is the Eq 21 optimum at 4 m/s (in bold: within 2 SD of the real "
+             "lizard). The duty factor is one hind foot's stance share.", "",
+             head, "|" + "---|" * (len(cols) + 3)]  # fmt: skip
+    for i, row in enumerate(cols[0][1]):
+        cells = []
+        for _, t5 in cols:
+            r = t5[i]
+            v = f"{r['ours']:.1f}"
+            cells.append(f"**{v}**" if r.get("within_2sd") else v)
+        lines.append(f"| {row['quantity']} ({row['unit']}) | " + " | ".join(cells)
+                     + f" | {row['paper_model']:g} | {row['real_mean']:g} ± {row['real_sd']:g} |")
+    lines.append("| rows within 2 SD | " + " | ".join(
+        str(sum(bool(r.get("within_2sd")) for r in t5)) for _, t5 in cols)
+        + f" | {_paper_within(cols[0][1])} | |")  # fmt: skip
+    return [*lines, ""]
+
+
+def _paper_within(t5: list[dict]) -> int:
+    return sum(abs(r["paper_model"] - r["real_mean"]) <= 2 * r["real_sd"] for r in t5)
 
 
 def _gait_section(ga: dict, og: dict | None = None) -> list[str]:

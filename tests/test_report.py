@@ -62,3 +62,25 @@ def test_reproduce_refuses_a_bad_crosscheck_file(tmp_path, capfd):
         err = capfd.readouterr().err.strip()
         assert match in err and len(err.splitlines()) == 1
     assert not (tmp_path / "o").exists()
+
+
+def _t5(ours: dict) -> list[dict]:
+    from lizard_mj.biomech.study import table5_rows
+
+    return table5_rows(ours)
+
+
+def test_table5_section_counts_rows_within_two_sd(tmp_path):
+    near = {"speed_m_s": 4.05, "stride_length_mm": 300.0, "stride_width_mm": 50.0,
+            "stride_duration_ms": 77.0, "duty_factor": 0.2, "hip_height_mm": 28.5}  # fmt: skip
+    far = {**near, "stride_length_mm": 120.0, "stride_duration_ms": 30.0}
+    for folder, t5 in (("optimize-free-period", near), ("optimize", far)):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "optimum.json").write_text(json.dumps({"table5": _t5(t5)}))
+    lines = report._table5_section(tmp_path, "")
+    text = "\n".join(lines)
+    # within 2 SD: speed, width, hip height (near: also duration); stride 300 is 1.7 SD off
+    assert "| Stride length (mm) | **300.0** | 120.0 | 135.2 | 319 ± 11 |" in text
+    assert "| Duty factor (%) | 20.0 | 20.0 | 25.7 | 24 ± 1 |" in text
+    assert "| rows within 2 SD | 5 | 3 | 2 | |" in text
+    assert report._table5_section(tmp_path / "nowhere", "") == []

@@ -163,8 +163,11 @@ class GaitParams:
         return replace(self, period_s=None if period_s is None else float(period_s)).validate()
 
     def validate(self) -> GaitParams:
-        """Raise :class:`LizardInputError` on a non-finite value, an amplitude over 90 deg,
-        a phase past :data:`PHASE_LIMIT` or a period outside :data:`PERIOD_BOUNDS_S`."""
+        """Raise :class:`LizardInputError` on a value the model cannot run.
+
+        That is a non-finite value, an amplitude over 90 deg, a phase past
+        :data:`PHASE_LIMIT` or a period outside :data:`PERIOD_BOUNDS_S`.
+        """
         for f in fields(self):
             v = getattr(self, f.name)
             if f.name == PERIOD_PARAM:

@@ -245,8 +245,10 @@ class Evaluator:
         self._actors = [actor.remote(self.spec) for _ in range(self.workers)]
 
     def map(self, xs: Iterable[Sequence[float]], chunk: int | None = None) -> list[dict]:
-        """Evaluate every vector in ``xs`` (rad, Table 4 order, optionally ``period_s`` in s
-        last); results in the same order."""
+        """Evaluate every vector in ``xs``; results in the same order.
+
+        Each is in rad, Table 4 order, optionally with ``period_s`` (s) last.
+        """
         items = list(xs)
         out: list[dict | None] = [None] * len(items)
         for i, r in self.imap(items, chunk=chunk):

@@ -149,6 +149,7 @@ def measure(sim: GaitSim, run: GaitRun, budget: dict | None = None) -> dict:
         "stride_duration_ms": stride_dur * 1e3,
         "stride_frequency_hz": 1.0 / stride_dur if stride_dur > 0 else float("nan"),
         "duty_factor": duty,
+        "flight_share": float((~st.any(axis=1)).mean()),
         "hip_height_mm": run.plan.hip_height * 1e3,
         "kinematic_stride_length_mm": kin["stride_length_mm"],
         "kinematic_speed_m_s": kin["speed_m_s"],

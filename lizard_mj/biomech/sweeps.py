@@ -232,8 +232,10 @@ def run_fig13(
     progress: bool = True, command: list[str] | None = None, free_period: bool = True,
     passes: int | None = None,
 ) -> dict:  # fmt: skip
-    """Fig 13 sweep into ``out``: ``fig13.parquet``, ``fig13.csv``, ``fig13.png`` and
-    ``fig13_summary.json`` (:func:`fig13_trend`, written last).
+    """Fig 13 sweep into ``out``: table, CSV, figure and trend summary.
+
+    Writes ``fig13.parquet``, ``fig13.csv``, ``fig13.png`` and ``fig13_summary.json``
+    (:func:`fig13_trend`, written last).
 
     Args:
         out: Output folder.
@@ -284,13 +286,13 @@ def run_fig13(
     # Pass 1 climbs the amplitudes, pass 2 (if any) comes back down from the largest, each
     # search warm-started from the one before; each amplitude keeps its pass with the lower
     # objective, so that a trend is not the path the continuation took.
-    order = [(i, i, a) for i, a in enumerate(amps)]
+    order = list(enumerate(amps))
     if passes == 2:
-        order += [(len(amps) + j, i, amps[i]) for j, i in enumerate(reversed(range(len(amps))))]
+        order += [(len(amps) + j, a) for j, a in enumerate(reversed(amps))]
     t0 = time.perf_counter()
     bar = tqdm(total=len(order) * budget, desc="fig13", unit="gait", disable=not progress)
     try:
-        for index, i, a in order:
+        for index, a in order:
             if index in done:
                 x_prev = np.array([done[index][n] for n in names])
                 bar.update(budget)
@@ -322,7 +324,7 @@ def run_fig13(
             *PARAM_NAMES, "evaluations", "pass"]  # fmt: skip
     from lizard_mj.biomech.figures import fig13_curves
 
-    trend = {**fig13_trend(rows), "free_period": free_period, "passes": passes,
+    trend = {**fig13_trend(rows, bounds), "free_period": free_period, "passes": passes,
              "pass_kept": [r["pass"] for r in rows],
              "pass_gain": pass_gain(searched_rows), "wall_s_last_run": wall,
              "settings": settings, "versions": versions()}  # fmt: skip
@@ -339,8 +341,10 @@ def run_fig13(
 
 
 def best_per_amplitude(rows: list[dict]) -> list[dict]:
-    """Of each amplitude's searches (one per pass), the one with the lowest objective, in
-    amplitude order; an amplitude none of whose searches ran keeps its last failed row."""
+    """Of each amplitude's searches (one per pass), the one with the lowest objective.
+
+    In amplitude order; an amplitude none of whose searches ran keeps its last failed row.
+    """
     by: dict[float, list[dict]] = {}
     for r in rows:
         by.setdefault(float(r["amplitude_deg"]), []).append(r)
@@ -353,16 +357,21 @@ def best_per_amplitude(rows: list[dict]) -> list[dict]:
 
 
 def pass_gain(rows: list[dict]) -> dict:
-    """How much the second pass changed: per amplitude, objective of pass 2 over pass 1."""
+    """How much the second pass changed: objective of pass 2 over pass 1 per amplitude, and
+    the stride's Spearman rho with amplitude in each pass alone."""
     one = {r["amplitude_deg"]: r for r in rows if r.get("pass", 1) == 1 and r["ok"]}
     two = {r["amplitude_deg"]: r for r in rows if r.get("pass", 1) == 2 and r["ok"]}
     both = sorted(set(one) & set(two))
     if not both:
         return {}
     ratio = [two[a]["objective"] / one[a]["objective"] for a in both]
+    # Each pass alone: how much of the trend is the path the continuation took.
+    rho = {str(k): fig13_trend(list(d.values()))["stride_length_mm"].get("rho", math.nan)
+           for k, d in ((1, one), (2, two))}  # fmt: skip
     return {"amplitudes": len(both), "objective_ratio_min": float(min(ratio)),
             "objective_ratio_max": float(max(ratio)),
-            "pass2_better": int(sum(x < 1 for x in ratio))}  # fmt: skip
+            "pass2_better": int(sum(x < 1 for x in ratio)),
+            "stride_length_rho_by_pass": rho}  # fmt: skip
 
 
 #: Fig 13's quantities whose trend with amplitude :func:`fig13_trend` measures.
@@ -370,13 +379,16 @@ FIG13_TRENDS = ("stride_length_mm", "stride_duration_ms", "stride_frequency_hz",
                 "flight_share", "period_s", "speed_m_s", "cost_eq21")  # fmt: skip
 
 
-def fig13_trend(rows: list[dict]) -> dict:
+def fig13_trend(rows: list[dict], bounds: tuple | None = None) -> dict:
     """Spearman rank correlation of each Fig 13 quantity with the amplitude, and end points.
 
     Over the rows that ran (``ok``): per quantity ``rho`` and its two-sided ``p`` (scipy's
     ``spearmanr``), ``first`` and ``last`` (at the smallest and largest amplitude) and the
     paper's end points where Fig 13 gives them (2 -> 40 deg). A quantity that does not vary
-    (a held period) has no rank correlation: ``rho`` is NaN.
+    (a held period) has no rank correlation: ``rho`` is NaN. With the search box ``bounds``
+    (:func:`~.optimize.param_bounds`, with or without the period row), ``on_bound`` lists,
+    per searched parameter, the amplitudes whose optimum lies within 0.5 % of the box width of
+    a bound: what may stop a trend.
     """
     from scipy.stats import spearmanr
 
@@ -397,4 +409,14 @@ def fig13_trend(rows: list[dict]) -> dict:
         out[key] = {"rho": rho, "p": p, "first": float(v[0]), "last": float(v[-1]),
                     "min": float(v.min()), "max": float(v.max()),
                     "paper": list(FIG13_PAPER[key]) if key in FIG13_PAPER else None}  # fmt: skip
+    if bounds is not None:
+        lo, hi = (np.asarray(b, dtype=float) for b in bounds)
+        names = (*LEG_PARAMS, *([PERIOD_PARAM] if len(lo) > len(PARAM_NAMES) else []))
+        on = {}
+        for n in names:
+            j = FREE_PERIOD_NAMES.index(n)
+            tol = 0.005 * (hi[j] - lo[j])
+            on[n] = [r["amplitude_deg"] for r in ok
+                     if min(r[n] - lo[j], hi[j] - r[n]) <= tol]  # fmt: skip
+        out["on_bound"] = on
     return out
