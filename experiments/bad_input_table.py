@@ -42,6 +42,7 @@ def _files(tmp: Path) -> dict[str, Path]:
     for name, change in (("unknown", {"wiast_amplitude": 0.1}),
                          ("hugephase", {"waist_phase": 1e308}),
                          ("bigamp", {"tail_amplitude": 2.0}), ("string", {"knee_amplitude": "x"}),
+                         ("longperiod", {"period_s": 0.5}), ("textperiod", {"period_s": "80ms"}),
                          ("nanvalue", None)):
         path = tmp / f"{name}.json"
         if change is None:
@@ -117,6 +118,15 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
         ("amplitude over 90 deg", ["gait", "--params", str(f["bigamp"]), "--out", o], {}),
         ("parameter not a number", ["gait", "--params", str(f["string"]), "--out", o], {}),
         ("NaN parameter", ["gait", "--params", str(f["nanvalue"]), "--out", o], {}),
+        ("period 500 ms in a params file", ["gait", "--params", str(f["longperiod"]), "--out",
+                                            o], {}),
+        ("period not a number", ["gait", "--params", str(f["textperiod"]), "--out", o], {}),
+        ("held period 10 ms", ["optimize", "--period", "0.01", "--out", o], {}),
+        ("held period NaN", ["optimize", "--period", "nan", "--out", o], {}),
+        ("period both held and free", ["optimize", "--period", "0.08", "--free-period",
+                                       "--out", o], {}),
+        ("fig13 passes 3", ["sweep", "fig13", "--passes", "3", "--out", o], {}),
+        ("fig10 given --fixed-period", ["sweep", "fig10", "--fixed-period", "--out", o], {}),
         ("unknown morphology", ["gait", "--preset", "authors", "--morphology", "gecko",
                                 "--out", o], {}),
         ("zero time step", ["gait", "--preset", "authors", "--timestep", "0", "--out", o], {}),

@@ -157,7 +157,9 @@ def fig13_curves(rows: list[dict], path: Path, free_period: bool = True) -> None
     The paper's end points (2 and 40 deg) beside ours; ``free_period`` says in the title
     whether the period was searched with the legs or held.
     """
-    from lizard_mj.paper import FIG13_PAPER
+    from lizard_mj.paper import FIG13_PAPER, TABLE5
+
+    REAL = {k: (real, sd) for k, _, _, _, real, sd in TABLE5}  # in the plotted units (%)
 
     rows = [r for r in rows if r.get("ok", True)]
     a = [r["amplitude_deg"] for r in rows]
@@ -176,6 +178,10 @@ def fig13_curves(rows: list[dict], path: Path, free_period: bool = True) -> None
             lo, hi = FIG13_PAPER[key]
             ax.plot([2, 40], [lo * scale, hi * scale], "s--", color="tab:red",
                     label="paper (end points)")  # fmt: skip
+        if key in REAL:  # Table 5: the real lizard at 4.0 +- 0.1 m/s, mean +- 2 SD
+            mean, sd = REAL[key]
+            ax.axhspan(mean - 2 * sd, mean + 2 * sd, color="0.85", zorder=0,
+                       label="real lizard, mean ± 2 SD (Table 5)")  # fmt: skip
         ax.set_xlabel("waist = tail amplitude (deg)")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)

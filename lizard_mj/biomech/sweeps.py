@@ -357,8 +357,11 @@ def best_per_amplitude(rows: list[dict]) -> list[dict]:
 
 
 def pass_gain(rows: list[dict]) -> dict:
-    """How much the second pass changed: objective of pass 2 over pass 1 per amplitude, and
-    the stride's Spearman rho with amplitude in each pass alone."""
+    """How much the second pass changed.
+
+    The objective of pass 2 over pass 1 per amplitude, and the stride's Spearman rho with
+    amplitude in each pass alone.
+    """
     one = {r["amplitude_deg"]: r for r in rows if r.get("pass", 1) == 1 and r["ok"]}
     two = {r["amplitude_deg"]: r for r in rows if r.get("pass", 1) == 2 and r["ok"]}
     both = sorted(set(one) & set(two))
