@@ -499,10 +499,24 @@ def _fig13_section(out: Path, tag: str, ga: dict, f13: list[dict], trend: dict) 
     if rises and L["rho"] > 0.9:
         verdict = "Yes: it lengthens with the amplitude, as the paper's Fig 13 has it"
     elif rises:
-        verdict = ("Partly: it lengthens over the sweep, but not steadily (the paper's Fig 13 "
-                   "rises monotonically)")
+        verdict = (f"Weakly: it tends to lengthen with the amplitude (Spearman ρ "
+                   f"{L['rho']:+.2f}, p = {L['p']:.2g}), but not steadily as the paper's "
+                   "Fig 13 does")  # fmt: skip
     else:
         verdict = "No: it does not lengthen with the amplitude as the paper's Fig 13 does"
+    real = {k: (m, sd) for k, _, _, _, m, sd in paper.TABLE5}
+
+    def near_real(key: str) -> int:
+        m, sd = real[key]
+        return sum(abs(r[key] - m) <= 2 * sd for r in f13)
+
+    real_line = (f" Against the real lizard (Table 5) the stride length is within 2 SD of "
+                 f"{real['stride_length_mm'][0]:g} ± {real['stride_length_mm'][1]:g} mm at "
+                 f"{near_real('stride_length_mm')} of {len(f13)} amplitudes and the duration "
+                 f"within 2 SD of {real['stride_duration_ms'][0]:g} ± "
+                 f"{real['stride_duration_ms'][1]:g} ms at {near_real('stride_duration_ms')}, "
+                 f"against the paper's model's {L['paper'][1]:g} mm and {D['paper'][1]:g} ms "
+                 "at 40°.")  # fmt: skip
     at_bound = [r["amplitude_deg"] for r in f13
                 if r["period_s"] >= PERIOD_BOUNDS[1] * 0.999
                 or r["period_s"] <= PERIOD_BOUNDS[0] * 1.001]  # fmt: skip
@@ -541,7 +555,7 @@ def _fig13_section(out: Path, tag: str, ga: dict, f13: list[dict], trend: dict) 
         f"{peak['stride_length_mm']:.0f} mm at {peak['amplitude_deg']:g}°; the period spans "
         f"{1e3 * P['min']:.1f}-{1e3 * P['max']:.1f} ms"
         + (f" and sits on its bound at {', '.join(f'{a:g}°' for a in at_bound)}"
-           if at_bound else ", inside its bounds at every amplitude") + ".",
+           if at_bound else ", inside its bounds at every amplitude") + "." + real_line,
         "",
         f"- **What sets it.** Eq 21 falls steeply with the period (inertial torques scale as "
         f"1/T²; the authors' gait costs {ga['cost_eq21']:.3g} N² m² at 30 ms), so "
