@@ -19,7 +19,7 @@ setup: $(STAMP)
 ## The main job: every study of the paper and $(OUT)/report.md beside the paper's numbers:
 ## the three-link model (section 2, Figs 5-6), the authors' gait on the 33-DOF model (Table 5,
 ## Fig 12), the CMA-ES torque-minimising gait (Eq 21) and the Fig 10 / Fig 13 sweeps.
-## Quick by default (a few minutes on 2 cores); `make run QUICK=` runs the full study.
+## Quick by default (about 5 minutes on 2 cores); `make run QUICK=` runs the full study.
 QUICK ?= --quick
 run: setup
 	$(BIN)/lizard-mj reproduce --out $(OUT) $(QUICK)
@@ -32,7 +32,7 @@ test: setup
 bench: setup
 	$(BIN)/python experiments/bench.py
 
-## The full study (~15 min on 2 cores), published as docs/results.md with its figures.
+## The full study (~40 min on 2 cores), published as docs/results.md with its figures.
 results: setup
 	$(BIN)/lizard-mj reproduce --out $(OUT)/full --docs docs \
 	  $(if $(wildcard docs/crosscheck/crosscheck.json),--crosscheck docs/crosscheck/crosscheck.json)

@@ -64,16 +64,17 @@ examples:
 
 HELP_REPRODUCE = """\
 The main job: the three-link study (section 2, Figs 5-6), the authors' preset on the 33-DOF
-model (Table 5, Fig 12), the torque-minimising search (Eq 21), and the sweeps of Fig 10 and
-Fig 13, then OUT/report.md with every figure and one table: quantity, paper's model, real
-lizard, ours, difference.
+model (Table 5, Fig 12), the torque-minimising search (Eq 21) at T = 30 ms, with the stride
+period free and with it held at the real lizard's 80 ms, the sweeps of Fig 10 and Fig 13
+(period free), Table 5 at the Fig 13 optimum at 40 deg, then OUT/report.md with every figure
+and one table: quantity, paper's model, real lizard, ours, difference.
 
-  --quick: coarse grids and small budgets (a few minutes on 2 cores): three-link variant (a)
-           only, optimize budget 300, Fig 10 8 x 8 phases at 10 and 40 deg, Fig 13 at
-           5 amplitudes with 60 evaluations each.
-  full:    all five three-link variants, optimize budget 3000 + SLSQP polish, Fig 10 at
-           4 x 4 amplitudes x 40 x 40 phases, Fig 13 at 20 amplitudes x 200 evaluations
-           (about 15 minutes on 2 cores).
+  --quick: coarse grids and small budgets (about 5 minutes on 2 cores): three-link variant
+           (a) only, optimize budget 300 (each of the three searches), Fig 10 8 x 8 phases
+           at 10 and 40 deg, Fig 13 at 5 amplitudes with 60 evaluations each, two passes.
+  full:    all five three-link variants, optimize budget 3000 (+ SLSQP polish at 30 ms),
+           Fig 10 at 4 x 4 amplitudes x 40 x 40 phases, Fig 13 at 20 amplitudes x 200
+           evaluations, two passes (about 40 minutes on 2 cores).
 
 examples:
   lizard-mj reproduce --out results --quick
