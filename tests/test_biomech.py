@@ -309,6 +309,13 @@ def test_cli_gait_writes_contract(tmp_path, capsys):
     ):  # fmt: skip
         assert key in rec, key
     assert set(rec["tiptoe_extent_mm"]) == {"x", "y", "z"}
+    # One hind foot down 37.2 % of the period, both up 25.7 % (the paper's "duty factor").
+    assert rec["duty_factor"] == pytest.approx(0.3717, abs=1e-3)
+    assert rec["flight_share"] == pytest.approx(0.2567, abs=1e-3)
+    t5 = {r["key"]: r for r in rec["table5"]}
+    assert t5["duty_factor"]["ours"] == pytest.approx(100 * rec["duty_factor"])
+    assert t5["speed_m_s"]["within_2sd"] is False  # 4.44 m/s: the stride over T = 30 ms
+    assert rec["config"]["period_s"] == 0.03 and "period_s" not in rec["params"]
     assert rec["morphology"]["name"] == "paper"
     assert rec["versions"]["mujoco"] == mujoco.__version__
     s = np.load(out / "series.npz")
