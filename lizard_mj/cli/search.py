@@ -103,7 +103,8 @@ def _add_engine(p: argparse.ArgumentParser, default_timestep: str) -> None:
     )  # fmt: skip
     p.add_argument(
         "--timestep", type=number("--timestep"), default=None,
-        help=f"MuJoCo time step in s (default {default_timestep}); must divide T = 0.03 s",
+        help=f"MuJoCo time step in s (default {default_timestep}); must divide T = 0.03 s "
+        "(a gait with a period of its own keeps the same steps per period)",
     )  # fmt: skip
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
 
