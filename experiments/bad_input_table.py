@@ -121,6 +121,8 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
         ("period 500 ms in a params file", ["gait", "--params", str(f["longperiod"]), "--out",
                                             o], {}),
         ("period not a number", ["gait", "--params", str(f["textperiod"]), "--out", o], {}),
+        ("gait period 500 ms", ["gait", "--preset", "authors", "--period", "0.5", "--out", o],
+         {}),
         ("held period 10 ms", ["optimize", "--period", "0.01", "--out", o], {}),
         ("held period NaN", ["optimize", "--period", "nan", "--out", o], {}),
         ("period both held and free", ["optimize", "--period", "0.08", "--free-period",

@@ -181,3 +181,18 @@ def test_fig13_trend_is_spearman_against_amplitude():
     assert t["stride_length_mm"]["first"] == 101.0 and t["stride_length_mm"]["last"] == 125.0
     assert t["stride_length_mm"]["paper"] == [97.8, 135.2]
     assert math.isnan(t["duty_factor"]["rho"])  # flat: no rank correlation
+
+
+def test_gait_cli_runs_a_preset_at_another_period(tmp_path, capsys):
+    out = tmp_path / "g"
+    assert main(["gait", "--preset", "authors", "--period", "0.08", "--out", str(out),
+                 "--no-figures", "--quiet"]) == 0  # fmt: skip
+    rec = json.loads((out / "gait.json").read_text())
+    assert rec["config"]["period_s"] == 0.08 == rec["params"]["period_s"]
+    assert rec["stride_duration_ms"] == pytest.approx(80.0, rel=1e-6)
+    assert rec["preset"] == "authors at period 0.08 s"
+    assert rec["timestep_s"] == pytest.approx(0.08 / 3000)
+    assert main(["gait", "--preset", "authors", "--period", "0.5", "--out",
+                 str(tmp_path / "bad")]) == 2  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "'period_s' must be within" in err[0]

@@ -17,12 +17,15 @@ positions, contact flags, reaction forces) and the figures fig12_tiptoe.png and 
 and prints Table 5 beside the paper's model and the real lizard.
 
 The nine gait parameters (Table 4, radians): waist_amplitude, waist_phase, tail_amplitude,
-tail_phase, hip_z_amplitude, hip_z_offset, hip_x_amplitude, hip_y_amplitude, knee_amplitude.
+tail_phase, hip_z_amplitude, hip_z_offset, hip_x_amplitude, hip_y_amplitude, knee_amplitude;
+optionally period_s, the stride period in s (0.015-0.12; without it T = 0.03 s). --period
+runs the same joint motion at another period (3000 steps a period whatever it is).
 
 examples:
   lizard-mj gait --preset authors --out results/gait
   lizard-mj gait --preset authors --morphology authors-code --out results/gait-code
   lizard-mj gait --params my_gait.json --out results/mine
+  lizard-mj gait --preset authors --period 0.08 --out results/gait-80ms
   lizard-mj gait --params results/gait/gait.json --out results/again   (a gait.json is a
                                                                         parameter file)"""
 
@@ -66,9 +69,12 @@ def add_parsers(sub) -> None:
         "paper's virtual yaw joint q3 at the head (default), or on the pelvis, where the stance "
         "legs attach (then the waist no longer carries it)",
     )  # fmt: skip
+    g.add_argument(
+        "--period", type=number("--period"), default=None, metavar="S",
+        help="stride period in s, 0.015-0.12 (default: the parameters' period_s, or 0.03)",
+    )  # fmt: skip
     g.add_argument("--no-figures", action="store_true", help="write no figures")
     g.add_argument("--quiet", action="store_true", help="print nothing but errors")
-
 
 
 def cmd_gait(args) -> int:
@@ -76,13 +82,16 @@ def cmd_gait(args) -> int:
     from lizard_mj.biomech import gait, model, study
 
     params = gait_params(args)
+    if args.period is not None:
+        params = params.with_period(args.period)
     morph = model.morphology(args.morphology)
     cfg = gait.GaitConfig(periods=args.periods, yaw_hold=args.yaw_hold,
                           stance=args.stance).validate()  # fmt: skip
     out = args.out
     rec = study.run_gait(
         params,
-        preset=args.preset,
+        preset=(args.preset if args.preset is None or args.period is None
+                else f"{args.preset} at period {args.period:g} s"),
         morph=morph,
         cfg=cfg,
         integrator=args.integrator,
