@@ -156,8 +156,6 @@ def run_optimize(
     return rec
 
 
-
-
 def timestep_check(spec: EvalSpec, x, result: dict) -> dict:
     """The gait ``x`` again at half the step (twice the steps per period): relative changes.
 
