@@ -31,7 +31,10 @@ QUICK = {
 FULL = {
     "theory_variants": "all", "budget": 3000, "fig10_amplitudes": (10.0, 20.0, 30.0, 40.0),
     "fig10_resolution": 40, "fig13_amplitudes": tuple(float(a) for a in range(2, 41, 2)),
-    "fig13_budget": 200,
+    # 400, not the sweep's default 200: with the period free, 200 evaluations a search leave
+    # the two passes' stride trends apart (Spearman rho +0.71 up, +0.41 down); at 400 they
+    # agree (+0.86, +0.90) and the kept points rise steadily (fig13_summary.json, pass_gain).
+    "fig13_budget": 400,
 }  # fmt: skip
 #: The real lizard's stride duration (s), Table 5 (80 +- 3 ms): the held period of one search.
 REAL_PERIOD_S = 0.080

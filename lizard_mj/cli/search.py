@@ -73,8 +73,8 @@ and one table: quantity, paper's model, real lizard, ours, difference.
            (a) only, optimize budget 300 (each of the three searches), Fig 10 8 x 8 phases
            at 10 and 40 deg, Fig 13 at 5 amplitudes with 60 evaluations each, two passes.
   full:    all five three-link variants, optimize budget 3000 (+ SLSQP polish at 30 ms),
-           Fig 10 at 4 x 4 amplitudes x 40 x 40 phases, Fig 13 at 20 amplitudes x 200
-           evaluations, two passes (about 40 minutes on 2 cores).
+           Fig 10 at 4 x 4 amplitudes x 40 x 40 phases, Fig 13 at 20 amplitudes x 400
+           evaluations, two passes (about 45 minutes on 2 cores).
 
 examples:
   lizard-mj reproduce --out results --quick
@@ -164,7 +164,8 @@ def add_parsers(sub) -> None:
         "(default 2 4 ... 40)",
     )  # fmt: skip
     s.add_argument("--budget", type=integer("--budget", 1, 10**6), default=None,
-                   help="fig13: CMA-ES evaluations per amplitude (default 200)")
+                   help="fig13: CMA-ES evaluations per amplitude and pass (default 200; with "
+                   "the period free 400 settles the trend, as reproduce runs it)")
     s.add_argument("--seed", type=seed(), default=None,
                    help="fig13: random seed, 1 .. 2^32-1 (default 1)")
     s.add_argument("--passes", type=integer("--passes", 1, 2), default=None,
