@@ -32,7 +32,7 @@ test: setup
 bench: setup
 	$(BIN)/python experiments/bench.py
 
-## The full study (~40 min on 2 cores), published as docs/results.md with its figures.
+## The full study (~45 min on 2 cores), published as docs/results.md with its figures.
 results: setup
 	$(BIN)/lizard-mj reproduce --out $(OUT)/full --docs docs \
 	  $(if $(wildcard docs/crosscheck/crosscheck.json),--crosscheck docs/crosscheck/crosscheck.json)
