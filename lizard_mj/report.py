@@ -492,6 +492,8 @@ def _yaw_line(ga: dict, og: dict | None) -> str:
 
 def _fig13_section(out: Path, tag: str, ga: dict, f13: list[dict], trend: dict) -> list[str]:
     """Fig 13 with the period free: the answer, what bounds it, and Table 5 at 40 deg."""
+    from lizard_mj.biomech.study import within_2sd
+
     L, D, F = (trend[k] for k in ("stride_length_mm", "stride_duration_ms",
                                   "stride_frequency_hz"))  # fmt: skip
     P, C, duty, fl = (trend[k] for k in ("period_s", "cost_eq21", "duty_factor",
@@ -510,8 +512,7 @@ def _fig13_section(out: Path, tag: str, ga: dict, f13: list[dict], trend: dict) 
     real = {k: (m, sd) for k, _, _, _, m, sd in paper.TABLE5}
 
     def near_real(key: str) -> int:
-        m, sd = real[key]
-        return sum(abs(r[key] - m) <= 2 * sd for r in f13)
+        return sum(within_2sd(r[key], *real[key]) for r in f13)
 
     real_line = (f" Against the real lizard (Table 5) the stride length is within 2 SD of "
                  f"{real['stride_length_mm'][0]:g} ± {real['stride_length_mm'][1]:g} mm at "
@@ -616,7 +617,9 @@ def _table5_section(out: Path, tag: str) -> list[str]:
 
 
 def _paper_within(t5: list[dict]) -> int:
-    return sum(abs(r["paper_model"] - r["real_mean"]) <= 2 * r["real_sd"] for r in t5)
+    from lizard_mj.biomech.study import within_2sd
+
+    return sum(within_2sd(r["paper_model"], r["real_mean"], r["real_sd"]) for r in t5)
 
 
 def _gait_section(ga: dict, og: dict | None = None) -> list[str]:

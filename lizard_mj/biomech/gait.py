@@ -21,7 +21,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -158,8 +158,6 @@ class GaitParams:
 
     def with_period(self, period_s: float | None) -> GaitParams:
         """The same joint motion at another stride period (s; None: the simulator's)."""
-        from dataclasses import replace
-
         return replace(self, period_s=None if period_s is None else float(period_s)).validate()
 
     def validate(self) -> GaitParams:

@@ -183,7 +183,8 @@ class _Tracker:
         """A tracker over the ``free`` parameters of ``x`` in the box ``bounds`` (rad)."""
         lo, hi = (np.asarray(b, dtype=float) for b in bounds)
         x = np.asarray(x, dtype=float)
-        if not (len(x) == len(lo) == len(hi)) or len(x) not in (9, 10):
+        if not (len(x) == len(lo) == len(hi)) or len(x) not in (len(PARAM_NAMES),
+                                                                 len(FREE_PERIOD_NAMES)):
             raise LizardInputError(f"the start has {len(x)} parameters and the box "
                                    f"{len(lo)}: they must match (9, or 10 with period_s)")
         mask = np.ones(len(x), bool) if free is None else np.asarray(free, bool)

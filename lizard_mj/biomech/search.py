@@ -61,7 +61,7 @@ def run_optimize(
         x0 = authors.with_period(held).vector()  # checks the period's bounds
         free = None if free_period else [True] * len(gait.PARAM_NAMES) + [False]
     opt.check_search(budget, sigma0, len(x0) if free is None else sum(free))
-    spec.build()  # a bad time step is one clear error here, not one per worker
+    sim = spec.build()  # a bad time step is one clear error here, not one per worker
     morph = spec.morph()
     bounds = opt.param_bounds(compile_model(morph), period=len(x0) > len(gait.PARAM_NAMES))
     t0 = time.perf_counter()
@@ -88,7 +88,7 @@ def run_optimize(
             if p.f < res.f:
                 best = p
     wall = time.perf_counter() - t0
-    check = timestep_check(spec, best.x, best.result)
+    check = timestep_check(spec, sim, best.x, best.result)
     out.mkdir(parents=True, exist_ok=True)
     params = gait.GaitParams.from_vector(best.x)
     with OutputSet(out) as files:  # an error or Ctrl-C leaves the previous result
@@ -97,6 +97,7 @@ def run_optimize(
                               timestep=spec.timestep, grm_at=spec.grm_at, out_dir=files.sub("gait"),
                               command=command)  # fmt: skip
         t1pct = opt.time_to_within(res.history, res.f)
+        table5 = study.table5_rows(full)
         rec = {
             "params": best.params(),
             "params_deg": {k: math.degrees(v) for k, v in best.params().items()
@@ -137,8 +138,8 @@ def run_optimize(
                 "cost_share_1ms_after_touchdown")},
             "bounds_rad": {n: [float(lo), float(hi)] for n, lo, hi in
                            zip(opt.names_of(x0), *bounds, strict=True)},
-            "table5": study.table5_rows(full),
-            "table5_within_2sd": sum(r["within_2sd"] for r in study.table5_rows(full)),
+            "table5": table5,
+            "table5_within_2sd": sum(r["within_2sd"] for r in table5),
             "timestep_check": check,
             "model": spec.as_dict(),
             "backend": backend,
@@ -156,17 +157,17 @@ def run_optimize(
     return rec
 
 
-def timestep_check(spec: EvalSpec, x, result: dict) -> dict:
+def timestep_check(spec: EvalSpec, sim, x, result: dict) -> dict:
     """The gait ``x`` again at half the step (twice the steps per period): relative changes.
 
     ``cost_rel_change`` and ``stride_rel_change`` are (half step) / (search step) - 1 of
     ``cost_eq21`` and ``stride_length_mm``; the step is fine where both are under 1 %.
+    ``sim`` is ``spec``'s simulator at its own step (its ``n_period`` and ``opt.timestep``).
     """
     from dataclasses import replace
 
     from lizard_mj.biomech.parallel import evaluate_point
 
-    sim = spec.build()
     half = replace(spec, timestep=sim.model.opt.timestep / 2 if spec.timestep is None
                    else spec.timestep / 2)  # fmt: skip
     fine = evaluate_point(half.build(), x)

@@ -217,6 +217,11 @@ def foot_turn(sim: GaitSim, run: GaitRun) -> float:
     return worst
 
 
+def within_2sd(value: float, mean: float, sd: float) -> bool:
+    """Whether ``value`` lies within two standard deviations of ``mean`` (Table 5's test)."""
+    return bool(math.isfinite(value) and abs(value - mean) <= 2 * sd)
+
+
 def table5_rows(metrics: dict) -> list[dict]:
     """Table 5 as records: ours beside the paper's model and the real lizard [13].
 
@@ -230,7 +235,7 @@ def table5_rows(metrics: dict) -> list[dict]:
         rows.append({
             "key": key, "quantity": label, "unit": unit, "ours": v, "paper_model": model,
             "real_mean": real, "real_sd": sd,
-            "within_2sd": bool(math.isfinite(v) and abs(v - real) <= 2 * sd),
+            "within_2sd": within_2sd(v, real, sd),
         })  # fmt: skip
     return rows
 
