@@ -5,16 +5,27 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= results
 
-.PHONY: setup run test bench results lint clean
+.PHONY: setup lock run test bench results lint clean
 
-$(STAMP): pyproject.toml
+## setup installs exactly requirements.lock (versions and hashes), then this package on top
+## without resolving anything again; the lock is made from pyproject.toml by `make lock`.
+$(STAMP): pyproject.toml requirements.lock
 	$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "python3 >= 3.11 is required"'
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet --require-hashes --no-deps -r requirements.lock
+	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
 setup: $(STAMP)
+
+## Re-solve requirements.lock from pyproject.toml (the pins it holds are kept where they still
+## fit; `make lock UPGRADE=1` takes the newest releases). Needs pip-tools, installed here.
+UPGRADE ?=
+lock: setup
+	$(BIN)/python -m pip install --quiet 'pip-tools>=7.4'
+	CUSTOM_COMPILE_COMMAND="make lock" $(BIN)/pip-compile --quiet --extra test \
+	  --generate-hashes --allow-unsafe --strip-extras --no-emit-index-url --no-emit-find-links \
+	  $(if $(UPGRADE),--upgrade) -o requirements.lock pyproject.toml
 
 ## The main job: every study of the paper and $(OUT)/report.md beside the paper's numbers:
 ## the three-link model (section 2, Figs 5-6), the authors' gait on the 33-DOF model (Table 5,

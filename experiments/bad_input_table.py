@@ -34,16 +34,28 @@ def _files(tmp: Path) -> dict[str, Path]:
     f["bigint"].write_text('{"waist_amplitude": ' + "9" * 5000 + "}")
     f["badjson"] = tmp / "bad.json"
     f["badjson"].write_text("{waist_amplitude: 1")
-    good = {"waist_amplitude": 0.3, "waist_phase": 1.4, "tail_amplitude": -0.7,
-            "tail_phase": 3.3, "hip_z_amplitude": 0.38, "hip_z_offset": -0.15,
-            "hip_x_amplitude": 0.14, "hip_y_amplitude": -0.54, "knee_amplitude": -0.31}
+    good = {
+        "waist_amplitude": 0.3,
+        "waist_phase": 1.4,
+        "tail_amplitude": -0.7,
+        "tail_phase": 3.3,
+        "hip_z_amplitude": 0.38,
+        "hip_z_offset": -0.15,
+        "hip_x_amplitude": 0.14,
+        "hip_y_amplitude": -0.54,
+        "knee_amplitude": -0.31,
+    }
     import json
 
-    for name, change in (("unknown", {"wiast_amplitude": 0.1}),
-                         ("hugephase", {"waist_phase": 1e308}),
-                         ("bigamp", {"tail_amplitude": 2.0}), ("string", {"knee_amplitude": "x"}),
-                         ("longperiod", {"period_s": 0.5}), ("textperiod", {"period_s": "80ms"}),
-                         ("nanvalue", None)):
+    for name, change in (
+        ("unknown", {"wiast_amplitude": 0.1}),
+        ("hugephase", {"waist_phase": 1e308}),
+        ("bigamp", {"tail_amplitude": 2.0}),
+        ("string", {"knee_amplitude": "x"}),
+        ("longperiod", {"period_s": 0.5}),
+        ("textperiod", {"period_s": "80ms"}),
+        ("nanvalue", None),
+    ):
         path = tmp / f"{name}.json"
         if change is None:
             path.write_text(json.dumps(good).replace("0.3,", "NaN,", 1))
@@ -58,8 +70,12 @@ def _files(tmp: Path) -> dict[str, Path]:
     f["badref"] = tmp / "reference"
     f["badref"].mkdir()
     shared = ROOT.parent / "shared" / "reference"
-    for name in ("fig4a_grf_x.csv", "fig4b_grf_y.csv", "fig6a_waist_angle.csv",
-                 "fig6b_tail_angle.csv"):
+    for name in (
+        "fig4a_grf_x.csv",
+        "fig4b_grf_y.csv",
+        "fig6a_waist_angle.csv",
+        "fig6b_tail_angle.csv",
+    ):
         src = shared / name
         text = src.read_text() if src.is_file() else "t,v,w\n0,0,0\n1,1,1\n"
         (f["badref"] / name).write_text(text)
@@ -98,15 +114,27 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
         ("zero threads", ["theory", "--threads", "0", "--out", o], {}),
         ("100000 threads", ["theory", "--threads", "100000", "--out", o], {}),
         ("video not .mp4", ["theory", *ev, *no_check, "--video", "x.avi", "--out", o], {}),
-        ("video folder missing", ["theory", *ev, *no_check, "--video",
-                                  str(tmp / "nowhere" / "x.mp4"), "--out", o], {}),
+        (
+            "video folder missing",
+            ["theory", *ev, *no_check, "--video", str(tmp / "nowhere" / "x.mp4"), "--out", o],
+            {},
+        ),
         ("bad --grm-max", ["theory", "--grm-max", "lots", "--out", o], {}),
-        ("malformed reference CSV", ["theory", *ev, *no_check, "--out", o],
-         {"LIZARD_MJ_REFERENCE": str(f["badref"])}),
-        ("NaN in a reference CSV", ["theory", *ev, *no_check, "--out", o],
-         {"LIZARD_MJ_REFERENCE": str(f["nanref"])}),
-        ("output under a file", ["gait", "--preset", "authors", "--out",
-                                 str(f["latin1"] / "sub")], {}),
+        (
+            "malformed reference CSV",
+            ["theory", *ev, *no_check, "--out", o],
+            {"LIZARD_MJ_REFERENCE": str(f["badref"])},
+        ),
+        (
+            "NaN in a reference CSV",
+            ["theory", *ev, *no_check, "--out", o],
+            {"LIZARD_MJ_REFERENCE": str(f["nanref"])},
+        ),
+        (
+            "output under a file",
+            ["gait", "--preset", "authors", "--out", str(f["latin1"] / "sub")],
+            {},
+        ),
         ("unknown preset", ["gait", "--preset", "fastest", "--out", o], {}),
         ("params file missing", ["gait", "--params", str(tmp / "none.json"), "--out", o], {}),
         ("params file is a folder", ["gait", "--params", str(f["dir"]), "--out", o], {}),
@@ -118,29 +146,49 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
         ("amplitude over 90 deg", ["gait", "--params", str(f["bigamp"]), "--out", o], {}),
         ("parameter not a number", ["gait", "--params", str(f["string"]), "--out", o], {}),
         ("NaN parameter", ["gait", "--params", str(f["nanvalue"]), "--out", o], {}),
-        ("period 500 ms in a params file", ["gait", "--params", str(f["longperiod"]), "--out",
-                                            o], {}),
+        (
+            "period 500 ms in a params file",
+            ["gait", "--params", str(f["longperiod"]), "--out", o],
+            {},
+        ),
         ("period not a number", ["gait", "--params", str(f["textperiod"]), "--out", o], {}),
-        ("gait period 500 ms", ["gait", "--preset", "authors", "--period", "0.5", "--out", o],
-         {}),
+        ("gait period 500 ms", ["gait", "--preset", "authors", "--period", "0.5", "--out", o], {}),
         ("held period 10 ms", ["optimize", "--period", "0.01", "--out", o], {}),
         ("held period NaN", ["optimize", "--period", "nan", "--out", o], {}),
-        ("period both held and free", ["optimize", "--period", "0.08", "--free-period",
-                                       "--out", o], {}),
+        (
+            "period both held and free",
+            ["optimize", "--period", "0.08", "--free-period", "--out", o],
+            {},
+        ),
         ("fig13 passes 3", ["sweep", "fig13", "--passes", "3", "--out", o], {}),
         ("fig10 given --fixed-period", ["sweep", "fig10", "--fixed-period", "--out", o], {}),
-        ("unknown morphology", ["gait", "--preset", "authors", "--morphology", "gecko",
-                                "--out", o], {}),
+        (
+            "unknown morphology",
+            ["gait", "--preset", "authors", "--morphology", "gecko", "--out", o],
+            {},
+        ),
         ("zero time step", ["gait", "--preset", "authors", "--timestep", "0", "--out", o], {}),
         ("one period", ["gait", "--preset", "authors", "--periods", "1", "--out", o], {}),
-        ("RK4 on the 33-DOF model", ["gait", "--preset", "authors", "--integrator", "RK4",
-                                     "--out", o], {}),
-        ("model folder missing", ["gait", "--preset", "authors", "--out", o],
-         {"LIZARD_MJ_MJCF": str(tmp / "no_models")}),
-        ("model folder broken", ["gait", "--preset", "authors", "--out", o],
-         {"LIZARD_MJ_MJCF": str(f["badmjcf"])}),
-        ("folder held by another run", ["gait", "--preset", "authors", "--out",
-                                        str(f["held"])], {}),
+        (
+            "RK4 on the 33-DOF model",
+            ["gait", "--preset", "authors", "--integrator", "RK4", "--out", o],
+            {},
+        ),
+        (
+            "model folder missing",
+            ["gait", "--preset", "authors", "--out", o],
+            {"LIZARD_MJ_MJCF": str(tmp / "no_models")},
+        ),
+        (
+            "model folder broken",
+            ["gait", "--preset", "authors", "--out", o],
+            {"LIZARD_MJ_MJCF": str(f["badmjcf"])},
+        ),
+        (
+            "folder held by another run",
+            ["gait", "--preset", "authors", "--out", str(f["held"])],
+            {},
+        ),
         ("budget below one generation", ["optimize", "--budget", "5", "--out", o], {}),
         ("negative seed", ["optimize", "--seed", "-1", "--out", o], {}),
         ("seed 2^32", ["optimize", "--seed", "4294967296", "--out", o], {}),
@@ -150,10 +198,16 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
         ("NaN speed", ["optimize", "--speed", "nan", "--out", o], {}),
         ("zero workers", ["optimize", "--workers", "0", "--out", o], {}),
         ("10000 workers", ["optimize", "--workers", "10000", "--out", o], {}),
-        ("Ray head not answering", ["optimize", "--backend", "ray", "--address",
-                                    "ray://127.0.0.1:9", "--out", o], {}),
-        ("malformed Ray address", ["optimize", "--backend", "ray", "--address", "nohost",
-                                   "--out", o], {}),
+        (
+            "Ray head not answering",
+            ["optimize", "--backend", "ray", "--address", "ray://127.0.0.1:9", "--out", o],
+            {},
+        ),
+        (
+            "malformed Ray address",
+            ["optimize", "--backend", "ray", "--address", "nohost", "--out", o],
+            {},
+        ),
         ("address without Ray", ["optimize", "--address", "127.0.0.1:9", "--out", o], {}),
         ("fig10 given --speed", ["sweep", "fig10", "--speed", "3", "--out", o], {}),
         ("fig10 given --budget", ["sweep", "fig10", "--budget", "1", "--out", o], {}),
@@ -161,29 +215,55 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
         ("NaN --flush-every", ["sweep", "fig10", "--flush-every", "nan", "--out", o], {}),
         ("negative --flush-every", ["sweep", "fig10", "--flush-every", "-1", "--out", o], {}),
         ("amplitude 70 deg", ["sweep", "fig10", "--amplitudes", "70", "--out", o], {}),
-        ("fig13 budget below one generation", ["sweep", "fig13", "--budget", "5", "--out",
-                                               o], {}),
+        ("fig13 budget below one generation", ["sweep", "fig13", "--budget", "5", "--out", o], {}),
         ("resume without meta", ["sweep", "fig10", "--resume", "--out", str(f["nometa"])], {}),
-        ("resume with corrupt meta", ["sweep", "fig10", "--resume", "--out",
-                                      str(f["badmeta"])], {}),
+        (
+            "resume with corrupt meta",
+            ["sweep", "fig10", "--resume", "--out", str(f["badmeta"])],
+            {},
+        ),
         ("video not .mp4", ["render", "--preset", "authors", "--out", str(tmp / "x.avi")], {}),
-        ("video folder missing", ["render", "--preset", "authors", "--out",
-                                  str(tmp / "nowhere" / "x.mp4")], {}),
-        ("zero width", ["render", "--preset", "authors", "--width", "0", "--out",
-                        str(tmp / "w.mp4")], {}),
-        ("unknown camera", ["render", "--preset", "authors", "--camera", "fish", "--out",
-                            str(tmp / "c.mp4")], {}),
-        ("zero fps", ["render", "--preset", "authors", "--fps", "0", "--out",
-                      str(tmp / "f.mp4")], {}),
-        ("render params a folder", ["render", "--params", str(f["dir"]), "--out",
-                                    str(tmp / "p.mp4")], {}),
+        (
+            "video folder missing",
+            ["render", "--preset", "authors", "--out", str(tmp / "nowhere" / "x.mp4")],
+            {},
+        ),
+        (
+            "zero width",
+            ["render", "--preset", "authors", "--width", "0", "--out", str(tmp / "w.mp4")],
+            {},
+        ),
+        (
+            "unknown camera",
+            ["render", "--preset", "authors", "--camera", "fish", "--out", str(tmp / "c.mp4")],
+            {},
+        ),
+        (
+            "zero fps",
+            ["render", "--preset", "authors", "--fps", "0", "--out", str(tmp / "f.mp4")],
+            {},
+        ),
+        (
+            "render params a folder",
+            ["render", "--params", str(f["dir"]), "--out", str(tmp / "p.mp4")],
+            {},
+        ),
         ("reproduce seed 0", ["reproduce", "--seed", "0", "--out", o], {}),
-        ("cross-check file missing", ["reproduce", "--crosscheck", str(tmp / "none.json"),
-                                      "--out", o], {}),
-        ("cross-check file not JSON", ["reproduce", "--crosscheck", str(f["badjson"]),
-                                       "--out", o], {}),
-        ("unknown stance contact", ["gait", "--preset", "authors", "--stance", "glue",
-                                    "--out", o], {}),
+        (
+            "cross-check file missing",
+            ["reproduce", "--crosscheck", str(tmp / "none.json"), "--out", o],
+            {},
+        ),
+        (
+            "cross-check file not JSON",
+            ["reproduce", "--crosscheck", str(f["badjson"]), "--out", o],
+            {},
+        ),
+        (
+            "unknown stance contact",
+            ["gait", "--preset", "authors", "--stance", "glue", "--out", o],
+            {},
+        ),
         ("reproduce zero workers", ["reproduce", "--workers", "0", "--out", o], {}),
         ("unknown command", ["swim", "--out", o], {}),
     ]
@@ -191,22 +271,40 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
 
 def run_case(case, tmp: Path, root: Path) -> dict:
     what, argv, env = case
-    r = subprocess.run([sys.executable, "-m", "lizard_mj.cli", *argv], capture_output=True,
-                       text=True, env={**os.environ, **env}, timeout=300, cwd=tmp)
+    r = subprocess.run(
+        [sys.executable, "-m", "lizard_mj.cli", *argv],
+        capture_output=True,
+        text=True,
+        env={**os.environ, **env},
+        timeout=300,
+        cwd=tmp,
+    )
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     left = (tmp / "out").exists()
-    ok = (r.returncode == 2 and len(lines) == 1 and lines[0].startswith("lizard-mj: error:")
-          and "Traceback" not in r.stderr and not left)
-    return {"case": what, "command": "lizard-mj " + " ".join(
-        a if len(a) < 40 else a[:18] + "…" + a[-18:] for a in argv).replace(str(root), "TMP"),
-        "exit": r.returncode, "line": (lines[0] if len(lines) == 1 else r.stderr.strip()
-                                       ).replace(str(root), "TMP"),
-        "ok": ok, "left_output": left}
+    ok = (
+        r.returncode == 2
+        and len(lines) == 1
+        and lines[0].startswith("lizard-mj: error:")
+        and "Traceback" not in r.stderr
+        and not left
+    )
+    return {
+        "case": what,
+        "command": "lizard-mj "
+        + " ".join(a if len(a) < 40 else a[:18] + "…" + a[-18:] for a in argv).replace(
+            str(root), "TMP"
+        ),
+        "exit": r.returncode,
+        "line": (lines[0] if len(lines) == 1 else r.stderr.strip()).replace(str(root), "TMP"),
+        "ok": ok,
+        "left_output": left,
+    }
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--doc", type=Path, default=None, help="write the table as markdown here")
     ap.add_argument("--jobs", type=int, default=4, help="cases run at once (default 4)")
     args = ap.parse_args()
@@ -225,25 +323,38 @@ def main() -> int:
             d.mkdir()
             work.append(d)
         with ThreadPoolExecutor(args.jobs) as pool:
-            rows = list(pool.map(lambda cw: run_case(
-                (cw[0][0], [a.replace(str(tmp / "out"), str(cw[1] / "out")) for a in cw[0][1]],
-                 cw[0][2]), cw[1], tmp), zip(all_cases, work, strict=True)))
+            rows = list(
+                pool.map(
+                    lambda cw: run_case(
+                        (
+                            cw[0][0],
+                            [a.replace(str(tmp / "out"), str(cw[1] / "out")) for a in cw[0][1]],
+                            cw[0][2],
+                        ),
+                        cw[1],
+                        tmp,
+                    ),
+                    zip(all_cases, work, strict=True),
+                )
+            )
         os.close(fd)
     bad = [r for r in rows if not r["ok"]]
     table = ["| case | command | exit | what the user sees |", "|---|---|---|---|"]
     for r in rows:
         line = r["line"].replace("|", "\\|")
         table.append(f"| {r['case']} | `{r['command'].replace('|', '/')}` | {r['exit']} | {line} |")
-    text = "\n".join([
-        "# Bad input: one line and exit status 2",
-        "",
-        f"Written by `python experiments/bad_input_table.py --doc docs/bad_inputs.md`: {len(rows)} "
-        f"cases, {len(rows) - len(bad)} stop with exit status 2 and one line, no traceback and no "
-        "output folder left behind. TMP is the script's temporary folder.",
-        "",
-        *table,
-        "",
-    ])
+    text = "\n".join(
+        [
+            "# Bad input: one line and exit status 2",
+            "",
+            "Written by `python experiments/bad_input_table.py --doc docs/bad_inputs.md`: "
+            f"{len(rows)} cases, {len(rows) - len(bad)} stop with exit status 2 and one line, "
+            "no traceback and no output folder left behind. TMP is the script's temporary folder.",
+            "",
+            *table,
+            "",
+        ]
+    )
     if args.doc:
         args.doc.write_text(text)
     for r in bad:

@@ -45,8 +45,10 @@ def _cli(argv: list[str]) -> None:
 
 def _arrays(path: Path) -> dict:
     with np.load(path) as z:
-        return {k: hashlib.sha256(np.ascontiguousarray(z[k]).tobytes()).hexdigest()
-                for k in sorted(z.files)}  # fmt: skip
+        return {
+            k: hashlib.sha256(np.ascontiguousarray(z[k]).tobytes()).hexdigest()
+            for k in sorted(z.files)
+        }
 
 
 def theory(work: Path) -> dict:
@@ -62,8 +64,20 @@ def gait(work: Path) -> dict:
 
 
 def optimize(work: Path) -> dict:
-    _cli(["optimize", "--budget", "80", "--seed", "3", "--quiet", "--backend", "serial",
-          "--out", str(work / "o")])  # fmt: skip
+    _cli(
+        [
+            "optimize",
+            "--budget",
+            "80",
+            "--seed",
+            "3",
+            "--quiet",
+            "--backend",
+            "serial",
+            "--out",
+            str(work / "o"),
+        ]
+    )
     rec = json.loads((work / "o" / "optimum.json").read_text())
     return {"optimum.json": _clean(rec)}
 
@@ -71,8 +85,19 @@ def optimize(work: Path) -> dict:
 def fig10(work: Path) -> dict:
     import pyarrow.parquet as pq
 
-    _cli(["sweep", "fig10", "--resolution", "4", "--quiet", "--backend", "serial",
-          "--out", str(work / "f")])  # fmt: skip
+    _cli(
+        [
+            "sweep",
+            "fig10",
+            "--resolution",
+            "4",
+            "--quiet",
+            "--backend",
+            "serial",
+            "--out",
+            str(work / "f"),
+        ]
+    )
     rows = pq.read_table(work / "f" / "fig10.parquet").to_pylist()
     summary = json.loads((work / "f" / "fig10_summary.json").read_text())
     return {"rows": _clean(rows), "summary": _clean(summary)}
@@ -96,18 +121,23 @@ def envs(work: Path) -> dict:
                 h.update(np.ascontiguousarray(ts.observation[k]).tobytes())
             if ts.last():
                 ts = env.reset()
-        out[task] = {"rewards": rewards, "observations_sha256": h.hexdigest(),
-                     "qpos": env.physics.data.qpos.tolist()}  # fmt: skip
+        out[task] = {
+            "rewards": rewards,
+            "observations_sha256": h.hexdigest(),
+            "qpos": env.physics.data.qpos.tolist(),
+        }
     return out
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("out", type=Path, help="JSON file to write")
     ap.add_argument("--work", type=Path, default=None, help="scratch folder (default: a temp one)")
-    ap.add_argument("--parts", default=",".join(PARTS), help="comma-separated subset of "
-                    + ", ".join(PARTS))  # fmt: skip
+    ap.add_argument(
+        "--parts", default=",".join(PARTS), help="comma-separated subset of " + ", ".join(PARTS)
+    )
     args = ap.parse_args()
     parts = args.parts.split(",")
     with tempfile.TemporaryDirectory() as tmp:

@@ -174,10 +174,12 @@ def bench_envs(repeats: int, steps: int = 200) -> dict:
     out = {}
     for task in envs.TASKS:
         r = out[task] = _bench_task(task, repeats, steps)
-        print(f"  {task:9s} {r['env_steps_per_s']:7.0f} control steps/s; physics "
-              f"{r['physics_us_per_control_step']:.0f} us vs mj_step "
-              f"{r['mj_step_us_per_control_step']:.0f} us per 50 steps "
-              f"({r['physics_ratio_vs_mj_step']:.2f}x)")
+        print(
+            f"  {task:9s} {r['env_steps_per_s']:7.0f} control steps/s; physics "
+            f"{r['physics_us_per_control_step']:.0f} us vs mj_step "
+            f"{r['mj_step_us_per_control_step']:.0f} us per 50 steps "
+            f"({r['physics_ratio_vs_mj_step']:.2f}x)"
+        )
     return {"envs": out}
 
 
@@ -192,11 +194,17 @@ def write_performance(res: dict, path: Path) -> None:
     tl = res.get("three_link", {})
     add("three-link evaluation, ours", tl.get("theory_eval_wall_s", 0) * 1e3 or None, "ms")
     add("three-link: ours / raw mujoco.rollout", tl.get("theory_ratio_vs_rollout"), "x")
-    add("three-link: raw rollout vs Python mj_step loop", tl.get("rollout_speedup_vs_python_loop"),
-        "x faster")  # fmt: skip
+    add(
+        "three-link: raw rollout vs Python mj_step loop",
+        tl.get("rollout_speedup_vs_python_loop"),
+        "x faster",
+    )
     add("three-link SLSQP, 4 starts", tl.get("slsqp_wall_s"), "s")
-    add("33-DOF gait run (4 periods + mj_inverse)", (res.get("gait_eval_wall_s") or 0) * 1e3
-        or None, "ms")  # fmt: skip
+    add(
+        "33-DOF gait run (4 periods + mj_inverse)",
+        (res.get("gait_eval_wall_s") or 0) * 1e3 or None,
+        "ms",
+    )
     add("33-DOF gait: ours / raw mujoco.rollout", res.get("gait_ratio_vs_rollout"), "x")
     for b, v in (res.get("evals_per_s") or {}).items():
         add(f"gait evaluations, backend {b}", v, "per s")
@@ -204,32 +212,40 @@ def write_performance(res: dict, path: Path) -> None:
     add("Fig 10 full grid, projected", res.get("fig10_projected_s"), "s")
     add("Fig 10 full grid at 1e-5 s, projected", res.get("fig10_projected_s_at_1e-5"), "s")
     add("CMA-ES (budget 3000) to within 1 %", res.get("cmaes_to_1pct_s"), "s")
-    add(f"CMA-ES with the period free (budget 3000, {res.get('cmaes_free_period_backend')}) "
-        "to within 1 % (`cmaes_free_period_to_1pct_s`)", res.get("cmaes_free_period_to_1pct_s"),
-        "s")  # fmt: skip
-    add(f"Fig 13 sweep, period free, 20 amplitudes x 2 passes x 200 evaluations "
-        f"({res.get('fig13_free_period_backend')})", res.get("fig13_free_period_sweep_s"),
-        "s")  # fmt: skip
+    add(
+        f"CMA-ES with the period free (budget 3000, {res.get('cmaes_free_period_backend')}) "
+        "to within 1 % (`cmaes_free_period_to_1pct_s`)",
+        res.get("cmaes_free_period_to_1pct_s"),
+        "s",
+    )
+    add(
+        f"Fig 13 sweep, period free, 20 amplitudes x 2 passes x 200 evaluations "
+        f"({res.get('fig13_free_period_backend')})",
+        res.get("fig13_free_period_sweep_s"),
+        "s",
+    )
     for task, r in (res.get("envs") or {}).items():
         add(f"env `{task}`: control steps (0.5 ms)", r["env_steps_per_s"], "per s")
-        add(f"env `{task}`: Physics.step(50) / raw mj_step(50)", r["physics_ratio_vs_mj_step"],
-            "x")  # fmt: skip
+        add(f"env `{task}`: Physics.step(50) / raw mj_step(50)", r["physics_ratio_vs_mj_step"], "x")
     v = res.get("three_link", {}).get("versions") or versions()
-    text = "\n".join([
-        "# Performance",
-        "",
-        "Written by `make bench` (`experiments/bench.py`); every number is from one run on the "
-        "machine below. Timings are best-of-N and interleaved with their baselines, so read the "
-        "ratios: absolute times move with the machine's load.",
-        "",
-        f"Machine: {res.get('cpu', cpu_name())}, {res.get('cores', os.cpu_count())} cores; "
-        + ", ".join(f"{k} {x}" for k, x in v.items()) + ".",
-        "",
-        "| quantity | value | unit |",
-        "|---|---|---|",
-        *rows,
-        "",
-    ])  # fmt: skip
+    text = "\n".join(
+        [
+            "# Performance",
+            "",
+            "Written by `make bench` (`experiments/bench.py`); every number is from one run on "
+            "the machine below. Timings are best-of-N and interleaved with their baselines, so "
+            "read the ratios: absolute times move with the machine's load.",
+            "",
+            f"Machine: {res.get('cpu', cpu_name())}, {res.get('cores', os.cpu_count())} cores; "
+            + ", ".join(f"{k} {x}" for k, x in v.items())
+            + ".",
+            "",
+            "| quantity | value | unit |",
+            "|---|---|---|",
+            *rows,
+            "",
+        ]
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".md.tmp")
     tmp.write_text(text)
@@ -296,16 +312,20 @@ def bench_search(points: int, skip_cmaes: bool, skip_fig13: bool = False) -> dic
         "fig10_points": n_fig10,
         "fig10_projected_s": n_fig10 / rates[best],
     }
-    print(f"  raw rollout {raw_rate:7.1f} evaluations/s ({nstep} steps each, {cores} threads): "
-          f"ours ({best}) is {raw_rate / rates[best]:.2f}x slower")
+    print(
+        f"  raw rollout {raw_rate:7.1f} evaluations/s ({nstep} steps each, {cores} threads): "
+        f"ours ({best}) is {raw_rate / rates[best]:.2f}x slower"
+    )
     with Evaluator(EvalSpec(), "threads") as ev:
         ev.map(xs[:4])
         t = time.perf_counter()
         ev.map(xs)
         rate_1e5 = len(xs) / (time.perf_counter() - t)
     out["fig10_projected_s_at_1e-5"] = n_fig10 / rate_1e5
-    print(f"  Fig 10 ({n_fig10} gaits) projected: {out['fig10_projected_s']:.0f} s at "
-          f"{FIG10_TIMESTEP:g} s ({best}); {out['fig10_projected_s_at_1e-5']:.0f} s at 1e-5 s")
+    print(
+        f"  Fig 10 ({n_fig10} gaits) projected: {out['fig10_projected_s']:.0f} s at "
+        f"{FIG10_TIMESTEP:g} s ({best}); {out['fig10_projected_s_at_1e-5']:.0f} s at 1e-5 s"
+    )
     # The period-free search and sweep run on the fastest local backend of this run.
     fast = max((b for b in rates if b != "ray"), key=rates.get)
     if not skip_cmaes:
@@ -313,35 +333,55 @@ def bench_search(points: int, skip_cmaes: bool, skip_fig13: bool = False) -> dic
         with Evaluator(EvalSpec(), "threads") as ev:
             res = opt.cmaes(ev, bgait.preset("authors").vector(), bounds=bounds, budget=3000)
         t1 = opt.time_to_within(res.history, res.f, 0.01)
-        out.update(cmaes_to_1pct_s=t1, cmaes_wall_s=res.wall_s, cmaes_final_f=res.f,
-                   cmaes_evaluations=res.evaluations)
-        print(f"  CMA-ES (budget 3000, threads): within 1 % of its final f {res.f:.4g} after "
-              f"{t1:.1f} s of {res.wall_s:.1f} s")
+        out.update(
+            cmaes_to_1pct_s=t1,
+            cmaes_wall_s=res.wall_s,
+            cmaes_final_f=res.f,
+            cmaes_evaluations=res.evaluations,
+        )
+        print(
+            f"  CMA-ES (budget 3000, threads): within 1 % of its final f {res.f:.4g} after "
+            f"{t1:.1f} s of {res.wall_s:.1f} s"
+        )
         x0 = bgait.preset("authors").with_period(bgait.GaitConfig().period).vector()
         with Evaluator(EvalSpec(), fast) as ev:
             ev.map([x0] * ev.workers)  # start the workers outside the timing
-            res = opt.cmaes(ev, x0, bounds=opt.param_bounds(compile_model(), period=True),
-                            budget=3000)  # fmt: skip
+            res = opt.cmaes(
+                ev, x0, bounds=opt.param_bounds(compile_model(), period=True), budget=3000
+            )
         t1 = opt.time_to_within(res.history, res.f, 0.01)
-        out.update(cmaes_free_period_to_1pct_s=t1, cmaes_free_period_wall_s=res.wall_s,
-                   cmaes_free_period_final_f=res.f, cmaes_free_period_s=float(res.x[-1]),
-                   cmaes_free_period_backend=fast)  # fmt: skip
-        print(f"  CMA-ES with the period free (budget 3000, {fast}): within 1 % of its final "
-              f"f {res.f:.4g} (T = {1e3 * res.x[-1]:.1f} ms) after {t1:.1f} s of "
-              f"{res.wall_s:.1f} s")
+        out.update(
+            cmaes_free_period_to_1pct_s=t1,
+            cmaes_free_period_wall_s=res.wall_s,
+            cmaes_free_period_final_f=res.f,
+            cmaes_free_period_s=float(res.x[-1]),
+            cmaes_free_period_backend=fast,
+        )
+        print(
+            f"  CMA-ES with the period free (budget 3000, {fast}): within 1 % of its final "
+            f"f {res.f:.4g} (T = {1e3 * res.x[-1]:.1f} ms) after {t1:.1f} s of "
+            f"{res.wall_s:.1f} s"
+        )
     if not skip_fig13:
         import tempfile
 
         with tempfile.TemporaryDirectory() as tmp, Evaluator(EvalSpec(), fast) as ev:
             ev.map([bgait.preset("authors").vector()] * ev.workers)
             t = time.perf_counter()
-            s13 = sweeps.run_fig13(Path(tmp) / "fig13", ev, start=bgait.preset("authors"),
-                                   progress=False, command=["bench"])  # fmt: skip
+            s13 = sweeps.run_fig13(
+                Path(tmp) / "fig13",
+                ev,
+                start=bgait.preset("authors"),
+                progress=False,
+                command=["bench"],
+            )
             wall = time.perf_counter() - t
         out.update(fig13_free_period_sweep_s=wall, fig13_free_period_backend=fast)
         rho = s13["trend"]["stride_length_mm"]["rho"]
-        print(f"  Fig 13 with the period free (20 amplitudes x 2 passes x 200, {fast}): "
-              f"{wall:.0f} s; stride vs amplitude Spearman rho {rho:+.2f}")
+        print(
+            f"  Fig 13 with the period free (20 amplitudes x 2 passes x 200, {fast}): "
+            f"{wall:.0f} s; stride vs amplitude Spearman rho {rho:+.2f}"
+        )
     return out
 
 
@@ -355,16 +395,25 @@ def main() -> None:
     p.add_argument("--out", type=Path, default=ROOT / "bench.json", help="output JSON file")
     p.add_argument("--skip-slsqp", action="store_true", help="skip the SLSQP timing")
     p.add_argument("--only-gait", action="store_true", help="time the 33-DOF gait only")
-    p.add_argument("--only-search", action="store_true",
-                   help="time the search engine (backends, Fig 10, CMA-ES) only")
-    p.add_argument("--points", type=int, default=64,
-                   help="Fig 10 grid points per backend timing (default 64)")
+    p.add_argument(
+        "--only-search",
+        action="store_true",
+        help="time the search engine (backends, Fig 10, CMA-ES) only",
+    )
+    p.add_argument(
+        "--points", type=int, default=64, help="Fig 10 grid points per backend timing (default 64)"
+    )
     p.add_argument("--skip-cmaes", action="store_true", help="skip the CMA-ES timings")
-    p.add_argument("--skip-fig13", action="store_true",
-                   help="skip the period-free Fig 13 sweep timing")
+    p.add_argument(
+        "--skip-fig13", action="store_true", help="skip the period-free Fig 13 sweep timing"
+    )
     p.add_argument("--only-envs", action="store_true", help="time the dm_control tasks only")
-    p.add_argument("--doc", type=Path, default=ROOT / "docs" / "performance.md",
-                   help="performance table to write (default docs/performance.md)")
+    p.add_argument(
+        "--doc",
+        type=Path,
+        default=ROOT / "docs" / "performance.md",
+        help="performance table to write (default docs/performance.md)",
+    )
     args = p.parse_args()
     previous = json.loads(args.out.read_text()) if args.out.is_file() else {}
     if not (args.only_gait or args.only_search):

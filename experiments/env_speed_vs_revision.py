@@ -27,8 +27,11 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def _export(rev: str, dest: Path) -> None:
     """The revision's ``lizard_mj`` as package ``lizard_rev`` and its ``mjcf/`` under ``dest``."""
-    blob = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "lizard_mj", "mjcf"],
-                          check=True, capture_output=True).stdout  # fmt: skip
+    blob = subprocess.run(
+        ["git", "-C", str(ROOT), "archive", rev, "lizard_mj", "mjcf"],
+        check=True,
+        capture_output=True,
+    ).stdout
     with tarfile.open(fileobj=io.BytesIO(blob)) as tar:
         tar.extractall(dest, filter="data")
     (dest / "lizard_mj").rename(dest / "lizard_rev")
@@ -53,8 +56,9 @@ def _episodes(envs, task: str, steps: int):
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("revision", help="git revision to compare with (e.g. a commit hash)")
     ap.add_argument("--rounds", type=int, default=8, help="interleaved rounds (default 8)")
     ap.add_argument("--steps", type=int, default=200, help="control steps per episode")
@@ -69,8 +73,10 @@ def main() -> None:
         from lizard_mj import envs as our_envs
 
         for task in our_envs.TASKS:
-            theirs, ours = _episodes(rev_envs, task, args.steps), _episodes(our_envs, task,
-                                                                           args.steps)  # fmt: skip
+            theirs, ours = (
+                _episodes(rev_envs, task, args.steps),
+                _episodes(our_envs, task, args.steps),
+            )
             theirs(), ours()  # warm up
             best_t = best_o = 0.0
             ratios = []
@@ -78,9 +84,11 @@ def main() -> None:
                 t, o = theirs(), ours()
                 best_t, best_o = max(best_t, t), max(best_o, o)
                 ratios.append(o / t)
-            print(f"{task}: {args.revision} {best_t:.0f} control steps/s, this checkout "
-                  f"{best_o:.0f} ({best_o / best_t:.2f}x, best of {args.rounds}); per round "
-                  + " ".join(f"{r:.2f}" for r in ratios))
+            print(
+                f"{task}: {args.revision} {best_t:.0f} control steps/s, this checkout "
+                f"{best_o:.0f} ({best_o / best_t:.2f}x, best of {args.rounds}); per round "
+                + " ".join(f"{r:.2f}" for r in ratios)
+            )
 
 
 if __name__ == "__main__":

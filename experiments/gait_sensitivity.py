@@ -23,8 +23,7 @@ SETTINGS = [
     ("servo bandwidth 1000 rad/s", {"servo_bandwidth": 1000.0}, {}),
     ("servo bandwidth 2250 rad/s", {"servo_bandwidth": 2250.0}, {}),
     ("stance time constant 4e-5 s", {"stance_timeconst": 4e-5}, {}),
-    ("stance time constant 1e-5 s (dt 5e-6 s)", {"stance_timeconst": 1e-5,
-                                                 "timestep": 5e-6}, {}),
+    ("stance time constant 1e-5 s (dt 5e-6 s)", {"stance_timeconst": 1e-5, "timestep": 5e-6}, {}),
     ("integrator implicit", {"integrator": "implicit"}, {}),
     ("time step 5e-6 s", {"timestep": 5e-6}, {}),
     ("yaw free in flight (no external moment)", {}, {"yaw_hold": "stance"}),
@@ -46,16 +45,23 @@ KEYS = (
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--out", type=Path, default=None, help="also write the rows as JSON")
-    p.add_argument("--doc", type=Path, default=None,
-                   help="also write the table as markdown (docs/sensitivity/gait.md)")
+    p.add_argument(
+        "--doc",
+        type=Path,
+        default=None,
+        help="also write the table as markdown (docs/sensitivity/gait.md)",
+    )
     args = p.parse_args()
     params = gait.preset("authors")
     rows = []
-    lines = ["| setting | " + " | ".join(label for _, label, _ in KEYS) + " |",
-             "|---|" + "---|" * len(KEYS)]  # fmt: skip
+    lines = [
+        "| setting | " + " | ".join(label for _, label, _ in KEYS) + " |",
+        "|---|" + "---|" * len(KEYS),
+    ]
     print("\n".join(lines))
     for label, sim_kw, cfg_kw in SETTINGS:
         s = sim.GaitSim(cfg=gait.GaitConfig(**cfg_kw), **sim_kw)
@@ -70,9 +76,13 @@ def main() -> None:
         from lizard_mj.records import versions
 
         args.doc.parent.mkdir(parents=True, exist_ok=True)
-        head = ["# Sensitivity of the 33-DOF model (the authors' preset)", "",
-                "Written by `python experiments/gait_sensitivity.py --doc " f"{args.doc}`; "
-                + ", ".join(f"{k} {v}" for k, v in versions().items()) + ".", ""]  # fmt: skip
+        head = [
+            "# Sensitivity of the 33-DOF model (the authors' preset)",
+            "",
+            "Written by `python experiments/gait_sensitivity.py --doc "
+            f"{args.doc}`; " + ", ".join(f"{k} {v}" for k, v in versions().items()) + ".",
+            "",
+        ]
         args.doc.write_text("\n".join([*head, *lines, ""]))
 
 

@@ -23,17 +23,20 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "figures" / "gait_views.png")
     args = p.parse_args()
     s = sim.GaitSim()
     run = s.run(gait.preset("authors"), inverse=False)
     m, d = s.model, mujoco.MjData(s.model)
-    anchor_sites = [[m.site(f"hind_{side}_anchor{x}").id for x in ("", "_lateral")]
-                    for side in sim.SIDES]
+    anchor_sites = [
+        [m.site(f"hind_{side}_anchor{x}").id for x in ("", "_lateral")] for side in sim.SIDES
+    ]
     w = run.window
     st = run.stance[w]
+
     # Middle of the longest run of each phase in the measured period.
     def middle(mask: np.ndarray) -> int:
         a, b = max(study._segments(mask), key=lambda ab: ab[1] - ab[0])

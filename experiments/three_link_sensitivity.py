@@ -27,8 +27,12 @@ p = argparse.ArgumentParser(
     description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
 )
 p.add_argument("--out", type=Path, default=Path("results/sensitivity"), help="output folder")
-p.add_argument("--doc", type=Path, default=None,
-               help="also write the table as markdown (docs/sensitivity/three_link.md)")
+p.add_argument(
+    "--doc",
+    type=Path,
+    default=None,
+    help="also write the table as markdown (docs/sensitivity/three_link.md)",
+)
 args = p.parse_args()
 args.out.mkdir(parents=True, exist_ok=True)
 
@@ -94,7 +98,8 @@ if args.doc:
     args.doc.write_text(
         "# Sensitivity of the three-link optimum (variant a)\n\n"
         f"Written by `python experiments/three_link_sensitivity.py --doc {args.doc}`; "
-        + ", ".join(f"{k} {v}" for k, v in versions().items()) + ". T is the period; "
+        + ", ".join(f"{k} {v}" for k, v in versions().items())
+        + ". T is the period; "
         "amplitudes and phases of the re-optimised waist and tail, cost relative to the unbent "
         "body's, phase errors against the real lizard of Fig 6.\n\n" + table + "\n"
     )

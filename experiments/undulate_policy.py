@@ -20,13 +20,16 @@ from lizard_mj.envs.policies import undulation_table
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--seed", type=int, default=0, help="task seed (initial joint jitter)")
     args = ap.parse_args()
     model_cost = evaluate_point(EvalSpec().build(), gait.preset("optimum").vector())["cost_eq21"]
-    print(f"undulate task, legs of the 'optimum' preset, seed {args.seed} "
-          f"(gait model's Eq 21 cost of that gait: {model_cost:.4g} N^2 m^2)")
+    print(
+        f"undulate task, legs of the 'optimum' preset, seed {args.seed} "
+        f"(gait model's Eq 21 cost of that gait: {model_cost:.4g} N^2 m^2)"
+    )
     print(f"{'policy (waist, tail)':32s} {'return':>8s} {'speed m/s':>10s} {'mean Σ τ² N²m²':>15s}")
     for name, r in undulation_table(args.seed)["rows"].items():
         print(f"{name:32s} {r['return']:8.1f} {r['speed_m_s']:10.3f} {r['mean_sq_torque']:15.4g}")

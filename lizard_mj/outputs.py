@@ -78,8 +78,10 @@ def write_atomic(path: Path, data: str | bytes) -> None:
 def os_error(exc: OSError, what: str) -> LizardInputError:
     """One clear line for a failed write (a full disk names itself)."""
     if exc.errno == errno.ENOSPC:
-        return LizardInputError(f"no space left on the device while writing {what}; finished "
-                                "results are kept, free space and rerun (sweeps: --resume)")
+        return LizardInputError(
+            f"no space left on the device while writing {what}; finished "
+            "results are kept, free space and rerun (sweeps: --resume)"
+        )
     return LizardInputError(f"cannot write {what}: {exc.strerror or exc}")
 
 
@@ -145,8 +147,9 @@ class OutputSet:
         for final in order:
             _fsync_file(self._files[final])
         journal = self.folder / JOURNAL_NAME
-        write_atomic(journal, json.dumps(
-            {"renames": [[str(self._files[f]), str(f)] for f in order]}))  # fmt: skip
+        write_atomic(
+            journal, json.dumps({"renames": [[str(self._files[f]), str(f)] for f in order]})
+        )
         _fsync_dir(self.folder)
         recover(self.folder)
         self._files.clear()
@@ -171,8 +174,9 @@ class _Lock:
         try:
             self.fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
-            raise LizardInputError(f"cannot write to output folder {what}: "
-                                   f"{exc.strerror}") from None  # fmt: skip
+            raise LizardInputError(
+                f"cannot write to output folder {what}: {exc.strerror}"
+            ) from None
         try:
             fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

@@ -50,16 +50,31 @@ HIND_ANKLE_SWING = math.radians(135.0)
 TABLE2_LENGTHS = (0.066, 0.042, 0.084, 0.016, 0.012, 0.015, 0.019, 0.021, 0.013)  # m
 TABLE2_WIDTHS = (0.0165, 0.013, 0.0045, 0.004, 0.003, 0.003, 0.0075, 0.0045, 0.0035)  # m
 TABLE2_MASSES = (
-    0.0036, 0.0029, 0.0020, 0.00011, 0.00006, 0.00003, 0.00036, 0.00018, 0.00008,
-)  # kg  # fmt: skip
+    0.0036,
+    0.0029,
+    0.0020,
+    0.00011,
+    0.00006,
+    0.00003,
+    0.00036,
+    0.00018,
+    0.00008,
+)  # kg
 #: Shoulder and hip offsets (x, y) from body1's / body2's centre (m), appendix A2.
 SHOULDER_OFFSET = (0.0, 0.00825)
 PELVIS_OFFSET = (0.0, 0.0065)
 #: The authors' published optimum x (Table 4 order, rad), as their RunLizard.m holds it.
 AUTHORS_X = (
-    0.30188, 1.37730371856547, -0.698124196136074, 3.26143965402836, 0.377165908378455,
-    -0.146235510910942, 0.139626340159546, -0.541222889200813, -0.314159265358979,
-)  # fmt: skip
+    0.30188,
+    1.37730371856547,
+    -0.698124196136074,
+    3.26143965402836,
+    0.377165908378455,
+    -0.146235510910942,
+    0.139626340159546,
+    -0.541222889200813,
+    -0.314159265358979,
+)
 #: Table 5: the paper's model (40 deg body joints) and Callisaurus draconoides [13], mean, sd.
 TABLE5 = (
     # key, label, unit, paper model, real mean, real sd

@@ -66,6 +66,8 @@ def load_spec(name: str):
         return mujoco.MjSpec.from_file(str(path))
     except ValueError as exc:
         first = " ".join(str(exc).split())[:160]
-        raise LizardInputError(f"model file {path} cannot be loaded ({first}); unset "
-                               "LIZARD_MJ_MJCF to use the models installed with the "
-                               "package") from None  # fmt: skip
+        raise LizardInputError(
+            f"model file {path} cannot be loaded ({first}); unset "
+            "LIZARD_MJ_MJCF to use the models installed with the "
+            "package"
+        ) from None

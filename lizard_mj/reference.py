@@ -34,12 +34,15 @@ def _load_csv(name: str) -> tuple[list[str], np.ndarray]:
         data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         first = " ".join(str(exc).split())[:120]
-        raise LizardInputError(f"reference data {path} cannot be read as a CSV table of numbers "
-                               f"({first})") from None  # fmt: skip
+        raise LizardInputError(
+            f"reference data {path} cannot be read as a CSV table of numbers ({first})"
+        ) from None
     bad = np.flatnonzero(~np.all(np.isfinite(data), axis=1))
     if bad.size:
-        raise LizardInputError(f"reference data {path} has values that are not finite numbers "
-                               f"in data row {int(bad[0]) + 1}")  # fmt: skip
+        raise LizardInputError(
+            f"reference data {path} has values that are not finite numbers "
+            f"in data row {int(bad[0]) + 1}"
+        )
     if data.shape[0] < 2:
         raise LizardInputError(f"reference data {path} has fewer than two rows of data")
     return header, data

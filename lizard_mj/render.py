@@ -152,18 +152,33 @@ def _add_arrow(scene, start: np.ndarray, force: np.ndarray, m_per_n: float) -> N
     if scene.ngeom >= scene.maxgeom or np.linalg.norm(force) < 1e-9:
         return
     g = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(g, int(mujoco.mjtGeom.mjGEOM_ARROW), np.zeros(3), np.zeros(3),
-                        np.zeros(9), ARROW_RGBA.astype(np.float32))  # fmt: skip
-    mujoco.mjv_connector(g, int(mujoco.mjtGeom.mjGEOM_ARROW), 0.0025, start,
-                         start + m_per_n * force)  # fmt: skip
+    mujoco.mjv_initGeom(
+        g,
+        int(mujoco.mjtGeom.mjGEOM_ARROW),
+        np.zeros(3),
+        np.zeros(3),
+        np.zeros(9),
+        ARROW_RGBA.astype(np.float32),
+    )
+    mujoco.mjv_connector(
+        g, int(mujoco.mjtGeom.mjGEOM_ARROW), 0.0025, start, start + m_per_n * force
+    )
     scene.ngeom += 1
 
 
 def render_frames(
-    model, qpos: np.ndarray, t: np.ndarray, times: np.ndarray, *, camera: str = "track",
-    width: int = 640, height: int = 480, track_body: int | None = None,
-    decorate: Callable | None = None, progress: Callable[[int], None] | None = None,
-) -> list[np.ndarray]:  # fmt: skip
+    model,
+    qpos: np.ndarray,
+    t: np.ndarray,
+    times: np.ndarray,
+    *,
+    camera: str = "track",
+    width: int = 640,
+    height: int = 480,
+    track_body: int | None = None,
+    decorate: Callable | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> list[np.ndarray]:
     """Render the poses ``qpos`` (n, nq) sampled at ``t`` (s), at the frame ``times``.
 
     Args:
@@ -201,8 +216,9 @@ def render_frames(
             mujoco.mj_forward(model, data)
             tiles = []
             for v in views:
-                renderer.update_scene(data, camera=_camera(model, data, v, track_body),
-                                      scene_option=opt)  # fmt: skip
+                renderer.update_scene(
+                    data, camera=_camera(model, data, v, track_body), scene_option=opt
+                )
                 if decorate is not None:
                     decorate(int(k), model, data, renderer.scene)
                 tiles.append(renderer.render().copy())
@@ -219,10 +235,19 @@ def render_frames(
 
 
 def gait_video(
-    params, out: Path, *, camera: str = "track", periods: int = 2, fps: float = 30.0,
-    slowdown: float = 25.0, width: int = 640, height: int = 480, morph=None,
-    arrow_m_per_N: float = 0.003, progress: bool = True,
-) -> dict:  # fmt: skip
+    params,
+    out: Path,
+    *,
+    camera: str = "track",
+    periods: int = 2,
+    fps: float = 30.0,
+    slowdown: float = 25.0,
+    width: int = 640,
+    height: int = 480,
+    morph=None,
+    arrow_m_per_N: float = 0.003,
+    progress: bool = True,
+) -> dict:
     """Run a gait on the 33-DOF model and render it to ``out`` (MP4).
 
     Returns ``{"path", "frames", "width", "height", "fps", "sim_seconds"}``.
@@ -262,22 +287,46 @@ def gait_video(
     times = frame_times(float(t[-1]), fps, slowdown)
     bar = tqdm(total=len(times), desc="render", unit="frame", disable=not progress)
     try:
-        frames = render_frames(m, qpos, t, times, camera=camera, width=width, height=height,
-                               track_body=m.body("posterior").id, decorate=decorate,
-                               progress=bar.update)  # fmt: skip
+        frames = render_frames(
+            m,
+            qpos,
+            t,
+            times,
+            camera=camera,
+            width=width,
+            height=height,
+            track_body=m.body("posterior").id,
+            decorate=decorate,
+            progress=bar.update,
+        )
     finally:
         bar.close()
         m.geom_rgba[foot_geoms] = base_rgba
     write_mp4(Path(out), frames, fps)
     h, w = frames[0].shape[:2]
-    return {"path": str(out), "frames": len(frames), "width": w, "height": h, "fps": fps,
-            "sim_seconds": float(t[-1]), "slowdown": slowdown}  # fmt: skip
+    return {
+        "path": str(out),
+        "frames": len(frames),
+        "width": w,
+        "height": h,
+        "fps": fps,
+        "sim_seconds": float(t[-1]),
+        "slowdown": slowdown,
+    }
 
 
 def theory_video(
-    sim, x: np.ndarray, out: Path, *, camera: str = "top", fps: float = 30.0,
-    slowdown: float = 10.0, width: int = 640, height: int = 480, progress: bool = True,
-) -> dict:  # fmt: skip
+    sim,
+    x: np.ndarray,
+    out: Path,
+    *,
+    camera: str = "top",
+    fps: float = 30.0,
+    slowdown: float = 10.0,
+    width: int = 640,
+    height: int = 480,
+    progress: bool = True,
+) -> dict:
     """Render a three-link run (design vector ``x``, rad) of ``sim`` to ``out`` (MP4).
 
     The three-link scene has ``top`` and ``side`` cameras; ``track`` and the quad view's
@@ -296,11 +345,27 @@ def theory_video(
     times = frame_times(float(t[-1]), fps, slowdown)
     bar = tqdm(total=len(times), desc="render", unit="frame", disable=not progress)
     try:
-        frames = render_frames(m, qpos, t, times, camera=camera, width=width, height=height,
-                               track_body=m.body("posterior").id, progress=bar.update)  # fmt: skip
+        frames = render_frames(
+            m,
+            qpos,
+            t,
+            times,
+            camera=camera,
+            width=width,
+            height=height,
+            track_body=m.body("posterior").id,
+            progress=bar.update,
+        )
     finally:
         bar.close()
     write_mp4(Path(out), frames, fps)
     h, w = frames[0].shape[:2]
-    return {"path": str(out), "frames": len(frames), "width": w, "height": h, "fps": fps,
-            "sim_seconds": float(t[-1]), "slowdown": slowdown}  # fmt: skip
+    return {
+        "path": str(out),
+        "frames": len(frames),
+        "width": w,
+        "height": h,
+        "fps": fps,
+        "sim_seconds": float(t[-1]),
+        "slowdown": slowdown,
+    }

@@ -24,18 +24,24 @@ from lizard_mj.outputs import write_atomic
 from lizard_mj.records import to_json, versions, writable_dir
 
 QUICK = {
-    "theory_variants": "a", "budget": 300, "fig10_amplitudes": (10.0, 40.0),
-    "fig10_resolution": 8, "fig13_amplitudes": (2.0, 10.0, 20.0, 30.0, 40.0),
+    "theory_variants": "a",
+    "budget": 300,
+    "fig10_amplitudes": (10.0, 40.0),
+    "fig10_resolution": 8,
+    "fig13_amplitudes": (2.0, 10.0, 20.0, 30.0, 40.0),
     "fig13_budget": 60,
-}  # fmt: skip
+}
 FULL = {
-    "theory_variants": "all", "budget": 3000, "fig10_amplitudes": (10.0, 20.0, 30.0, 40.0),
-    "fig10_resolution": 40, "fig13_amplitudes": tuple(float(a) for a in range(2, 41, 2)),
+    "theory_variants": "all",
+    "budget": 3000,
+    "fig10_amplitudes": (10.0, 20.0, 30.0, 40.0),
+    "fig10_resolution": 40,
+    "fig13_amplitudes": tuple(float(a) for a in range(2, 41, 2)),
     # 400, not the sweep's default 200: with the period free, 200 evaluations a search leave
     # the two passes' stride trends apart (Spearman rho +0.71 up, +0.41 down); at 400 they
     # agree (+0.86, +0.90) and the kept points rise steadily (fig13_summary.json, pass_gain).
     "fig13_budget": 400,
-}  # fmt: skip
+}
 #: The real lizard's stride duration (s), Table 5 (80 +- 3 ms): the held period of one search.
 REAL_PERIOD_S = 0.080
 
@@ -45,10 +51,18 @@ FIG10_TIMESTEP = 2e-5
 
 
 def reproduce(
-    out: Path, *, quick: bool = False, resume: bool = False, seed: int = 1,
-    backend: str = "threads", workers: int | None = None, address: str | None = None,
-    quiet: bool = False, mode: dict | None = None, crosscheck: Path | None = None,
-) -> Path:  # fmt: skip
+    out: Path,
+    *,
+    quick: bool = False,
+    resume: bool = False,
+    seed: int = 1,
+    backend: str = "threads",
+    workers: int | None = None,
+    address: str | None = None,
+    quiet: bool = False,
+    mode: dict | None = None,
+    crosscheck: Path | None = None,
+) -> Path:
     """Run every study into ``out`` and write ``out/report.md``; returns its path.
 
     ``mode`` overrides entries of :data:`QUICK` / :data:`FULL` (grid sizes, budgets).
@@ -80,36 +94,77 @@ def reproduce(
 
     t = time.perf_counter()
     say("[1/8] three-link study (section 2)")
-    names = (list(three_link_model.VARIANTS) if mode["theory_variants"] == "all"
-             else [mode["theory_variants"]])  # fmt: skip
-    three_link_study.run_variants({n: three_link_model.variant(n) for n in names},
-                                  out / "theory" / ("a" if quick else ""), quiet=True)  # fmt: skip
+    names = (
+        list(three_link_model.VARIANTS)
+        if mode["theory_variants"] == "all"
+        else [mode["theory_variants"]]
+    )
+    three_link_study.run_variants(
+        {n: three_link_model.variant(n) for n in names},
+        out / "theory" / ("a" if quick else ""),
+        quiet=True,
+    )
     timings["theory"] = time.perf_counter() - t
 
     t = time.perf_counter()
     say("[2/8] authors' preset on the 33-DOF model (Table 5, Fig 12)")
-    study.run_gait(gait.preset("authors"), preset="authors", morph=morphology("paper"),
-                   cfg=gait.GaitConfig(), out_dir=out / "gait", command=command)  # fmt: skip
+    study.run_gait(
+        gait.preset("authors"),
+        preset="authors",
+        morph=morphology("paper"),
+        cfg=gait.GaitConfig(),
+        out_dir=out / "gait",
+        command=command,
+    )
     timings["gait"] = time.perf_counter() - t
 
     t = time.perf_counter()
     say(f"[3/8] CMA-ES search for the Eq 21 optimum (budget {mode['budget']}) + SLSQP polish")
     hold = SpeedHold()
-    run_optimize(out / "optimize", spec=EvalSpec(), backend=backend, workers=workers,
-                 address=address, budget=mode["budget"], seed=seed, sigma0=0.15,
-                 start="authors", restarts=2, polish=True, hold=hold, quiet=quiet,
-                 command=command)  # fmt: skip
+    run_optimize(
+        out / "optimize",
+        spec=EvalSpec(),
+        backend=backend,
+        workers=workers,
+        address=address,
+        budget=mode["budget"],
+        seed=seed,
+        sigma0=0.15,
+        start="authors",
+        restarts=2,
+        polish=True,
+        hold=hold,
+        quiet=quiet,
+        command=command,
+    )
     timings["optimize"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    say(f"[4/8] the same search with the stride period free, and held at the real lizard's "
-        f"{1e3 * REAL_PERIOD_S:g} ms (budget {mode['budget']} each)")
-    for folder, kw in (("optimize-free-period", {"free_period": True}),
-                       ("optimize-80ms", {"period": REAL_PERIOD_S})):  # fmt: skip
-        run_optimize(out / folder, spec=EvalSpec(), backend=backend, workers=workers,
-                     address=address, budget=mode["budget"], seed=seed, sigma0=0.15,
-                     start="authors", restarts=2, polish=False, hold=hold, quiet=quiet,
-                     command=command, **kw)  # fmt: skip
+    say(
+        f"[4/8] the same search with the stride period free, and held at the real lizard's "
+        f"{1e3 * REAL_PERIOD_S:g} ms (budget {mode['budget']} each)"
+    )
+    for folder, kw in (
+        ("optimize-free-period", {"free_period": True}),
+        ("optimize-80ms", {"period": REAL_PERIOD_S}),
+    ):
+        run_optimize(
+            out / folder,
+            spec=EvalSpec(),
+            backend=backend,
+            workers=workers,
+            address=address,
+            budget=mode["budget"],
+            seed=seed,
+            sigma0=0.15,
+            start="authors",
+            restarts=2,
+            polish=False,
+            hold=hold,
+            quiet=quiet,
+            command=command,
+            **kw,
+        )
     timings["optimize_period"] = time.perf_counter() - t
 
     for name in ("fig10", "fig13"):
@@ -120,28 +175,50 @@ def reproduce(
     n10 = len(mode["fig10_amplitudes"]) ** 2 * mode["fig10_resolution"] ** 2
     say(f"[5/8] Fig 10 sweep ({n10} gaits)")
     with Evaluator(EvalSpec(timestep=FIG10_TIMESTEP), backend, workers, address) as ev:
-        sweeps.run_fig10(out / f"fig10{tag}", ev, legs=gait.preset("authors"),
-                         amplitudes_deg=mode["fig10_amplitudes"],
-                         resolution=mode["fig10_resolution"], resume=resume,
-                         progress=not quiet, command=command)  # fmt: skip
+        sweeps.run_fig10(
+            out / f"fig10{tag}",
+            ev,
+            legs=gait.preset("authors"),
+            amplitudes_deg=mode["fig10_amplitudes"],
+            resolution=mode["fig10_resolution"],
+            resume=resume,
+            progress=not quiet,
+            command=command,
+        )
     timings["fig10"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    say(f"[6/8] Fig 13 sweep ({len(mode['fig13_amplitudes'])} amplitudes, legs and stride "
-        "period re-optimised, up and back down)")
+    say(
+        f"[6/8] Fig 13 sweep ({len(mode['fig13_amplitudes'])} amplitudes, legs and stride "
+        "period re-optimised, up and back down)"
+    )
     with Evaluator(EvalSpec(), backend, workers, address) as ev:
-        s13 = sweeps.run_fig13(out / f"fig13{tag}", ev, start=gait.preset("authors"),
-                               amplitudes_deg=mode["fig13_amplitudes"],
-                               budget=mode["fig13_budget"], seed=seed, hold=hold,
-                               resume=resume, progress=not quiet, command=command)  # fmt: skip
+        s13 = sweeps.run_fig13(
+            out / f"fig13{tag}",
+            ev,
+            start=gait.preset("authors"),
+            amplitudes_deg=mode["fig13_amplitudes"],
+            budget=mode["fig13_budget"],
+            seed=seed,
+            hold=hold,
+            resume=resume,
+            progress=not quiet,
+            command=command,
+        )
     timings["fig13"] = time.perf_counter() - t
 
     t = time.perf_counter()
     top = max((r for r in s13["rows"] if r["ok"]), key=lambda r: r["amplitude_deg"])
     say(f"[7/8] Table 5: the Fig 13 optimum at {top['amplitude_deg']:g} deg in full")
     params = gait.GaitParams.from_mapping({n: top[n] for n in gait.FREE_PERIOD_NAMES})
-    study.run_gait(params, preset=None, morph=morphology("paper"), cfg=gait.GaitConfig(),
-                   out_dir=out / f"table5{tag}", command=command)  # fmt: skip
+    study.run_gait(
+        params,
+        preset=None,
+        morph=morphology("paper"),
+        cfg=gait.GaitConfig(),
+        out_dir=out / f"table5{tag}",
+        command=command,
+    )
     timings["table5"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -152,8 +229,7 @@ def reproduce(
     table = {**undulation_table(seed), "versions": versions(), "command": command}
     write_atomic(out / "envs" / "undulate.json", to_json(table))
     timings["envs"] = time.perf_counter() - t
-    return write_report(out, quick=quick, timings=timings, command=command,
-                        backend=backend)  # fmt: skip
+    return write_report(out, quick=quick, timings=timings, command=command, backend=backend)
 
 
 def _fmt(v, spec: str = ".3g") -> str:
@@ -175,16 +251,22 @@ def _diff(ours, theirs, pct: bool = False) -> str:
 def _step_line(c: dict) -> str:
     if not c:
         return ""
-    return (f"Re-run at {c['reference_timestep_s']:g} s, {c['points']} grid points spread over "
-            f"the sweep differ by {100 * c['rel_diff_mean']:+.2f} % on average "
-            f"({100 * c['rel_diff_min']:+.1f} .. {100 * c['rel_diff_max']:+.1f} %), rank "
-            f"correlation {c['spearman']:.4f}.")  # fmt: skip
+    return (
+        f"Re-run at {c['reference_timestep_s']:g} s, {c['points']} grid points spread over "
+        f"the sweep differ by {100 * c['rel_diff_mean']:+.2f} % on average "
+        f"({100 * c['rel_diff_min']:+.1f} .. {100 * c['rel_diff_max']:+.1f} %), rank "
+        f"correlation {c['spearman']:.4f}."
+    )
 
 
 def write_report(
-    out: Path, *, quick: bool, timings: dict | None = None, command: list[str] | None = None,
+    out: Path,
+    *,
+    quick: bool,
+    timings: dict | None = None,
+    command: list[str] | None = None,
     backend: str = "threads",
-) -> Path:  # fmt: skip
+) -> Path:
     """Read the results in ``out`` and write ``out/report.md``."""
     from lizard_mj.store import read_table
 
@@ -204,57 +286,121 @@ def write_report(
     for joint, stated in paper.FIG6_PHASE_ERROR_T.items():
         ours = th.get(f"phase_error_{joint}_T")
         shown = _fmt(ours) if ours is not None else "n/a (no reference data found)"
-        rows.append((f"3-link (a): {joint} phase vs real lizard (periods T)", _fmt(stated),
-                     "0 (reference)", shown, _diff(ours, stated)))  # fmt: skip
-    rows.append(("3-link (a): S-shaped undulation", "yes", "yes",
-                 "yes" if th.get("s_shape") else "no", ""))  # fmt: skip
+        rows.append(
+            (
+                f"3-link (a): {joint} phase vs real lizard (periods T)",
+                _fmt(stated),
+                "0 (reference)",
+                shown,
+                _diff(ours, stated),
+            )
+        )
+    rows.append(
+        ("3-link (a): S-shaped undulation", "yes", "yes", "yes" if th.get("s_shape") else "no", "")
+    )
     # Table 5 on the authors' preset.
     for key, label, unit, theirs, real, sd in TABLE5:
         scale = 100.0 if key == "duty_factor" else 1.0
         ours = ga[key] * scale
-        rows.append((f"Table 5, authors' preset: {label} ({unit})", _fmt(theirs, "g"),
-                     f"{real:g} ± {sd:g}", _fmt(ours, ".1f"), _diff(ours, theirs)))  # fmt: skip
+        rows.append(
+            (
+                f"Table 5, authors' preset: {label} ({unit})",
+                _fmt(theirs, "g"),
+                f"{real:g} ± {sd:g}",
+                _fmt(ours, ".1f"),
+                _diff(ours, theirs),
+            )
+        )
     for ax in "xyz":
         ours = ga["tiptoe_extent_mm"][ax]
-        rows.append((f"Fig 12 tiptoe extent {ax} (mm)", _fmt(FIG12_MODEL_MM[ax]),
-                     _fmt(FIG12_REAL_MM[ax]), _fmt(ours, ".1f"),
-                     _diff(ours, FIG12_MODEL_MM[ax])))  # fmt: skip
+        rows.append(
+            (
+                f"Fig 12 tiptoe extent {ax} (mm)",
+                _fmt(FIG12_MODEL_MM[ax]),
+                _fmt(FIG12_REAL_MM[ax]),
+                _fmt(ours, ".1f"),
+                _diff(ours, FIG12_MODEL_MM[ax]),
+            )
+        )
     # The optimum.
-    rows.append(("Eq 21 cost, authors' preset (N² m²)", "not given", "n/a",
-                 _fmt(op["authors_cost_eq21"], ".4g"), ""))  # fmt: skip
-    rows.append(("Eq 21 cost, our CMA-ES optimum (N² m²)", "not given", "n/a",
-                 _fmt(op["cost_eq21"], ".4g"),
-                 f"× {op['cost_ratio_vs_authors']:.3f} of the authors' preset"))  # fmt: skip
+    rows.append(
+        (
+            "Eq 21 cost, authors' preset (N² m²)",
+            "not given",
+            "n/a",
+            _fmt(op["authors_cost_eq21"], ".4g"),
+            "",
+        )
+    )
+    rows.append(
+        (
+            "Eq 21 cost, our CMA-ES optimum (N² m²)",
+            "not given",
+            "n/a",
+            _fmt(op["cost_eq21"], ".4g"),
+            f"× {op['cost_ratio_vs_authors']:.3f} of the authors' preset",
+        )
+    )
     full = op["optimum_full_run"]
-    rows.append(("optimum: speed (m/s)", "4.0", "4.0 ± 0.1", _fmt(full["speed_m_s"], ".3f"),
-                 _diff(full["speed_m_s"], 4.0)))  # fmt: skip
+    rows.append(
+        (
+            "optimum: speed (m/s)",
+            "4.0",
+            "4.0 ± 0.1",
+            _fmt(full["speed_m_s"], ".3f"),
+            _diff(full["speed_m_s"], 4.0),
+        )
+    )
     for key, label, unit, theirs, real, sd in TABLE5[1:]:
         scale = 100.0 if key == "duty_factor" else 1.0
         ours = full[key] * scale
-        rows.append((f"optimum: {label} ({unit})", _fmt(theirs, "g"), f"{real:g} ± {sd:g}",
-                     _fmt(ours, ".1f"), _diff(ours, theirs)))  # fmt: skip
+        rows.append(
+            (
+                f"optimum: {label} ({unit})",
+                _fmt(theirs, "g"),
+                f"{real:g} ± {sd:g}",
+                _fmt(ours, ".1f"),
+                _diff(ours, theirs),
+            )
+        )
     # Fig 13 end points (each amplitude's better pass) and the trends.
     from lizard_mj.biomech.sweeps import best_per_amplitude, fig13_trend
 
     f13 = [r for r in best_per_amplitude(f13) if r["ok"]]
     trend = fig13_trend(f13)
     lo, hi = f13[0], f13[-1]
-    for key, label in (("stride_length_mm", "stride length (mm)"),
-                       ("stride_duration_ms", "stride duration (ms)"),
-                       ("stride_frequency_hz", "stride frequency (Hz)"),
-                       ("duty_factor", "duty factor (%)")):  # fmt: skip
+    for key, label in (
+        ("stride_length_mm", "stride length (mm)"),
+        ("stride_duration_ms", "stride duration (ms)"),
+        ("stride_frequency_hz", "stride frequency (Hz)"),
+        ("duty_factor", "duty factor (%)"),
+    ):
         scale = 100.0 if key == "duty_factor" else 1.0
         p_lo, p_hi = (v * scale for v in FIG13_PAPER[key])
         o_lo, o_hi = lo[key] * scale, hi[key] * scale
-        rows.append((f"Fig 13: {label} at {lo['amplitude_deg']:g}° → {hi['amplitude_deg']:g}°",
-                     f"{p_lo:g} → {p_hi:g}", "n/a", f"{o_lo:.1f} → {o_hi:.1f}",
-                     f"{o_lo - p_lo:+.1f} / {o_hi - p_hi:+.1f}"))  # fmt: skip
-    for key, label, sign in (("stride_length_mm", "stride length", "+1"),
-                             ("stride_duration_ms", "stride duration", "+1"),
-                             ("stride_frequency_hz", "stride frequency", "-1")):  # fmt: skip
-        rows.append((f"Fig 13: Spearman ρ of {label} with amplitude",
-                     f"{sign} (monotone: {'falls' if sign == '-1' else 'rises'})", "n/a",
-                     _fmt(trend[key]["rho"], "+.2f"), ""))  # fmt: skip
+        rows.append(
+            (
+                f"Fig 13: {label} at {lo['amplitude_deg']:g}° → {hi['amplitude_deg']:g}°",
+                f"{p_lo:g} → {p_hi:g}",
+                "n/a",
+                f"{o_lo:.1f} → {o_hi:.1f}",
+                f"{o_lo - p_lo:+.1f} / {o_hi - p_hi:+.1f}",
+            )
+        )
+    for key, label, sign in (
+        ("stride_length_mm", "stride length", "+1"),
+        ("stride_duration_ms", "stride duration", "+1"),
+        ("stride_frequency_hz", "stride frequency", "-1"),
+    ):
+        rows.append(
+            (
+                f"Fig 13: Spearman ρ of {label} with amplitude",
+                f"{sign} (monotone: {'falls' if sign == '-1' else 'rises'})",
+                "n/a",
+                _fmt(trend[key]["rho"], "+.2f"),
+                "",
+            )
+        )
     # Fig 10: waist vs tail amplitude effect.
     panels = s10["panels"]
     waist_amps = sorted({p["waist_amplitude_deg"] for p in panels})
@@ -264,23 +410,39 @@ def write_report(
         vs = [p["mean_cost_eq21"] for p in panels if p[key] == val]
         return sum(vs) / len(vs)
 
-    w_range = (max(mean_over("waist_amplitude_deg", a) for a in waist_amps)
-               - min(mean_over("waist_amplitude_deg", a) for a in waist_amps))  # fmt: skip
-    t_range = (max(mean_over("tail_amplitude_deg", a) for a in tail_amps)
-               - min(mean_over("tail_amplitude_deg", a) for a in tail_amps))  # fmt: skip
+    w_range = max(mean_over("waist_amplitude_deg", a) for a in waist_amps) - min(
+        mean_over("waist_amplitude_deg", a) for a in waist_amps
+    )
+    t_range = max(mean_over("tail_amplitude_deg", a) for a in tail_amps) - min(
+        mean_over("tail_amplitude_deg", a) for a in tail_amps
+    )
     ratio = w_range / t_range if t_range > 0 else math.inf
-    rows.append(("Fig 10: cost change with waist amplitude / with tail amplitude "
-                 "(panel means)", "> 1 (waist dominates)", "n/a", _fmt(ratio, ".2f"),
-                 "agrees" if ratio > 1 else "disagrees"))  # fmt: skip
+    rows.append(
+        (
+            "Fig 10: cost change with waist amplitude / with tail amplitude (panel means)",
+            "> 1 (waist dominates)",
+            "n/a",
+            _fmt(ratio, ".2f"),
+            "agrees" if ratio > 1 else "disagrees",
+        )
+    )
     top = max(panels, key=lambda p: (p["waist_amplitude_deg"], p["tail_amplitude_deg"]))
     spread = top["waist_phase_spread"] / top["tail_phase_spread"]
-    rows.append((f"Fig 10: cost spread over waist phase / over tail phase "
-                 f"({top['waist_amplitude_deg']:g}°/{top['tail_amplitude_deg']:g}° panel)",
-                 "> 1 (waist dominates)", "n/a", _fmt(spread, ".2f"),
-                 "agrees" if spread > 1 else "disagrees"))  # fmt: skip
+    rows.append(
+        (
+            f"Fig 10: cost spread over waist phase / over tail phase "
+            f"({top['waist_amplitude_deg']:g}°/{top['tail_amplitude_deg']:g}° panel)",
+            "> 1 (waist dominates)",
+            "n/a",
+            _fmt(spread, ".2f"),
+            "agrees" if spread > 1 else "disagrees",
+        )
+    )
 
-    table = ["| quantity | paper's model | real lizard | ours | difference (ours − paper) |",
-             "|---|---|---|---|---|"]  # fmt: skip
+    table = [
+        "| quantity | paper's model | real lizard | ours | difference (ours − paper) |",
+        "|---|---|---|---|---|",
+    ]
     table += [f"| {a} | {b} | {c} | {d} | {e} |" for a, b, c, d, e in rows]
     v, T_ms = paper.RUN_SPEED, paper.GAIT_PERIOD * 1e3
     t5 = {row[0]: row[3] for row in TABLE5}
@@ -297,17 +459,21 @@ def write_report(
         ("Where the yaw goes, authors' preset", "gait/yaw_budget.png"),
         ("Where the yaw goes, our Eq 21 optimum", "optimize/gait/yaw_budget.png"),
         ("Fig 10: cost maps over waist and tail motion", f"fig10{tag}/fig10.png"),
-        ("Fig 13: locomotion vs undulation amplitude (stride period free)",
-         f"fig13{tag}/fig13.png"),
+        (
+            "Fig 13: locomotion vs undulation amplitude (stride period free)",
+            f"fig13{tag}/fig13.png",
+        ),
         ("CMA-ES convergence with the stride period free", "optimize-free-period/convergence.png"),
     ]
     pol = op.get("polish")
     pol_line = "not run"
     if pol:
-        pol_line = (f"{'helped' if pol['improved'] else 'did not help'}: f "
-                    f"{pol['before_f']:.5g} → {pol['after_f']:.5g} "
-                    f"({100 * pol['relative_change']:+.2f} %, "
-                    f"{pol['evaluations']} evaluations)")  # fmt: skip
+        pol_line = (
+            f"{'helped' if pol['improved'] else 'did not help'}: f "
+            f"{pol['before_f']:.5g} → {pol['after_f']:.5g} "
+            f"({100 * pol['relative_change']:+.2f} %, "
+            f"{pol['evaluations']} evaluations)"
+        )
     n_fail = s10["failed"]
     lines = [
         "# lizard-mj: Kim et al. 2020 reproduced",
@@ -428,8 +594,9 @@ def read_crosscheck(path: Path) -> dict:
     except FileNotFoundError:
         raise LizardInputError(f"cross-check file not found: {path}") from None
     except (OSError, UnicodeDecodeError, ValueError) as e:
-        raise LizardInputError(f"cannot read cross-check file {path}: "
-                               f"{str(e).splitlines()[0][:80]}") from None  # fmt: skip
+        raise LizardInputError(
+            f"cannot read cross-check file {path}: {str(e).splitlines()[0][:80]}"
+        ) from None
     if not (isinstance(doc, dict) and isinstance(doc.get("gaits"), list) and doc["gaits"]):
         raise LizardInputError(f"{path} is not a crosscheck.json of lizard-mj crosscheck")
     return doc
@@ -441,22 +608,26 @@ def _crosscheck_section(out: Path) -> list[str]:
     if not path.is_file():
         return []
     doc = json.loads(path.read_text(encoding="utf-8"))
-    rows = ["| gait | stride, their code (mm) | our sliding-pin reference | our no-slip "
-            "kinematic | our forward model | their toe slide (mm) | leg inertia diff: box / "
-            "their femur axis | rank of their stance (I - P) |",
-            "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    rows = [
+        "| gait | stride, their code (mm) | our sliding-pin reference | our no-slip "
+        "kinematic | our forward model | their toe slide (mm) | leg inertia diff: box / "
+        "their femur axis | rank of their stance (I - P) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for r in doc["gaits"]:
         m = r["metrics"]["stride_length_mm"]
         fem = (r.get("inertia_box_their_femur_axis") or {}).get("A_max_scaled_diff")
         rank = ((r["torques_box"].get("stance_worst") or {}).get("projection") or {}).get(
-            "rank_tol_1e-9")
+            "rank_tol_1e-9"
+        )
         rows.append(
             f"| {r['gait']} | {m['authors_code']:.2f} | "
             f"{_fmt(m.get('our_sliding_pin_reference'), '.2f')} | "
             f"{m['our_no_slip_reference']:.2f} | {m['our_forward_model']:.2f} | "
             f"{r['toe_slide']['authors_code']['max_mm']:.2f} | "
             f"{r['inertia_box']['A_max_scaled_diff']:.2f} / {_fmt(fem, '.2f')} | "
-            f"{_fmt(rank)} of 33 |")  # fmt: skip
+            f"{_fmt(rank)} of 33 |"
+        )
     return [
         "## The authors' code beside ours (`lizard-mj crosscheck`)",
         "",
@@ -479,34 +650,39 @@ def _yaw_line(ga: dict, og: dict | None) -> str:
         amp = yb["L_z_amplitude_kg_m2_s"]
         segs = {k: v for k, v in amp.items() if k != "total"}
         top = max(segs, key=segs.get)
-        parts.append(f"{name} keeps {100 * yb['total_over_sum']:.0f} % of its segments' summed "
-                     f"amplitude (the {top.replace('_', ' ')} the largest, "
-                     f"{1e3 * segs[top]:.2g} g m^2/s; closure {yb['closure_max_rel_err']:.0g})")
+        parts.append(
+            f"{name} keeps {100 * yb['total_over_sum']:.0f} % of its segments' summed "
+            f"amplitude (the {top.replace('_', ' ')} the largest, "
+            f"{1e3 * segs[top]:.2g} g m^2/s; closure {yb['closure_max_rel_err']:.0g})"
+        )
     if not parts:
         return ""
-    return ("- **Where the yaw goes** (beyond the paper; `yaw_budget` in gait.json and "
-            "`yaw_budget.png`): each segment's angular momentum about the vertical through the "
-            "centre of mass, and how much of it survives in the whole animal's: "
-            + "; ".join(parts) + ". Where the segments cancel, the ground has less to supply.")
+    return (
+        "- **Where the yaw goes** (beyond the paper; `yaw_budget` in gait.json and "
+        "`yaw_budget.png`): each segment's angular momentum about the vertical through the "
+        "centre of mass, and how much of it survives in the whole animal's: "
+        + "; ".join(parts)
+        + ". Where the segments cancel, the ground has less to supply."
+    )
 
 
 def _fig13_section(out: Path, tag: str, ga: dict, f13: list[dict], trend: dict) -> list[str]:
     """Fig 13 with the period free: the answer, what bounds it, and Table 5 at 40 deg."""
     from lizard_mj.biomech.study import within_2sd
 
-    L, D, F = (trend[k] for k in ("stride_length_mm", "stride_duration_ms",
-                                  "stride_frequency_hz"))  # fmt: skip
-    P, C, duty, fl = (trend[k] for k in ("period_s", "cost_eq21", "duty_factor",
-                                         "flight_share"))  # fmt: skip
+    L, D, F = (trend[k] for k in ("stride_length_mm", "stride_duration_ms", "stride_frequency_hz"))
+    P, C, duty, fl = (trend[k] for k in ("period_s", "cost_eq21", "duty_factor", "flight_share"))
     lo_b, hi_b = (1e3 * v for v in PERIOD_BOUNDS)
     amp0, amp1 = trend["amplitude_deg"]
     rises = L["rho"] > 0.5 and L["last"] > L["first"]
     if rises and L["rho"] > 0.9:
         verdict = "Yes: it lengthens with the amplitude, as the paper's Fig 13 has it"
     elif rises:
-        verdict = (f"Weakly: it tends to lengthen with the amplitude (Spearman ρ "
-                   f"{L['rho']:+.2f}, p = {L['p']:.2g}), but not steadily as the paper's "
-                   "Fig 13 does")  # fmt: skip
+        verdict = (
+            f"Weakly: it tends to lengthen with the amplitude (Spearman ρ "
+            f"{L['rho']:+.2f}, p = {L['p']:.2g}), but not steadily as the paper's "
+            "Fig 13 does"
+        )
     else:
         verdict = "No: it does not lengthen with the amplitude as the paper's Fig 13 does"
     real = {k: (m, sd) for k, _, _, _, m, sd in paper.TABLE5}
@@ -514,27 +690,39 @@ def _fig13_section(out: Path, tag: str, ga: dict, f13: list[dict], trend: dict) 
     def near_real(key: str) -> int:
         return sum(within_2sd(r[key], *real[key]) for r in f13)
 
-    real_line = (f" Against the real lizard (Table 5) the stride length is within 2 SD of "
-                 f"{real['stride_length_mm'][0]:g} ± {real['stride_length_mm'][1]:g} mm at "
-                 f"{near_real('stride_length_mm')} of {len(f13)} amplitudes and the duration "
-                 f"within 2 SD of {real['stride_duration_ms'][0]:g} ± "
-                 f"{real['stride_duration_ms'][1]:g} ms at {near_real('stride_duration_ms')}, "
-                 f"against the paper's model's {L['paper'][1]:g} mm and {D['paper'][1]:g} ms "
-                 "at 40°.")  # fmt: skip
-    at_bound = [r["amplitude_deg"] for r in f13
-                if r["period_s"] >= PERIOD_BOUNDS[1] * 0.999
-                or r["period_s"] <= PERIOD_BOUNDS[0] * 1.001]  # fmt: skip
+    real_line = (
+        f" Against the real lizard (Table 5) the stride length is within 2 SD of "
+        f"{real['stride_length_mm'][0]:g} ± {real['stride_length_mm'][1]:g} mm at "
+        f"{near_real('stride_length_mm')} of {len(f13)} amplitudes and the duration "
+        f"within 2 SD of {real['stride_duration_ms'][0]:g} ± "
+        f"{real['stride_duration_ms'][1]:g} ms at {near_real('stride_duration_ms')}, "
+        f"against the paper's model's {L['paper'][1]:g} mm and {D['paper'][1]:g} ms "
+        "at 40°."
+    )
+    at_bound = [
+        r["amplitude_deg"]
+        for r in f13
+        if r["period_s"] >= PERIOD_BOUNDS[1] * 0.999 or r["period_s"] <= PERIOD_BOUNDS[0] * 1.001
+    ]
     peak = max(f13, key=lambda r: r["stride_length_mm"])
     cheap = min(f13, key=lambda r: r["cost_eq21"])
     fr = _read_json(out / f"fig13{tag}" / "fig13_summary.json") or {}
     gain = fr.get("pass_gain") or {}
     on = {k: v for k, v in (fr.get("on_bound") or {}).items() if v}
-    bound_line = ("No searched parameter sits on a bound of its box at any amplitude."
-                  if not on else "On a bound of the search box: " + "; ".join(
-                      f"`{k}` at {len(v)} of {len(f13)} amplitudes" for k, v in on.items())
-                  + (" (the hip y amplitude's bound is ±90°: the leg's fore-aft swing, and "
-                     "with it the stride a period can cover at the held speed, is at its "
-                     "reach)" if "hip_y_amplitude" in on else "") + ".")  # fmt: skip
+    bound_line = (
+        "No searched parameter sits on a bound of its box at any amplitude."
+        if not on
+        else "On a bound of the search box: "
+        + "; ".join(f"`{k}` at {len(v)} of {len(f13)} amplitudes" for k, v in on.items())
+        + (
+            " (the hip y amplitude's bound is ±90°: the leg's fore-aft swing, and "
+            "with it the stride a period can cover at the held speed, is at its "
+            "reach)"
+            if "hip_y_amplitude" in on
+            else ""
+        )
+        + "."
+    )
     lines = [
         "## Fig 13 with the stride period free (section 4)",
         "",
@@ -545,8 +733,10 @@ def _fig13_section(out: Path, tag: str, ga: dict, f13: list[dict], trend: dict) 
         f"the amplitudes and back down, each amplitude keeping its better search "
         f"({gain.get('pass2_better', 'n/a')} of {gain.get('amplitudes', 'n/a')} amplitudes "
         "improved on the way down; the stride's Spearman ρ with amplitude is "
-        + " and ".join(f"{v:+.2f} in pass {k} alone" for k, v in
-                       (gain.get("stride_length_rho_by_pass") or {}).items())
+        + " and ".join(
+            f"{v:+.2f} in pass {k} alone"
+            for k, v in (gain.get("stride_length_rho_by_pass") or {}).items()
+        )
         + ").",
         "",
         f"**Does the torque-minimising stride lengthen with body undulation at a held "
@@ -558,14 +748,22 @@ def _fig13_section(out: Path, tag: str, ga: dict, f13: list[dict], trend: dict) 
         f"{F['paper'][0]:g} → {F['paper'][1]:g}). The longest stride is "
         f"{peak['stride_length_mm']:.0f} mm at {peak['amplitude_deg']:g}°; the period spans "
         f"{1e3 * P['min']:.1f}-{1e3 * P['max']:.1f} ms"
-        + (f" and sits on its bound at {', '.join(f'{a:g}°' for a in at_bound)}"
-           if at_bound else ", inside its bounds at every amplitude") + "." + real_line,
+        + (
+            f" and sits on its bound at {', '.join(f'{a:g}°' for a in at_bound)}"
+            if at_bound
+            else ", inside its bounds at every amplitude"
+        )
+        + "."
+        + real_line,
         "",
         f"- **What sets it.** Eq 21 falls steeply with the period (inertial torques scale as "
         f"1/T²; the authors' gait costs {ga['cost_eq21']:.3g} N² m² at 30 ms), so "
-        + (f"every amplitude takes a period longer than 30 ms ({1e3 * P['min']:.1f} ms at "
-           f"least) and reaches the held speed with a longer stride than 120 mm. "
-           if P["min"] > paper.GAIT_PERIOD else "the period moves with the legs. ")
+        + (
+            f"every amplitude takes a period longer than 30 ms ({1e3 * P['min']:.1f} ms at "
+            f"least) and reaches the held speed with a longer stride than 120 mm. "
+            if P["min"] > paper.GAIT_PERIOD
+            else "the period moves with the legs. "
+        )
         + f"The cost is lowest at {cheap['amplitude_deg']:g}° "
         f"({cheap['cost_eq21']:.3g} N² m²) and spans {C['min']:.3g}-{C['max']:.3g} over the "
         f"sweep (ρ with amplitude {C['rho']:+.2f}). {bound_line}",
@@ -587,32 +785,49 @@ def _table5_section(out: Path, tag: str) -> list[str]:
     cols = []
     top = _read_json(out / f"table5{tag}" / "gait.json")
     if top:
-        cols.append((f"ours: Fig 13 at {math.degrees(top['params']['waist_amplitude']):.0f}°, "
-                     "period free", top["table5"]))  # fmt: skip
-    for folder, label in (("optimize-free-period", "ours: all ten free"),
-                          ("optimize-80ms", "ours: T held at 80 ms"),
-                          ("optimize", "ours: T held at 30 ms")):  # fmt: skip
+        cols.append(
+            (
+                f"ours: Fig 13 at {math.degrees(top['params']['waist_amplitude']):.0f}°, "
+                "period free",
+                top["table5"],
+            )
+        )
+    for folder, label in (
+        ("optimize-free-period", "ours: all ten free"),
+        ("optimize-80ms", "ours: T held at 80 ms"),
+        ("optimize", "ours: T held at 30 ms"),
+    ):
         op = _read_json(out / folder / "optimum.json")
         if op and op.get("table5"):
             cols.append((label, op["table5"]))
     if not cols:
         return []
     head = "| quantity | " + " | ".join(c[0] for c in cols) + " | paper's model | real lizard |"
-    lines = ["### Table 5 against the real lizard", "",
-             "Each of ours is the Eq 21 optimum at 4 m/s (in bold: within 2 SD of the real "
-             "lizard). The duty factor is one hind foot's stance share.", "",
-             head, "|" + "---|" * (len(cols) + 3)]  # fmt: skip
+    lines = [
+        "### Table 5 against the real lizard",
+        "",
+        "Each of ours is the Eq 21 optimum at 4 m/s (in bold: within 2 SD of the real "
+        "lizard). The duty factor is one hind foot's stance share.",
+        "",
+        head,
+        "|" + "---|" * (len(cols) + 3),
+    ]
     for i, row in enumerate(cols[0][1]):
         cells = []
         for _, t5 in cols:
             r = t5[i]
             v = f"{r['ours']:.1f}"
             cells.append(f"**{v}**" if r.get("within_2sd") else v)
-        lines.append(f"| {row['quantity']} ({row['unit']}) | " + " | ".join(cells)
-                     + f" | {row['paper_model']:g} | {row['real_mean']:g} ± {row['real_sd']:g} |")
-    lines.append("| rows within 2 SD | " + " | ".join(
-        str(sum(bool(r.get("within_2sd")) for r in t5)) for _, t5 in cols)
-        + f" | {_paper_within(cols[0][1])} | |")  # fmt: skip
+        lines.append(
+            f"| {row['quantity']} ({row['unit']}) | "
+            + " | ".join(cells)
+            + f" | {row['paper_model']:g} | {row['real_mean']:g} ± {row['real_sd']:g} |"
+        )
+    lines.append(
+        "| rows within 2 SD | "
+        + " | ".join(str(sum(bool(r.get("within_2sd")) for r in t5)) for _, t5 in cols)
+        + f" | {_paper_within(cols[0][1])} | |"
+    )
     return [*lines, ""]
 
 
@@ -665,11 +880,15 @@ def _envs_section(out: Path) -> list[str]:
     if not path.is_file():
         return []
     t = json.loads(path.read_text())
-    rows = ["| waist and tail policy | return | speed (m/s) | mean Σ τ² after the first "
-            "stride (N² m²) |", "|---|---|---|---|"]  # fmt: skip
+    rows = [
+        "| waist and tail policy | return | speed (m/s) | mean Σ τ² after the first "
+        "stride (N² m²) |",
+        "|---|---|---|---|",
+    ]
     for name, r in t["rows"].items():
-        rows.append(f"| {name} | {r['return']:.1f} | {r['speed_m_s']:.3f} | "
-                    f"{r['mean_sq_torque']:.4g} |")  # fmt: skip
+        rows.append(
+            f"| {name} | {r['return']:.1f} | {r['speed_m_s']:.3f} | {r['mean_sq_torque']:.4g} |"
+        )
     return [
         "## The dm_control `undulate` task",
         "",

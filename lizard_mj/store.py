@@ -84,8 +84,9 @@ class ResultStore:
         self._check_parts()
         write_atomic(self.meta_path, to_json(self.meta))
         self._rows: list[dict] = []
-        self._nparts = max((int(p.name.split("-")[1]) for p in self.parts.glob("part-*.parquet")),
-                           default=0)  # fmt: skip
+        self._nparts = max(
+            (int(p.name.split("-")[1]) for p in self.parts.glob("part-*.parquet")), default=0
+        )
 
     def _old_meta(self) -> dict:
         """The settings of the table being resumed; one clear error if they cannot be read."""
@@ -98,8 +99,9 @@ class ResultStore:
         try:
             old = json.loads(self.meta_path.read_text())
         except (OSError, UnicodeDecodeError, ValueError) as exc:
-            raise LizardInputError(f"{what} is not readable ({type(exc).__name__}); rerun into "
-                                   "another --out") from None  # fmt: skip
+            raise LizardInputError(
+                f"{what} is not readable ({type(exc).__name__}); rerun into another --out"
+            ) from None
         if not isinstance(old, dict):
             raise LizardInputError(f"{what} is not a table description; rerun into another --out")
         return old
@@ -120,8 +122,11 @@ class ResultStore:
                 aside = part.with_suffix(".corrupt")
                 part.replace(aside)
                 self.corrupt.append(part.name)
-                print(f"lizard-mj: {part} is corrupt: moved aside to {aside.name}, its points "
-                      "are computed again", file=sys.stderr)  # fmt: skip
+                print(
+                    f"lizard-mj: {part} is corrupt: moved aside to {aside.name}, its points "
+                    "are computed again",
+                    file=sys.stderr,
+                )
                 continue
             digest = meta.get("settings_digest") or settings_digest(meta, self.match)
             if digest != self.digest:

@@ -18,8 +18,12 @@ ROOT = Path(__file__).resolve().parent.parent
 def test_every_bad_input_is_one_line_and_exit_2(tmp_path):
     doc = tmp_path / "bad_inputs.md"
     script = ROOT / "experiments" / "bad_input_table.py"
-    r = subprocess.run([sys.executable, str(script), "--doc", str(doc)], capture_output=True,
-                       text=True, timeout=600)  # fmt: skip
+    r = subprocess.run(
+        [sys.executable, str(script), "--doc", str(doc)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     rows = [ln for ln in doc.read_text().splitlines() if ln.startswith("| ") and "---" not in ln]
     assert len(rows) - 1 >= 40  # the header row is not a case
@@ -28,8 +32,13 @@ def test_every_bad_input_is_one_line_and_exit_2(tmp_path):
 
 def test_help_needs_no_gl_backend():
     env = {**os.environ, "MUJOCO_GL": "no-such-backend"}
-    r = subprocess.run([sys.executable, "-m", "lizard_mj.cli", "gait", "--help"], env=env,
-                       capture_output=True, text=True, timeout=120)  # fmt: skip
+    r = subprocess.run(
+        [sys.executable, "-m", "lizard_mj.cli", "gait", "--help"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0 and "--preset" in r.stdout
 
 

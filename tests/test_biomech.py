@@ -16,10 +16,16 @@ from lizard_mj.errors import LizardInputError
 
 # Table 2 (g): body1..3, then one fore leg and one hind leg (femur, tibia, foot).
 TABLE2_MASS_G = {
-    "anterior": 3.6, "posterior": 2.9, "tail": 2.0,
-    "fore_left_femur": 0.11, "fore_left_tibia": 0.06, "fore_left_foot": 0.03,
-    "hind_left_femur": 0.36, "hind_left_tibia": 0.18, "hind_left_foot": 0.08,
-}  # fmt: skip
+    "anterior": 3.6,
+    "posterior": 2.9,
+    "tail": 2.0,
+    "fore_left_femur": 0.11,
+    "fore_left_tibia": 0.06,
+    "fore_left_foot": 0.03,
+    "hind_left_femur": 0.36,
+    "hind_left_tibia": 0.18,
+    "hind_left_foot": 0.08,
+}
 
 
 @pytest.fixture(scope="module")
@@ -40,9 +46,14 @@ def test_sizes_and_names_are_pinned():
     assert sorted(joints) == sorted(model.PAPER_JOINTS)
     assert model.PAPER_JOINTS[:5] == ("root_x", "root_y", "root_yaw", "waist", "tail")
     assert model.PAPER_JOINTS[19:26] == (
-        "hind_left_hip_z", "hind_left_hip_x", "hind_left_hip_y", "hind_left_knee",
-        "hind_left_ankle_z", "hind_left_ankle_x", "hind_left_ankle_y",
-    )  # fmt: skip
+        "hind_left_hip_z",
+        "hind_left_hip_x",
+        "hind_left_hip_y",
+        "hind_left_knee",
+        "hind_left_ankle_z",
+        "hind_left_ankle_x",
+        "hind_left_ankle_y",
+    )
     for a in range(m.nu):  # every actuator named like its joint
         assert m.actuator(a).name == m.joint(m.actuator_trnid[a, 0]).name
     assert {m.actuator(a).name for a in range(m.nu)} == set(model.ACTUATED)
@@ -103,10 +114,12 @@ def test_foot_force_and_moment_are_the_stance_constraint_rows(sim_and_run):
     s.set_phase((False, False))
 
     def rows(name):
-        return d.efc_force[np.flatnonzero(
-            (d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
-            & (d.efc_id[: d.nefc] == m.equality(name).id)
-        )]  # fmt: skip
+        return d.efc_force[
+            np.flatnonzero(
+                (d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+                & (d.efc_id[: d.nefc] == m.equality(name).id)
+            )
+        ]
 
     f_toe, f_lat = rows("hind_left_stance"), rows("hind_left_stance_twist")
     r = k - run.window.start
@@ -213,7 +226,7 @@ def test_cost_per_joint_from_the_inverse_pass_matches_the_forward_servos(sim_and
     met = study.measure(s, run)
     fwd = run.actuator_force[run.window]
     for j in model.COST_JOINTS:
-        f = fwd[:, s.act_names.index(j)]
+        f = fwd[:, s.layout.act_names.index(j)]
         assert met["cost_per_joint"][j] == pytest.approx(np.mean(f**2), rel=1e-5, abs=1e-12), j
     short = s.evaluate(gait.preset("authors"))
     assert short["cost_waist"] == pytest.approx(met["cost_per_joint"]["waist"], rel=1e-3)
@@ -238,7 +251,9 @@ def test_grm_on_the_pelvis():
     metrics = study.measure(root, root.run(gait.preset("authors")))
     s = sim.GaitSim(cfg=cfg, grm_at="pelvis")
     m = s.model
-    assert m.nu == 31 and "pelvis_yaw" in s.act_names and "root_yaw" not in s.act_names
+    assert (
+        m.nu == 31 and "pelvis_yaw" in s.layout.act_names and "root_yaw" not in s.layout.act_names
+    )
     run = s.run(gait.preset("authors"))
     met = study.measure(s, run)
     assert met["mujoco_warnings"] == {} and met["fwd_inv_max_rel_err"] < 1e-6
@@ -247,8 +262,8 @@ def test_grm_on_the_pelvis():
     # The inverse pass's waist torque and GRM against the forward servos that made the run.
     q4 = m.jnt_dofadr[m.joint("waist").id]
     fwd = run.actuator_force[run.window]
-    waist_fwd = fwd[:, s.act_names.index("waist")]
-    grm_fwd = fwd[:, s.act_names.index("pelvis_yaw")]
+    waist_fwd = fwd[:, s.layout.act_names.index("waist")]
+    grm_fwd = fwd[:, s.layout.act_names.index("pelvis_yaw")]
     np.testing.assert_allclose(run.tau[:, q4], waist_fwd, atol=1e-6 * np.abs(grm_fwd).max())
     np.testing.assert_allclose(run.grm, grm_fwd, atol=1e-6 * np.abs(grm_fwd).max())
     assert met["cost_per_joint"]["waist"] < 0.2 * metrics["cost_per_joint"]["waist"]
@@ -302,11 +317,24 @@ def test_cli_gait_writes_contract(tmp_path, capsys):
     assert main(["gait", "--preset", "authors", "--out", str(out), "--no-figures"]) == 0
     rec = json.loads((out / "gait.json").read_text())
     for key in (
-        "speed_m_s", "stride_length_mm", "stride_width_mm", "stride_duration_ms",
-        "stride_frequency_hz", "duty_factor", "hip_height_mm", "tiptoe_extent_mm", "cost_eq21",
-        "cost_per_joint", "grm_peak_Nm", "toe_slip_mm_max", "tracking_rms_deg",
-        "fwd_inv_max_rel_err", "mujoco_warnings", "timestep_s", "wall_s",
-    ):  # fmt: skip
+        "speed_m_s",
+        "stride_length_mm",
+        "stride_width_mm",
+        "stride_duration_ms",
+        "stride_frequency_hz",
+        "duty_factor",
+        "hip_height_mm",
+        "tiptoe_extent_mm",
+        "cost_eq21",
+        "cost_per_joint",
+        "grm_peak_Nm",
+        "toe_slip_mm_max",
+        "tracking_rms_deg",
+        "fwd_inv_max_rel_err",
+        "mujoco_warnings",
+        "timestep_s",
+        "wall_s",
+    ):
         assert key in rec, key
     assert set(rec["tiptoe_extent_mm"]) == {"x", "y", "z"}
     # One hind foot down 37.2 % of the period, both up 25.7 % (the paper's "duty factor").
@@ -349,10 +377,12 @@ def test_file_gains_are_the_derived_ones():
     # the file loaded on its own (e.g. in MuJoCo's viewer) runs with the same servos.
     raw = mujoco.MjModel.from_xml_path(str(paths.mjcf_path("scene.xml")))
     derived = model.compile_model()
-    np.testing.assert_allclose(raw.actuator_gainprm[:, 0], derived.actuator_gainprm[:, 0],
-                               rtol=1e-3)  # fmt: skip
-    np.testing.assert_allclose(raw.actuator_biasprm[:, :3], derived.actuator_biasprm[:, :3],
-                               rtol=1e-3)  # fmt: skip
+    np.testing.assert_allclose(
+        raw.actuator_gainprm[:, 0], derived.actuator_gainprm[:, 0], rtol=1e-3
+    )
+    np.testing.assert_allclose(
+        raw.actuator_biasprm[:, :3], derived.actuator_biasprm[:, :3], rtol=1e-3
+    )
 
 
 def test_random_gaits_run_or_fail_cleanly():

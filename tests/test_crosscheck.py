@@ -37,8 +37,14 @@ def replica(model):
 def test_sliding_replica_reproduces_their_stride(replica):
     """Their code, published x: 120.0104 mm per period, each hind foot down 37.1 %, both up
     25.8 %, stride width 39.882 mm, hip height 30.8333 mm, the drawn toe sliding 2.88 mm."""
-    m = compare.gait_metrics(replica["points"], replica["cont"], replica["com"],
-                             replica["ground"], 1000, CFG.period / 1000)  # fmt: skip
+    m = compare.gait_metrics(
+        replica["points"],
+        replica["cont"],
+        replica["com"],
+        replica["ground"],
+        1000,
+        CFG.period / 1000,
+    )
     assert m["stride_length_mm"] == pytest.approx(120.01036762632705, rel=1e-9)
     assert m["duty_factor"] == pytest.approx(0.371, abs=1e-12)
     assert m["both_feet_up"] == pytest.approx(0.258, abs=1e-12)
@@ -94,13 +100,15 @@ def test_gravity_and_body_inertia_match_their_matrices(replica):
     d.qpos[:] = dyn["qpos"]
     mujoco.mj_forward(m, d)
     g = dyn["Jm"].T @ d.qfrc_bias
-    theirs = {20: -1.0960907620958851e-04, 22: -2.7597476209588507e-05,
-              27: 7.8834609702615040e-05}  # fmt: skip
+    theirs = {20: -1.0960907620958851e-04, 22: -2.7597476209588507e-05, 27: 7.8834609702615040e-05}
     for k, v in theirs.items():
         assert g[k] == pytest.approx(v, rel=1e-8)
     diag = np.diag(dyn["A"])
-    for k, v in {2: 6.6464296149552045e-05, 3: 1.7876198784590916e-05,
-                 4: 4.2700416666666665e-06}.items():  # fmt: skip
+    for k, v in {
+        2: 6.6464296149552045e-05,
+        3: 1.7876198784590916e-05,
+        4: 4.2700416666666665e-06,
+    }.items():
         assert diag[k] == pytest.approx(v, rel=1e-3)
 
 
@@ -119,7 +127,8 @@ def test_box_segments_take_the_cuboid_inertia():
     L, W, M = MORPH.link("body2")
     b = m.body("posterior").id
     assert sorted(m.body_inertia[b]) == pytest.approx(
-        sorted([M * (L**2 + W**2) / 12] * 2 + [M * W**2 / 6]), rel=1e-9)
+        sorted([M * (L**2 + W**2) / 12] * 2 + [M * W**2 / 6]), rel=1e-9
+    )
     with pytest.raises(LizardInputError, match="segment shape"):
         dataclasses.replace(MORPH, segment_shape="sphere").validate()
 
@@ -138,15 +147,21 @@ plot(1)
 
 
 def test_derived_script_replaces_x_and_wraps_the_torque_calls():
-    s = authors_run.derived_script(SYNTHETIC, np.arange(9.0), periods=2, window=(10, 20),
-                                   out_mat="/tmp/o.mat")  # fmt: skip
+    s = authors_run.derived_script(
+        SYNTHETIC, np.arange(9.0), periods=2, window=(10, 20), out_mat="/tmp/o.mat"
+    )
     assert "x = [0.0; 1.0; 2.0; 3.0; 4.0; 5.0; 6.0; 7.0; 8.0];" in s
     assert "RunNum = PeriodNum*2;" in s and "plot(1)" not in s
     assert s.count("if (i >= XC_W0) && (i <= XC_W1)") == 3
     assert "XC_W0 = 10; XC_W1 = 20;" in s and "save('-v7', '/tmp/o.mat'" in s
     with pytest.raises(LizardInputError, match=r"not the published version|no single"):
-        authors_run.derived_script(SYNTHETIC.replace("x = [1;2;3];", ""), np.zeros(9),
-                                   periods=4, window=(0, -1), out_mat="o")  # fmt: skip
+        authors_run.derived_script(
+            SYNTHETIC.replace("x = [1;2;3];", ""),
+            np.zeros(9),
+            periods=4,
+            window=(0, -1),
+            out_mat="o",
+        )
 
 
 def test_torque_window_is_checked():
@@ -172,8 +187,7 @@ def test_cli_needs_octave_and_their_repository(tmp_path, monkeypatch):
     monkeypatch.setenv("PATH", str(tmp_path / "nowhere"))
     monkeypatch.delenv("LIZARD_MJ_OCTAVE", raising=False)
     assert main(["crosscheck", "--authors-repo", str(fake), "--out", str(out)]) == 2
-    assert main(["crosscheck", "--authors-repo", str(tmp_path / "none"), "--out",
-                 str(out)]) == 2  # fmt: skip
+    assert main(["crosscheck", "--authors-repo", str(tmp_path / "none"), "--out", str(out)]) == 2
     (fake / "PosJ.m").unlink()
     assert main(["crosscheck", "--authors-repo", str(fake), "--out", str(out)]) == 2
     assert not out.exists()
@@ -191,12 +205,14 @@ def test_sliding_pin_reference_is_their_stride(name):
     cfg = GaitConfig(periods=4)
     s = GaitSim(MORPHOLOGIES["authors-code"], cfg, timestep=cfg.period / 1000)
     plan = s.plan(p)
-    rep = compare.sliding_pin(s.model, compare.their_plan(p, cfg, 1000), s.hind_foot_len,
-                              cfg.hind_ankle_angle, 4)  # fmt: skip
+    rep = compare.sliding_pin(
+        s.model, compare.their_plan(p, cfg, 1000), s.hind_foot_len, cfg.hind_ankle_angle, 4
+    )
     slid = kinematic_stride(s, plan, pin="sliding")["stride_length_mm"]
     n = s.n_period
-    assert slid == pytest.approx(np.linalg.norm(rep["com"][-1, :2] - rep["com"][-1 - n, :2]) * 1e3,
-                                 rel=1e-9)  # fmt: skip
+    assert slid == pytest.approx(
+        np.linalg.norm(rep["com"][-1, :2] - rep["com"][-1 - n, :2]) * 1e3, rel=1e-9
+    )
     assert np.array_equal(sliding_pin(s, plan, 4)["cont"], rep["cont"])
     if name == "authors":
         assert slid == pytest.approx(120.01036762632705, rel=1e-9)
@@ -211,16 +227,19 @@ def test_leg_inertia_difference_is_traced():
     A1Mat..A15Mat under Octave): the femora's axial moment is a cuboid's across-the-length
     one (compare.their_femur_inertia), and the fore leg joints also carry the fore foot's own
     moment m (L^2 + W^2) / 12 although their foot angles are world-fixed."""
-    theirs = {"hind_left_hip_y": 7.1062004714e-08, "hind_right_hip_y": 3.7295992017e-08,
-              "fore_left_shoulder_y": 1.0323333333e-08, "fore_left_knee": 7.83e-09}  # fmt: skip
+    theirs = {
+        "hind_left_hip_y": 7.1062004714e-08,
+        "hind_right_hip_y": 3.7295992017e-08,
+        "fore_left_shoulder_y": 1.0323333333e-08,
+        "fore_left_knee": 7.83e-09,
+    }
     morph = MORPHOLOGIES["authors-code"]
     q = compare.their_plan(preset("authors"), GaitConfig(), 1000)[0]
 
     def diag(m):
         m.dof_armature[:] = 0.0
         A = compare.dynamics_in_their_coordinates(m, q, np.zeros(33))["A"]
-        return {n: A[compare.THEIR_JOINTS.index(n)][compare.THEIR_JOINTS.index(n)]
-                for n in theirs}  # fmt: skip
+        return {n: A[compare.THEIR_JOINTS.index(n)][compare.THEIR_JOINTS.index(n)] for n in theirs}
 
     box = dataclasses.replace(morph, segment_shape="box")
     plain = diag(compile_model(box))

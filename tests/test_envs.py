@@ -39,7 +39,7 @@ def test_specs_match_and_rewards_in_range(env):
 
 
 def test_seeds(env):
-    task = env.task.__class__.__name__.lower()
+    task = env.task.name
 
     def trajectory(seed):
         e = envs.load(task, task_kwargs={"random": seed})
@@ -65,11 +65,15 @@ def test_every_element_named_and_cameras():
     m = e.physics.model.ptr
     import mujoco
 
-    for objtype, n in ((mujoco.mjtObj.mjOBJ_BODY, m.nbody), (mujoco.mjtObj.mjOBJ_JOINT, m.njnt),
-                       (mujoco.mjtObj.mjOBJ_GEOM, m.ngeom), (mujoco.mjtObj.mjOBJ_SITE, m.nsite),
-                       (mujoco.mjtObj.mjOBJ_ACTUATOR, m.nu),
-                       (mujoco.mjtObj.mjOBJ_SENSOR, m.nsensor),
-                       (mujoco.mjtObj.mjOBJ_CAMERA, m.ncam)):  # fmt: skip
+    for objtype, n in (
+        (mujoco.mjtObj.mjOBJ_BODY, m.nbody),
+        (mujoco.mjtObj.mjOBJ_JOINT, m.njnt),
+        (mujoco.mjtObj.mjOBJ_GEOM, m.ngeom),
+        (mujoco.mjtObj.mjOBJ_SITE, m.nsite),
+        (mujoco.mjtObj.mjOBJ_ACTUATOR, m.nu),
+        (mujoco.mjtObj.mjOBJ_SENSOR, m.nsensor),
+        (mujoco.mjtObj.mjOBJ_CAMERA, m.ncam),
+    ):
         for i in range(1 if objtype == mujoco.mjtObj.mjOBJ_BODY else 0, n):
             assert mujoco.mj_id2name(m, objtype, i), (objtype, i)
     assert m.ncam >= 2
@@ -93,10 +97,16 @@ def test_random_policy_1000_steps_without_warnings():
 
 def _sine_policy(env, params):
     """The optimised sine gait's waist and tail angles as actions (rad)."""
+
     def act(t):
         w = 2 * math.pi / 0.03
-        return np.array([params.waist_amplitude * math.sin(w * t + params.waist_phase),
-                         params.tail_amplitude * math.sin(w * t + params.tail_phase)])  # fmt: skip
+        return np.array(
+            [
+                params.waist_amplitude * math.sin(w * t + params.waist_phase),
+                params.tail_amplitude * math.sin(w * t + params.tail_phase),
+            ]
+        )
+
     return act
 
 
@@ -134,15 +144,14 @@ def test_run_task_stance_events_pin_the_toe():
     e = envs.load("run", task_kwargs={"random": 0})
     ts = e.reset()
     ph = e.physics
-    n = ph.sim.n_period
     anchors, toes, landings, before = [], [], 0, ph.stance()[0]
     while not ts.last():
-        k = ph.plan_step() % n
-        ts = e.step(ph._plan_q[(k + 49) % n, ph._ctrl_idx])  # the gait's own targets
+        k = ph.plan_step()
+        ts = e.step(ph.planned_targets(k + 49))  # the gait's own targets
         st = ph.stance()
         if st[0]:
-            anchors.append(ph.data.mocap_pos[ph.sim.mocap[0]].copy())
-            toes.append(ph.data.site_xpos[ph.sim.toe_site[0]].copy())
+            anchors.append(ph.data.mocap_pos[ph.layout.mocap[0]].copy())
+            toes.append(ph.data.site_xpos[ph.layout.toe_site[0]].copy())
         landings += int(st[0] and not before)
         before = st[0]
     assert len(toes) > 20
@@ -229,13 +238,13 @@ def test_filter_state_is_actuator_activation():
     import mujoco
 
     filtered = m.actuator_dyntype == mujoco.mjtDyn.mjDYN_FILTEREXACT
-    assert m.na == int(filtered.sum()) == 30 and not filtered[e.physics._yaw]
+    assert m.na == int(filtered.sum()) == 30 and not filtered[e.physics.layout.yaw_act]
     assert np.allclose(m.actuator_dynprm[filtered, 0], 3e-3)
     assert envs.load("undulate").physics.model.ptr.na == 0
 
 
 def test_suite_is_tagged_and_bad_arguments_are_refused():
-    assert set(envs.SUITE.tagged("benchmarking")) == {"run", "undulate"}
+    assert set(envs.SUITE.tagged("position_targets")) == {"run", "undulate"}
     e = envs.load("undulate")
     e.reset()
     with pytest.raises(ValueError, match="shape"):

@@ -22,9 +22,13 @@ GAIT_SET = ("gait.json", "series.npz", "fig12_tiptoe.png", "torques.png")
 
 
 def _cli(*argv, env=None, check=True):
-    r = subprocess.run([sys.executable, "-m", "lizard_mj.cli", *map(str, argv)],
-                       capture_output=True, text=True, env={**os.environ, **(env or {})},
-                       timeout=600)  # fmt: skip
+    r = subprocess.run(
+        [sys.executable, "-m", "lizard_mj.cli", *map(str, argv)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, **(env or {})},
+        timeout=600,
+    )
     if check and r.returncode != 0:
         raise AssertionError(r.stderr)
     return r
@@ -33,9 +37,14 @@ def _cli(*argv, env=None, check=True):
 def _stable(o):
     """A result JSON without what depends on when and where it ran (times, command line)."""
     if isinstance(o, dict):
-        return {k: _stable(v) for k, v in o.items()
-                if k != "command" and "wall" not in k and not k.startswith("t_")
-                and k != "cmaes_time_to_1pct_s"}  # fmt: skip
+        return {
+            k: _stable(v)
+            for k, v in o.items()
+            if k != "command"
+            and "wall" not in k
+            and not k.startswith("t_")
+            and k != "cmaes_time_to_1pct_s"
+        }
     if isinstance(o, list):
         return [_stable(v) for v in o]
     return o
@@ -73,8 +82,12 @@ sys.exit(main(sys.argv[2:]))
 
 
 def _killed_at(k: int, *argv) -> int:
-    r = subprocess.run([sys.executable, "-c", _KILL_AT_REPLACE, str(k), *map(str, argv)],
-                       capture_output=True, text=True, timeout=600)  # fmt: skip
+    r = subprocess.run(
+        [sys.executable, "-c", _KILL_AT_REPLACE, str(k), *map(str, argv)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     return r.returncode
 
 
@@ -107,8 +120,19 @@ def test_gait_killed_from_outside_at_random_times(tmp_path, gait_sets):
     out = tmp_path / "run"
     _cli("gait", "--preset", "authors", "--out", out, "--quiet")
     for delay in (1.2, 2.6):
-        p = subprocess.Popen([sys.executable, "-m", "lizard_mj.cli", "gait", "--preset",
-                              "optimum", "--out", str(out), "--quiet"])  # fmt: skip
+        p = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "lizard_mj.cli",
+                "gait",
+                "--preset",
+                "optimum",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
         time.sleep(delay)
         p.send_signal(signal.SIGKILL)
         p.wait()
@@ -139,8 +163,20 @@ def test_optimize_killed_mid_commit_never_mixes_runs(tmp_path):
 
 def test_render_killed_before_its_rename_keeps_the_old_video(tmp_path):
     video = tmp_path / "run.mp4"
-    args = ("render", "--periods", "1", "--width", "64", "--height", "48", "--fps", "10",
-            "--quiet", "--out", video)  # fmt: skip
+    args = (
+        "render",
+        "--periods",
+        "1",
+        "--width",
+        "64",
+        "--height",
+        "48",
+        "--fps",
+        "10",
+        "--quiet",
+        "--out",
+        video,
+    )
     _cli(*args[:-2], "--preset", "authors", *args[-2:])
     old = video.read_bytes()
     rc = _killed_at(1, *args[:-2], "--preset", "optimum", *args[-2:])
@@ -152,8 +188,19 @@ def test_render_killed_before_its_rename_keeps_the_old_video(tmp_path):
 
 def test_two_runs_into_one_folder_one_refused_the_other_intact(tmp_path, gait_sets):
     out = tmp_path / "run"
-    first = subprocess.Popen([sys.executable, "-m", "lizard_mj.cli", "gait", "--preset",
-                              "optimum", "--out", str(out), "--quiet"])  # fmt: skip
+    first = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "lizard_mj.cli",
+            "gait",
+            "--preset",
+            "optimum",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
     lock = out / outputs.LOCK_NAME
     for _ in range(600):  # until the first run holds the folder
         if lock.exists() and lock.read_text().strip() == str(first.pid):
@@ -168,9 +215,24 @@ def test_two_runs_into_one_folder_one_refused_the_other_intact(tmp_path, gait_se
 
 
 def _sweep(out, *extra, env=None, check=True):
-    return _cli("sweep", "fig10", "--resolution", "3", "--amplitudes", "10", "--backend",
-                "serial", "--quiet", "--flush-every", "0", "--out", out, *extra, env=env,
-                check=check)  # fmt: skip
+    return _cli(
+        "sweep",
+        "fig10",
+        "--resolution",
+        "3",
+        "--amplitudes",
+        "10",
+        "--backend",
+        "serial",
+        "--quiet",
+        "--flush-every",
+        "0",
+        "--out",
+        out,
+        *extra,
+        env=env,
+        check=check,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -194,8 +256,21 @@ def test_resume_without_meta_is_refused(tmp_path, clean_sweep):
 def test_a_part_of_other_settings_is_refused(tmp_path):
     out, other = tmp_path / "s", tmp_path / "o"
     _sweep(out)
-    _cli("sweep", "fig10", "--resolution", "2", "--amplitudes", "10", "--backend", "serial",
-         "--quiet", "--flush-every", "0", "--out", other)  # fmt: skip
+    _cli(
+        "sweep",
+        "fig10",
+        "--resolution",
+        "2",
+        "--amplitudes",
+        "10",
+        "--backend",
+        "serial",
+        "--quiet",
+        "--flush-every",
+        "0",
+        "--out",
+        other,
+    )
     stray = next((other / "fig10.parts").glob("part-*.parquet"))
     stray.rename(out / "fig10.parts" / "part-999999-1.parquet")
     r = _sweep(out, "--resume", check=False)
@@ -232,10 +307,24 @@ sys.exit(main(sys.argv[2:]))
 
 def test_a_full_disk_loses_no_finished_point(tmp_path, clean_sweep):
     out = tmp_path / "s"
-    argv = ["sweep", "fig10", "--resolution", "3", "--amplitudes", "10", "--backend", "serial",
-            "--quiet", "--flush-every", "0", "--out", str(out)]  # fmt: skip
-    r = subprocess.run([sys.executable, "-c", _FULL_DISK, "4", *argv], capture_output=True,
-                       text=True, timeout=600)  # fmt: skip
+    argv = [
+        "sweep",
+        "fig10",
+        "--resolution",
+        "3",
+        "--amplitudes",
+        "10",
+        "--backend",
+        "serial",
+        "--quiet",
+        "--flush-every",
+        "0",
+        "--out",
+        str(out),
+    ]
+    r = subprocess.run(
+        [sys.executable, "-c", _FULL_DISK, "4", *argv], capture_output=True, text=True, timeout=600
+    )
     assert r.returncode == 2
     err = r.stderr.strip().splitlines()
     assert len(err) == 1 and "no space left" in err[0], r.stderr

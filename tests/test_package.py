@@ -83,8 +83,11 @@ def test_no_import_cycles():
 
 def test_the_library_never_imports_the_cli():
     graph = _imports()
-    offenders = {m: sorted(d for d in deps if d.startswith("lizard_mj.cli"))
-                 for m, deps in graph.items() if not m.startswith("lizard_mj.cli")}
+    offenders = {
+        m: sorted(d for d in deps if d.startswith("lizard_mj.cli"))
+        for m, deps in graph.items()
+        if not m.startswith("lizard_mj.cli")
+    }
     assert {m: d for m, d in offenders.items() if d} == {}
 
 
@@ -100,8 +103,9 @@ def test_mujoco_gl_is_defaulted_in_one_place():
 def test_pyproject_lists_every_package():
     import tomllib
 
-    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
-                 ["packages"])  # fmt: skip
+    listed = set(
+        tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    )
     on_disk = {_module_name(p.parent) for p in PKG.rglob("__init__.py")}
     assert on_disk | {"lizard_mj.mjcf"} == listed
 
@@ -111,7 +115,11 @@ def test_models_load_through_package_data():
 
     d = mjcf_dir()
     assert {p.name for p in d.glob("*.xml")} == {
-        "lizard.xml", "scene.xml", "three_link.xml", "three_link_scene.xml"}
+        "lizard.xml",
+        "scene.xml",
+        "three_link.xml",
+        "three_link_scene.xml",
+    }
     # the body files hold their keyframes; the scenes add the world around them
     for body in ("lizard.xml", "three_link.xml"):
         assert "<keyframe>" in (d / body).read_text()
@@ -141,23 +149,57 @@ def installed(tmp_path_factory):
     src.mkdir()
     for item in ("pyproject.toml", "README.md", "lizard_mj", "mjcf"):
         copy = shutil.copytree if (ROOT / item).is_dir() else shutil.copy2
-        copy(ROOT / item, src / item, **({"ignore": shutil.ignore_patterns("__pycache__")}
-                                          if (ROOT / item).is_dir() else {}))  # fmt: skip
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
-                    "-q", "-w", str(tmp / "dist"), str(src)], check=True,
-                   capture_output=True)  # fmt: skip
+        copy(
+            ROOT / item,
+            src / item,
+            **({"ignore": shutil.ignore_patterns("__pycache__")} if (ROOT / item).is_dir() else {}),
+        )
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(tmp / "dist"),
+            str(src),
+        ],
+        check=True,
+        capture_output=True,
+    )
     wheel = next((tmp / "dist").glob("lizard_mj-*.whl"))
     venv = tmp / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
     py = venv / "bin" / "python"
     where = "import sysconfig; print(sysconfig.get_paths()['purelib'])"
-    site = subprocess.run([str(py), "-c", where], check=True, capture_output=True,
-                          text=True).stdout.strip()  # fmt: skip
+    site = subprocess.run(
+        [str(py), "-c", where], check=True, capture_output=True, text=True
+    ).stdout.strip()
     Path(site, "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install", "--no-deps",
-                    "--no-index", "-q", str(wheel)], check=True, capture_output=True)  # fmt: skip
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("PYTHONPATH", "LIZARD_MJ_MJCF", "VIRTUAL_ENV")}  # fmt: skip
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "--python",
+            str(py),
+            "install",
+            "--no-deps",
+            "--no-index",
+            "-q",
+            str(wheel),
+        ],
+        check=True,
+        capture_output=True,
+    )
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("PYTHONPATH", "LIZARD_MJ_MJCF", "VIRTUAL_ENV")
+    }
     work = tmp / "elsewhere"
     work.mkdir()
     return {"venv": venv, "py": py, "env": env, "work": work, "site": Path(site)}
@@ -165,9 +207,14 @@ def installed(tmp_path_factory):
 
 def test_wheel_gait_runs_outside_the_checkout(installed):
     exe = installed["venv"] / "bin" / "lizard-mj"
-    r = subprocess.run([str(exe), "gait", "--preset", "authors", "--out", "g", "--no-figures",
-                        "--quiet"], cwd=installed["work"], env=installed["env"],
-                       capture_output=True, text=True, timeout=300)  # fmt: skip
+    r = subprocess.run(
+        [str(exe), "gait", "--preset", "authors", "--out", "g", "--no-figures", "--quiet"],
+        cwd=installed["work"],
+        env=installed["env"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     rec = json.loads((installed["work"] / "g" / "gait.json").read_text())
     assert rec["cost_eq21"] > 0 and rec["mujoco_warnings"] == {}
@@ -184,10 +231,15 @@ def test_wheel_import_and_envs_outside_the_checkout(installed):
         "ts = env.step(env.action_spec().generate_value())\n"
         "print(json.dumps({'pkg': lizard_mj.__file__, 'mjcf': str(mjcf_dir()),"
         " 'nq': [m3.nq, m33.nq], 'reward': float(ts.reward)}))\n"
-    )  # fmt: skip
-    r = subprocess.run([str(installed["py"]), "-c", code], cwd=installed["work"],
-                       env=installed["env"], capture_output=True, text=True,
-                       timeout=300)  # fmt: skip
+    )
+    r = subprocess.run(
+        [str(installed["py"]), "-c", code],
+        cwd=installed["work"],
+        env=installed["env"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout.strip().splitlines()[-1])
     assert Path(out["pkg"]).is_relative_to(installed["site"])

@@ -62,8 +62,7 @@ def test_params_without_a_period_give_todays_results_bit_for_bit(gs, tmp_path):
     # A vector of ten runs at its period; one of nine at the simulator's.
     with parallel.Evaluator(parallel.EvalSpec(), "serial") as ev:
         nine, ten = ev.map([AUTHORS.vector(), AUTHORS.with_period(0.03).vector()])
-    assert {k: nine[k] for k in parallel.RESULT_KEYS} == {k: fresh[k] for k in
-                                                          parallel.RESULT_KEYS}  # fmt: skip
+    assert {k: nine[k] for k in parallel.RESULT_KEYS} == {k: fresh[k] for k in parallel.RESULT_KEYS}
     assert nine == ten
 
 
@@ -125,8 +124,15 @@ def test_a_free_period_search_moves_the_period_inside_its_bounds():
     bounds = optimize.param_bounds(compile_model(), period=True)
     assert bounds[0][-1] == gait.PERIOD_BOUNDS_S[0] and bounds[1][-1] == gait.PERIOD_BOUNDS_S[1]
     with parallel.Evaluator(parallel.EvalSpec(), "threads", 2) as ev:
-        r = optimize.cmaes(ev, AUTHORS.with_period(0.03).vector(), bounds=bounds, budget=40,
-                           sigma0=0.2, seed=3, restarts=0)  # fmt: skip
+        r = optimize.cmaes(
+            ev,
+            AUTHORS.with_period(0.03).vector(),
+            bounds=bounds,
+            budget=40,
+            sigma0=0.2,
+            seed=3,
+            restarts=0,
+        )
     assert len(r.x) == 10 and set(r.params()) == set(gait.FREE_PERIOD_NAMES)
     assert gait.PERIOD_BOUNDS_S[0] <= r.x[-1] <= gait.PERIOD_BOUNDS_S[1]
     assert r.x[-1] != 0.03
@@ -136,19 +142,37 @@ def test_a_free_period_search_moves_the_period_inside_its_bounds():
 
 
 def test_optimize_free_period_writes_period_and_table5(tmp_path):
-    rc = main(["optimize", "--free-period", "--out", str(tmp_path), "--budget", "20",
-               "--restarts", "0", "--backend", "serial", "--quiet"])  # fmt: skip
+    rc = main(
+        [
+            "optimize",
+            "--free-period",
+            "--out",
+            str(tmp_path),
+            "--budget",
+            "20",
+            "--restarts",
+            "0",
+            "--backend",
+            "serial",
+            "--quiet",
+        ]
+    )
     assert rc == 0
     rec = json.loads((tmp_path / "optimum.json").read_text())
     assert set(rec["params"]) == set(gait.FREE_PERIOD_NAMES)
     assert rec["period_s"] == rec["params"]["period_s"] and rec["free_period"]
     assert "period_s" not in rec["params_deg"]
     keys = [r["key"] for r in rec["table5"]]
-    assert keys == ["speed_m_s", "stride_length_mm", "stride_width_mm", "stride_duration_ms",
-                    "duty_factor", "hip_height_mm"]  # fmt: skip
+    assert keys == [
+        "speed_m_s",
+        "stride_length_mm",
+        "stride_width_mm",
+        "stride_duration_ms",
+        "duty_factor",
+        "hip_height_mm",
+    ]
     for r in rec["table5"]:
-        assert set(r) >= {"quantity", "ours", "paper_model", "real_mean", "real_sd",
-                          "within_2sd"}  # fmt: skip
+        assert set(r) >= {"quantity", "ours", "paper_model", "real_mean", "real_sd", "within_2sd"}
         assert r["within_2sd"] == (abs(r["ours"] - r["real_mean"]) <= 2 * r["real_sd"])
     dur = next(r for r in rec["table5"] if r["key"] == "stride_duration_ms")["ours"]
     assert dur == pytest.approx(1e3 * rec["period_s"], rel=1e-6)
@@ -160,8 +184,22 @@ def test_optimize_free_period_writes_period_and_table5(tmp_path):
 
 
 def test_optimize_at_a_held_period(tmp_path):
-    rc = main(["optimize", "--period", "0.08", "--out", str(tmp_path), "--budget", "20",
-               "--restarts", "0", "--backend", "serial", "--quiet"])  # fmt: skip
+    rc = main(
+        [
+            "optimize",
+            "--period",
+            "0.08",
+            "--out",
+            str(tmp_path),
+            "--budget",
+            "20",
+            "--restarts",
+            "0",
+            "--backend",
+            "serial",
+            "--quiet",
+        ]
+    )
     assert rc == 0
     rec = json.loads((tmp_path / "optimum.json").read_text())
     assert rec["params"]["period_s"] == 0.08 == rec["period_held_s"]
@@ -169,10 +207,21 @@ def test_optimize_at_a_held_period(tmp_path):
 
 
 def test_fig13_trend_is_spearman_against_amplitude():
-    rows = [{"ok": True, "amplitude_deg": a, "stride_length_mm": 100 + a ** 2,
-             "stride_duration_ms": 30 - a, "stride_frequency_hz": 1 / (30 - a),
-             "duty_factor": 0.25, "flight_share": 0.3, "period_s": 0.03, "speed_m_s": 4.0,
-             "cost_eq21": 1.0 + (a - 3) ** 2} for a in (1.0, 2.0, 3.0, 4.0, 5.0)]  # fmt: skip
+    rows = [
+        {
+            "ok": True,
+            "amplitude_deg": a,
+            "stride_length_mm": 100 + a**2,
+            "stride_duration_ms": 30 - a,
+            "stride_frequency_hz": 1 / (30 - a),
+            "duty_factor": 0.25,
+            "flight_share": 0.3,
+            "period_s": 0.03,
+            "speed_m_s": 4.0,
+            "cost_eq21": 1.0 + (a - 3) ** 2,
+        }
+        for a in (1.0, 2.0, 3.0, 4.0, 5.0)
+    ]
     rows.append({**rows[0], "ok": False, "amplitude_deg": 6.0})
     t = sweeps.fig13_trend(rows)
     assert t["amplitudes"] == 5 and t["failed"] == 1
@@ -185,14 +234,30 @@ def test_fig13_trend_is_spearman_against_amplitude():
 
 def test_gait_cli_runs_a_preset_at_another_period(tmp_path, capsys):
     out = tmp_path / "g"
-    assert main(["gait", "--preset", "authors", "--period", "0.08", "--out", str(out),
-                 "--no-figures", "--quiet"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "gait",
+                "--preset",
+                "authors",
+                "--period",
+                "0.08",
+                "--out",
+                str(out),
+                "--no-figures",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     rec = json.loads((out / "gait.json").read_text())
     assert rec["config"]["period_s"] == 0.08 == rec["params"]["period_s"]
     assert rec["stride_duration_ms"] == pytest.approx(80.0, rel=1e-6)
     assert rec["preset"] == "authors at period 0.08 s"
     assert rec["timestep_s"] == pytest.approx(0.08 / 3000)
-    assert main(["gait", "--preset", "authors", "--period", "0.5", "--out",
-                 str(tmp_path / "bad")]) == 2  # fmt: skip
+    assert (
+        main(["gait", "--preset", "authors", "--period", "0.5", "--out", str(tmp_path / "bad")])
+        == 2
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "'period_s' must be within" in err[0]

@@ -19,8 +19,17 @@ from lizard_mj.cli import main
 @pytest.fixture(scope="module")
 def clip(tmp_path_factory):
     path = tmp_path_factory.mktemp("video") / "run.mp4"
-    info = render.gait_video(gait.preset("authors"), path, camera="track", periods=1, fps=20,
-                             slowdown=20, width=96, height=64, progress=False)  # fmt: skip
+    info = render.gait_video(
+        gait.preset("authors"),
+        path,
+        camera="track",
+        periods=1,
+        fps=20,
+        slowdown=20,
+        width=96,
+        height=64,
+        progress=False,
+    )
     return path, info
 
 
@@ -59,8 +68,9 @@ def test_stance_foot_and_force_arrow_are_drawn():
         else:
             render._add_arrow(scene, run.toe[k, 0], run.grf[k, 0], 0.003)
 
-    marked = render.render_frames(m, run.qpos[[k]], t, t, camera="track", width=320,
-                                  height=240, decorate=mark)  # fmt: skip
+    marked = render.render_frames(
+        m, run.qpos[[k]], t, t, camera="track", width=320, height=240, decorate=mark
+    )
     m.geom_rgba[foot] = rgba
     assert np.linalg.norm(run.grf[k, 0]) > 0.1
     diff = np.abs(marked[0].astype(float) - plain[0].astype(float)).sum(axis=2)
@@ -71,9 +81,17 @@ def test_stance_foot_and_force_arrow_are_drawn():
 
 
 def test_quad_view_tiles_four_cameras(tmp_path):
-    info = render.gait_video(gait.preset("authors"), tmp_path / "q.mp4", camera="quad",
-                             periods=1, fps=10, slowdown=10, width=128, height=96,
-                             progress=False)  # fmt: skip
+    info = render.gait_video(
+        gait.preset("authors"),
+        tmp_path / "q.mp4",
+        camera="quad",
+        periods=1,
+        fps=10,
+        slowdown=10,
+        width=128,
+        height=96,
+        progress=False,
+    )
     frames = render.read_mp4(tmp_path / "q.mp4")
     assert frames.shape[1:] == (96, 128, 3) and info["frames"] == len(frames)
     f = frames[len(frames) // 2].astype(float)
@@ -85,8 +103,25 @@ def test_quad_view_tiles_four_cameras(tmp_path):
 
 def test_render_cli_and_errors(tmp_path, capsys):
     out = tmp_path / "r.mp4"
-    rc = main(["render", "--preset", "authors", "--out", str(out), "--periods", "1",
-               "--fps", "10", "--slowdown", "10", "--width", "64", "--height", "48"])  # fmt: skip
+    rc = main(
+        [
+            "render",
+            "--preset",
+            "authors",
+            "--out",
+            str(out),
+            "--periods",
+            "1",
+            "--fps",
+            "10",
+            "--slowdown",
+            "10",
+            "--width",
+            "64",
+            "--height",
+            "48",
+        ]
+    )
     assert rc == 0 and out.stat().st_size > 1000
     assert "frames" in capsys.readouterr().out
     for argv, msg in (
@@ -102,10 +137,33 @@ def test_render_cli_and_errors(tmp_path, capsys):
 
 def test_theory_video(tmp_path):
     out = tmp_path / "theory.mp4"
-    rc = main(["theory", "--variant", "a", "--evaluate", "28", "-3.12", "28", "3.12",
-               "--no-integrator-check", "--no-figures", "--quiet", "--out", str(tmp_path),
-               "--video", str(out), "--fps", "10", "--slowdown", "10", "--width", "64",
-               "--height", "48"])  # fmt: skip
+    rc = main(
+        [
+            "theory",
+            "--variant",
+            "a",
+            "--evaluate",
+            "28",
+            "-3.12",
+            "28",
+            "3.12",
+            "--no-integrator-check",
+            "--no-figures",
+            "--quiet",
+            "--out",
+            str(tmp_path),
+            "--video",
+            str(out),
+            "--fps",
+            "10",
+            "--slowdown",
+            "10",
+            "--width",
+            "64",
+            "--height",
+            "48",
+        ]
+    )
     assert rc == 0
     frames = render.read_mp4(out)
     assert frames.shape[1:] == (48, 64, 3) and len(frames) > 5
@@ -114,14 +172,15 @@ def test_theory_video(tmp_path):
 
 def test_no_gl_backend_is_one_clear_line(tmp_path):
     env = {**os.environ, "MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "osmesa"}
-    code = ("import sys; from lizard_mj.cli import main; sys.exit(main(['render', '--preset', "
-            f"'authors', '--periods', '1', '--out', r'{tmp_path / 'x.mp4'}']))")
-    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                       timeout=300)  # fmt: skip
+    code = (
+        "import sys; from lizard_mj.cli import main; sys.exit(main(['render', '--preset', "
+        f"'authors', '--periods', '1', '--out', r'{tmp_path / 'x.mp4'}']))"
+    )
+    p = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300
+    )
     if p.returncode == 0:
         pytest.skip("OSMesa works on this machine: nothing to report")
     err = p.stderr.strip().splitlines()
     assert p.returncode == 2 and err[-1].startswith("lizard-mj: error:")
     assert "MUJOCO_GL" in err[-1] and "apt-get install" in err[-1]
-
-

@@ -23,8 +23,14 @@ def test_publish_copies_every_figure_and_rewrites_its_link(tmp_path):
 
 def test_envs_section_reads_the_undulate_table(tmp_path):
     (tmp_path / "envs").mkdir()
-    rows = {"the optimum's own sines": {"return": 460.3, "steps": 600, "speed_m_s": 3.905,
-                                        "mean_sq_torque": 0.009343}}  # fmt: skip
+    rows = {
+        "the optimum's own sines": {
+            "return": 460.3,
+            "steps": 600,
+            "speed_m_s": 3.905,
+            "mean_sq_torque": 0.009343,
+        }
+    }
     (tmp_path / "envs" / "undulate.json").write_text(json.dumps({"seed": 0, "rows": rows}))
     lines = report._envs_section(tmp_path)
     assert "| the optimum's own sines | 460.3 | 3.905 | 0.009343 |" in lines
@@ -32,15 +38,25 @@ def test_envs_section_reads_the_undulate_table(tmp_path):
 
 
 def _crosscheck_doc() -> dict:
-    stride = {"authors_code": 120.0104, "our_sliding_pin_reference": 120.0104,
-              "our_no_slip_reference": 130.48, "our_forward_model": 134.0}  # fmt: skip
-    return {"authors_commit": "ae0d83a", "gaits": [{
-        "gait": "authors", "metrics": {"stride_length_mm": stride},
-        "toe_slide": {"authors_code": {"max_mm": 2.88}},
-        "inertia_box": {"A_max_scaled_diff": 0.40},
-        "inertia_box_their_femur_axis": {"A_max_scaled_diff": 0.14},
-        "torques_box": {"stance_worst": {"projection": {"rank_tol_1e-9": 27}}},
-    }]}  # fmt: skip
+    stride = {
+        "authors_code": 120.0104,
+        "our_sliding_pin_reference": 120.0104,
+        "our_no_slip_reference": 130.48,
+        "our_forward_model": 134.0,
+    }
+    return {
+        "authors_commit": "ae0d83a",
+        "gaits": [
+            {
+                "gait": "authors",
+                "metrics": {"stride_length_mm": stride},
+                "toe_slide": {"authors_code": {"max_mm": 2.88}},
+                "inertia_box": {"A_max_scaled_diff": 0.40},
+                "inertia_box_their_femur_axis": {"A_max_scaled_diff": 0.14},
+                "torques_box": {"stance_worst": {"projection": {"rank_tol_1e-9": 27}}},
+            }
+        ],
+    }
 
 
 def test_crosscheck_table_in_the_report(tmp_path):
@@ -56,8 +72,10 @@ def test_reproduce_refuses_a_bad_crosscheck_file(tmp_path, capfd):
 
     bad = tmp_path / "x.json"
     bad.write_text(json.dumps({"gaits": []}))
-    for path, match in ((tmp_path / "none.json", "cross-check file not found"),
-                        (bad, "is not a crosscheck.json")):  # fmt: skip
+    for path, match in (
+        (tmp_path / "none.json", "cross-check file not found"),
+        (bad, "is not a crosscheck.json"),
+    ):
         assert main(["reproduce", "--out", str(tmp_path / "o"), "--crosscheck", str(path)]) == 2
         err = capfd.readouterr().err.strip()
         assert match in err and len(err.splitlines()) == 1
@@ -71,8 +89,14 @@ def _t5(ours: dict) -> list[dict]:
 
 
 def test_table5_section_counts_rows_within_two_sd(tmp_path):
-    near = {"speed_m_s": 4.05, "stride_length_mm": 300.0, "stride_width_mm": 50.0,
-            "stride_duration_ms": 77.0, "duty_factor": 0.2, "hip_height_mm": 28.5}  # fmt: skip
+    near = {
+        "speed_m_s": 4.05,
+        "stride_length_mm": 300.0,
+        "stride_width_mm": 50.0,
+        "stride_duration_ms": 77.0,
+        "duty_factor": 0.2,
+        "hip_height_mm": 28.5,
+    }
     far = {**near, "stride_length_mm": 120.0, "stride_duration_ms": 30.0}
     for folder, t5 in (("optimize-free-period", near), ("optimize", far)):
         (tmp_path / folder).mkdir()

@@ -88,8 +88,9 @@ def test_evaluator_rejects_bad_settings():
         parallel.Evaluator(parallel.EvalSpec(), "threads", workers=0)
     with pytest.raises(LizardInputError, match="--address is for --backend ray"):
         parallel.Evaluator(parallel.EvalSpec(), "threads", address="ray://x:1")
-    with parallel.Evaluator(parallel.EvalSpec(), "serial") as ev, pytest.raises(
-        LizardInputError, match="need 9"
+    with (
+        parallel.Evaluator(parallel.EvalSpec(), "serial") as ev,
+        pytest.raises(LizardInputError, match="need 9"),
     ):
         ev.map([[0.1, 0.2]])
 
@@ -164,9 +165,26 @@ def test_store_refuses_to_overwrite_and_checks_settings(tmp_path):
 
 
 def _sweep_cmd(out: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "lizard_mj.cli", "sweep", "fig10", "--out", str(out),
-            "--resolution", "5", "--amplitudes", "10", "40", "--backend", "serial",
-            "--flush-every", "0", "--quiet", *extra]  # fmt: skip
+    return [
+        sys.executable,
+        "-m",
+        "lizard_mj.cli",
+        "sweep",
+        "fig10",
+        "--out",
+        str(out),
+        "--resolution",
+        "5",
+        "--amplitudes",
+        "10",
+        "40",
+        "--backend",
+        "serial",
+        "--flush-every",
+        "0",
+        "--quiet",
+        *extra,
+    ]
 
 
 def test_sweep_killed_with_sigkill_resumes_without_recomputing(tmp_path):
@@ -206,13 +224,34 @@ def test_sweep_killed_with_sigkill_resumes_without_recomputing(tmp_path):
     assert main(_sweep_cmd(ref_out)[3:]) == 2
 
 
-FIG13_COLUMNS = ["amplitude_deg", "stride_length_mm", "stride_duration_ms",
-                 "stride_frequency_hz", "duty_factor", "period_s", "speed_m_s", "cost_eq21"]
+FIG13_COLUMNS = [
+    "amplitude_deg",
+    "stride_length_mm",
+    "stride_duration_ms",
+    "stride_frequency_hz",
+    "duty_factor",
+    "period_s",
+    "speed_m_s",
+    "cost_eq21",
+]
 
 
 def test_fig13_sweep_at_the_held_period(tmp_path):
-    rc = main(["sweep", "fig13", "--out", str(tmp_path), "--amplitudes", "10", "40",
-               "--budget", "16", "--quiet", "--fixed-period"])  # fmt: skip
+    rc = main(
+        [
+            "sweep",
+            "fig13",
+            "--out",
+            str(tmp_path),
+            "--amplitudes",
+            "10",
+            "40",
+            "--budget",
+            "16",
+            "--quiet",
+            "--fixed-period",
+        ]
+    )
     assert rc == 0
     lines = (tmp_path / "fig13.csv").read_text().splitlines()
     assert lines[0].split(",")[: len(FIG13_COLUMNS)] == FIG13_COLUMNS
@@ -229,8 +268,20 @@ def test_fig13_sweep_at_the_held_period(tmp_path):
 
 
 def test_fig13_sweep_with_the_period_free(tmp_path, capsys):
-    rc = main(["sweep", "fig13", "--out", str(tmp_path), "--amplitudes", "10", "25", "40",
-               "--budget", "9"])  # fmt: skip
+    rc = main(
+        [
+            "sweep",
+            "fig13",
+            "--out",
+            str(tmp_path),
+            "--amplitudes",
+            "10",
+            "25",
+            "40",
+            "--budget",
+            "9",
+        ]
+    )
     assert rc == 0
     lines = (tmp_path / "fig13.csv").read_text().splitlines()
     head = lines[0].split(",")
@@ -253,12 +304,22 @@ def test_fig13_sweep_with_the_period_free(tmp_path, capsys):
 
 
 def test_optimize_cli_writes_the_contract_keys(tmp_path, capsys):
-    rc = main(["optimize", "--out", str(tmp_path), "--budget", "30", "--seed", "2",
-               "--backend", "serial"])  # fmt: skip
+    rc = main(
+        ["optimize", "--out", str(tmp_path), "--budget", "30", "--seed", "2", "--backend", "serial"]
+    )
     assert rc == 0
     rec = json.loads((tmp_path / "optimum.json").read_text())
-    for k in ("params", "cost_eq21", "authors_cost_eq21", "evaluations", "wall_s", "seed",
-              "history", "speed_m_s", "speed_hold"):  # fmt: skip
+    for k in (
+        "params",
+        "cost_eq21",
+        "authors_cost_eq21",
+        "evaluations",
+        "wall_s",
+        "seed",
+        "history",
+        "speed_m_s",
+        "speed_hold",
+    ):
         assert k in rec, k
     assert set(rec["params"]) == set(gait.PARAM_NAMES)
     assert rec["seed"] == 2 and rec["evaluations"] <= 30
@@ -288,12 +349,15 @@ def test_cli_errors_are_one_line(tmp_path, capsys, argv, message):
     assert len(err) == 1 and err[0].startswith("lizard-mj: error:") and message in err[0]
 
 
-@pytest.mark.parametrize("address, message", [
-    ("127.0.0.1:9", "no Ray head answers at 127.0.0.1:9"),
-    ("ray://127.0.0.1:9", "no Ray head answers at ray://127.0.0.1:9"),
-    ("localhost", "must be host:port"),
-    ("ray://:10001", "must be host:port"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "address, message",
+    [
+        ("127.0.0.1:9", "no Ray head answers at 127.0.0.1:9"),
+        ("ray://127.0.0.1:9", "no Ray head answers at ray://127.0.0.1:9"),
+        ("localhost", "must be host:port"),
+        ("ray://:10001", "must be host:port"),
+    ],
+)
 def test_a_ray_address_where_nothing_answers_is_one_line_at_once(address, message):
     spec = parallel.EvalSpec()
     t = time.perf_counter()
@@ -306,6 +370,7 @@ def test_the_ray_extra_brings_the_client():
     import tomllib
 
     extras = tomllib.loads((Path(__file__).parent.parent / "pyproject.toml").read_text())[
-        "project"]["optional-dependencies"]  # fmt: skip
+        "project"
+    ]["optional-dependencies"]
     assert any(d.startswith("ray[client]") for d in extras["ray"])
     import grpc  # noqa: F401  (what ray:// needs; the test extra installs it too)

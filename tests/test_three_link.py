@@ -298,7 +298,8 @@ def test_cost_split_agrees_with_the_appendix_a1_torques(sim):
     tw, tt = a1["waist_torque"][w], a1["tail_torque"][w]
     assert split["sum_part"] == pytest.approx(np.sum((tw + tt) ** 2) / 2 * sim.dt / n, rel=1e-2)
     assert split["difference_part"] == pytest.approx(
-        np.sum((tw - tt) ** 2) / 2 * sim.dt / n, rel=1e-2)
+        np.sum((tw - tt) ** 2) / 2 * sim.dt / n, rel=1e-2
+    )
     # Both parts carry real weight at this gait (the split is not trivially one-sided).
     assert min(split.values()) > 1e-3 * max(split.values())
 

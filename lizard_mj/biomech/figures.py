@@ -42,7 +42,7 @@ def torques(sim: GaitSim, run: GaitRun, path: Path) -> None:
     t = (run.t[w] - run.t[w][0]) * 1e3
     groups = {
         "body and GRM": ("GRM, ground", "GRM servo, head", "waist", "tail"),
-        "left hind leg": tuple(n for n in sim.hinge_names if n.startswith("hind_left")),
+        "left hind leg": tuple(n for n in sim.layout.hinge_names if n.startswith("hind_left")),
     }
     fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     st = run.stance[w]
@@ -53,12 +53,20 @@ def torques(sim: GaitSim, run: GaitRun, path: Path) -> None:
             elif n == "GRM servo, head":
                 y = run.grm
             else:
-                y = run.tau[:, sim.hinge_dof[sim.hinge_names.index(n)]]
+                y = run.tau[:, sim.layout.hinge_dof[sim.layout.hinge_names.index(n)]]
             label = f"GRM servo (on the {sim.grm_at})" if n == "GRM servo, head" else n
             ax.plot(t, y, lw=1, label=label)
         for col, side in ((0, "left"), (1, "right")):
-            ax.fill_between(t, 0, 1, where=st[:, col], transform=ax.get_xaxis_transform(),
-                            alpha=0.08 if side == "left" else 0.04, color="k", lw=0)  # fmt: skip
+            ax.fill_between(
+                t,
+                0,
+                1,
+                where=st[:, col],
+                transform=ax.get_xaxis_transform(),
+                alpha=0.08 if side == "left" else 0.04,
+                color="k",
+                lw=0,
+            )
         ax.set_ylabel("torque (N m)")
         ax.set_title(title + " (shaded: left stance darker, right lighter)")
         ax.grid(alpha=0.3)
@@ -67,7 +75,6 @@ def torques(sim: GaitSim, run: GaitRun, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
-
 
 
 def yaw_budget(budget: dict, stance, path: Path, title: str = "") -> None:
@@ -83,16 +90,30 @@ def yaw_budget(budget: dict, stance, path: Path, title: str = "") -> None:
         axes[0].plot(t, lz * 1e3, label=name.replace("_", " "), **style)
     axes[0].set_ylabel("L_z about the COM (g m^2/s)")
     ratio = budget["summary"]["total_over_sum"]
-    axes[0].set_title(f"{title} angular momentum about the vertical through the centre of "
-                      f"mass (total / sum of amplitudes {ratio:.2f})".strip(),
-                      fontsize=9)  # fmt: skip
+    axes[0].set_title(
+        f"{title} angular momentum about the vertical through the centre of "
+        f"mass (total / sum of amplitudes {ratio:.2f})".strip(),
+        fontsize=9,
+    )
     axes[0].legend(fontsize=7, ncol=4)
-    axes[1].plot(t, budget["external_Nm"], color="tab:red",
-                 label="external moment about the COM (ground + head servo)")
+    axes[1].plot(
+        t,
+        budget["external_Nm"],
+        color="tab:red",
+        label="external moment about the COM (ground + head servo)",
+    )
     for ax in axes:
         for col, alpha in ((0, 0.08), (1, 0.04)):
-            ax.fill_between(t, 0, 1, where=stance[:, col], transform=ax.get_xaxis_transform(),
-                            alpha=alpha, color="k", lw=0)  # fmt: skip
+            ax.fill_between(
+                t,
+                0,
+                1,
+                where=stance[:, col],
+                transform=ax.get_xaxis_transform(),
+                alpha=alpha,
+                color="k",
+                lw=0,
+            )
         ax.grid(alpha=0.3)
     axes[1].set_ylabel("N m")
     axes[1].legend(fontsize=7)
@@ -120,8 +141,14 @@ def fig10_heatmaps(rows: list[dict], path: Path) -> None:
     if not ok:
         return
     norm = LogNorm(vmin=min(ok), vmax=max(ok))
-    fig, axes = plt.subplots(len(wa), len(ta), figsize=(2.6 * len(ta) + 1, 2.4 * len(wa)),
-                             squeeze=False, sharex=True, sharey=True)  # fmt: skip
+    fig, axes = plt.subplots(
+        len(wa),
+        len(ta),
+        figsize=(2.6 * len(ta) + 1, 2.4 * len(wa)),
+        squeeze=False,
+        sharex=True,
+        sharey=True,
+    )
     cmap = plt.get_cmap("viridis").with_extremes(bad="0.75")
     im = None
     for i, a_w in enumerate(reversed(wa)):  # largest waist amplitude on top
@@ -132,12 +159,24 @@ def fig10_heatmaps(rows: list[dict], path: Path) -> None:
                     grid[idx[r["waist_phase_rad"]], idx[r["tail_phase_rad"]]] = r["cost_eq21"]
             ax = axes[i, j]
             ext = [0, 360, 0, 360]
-            im = ax.imshow(np.ma.masked_invalid(grid), origin="lower", extent=ext, norm=norm,
-                           cmap=cmap, aspect="auto", interpolation="nearest")  # fmt: skip
+            im = ax.imshow(
+                np.ma.masked_invalid(grid),
+                origin="lower",
+                extent=ext,
+                norm=norm,
+                cmap=cmap,
+                aspect="auto",
+                interpolation="nearest",
+            )
             if np.isfinite(grid).any():
                 k = np.nanargmin(grid)
-                ax.plot(np.degrees(ph[k % n]) + 180 / n, np.degrees(ph[k // n]) + 180 / n,
-                        "wx", ms=7, mew=2)  # fmt: skip
+                ax.plot(
+                    np.degrees(ph[k % n]) + 180 / n,
+                    np.degrees(ph[k // n]) + 180 / n,
+                    "wx",
+                    ms=7,
+                    mew=2,
+                )
             ax.set_title(f"waist {a_w:g}°, tail {a_t:g}°", fontsize=9)
             ax.set_xticks([0, 180, 360])
             ax.set_yticks([0, 180, 360])
@@ -176,28 +215,46 @@ def fig13_curves(rows: list[dict], path: Path, free_period: bool = True) -> None
         ax.plot(a, [r[key] * scale for r in rows], "o-", label="ours")
         if key in FIG13_PAPER:
             lo, hi = FIG13_PAPER[key]
-            ax.plot([2, 40], [lo * scale, hi * scale], "s--", color="tab:red",
-                    label="paper (end points)")  # fmt: skip
+            ax.plot(
+                [2, 40],
+                [lo * scale, hi * scale],
+                "s--",
+                color="tab:red",
+                label="paper (end points)",
+            )
         if key in REAL:  # Table 5: the real lizard at 4.0 +- 0.1 m/s, mean +- 2 SD
             mean, sd = REAL[key]
-            ax.axhspan(mean - 2 * sd, mean + 2 * sd, color="0.85", zorder=0,
-                       label="real lizard, mean ± 2 SD (Table 5)")  # fmt: skip
+            ax.axhspan(
+                mean - 2 * sd,
+                mean + 2 * sd,
+                color="0.85",
+                zorder=0,
+                label="real lizard, mean ± 2 SD (Table 5)",
+            )
         ax.set_xlabel("waist = tail amplitude (deg)")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes.flat[0].legend(fontsize=8)
-    how = ("legs and stride period re-optimised" if free_period
-           else f"legs re-optimised, T held at {1e3 * rows[0]['period_s']:.0f} ms" if rows
-           else "legs re-optimised, T held")  # fmt: skip
+    how = (
+        "legs and stride period re-optimised"
+        if free_period
+        else f"legs re-optimised, T held at {1e3 * rows[0]['period_s']:.0f} ms"
+        if rows
+        else "legs re-optimised, T held"
+    )
     fig.suptitle(f"Fig 13: locomotion vs undulation amplitude ({how}, speed held)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
-def convergence(history: list[dict], authors_f: float, path: Path,
-                polish: list[dict] | None = None,
-                authors_cost: float | None = None) -> None:  # fmt: skip
+def convergence(
+    history: list[dict],
+    authors_f: float,
+    path: Path,
+    polish: list[dict] | None = None,
+    authors_cost: float | None = None,
+) -> None:
     """CMA-ES convergence: best and median objective vs evaluations, authors' level."""
     fig, ax = plt.subplots(figsize=(7, 4.5))
     ev = [h["evaluations"] for h in history]
@@ -206,12 +263,21 @@ def convergence(history: list[dict], authors_f: float, path: Path,
     ax.semilogy(ev, med, ".", ms=3, color="0.6", label="generation median f")
     if polish:
         off = ev[-1] if ev else 0
-        ax.semilogy([off + h["evaluations"] for h in polish], [h["best_f"] for h in polish],
-                    "-", color="tab:green", label="SLSQP polish")  # fmt: skip
+        ax.semilogy(
+            [off + h["evaluations"] for h in polish],
+            [h["best_f"] for h in polish],
+            "-",
+            color="tab:green",
+            label="SLSQP polish",
+        )
     ax.axhline(authors_f, color="tab:red", ls="--", label="authors' preset (same objective)")
     if authors_cost is not None and authors_cost != authors_f:
-        ax.axhline(authors_cost, color="tab:red", ls=":",
-                   label="authors' preset, Eq 21 cost alone (it runs off the speed band)")
+        ax.axhline(
+            authors_cost,
+            color="tab:red",
+            ls=":",
+            label="authors' preset, Eq 21 cost alone (it runs off the speed band)",
+        )
     ax.set_xlabel("gait evaluations")
     ax.set_ylabel("objective f = Eq 21 cost + speed penalty (N² m²)")
     ax.grid(alpha=0.3, which="both")

@@ -32,9 +32,16 @@ from lizard_mj.outputs import recover
 
 #: Table 4 names, in Table 4 order (radians).
 PARAM_NAMES = (
-    "waist_amplitude", "waist_phase", "tail_amplitude", "tail_phase",
-    "hip_z_amplitude", "hip_z_offset", "hip_x_amplitude", "hip_y_amplitude", "knee_amplitude",
-)  # fmt: skip
+    "waist_amplitude",
+    "waist_phase",
+    "tail_amplitude",
+    "tail_phase",
+    "hip_z_amplitude",
+    "hip_z_offset",
+    "hip_x_amplitude",
+    "hip_y_amplitude",
+    "knee_amplitude",
+)
 #: The optional tenth parameter: the stride period T (s). A gait without it runs at its
 #: simulator's period (T = 0.03 s, section 4); Fig 13's points have periods of their own
 #: (stride duration = stride length / 4 m/s at every amplitude, 24.3 to 34.0 ms).
@@ -110,13 +117,13 @@ class GaitParams:
             v = values[n]
             unit = "s" if n == PERIOD_PARAM else "rad"
             if isinstance(v, bool) or not isinstance(v, int | float):
-                raise LizardInputError(f"gait parameter {n!r} must be a number ({unit}), "
-                                       f"got {v!r}")  # fmt: skip
+                raise LizardInputError(f"gait parameter {n!r} must be a number ({unit}), got {v!r}")
             try:
                 out[n] = float(v)
             except OverflowError:
-                raise LizardInputError(f"gait parameter {n!r} is too large to be an angle "
-                                       "(rad)") from None  # fmt: skip
+                raise LizardInputError(
+                    f"gait parameter {n!r} is too large to be an angle (rad)"
+                ) from None
         return cls(**out).validate()
 
     @classmethod
@@ -138,8 +145,10 @@ class GaitParams:
         except json.JSONDecodeError as e:
             raise LizardInputError(f"parameter file {p} is not valid JSON: {e}") from None
         except ValueError as e:  # e.g. an integer too long to read
-            raise LizardInputError(f"parameter file {p} holds a number that cannot be read: "
-                                   f"{str(e).splitlines()[0][:80]}") from None  # fmt: skip
+            raise LizardInputError(
+                f"parameter file {p} holds a number that cannot be read: "
+                f"{str(e).splitlines()[0][:80]}"
+            ) from None
         if isinstance(data, dict) and isinstance(data.get("params"), dict):
             data = data["params"]
         return cls.from_mapping(data)
@@ -202,11 +211,19 @@ PHASE_LIMIT = 2 * math.pi * 100
 #: finds it again from the authors' gait.
 PRESETS: dict[str, GaitParams] = {
     "authors": GaitParams.from_vector(list(paper.AUTHORS_X)),
-    "optimum": GaitParams.from_vector([
-        0.653868742575878, -0.541481417351735, -0.6679480133834486,
-        0.3413322543376869, 0.6445680132740739, 0.450113973487263,
-        0.5612502427006772, -0.7923679799784561, 0.45946617297775605,
-    ]),
+    "optimum": GaitParams.from_vector(
+        [
+            0.653868742575878,
+            -0.541481417351735,
+            -0.6679480133834486,
+            0.3413322543376869,
+            0.6445680132740739,
+            0.450113973487263,
+            0.5612502427006772,
+            -0.7923679799784561,
+            0.45946617297775605,
+        ]
+    ),
 }
 
 

@@ -54,11 +54,11 @@ def kinematic_stride(sim, plan, pin: str = "fixed") -> dict[str, float]:
     m = sim.model
     n = sim.n_period
     qpos = np.zeros((n, m.nq))
-    qpos[:, sim.hinge_qpos] = plan.q
+    qpos[:, sim.layout.hinge_qpos] = plan.q
     xpos, xmat = batch_kinematics(m, qpos)
     com = batch_com(m, xpos, xmat)  # relative to the root
     toe = np.zeros((n, 2, 3))
-    for i, sid in enumerate(sim.toe_site):
+    for i, sid in enumerate(sim.layout.toe_site):
         b = m.site_bodyid[sid]
         toe[:, i] = xpos[:, b] + np.einsum("nij,j->ni", xmat[:, b], m.site_pos[sid])
     stance = plan.stance
@@ -108,19 +108,19 @@ def sliding_pin(sim, plan, periods: int) -> dict[str, np.ndarray]:
     nstep = periods * n
     k = np.arange(1, nstep + 1) % n  # their step i is our plan step i (mod n)
     q = np.zeros((n, m.nq))
-    q[:, sim.hinge_qpos] = plan.q
+    q[:, sim.layout.hinge_qpos] = plan.q
     xpos, xmat = batch_kinematics(m, q)
     com_off = batch_com(m, xpos, xmat)[k]  # the final posture's centre of mass, root-relative
     # Swing-posture toes with the previous step's yaw: the ankle turned back about the root
     # axis by this step's yaw change, plus the world-fixed swing foot.
-    yaw = plan.q[:, sim.hinge_names.index("root_yaw")]
+    yaw = plan.q[:, sim.layout.hinge_names.index("root_yaw")]
     dyaw = yaw[k] - yaw[(k - 1) % n]
     c, s = np.cos(-dyaw), np.sin(-dyaw)
     lh = sim.hind_foot_len
     a = sim.cfg.hind_ankle_angle
     foot = np.array([-math.cos(a), 0.0]) * lh  # heading Rz(pi) Ry(a) e_x, horizontal part
     toe_old = np.zeros((nstep, 2, 2))
-    root_xy = xpos[k, sim.root, :2]
+    root_xy = xpos[k, sim.layout.root, :2]
     _, ankles = sim.leg_frames(q)
     for i, side in enumerate(("left", "right")):
         rel = ankles[("hind", side)][k, :2] - root_xy

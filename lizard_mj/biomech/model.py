@@ -39,19 +39,30 @@ def leg_joints(limb: str, side: str) -> tuple[str, ...]:
     prox = "shoulder" if limb == "fore" else "hip"
     n = f"{limb}_{side}"
     return (
-        f"{n}_{prox}_z", f"{n}_{prox}_x", f"{n}_{prox}_y", f"{n}_knee",
-        f"{n}_ankle_z", f"{n}_ankle_x", f"{n}_ankle_y",
-    )  # fmt: skip
+        f"{n}_{prox}_z",
+        f"{n}_{prox}_x",
+        f"{n}_{prox}_y",
+        f"{n}_knee",
+        f"{n}_ankle_z",
+        f"{n}_ankle_x",
+        f"{n}_ankle_y",
+    )
 
 
 #: The 33 joints in the paper's order q1 .. q33 (section 3A, Fig 7b, appendix A2). MuJoCo's own
 #: DOF order differs (its tree puts the hind legs under the posterior body, before the fore
 #: legs); use :func:`paper_order` to map.
 PAPER_JOINTS: tuple[str, ...] = (
-    "root_x", "root_y", "root_yaw", "waist", "tail",
-    *leg_joints("fore", "left"), *leg_joints("fore", "right"),
-    *leg_joints("hind", "left"), *leg_joints("hind", "right"),
-)  # fmt: skip
+    "root_x",
+    "root_y",
+    "root_yaw",
+    "waist",
+    "tail",
+    *leg_joints("fore", "left"),
+    *leg_joints("fore", "right"),
+    *leg_joints("hind", "left"),
+    *leg_joints("hind", "right"),
+)
 #: Joints whose torques enter Eq (21): q4 .. q33.
 COST_JOINTS: tuple[str, ...] = PAPER_JOINTS[3:]
 #: Actuated joints: every joint but the root slides (root_yaw's servo is the GRM).
@@ -85,14 +96,24 @@ class Morphology:
     segment_shape: str = "cylinder"
 
     LINKS = (
-        "body1", "body2", "body3", "fore_femur", "fore_tibia", "fore_foot",
-        "hind_femur", "hind_tibia", "hind_foot",
-    )  # fmt: skip
+        "body1",
+        "body2",
+        "body3",
+        "fore_femur",
+        "fore_tibia",
+        "fore_foot",
+        "hind_femur",
+        "hind_tibia",
+        "hind_foot",
+    )
 
     def validate(self) -> Morphology:
         """Raise :class:`LizardInputError` unless every size and mass is finite and positive."""
-        for label, values in (("length", self.lengths), ("width", self.widths),
-                              ("mass", self.masses)):  # fmt: skip
+        for label, values in (
+            ("length", self.lengths),
+            ("width", self.widths),
+            ("mass", self.masses),
+        ):
             if len(values) != len(self.LINKS):
                 raise LizardInputError(f"{label}s: need {len(self.LINKS)} values {self.LINKS}")
             for link, v in zip(self.LINKS, values, strict=True):
@@ -102,8 +123,10 @@ class Morphology:
             if len(v) != 2 or not all(math.isfinite(c) for c in v):
                 raise LizardInputError(f"{label} offset: need 2 finite values (m)")
         if self.segment_shape not in SEGMENT_SHAPES:
-            raise LizardInputError(f"segment shape must be one of {', '.join(SEGMENT_SHAPES)}, "
-                                   f"got {self.segment_shape!r}")  # fmt: skip
+            raise LizardInputError(
+                f"segment shape must be one of {', '.join(SEGMENT_SHAPES)}, "
+                f"got {self.segment_shape!r}"
+            )
         return self
 
     def link(self, name: str) -> tuple[float, float, float]:
@@ -338,15 +361,20 @@ def make_spec(
         spec.delete(old)
         spec.delete(spec.sensor("root_yaw_torque"))
         act = spec.add_actuator(
-            name="pelvis_yaw", target="pelvis_yaw", trntype=mujoco.mjtTrn.mjTRN_TENDON,
-            gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_AFFINE,
-        )  # fmt: skip
+            name="pelvis_yaw",
+            target="pelvis_yaw",
+            trntype=mujoco.mjtTrn.mjTRN_TENDON,
+            gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+            biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+        )
         act.gainprm[:] = gain
         act.biasprm[:] = bias
         spec.add_sensor(
-            name="pelvis_yaw_torque", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
-            objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname="pelvis_yaw",
-        )  # fmt: skip
+            name="pelvis_yaw_torque",
+            type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+            objtype=mujoco.mjtObj.mjOBJ_ACTUATOR,
+            objname="pelvis_yaw",
+        )
     for name, tau in activation_filter:
         if not (math.isfinite(tau) and tau > 0):
             raise LizardInputError(f"activation filter of {name}: tau must be > 0 s, got {tau}")
@@ -389,7 +417,8 @@ def compile_model(
     Returns:
         The compiled model.
     """
-    spec = make_spec(morph, servo_bandwidth=servo_bandwidth, grm_at=grm_at,
-                     activation_filter=activation_filter)  # fmt: skip
+    spec = make_spec(
+        morph, servo_bandwidth=servo_bandwidth, grm_at=grm_at, activation_filter=activation_filter
+    )
     set_integration(spec, integrator, timestep, INTEGRATORS)
     return spec.compile()

@@ -59,33 +59,36 @@ def yaw_balance(sim, run, steps: np.ndarray | None = None) -> dict[str, np.ndarr
     d = mujoco.MjData(m)  # the body plane's height does not matter: only x, y arms enter
     w = run.window
     idx = np.arange(w.stop - w.start) if steps is None else np.asarray(steps)
-    out = {k: np.zeros(len(idx)) for k in
-           ("rate", "external", "ground_couple", "ground_force", "head", "root")}  # fmt: skip
-    q3 = sim.hinge_names.index("root_yaw")
+    out = {
+        k: np.zeros(len(idx))
+        for k in ("rate", "external", "ground_couple", "ground_force", "head", "root")
+    }
+    q3 = sim.layout.hinge_names.index("root_yaw")
     h = DIFF_STEP
     for n, r in enumerate(idx):
         k = w.start + r
         q, v, a = run.qpos[k], run.qvel[k], run.qacc[k]
         d.qpos[:], d.qvel[:] = q + h * v, v + h * a
-        lp, _ = _angmom(m, d, sim.root)
+        lp, _ = _angmom(m, d, sim.layout.root)
         d.qpos[:], d.qvel[:] = q - h * v, v - h * a
-        lm, _ = _angmom(m, d, sim.root)
+        lm, _ = _angmom(m, d, sim.layout.root)
         d.qpos[:], d.qvel[:] = q, v
-        _, com = _angmom(m, d, sim.root)
+        _, com = _angmom(m, d, sim.layout.root)
         out["rate"][n] = (lp - lm) / (2 * h)
         couple = force = 0.0
         for i in range(2):
-            arm = d.site_xpos[sim.toe_site[i]] - com
+            arm = d.site_xpos[sim.layout.toe_site[i]] - com
             force += float(np.cross(arm, run.grf[r, i])[2])
             couple += float(run.foot_moment[r, i, 2])
         out["ground_couple"][n] = couple
         out["ground_force"][n] = force
-        out["head"][n] = float(run.grm[r]) * float(sim.grm_map[q3])
+        out["head"][n] = float(run.grm[r]) * float(sim.layout.grm_map[q3])
         f_root = np.zeros(3)
-        for dof in sim.slide_dof:  # slide axes, world frame
+        for dof in sim.layout.slide_dof:  # slide axes, world frame
             f_root += run.qfrc_inverse[r, dof] * d.xaxis[m.dof_jntid[dof]]
-        out["root"][n] = float(np.cross(d.xanchor[m.dof_jntid[sim.slide_dof[0]]] - com,
-                                        f_root)[2])  # fmt: skip
+        out["root"][n] = float(
+            np.cross(d.xanchor[m.dof_jntid[sim.layout.slide_dof[0]]] - com, f_root)[2]
+        )
     out["external"] = out["ground_couple"] + out["ground_force"] + out["head"] + out["root"]
     return out
 
@@ -97,8 +100,9 @@ SEGMENTS = {
     "tail": ("tail",),
     "hind_left_leg": ("hind_left_femur", "hind_left_tibia", "hind_left_foot"),
     "hind_right_leg": ("hind_right_femur", "hind_right_tibia", "hind_right_foot"),
-    "fore_legs": tuple(f"fore_{s}_{p}" for s in ("left", "right")
-                       for p in ("femur", "tibia", "foot")),
+    "fore_legs": tuple(
+        f"fore_{s}_{p}" for s in ("left", "right") for p in ("femur", "tibia", "foot")
+    ),
 }
 
 
@@ -150,7 +154,7 @@ def yaw_budget(sim, run, every: int = 5) -> dict:
     series: dict[str, list[float]] = {k: [] for k in (*SEGMENTS, "total")}
     for r in idx:
         d.qpos[:], d.qvel[:] = run.qpos[w.start + r], run.qvel[w.start + r]
-        for k, v in segment_angmom(m, d, sim.root).items():
+        for k, v in segment_angmom(m, d, sim.layout.root).items():
             series[k].append(v)
     arr = {k: np.array(v) for k, v in series.items()}
     bal = yaw_balance(sim, run, idx)
@@ -161,12 +165,19 @@ def yaw_budget(sim, run, every: int = 5) -> dict:
         "L_z_amplitude_kg_m2_s": amp,
         "total_over_sum": amp["total"] / seg_sum if seg_sum > 0 else float("nan"),
         "ground_moment_about_com_peak_Nm": float(
-            np.abs(bal["ground_couple"] + bal["ground_force"]).max()),
+            np.abs(bal["ground_couple"] + bal["ground_force"]).max()
+        ),
         "ground_couple_peak_Nm": float(np.abs(bal["ground_couple"]).max()),
         "head_moment_peak_Nm": float(np.abs(bal["head"]).max()),
         "closure_max_rel_err": float(err),
         "sum_matches_total_max_abs": float(
-            np.abs(sum(arr[k] for k in SEGMENTS) - arr["total"]).max()),
+            np.abs(sum(arr[k] for k in SEGMENTS) - arr["total"]).max()
+        ),
     }
-    return {"steps": idx, "t_s": run.t[w][idx], "L_z": arr, "external_Nm": bal["external"],
-            "summary": summary}
+    return {
+        "steps": idx,
+        "t_s": run.t[w][idx],
+        "L_z": arr,
+        "external_Nm": bal["external"],
+        "summary": summary,
+    }

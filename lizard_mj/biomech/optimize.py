@@ -108,10 +108,28 @@ def param_bounds(model, period: bool = False) -> tuple[np.ndarray, np.ndarray]:
     y_lo, y_hi = rng("hind_left_hip_y")
     k_lo, k_hi = rng("hind_left_knee")
     y_amp = min(cap, y_hi - math.pi / 2, math.pi / 2 - y_lo)
-    lo = [0.0, -math.pi, -min(cap, -t_lo), -math.pi, max(-cap, z_lo), z_lo,
-          max(-cap, x_lo / 2), -y_amp, max(-cap, k_lo)]  # fmt: skip
-    hi = [min(cap, w_hi), 3 * math.pi, 0.0, 3 * math.pi, min(cap, z_hi), z_hi,
-          min(cap, x_hi / 2), y_amp, min(cap, k_hi)]  # fmt: skip
+    lo = [
+        0.0,
+        -math.pi,
+        -min(cap, -t_lo),
+        -math.pi,
+        max(-cap, z_lo),
+        z_lo,
+        max(-cap, x_lo / 2),
+        -y_amp,
+        max(-cap, k_lo),
+    ]
+    hi = [
+        min(cap, w_hi),
+        3 * math.pi,
+        0.0,
+        3 * math.pi,
+        min(cap, z_hi),
+        z_hi,
+        min(cap, x_hi / 2),
+        y_amp,
+        min(cap, k_hi),
+    ]
     if period:
         lo.append(PERIOD_BOUNDS_S[0])
         hi.append(PERIOD_BOUNDS_S[1])
@@ -161,9 +179,16 @@ class _Tracker:
     """Evaluates batches in box coordinates and remembers the best point and a history."""
 
     def __init__(
-        self, evaluator: Evaluator, base: np.ndarray, free: np.ndarray, lo: np.ndarray,
-        hi: np.ndarray, hold: SpeedHold, budget: int, progress: Callable[[int], None] | None,
-    ) -> None:  # fmt: skip
+        self,
+        evaluator: Evaluator,
+        base: np.ndarray,
+        free: np.ndarray,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        hold: SpeedHold,
+        budget: int,
+        progress: Callable[[int], None] | None,
+    ) -> None:
         self.ev, self.base, self.free = evaluator, base, free
         self.lo, self.hi, self.hold, self.budget = lo, hi, hold, budget
         self.progress = progress
@@ -177,16 +202,26 @@ class _Tracker:
 
     @classmethod
     def make(
-        cls, evaluator: Evaluator, x: Sequence[float], bounds, free, hold: SpeedHold | None,
-        budget: int, progress: Callable[[int], None] | None,
-    ) -> _Tracker:  # fmt: skip
+        cls,
+        evaluator: Evaluator,
+        x: Sequence[float],
+        bounds,
+        free,
+        hold: SpeedHold | None,
+        budget: int,
+        progress: Callable[[int], None] | None,
+    ) -> _Tracker:
         """A tracker over the ``free`` parameters of ``x`` in the box ``bounds`` (rad)."""
         lo, hi = (np.asarray(b, dtype=float) for b in bounds)
         x = np.asarray(x, dtype=float)
-        if not (len(x) == len(lo) == len(hi)) or len(x) not in (len(PARAM_NAMES),
-                                                                 len(FREE_PERIOD_NAMES)):
-            raise LizardInputError(f"the start has {len(x)} parameters and the box "
-                                   f"{len(lo)}: they must match (9, or 10 with period_s)")
+        if not (len(x) == len(lo) == len(hi)) or len(x) not in (
+            len(PARAM_NAMES),
+            len(FREE_PERIOD_NAMES),
+        ):
+            raise LizardInputError(
+                f"the start has {len(x)} parameters and the box "
+                f"{len(lo)}: they must match (9, or 10 with period_s)"
+            )
         mask = np.ones(len(x), bool) if free is None else np.asarray(free, bool)
         hold = (hold or SpeedHold()).validate()
         return cls(evaluator, x, mask, lo[mask], hi[mask], hold, budget, progress)
@@ -194,16 +229,19 @@ class _Tracker:
     def result(self, stop: str, interrupted: bool) -> SearchResult:
         """The best point found so far, as a :class:`SearchResult`."""
         return SearchResult(
-            x=self.best_x, f=self.best_f, result=self.best_res, evaluations=self.count,
-            wall_s=time.perf_counter() - self.t0, history=self.history, stop=stop,
+            x=self.best_x,
+            f=self.best_f,
+            result=self.best_res,
+            evaluations=self.count,
+            wall_s=time.perf_counter() - self.t0,
+            history=self.history,
+            stop=stop,
             interrupted=interrupted,
-        )  # fmt: skip
+        )
 
     def full(self, u: Sequence[float]) -> np.ndarray:
         x = self.base.copy()
-        x[self.free] = self.lo + np.clip(np.asarray(u, dtype=float), 0.0, 1.0) * (
-            self.hi - self.lo
-        )
+        x[self.free] = self.lo + np.clip(np.asarray(u, dtype=float), 0.0, 1.0) * (self.hi - self.lo)
         return x
 
     def box(self, x: np.ndarray) -> np.ndarray:
@@ -222,15 +260,17 @@ class _Tracker:
                 self.best_f, self.best_x, self.best_res = f, x, r
         if self.progress:
             self.progress(len(X))
-        self.history.append({
-            "evaluations": self.count,
-            "wall_s": time.perf_counter() - self.t0,
-            "best_f": self.best_f,
-            "best_cost_eq21": self.best_res.get("cost_eq21", math.nan),
-            "best_speed_m_s": self.best_res.get("speed_m_s", math.nan),
-            "median_f": float(np.median(fs)),
-            "restart": self.restart,
-        })  # fmt: skip
+        self.history.append(
+            {
+                "evaluations": self.count,
+                "wall_s": time.perf_counter() - self.t0,
+                "best_f": self.best_f,
+                "best_cost_eq21": self.best_res.get("cost_eq21", math.nan),
+                "best_speed_m_s": self.best_res.get("speed_m_s", math.nan),
+                "median_f": float(np.median(fs)),
+                "restart": self.restart,
+            }
+        )
         return fs
 
 
@@ -246,8 +286,10 @@ def check_search(budget: int, sigma0: float, n: int = len(PARAM_NAMES)) -> None:
     """
     least = popsize(n)
     if not (isinstance(budget, int) and budget >= least):
-        raise LizardInputError(f"--budget must be at least {least} evaluations (one CMA-ES "
-                               f"generation of {n} parameters), got {budget!r}")  # fmt: skip
+        raise LizardInputError(
+            f"--budget must be at least {least} evaluations (one CMA-ES "
+            f"generation of {n} parameters), got {budget!r}"
+        )
     if not (math.isfinite(sigma0) and 0.0 < sigma0 <= 1.0):
         raise LizardInputError(f"--sigma0 must be in (0, 1] (box widths), got {sigma0:g}")
 
@@ -291,9 +333,13 @@ def cmaes(
     rs = np.random.default_rng(seed)
     start: object = (lambda: rs.uniform(0.0, 1.0, tr.free.sum())) if random_start else u0
     opts = {
-        "bounds": [0.0, 1.0], "seed": seed, "verbose": -9, "maxfevals": budget,
-        "tolfun": 1e-9, "tolx": 1e-7,
-    }  # fmt: skip
+        "bounds": [0.0, 1.0],
+        "seed": seed,
+        "verbose": -9,
+        "maxfevals": budget,
+        "tolfun": 1e-9,
+        "tolx": 1e-7,
+    }
     stop = ""
 
     def on_iter(es) -> None:
@@ -305,9 +351,16 @@ def cmaes(
     interrupted = False
     try:
         _, es = cma.fmin2(
-            None, start, sigma0, opts, parallel_objective=tr, restarts=restarts,
-            incpopsize=2, callback=on_iter, init_callback=on_init,
-        )  # fmt: skip
+            None,
+            start,
+            sigma0,
+            opts,
+            parallel_objective=tr,
+            restarts=restarts,
+            incpopsize=2,
+            callback=on_iter,
+            init_callback=on_init,
+        )
         stop = ", ".join(f"{k}" for k in es.stop()) or "done"
     except _BudgetSpentError:
         stop = "budget"
@@ -346,14 +399,24 @@ def polish(
         pts = [u] + [np.clip(u + step * e, 0.0, 1.0) for e in np.eye(len(u))]
         fs = tr(pts)
         # A step clipped at the upper bound has no width: no slope there.
-        g = np.array([(fi - fs[0]) / (p[i] - u[i]) if p[i] != u[i] else 0.0
-                      for i, (fi, p) in enumerate(zip(fs[1:], pts[1:], strict=True))])  # fmt: skip
+        g = np.array(
+            [
+                (fi - fs[0]) / (p[i] - u[i]) if p[i] != u[i] else 0.0
+                for i, (fi, p) in enumerate(zip(fs[1:], pts[1:], strict=True))
+            ]
+        )
         return fs[0], g
 
     u0 = np.clip(tr.box(tr.base), 0.0, 1.0)
     try:
-        minimize(f_and_grad, u0, jac=True, method="SLSQP", bounds=[(0.0, 1.0)] * len(u0),
-                 options={"maxiter": maxiter, "ftol": 1e-10})  # fmt: skip
+        minimize(
+            f_and_grad,
+            u0,
+            jac=True,
+            method="SLSQP",
+            bounds=[(0.0, 1.0)] * len(u0),
+            options={"maxiter": maxiter, "ftol": 1e-10},
+        )
         stop = "done"
     except KeyboardInterrupt:
         stop = "interrupted"

@@ -37,9 +37,18 @@ from lizard_mj.errors import LizardInputError
 BACKENDS = ("serial", "threads", "processes", "ray")
 #: Result keys of one evaluation, all floats (NaN where the gait could not be run).
 RESULT_KEYS = (
-    "cost_eq21", "cost_waist", "cost_tail", "cost_legs", "speed_m_s", "stride_length_mm",
-    "stride_duration_ms", "stride_frequency_hz", "duty_factor", "flight_share", "hip_height_mm",
-)  # fmt: skip
+    "cost_eq21",
+    "cost_waist",
+    "cost_tail",
+    "cost_legs",
+    "speed_m_s",
+    "stride_length_mm",
+    "stride_duration_ms",
+    "stride_frequency_hz",
+    "duty_factor",
+    "flight_share",
+    "hip_height_mm",
+)
 
 
 @dataclass(frozen=True)
@@ -72,8 +81,9 @@ class EvalSpec:
 
     def config(self) -> GaitConfig:
         """The gait settings of this spec."""
-        return GaitConfig(period=self.period, speed=self.speed, yaw_hold=self.yaw_hold,
-                          stance=self.stance)  # fmt: skip
+        return GaitConfig(
+            period=self.period, speed=self.speed, yaw_hold=self.yaw_hold, stance=self.stance
+        )
 
     def build(self):
         """A fresh :class:`~lizard_mj.biomech.sim.GaitSim` for this spec."""
@@ -82,9 +92,13 @@ class EvalSpec:
 
         quiet_mujoco()  # workers: failed gaits are results, not prints
         return GaitSim(
-            self.morph(), self.config(), integrator=self.integrator, timestep=self.timestep,
-            grm_at=self.grm_at, nthread=1,
-        )  # fmt: skip
+            self.morph(),
+            self.config(),
+            integrator=self.integrator,
+            timestep=self.timestep,
+            grm_at=self.grm_at,
+            nthread=1,
+        )
 
     def as_dict(self) -> dict:
         """Field name -> value."""
@@ -151,9 +165,7 @@ def check_ray_address(address: str, timeout_s: float = RAY_CONNECT_TIMEOUT_S) ->
             ) from None
     host, _, port = rest.rpartition(":")
     if not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise LizardInputError(
-            f"--address must be host:port or ray://host:port, got {address!r}"
-        )
+        raise LizardInputError(f"--address must be host:port or ray://host:port, got {address!r}")
     try:
         with socket.create_connection((host, int(port)), timeout=timeout_s):
             pass
@@ -183,9 +195,12 @@ class Evaluator:
     """
 
     def __init__(
-        self, spec: EvalSpec, backend: str = "threads", workers: int | None = None,
+        self,
+        spec: EvalSpec,
+        backend: str = "threads",
+        workers: int | None = None,
         address: str | None = None,
-    ) -> None:  # fmt: skip
+    ) -> None:
         if backend not in BACKENDS:
             raise LizardInputError(
                 f"unknown backend {backend!r}: choose one of {', '.join(BACKENDS)}"

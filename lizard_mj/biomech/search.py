@@ -23,10 +23,24 @@ from lizard_mj.records import versions
 
 
 def run_optimize(
-    out: Path, *, spec: EvalSpec, backend: str, workers: int | None, address: str | None,
-    budget: int, seed: int, sigma0: float, start: str, restarts: int, polish: bool, hold,
-    quiet: bool, command: list[str], free_period: bool = False, period: float | None = None,
-) -> dict:  # fmt: skip
+    out: Path,
+    *,
+    spec: EvalSpec,
+    backend: str,
+    workers: int | None,
+    address: str | None,
+    budget: int,
+    seed: int,
+    sigma0: float,
+    start: str,
+    restarts: int,
+    polish: bool,
+    hold,
+    quiet: bool,
+    command: list[str],
+    free_period: bool = False,
+    period: float | None = None,
+) -> dict:
     """``lizard-mj optimize`` as a function: writes and returns ``optimum.json``'s record.
 
     Args:
@@ -51,8 +65,9 @@ def run_optimize(
     from tqdm import tqdm
 
     if free_period and period is not None:
-        raise LizardInputError("--free-period and --period exclude each other: the period is "
-                               "either searched or held")  # fmt: skip
+        raise LizardInputError(
+            "--free-period and --period exclude each other: the period is either searched or held"
+        )
     authors = gait.preset("authors")
     x0 = authors.vector()
     free = None
@@ -70,21 +85,34 @@ def run_optimize(
         auth = ev.map([authors.vector()])[0]
         auth_f = opt.objective(auth, hold)
         bar = tqdm(total=budget, desc="cma-es", unit="gait", disable=quiet)
-        res = opt.cmaes(ev, x0, bounds=bounds, budget=budget, sigma0=sigma0, seed=seed,
-                        hold=hold, restarts=restarts, free=free,
-                        random_start=start == "random", progress=bar.update)  # fmt: skip
+        res = opt.cmaes(
+            ev,
+            x0,
+            bounds=bounds,
+            budget=budget,
+            sigma0=sigma0,
+            seed=seed,
+            hold=hold,
+            restarts=restarts,
+            free=free,
+            random_start=start == "random",
+            progress=bar.update,
+        )
         bar.close()
         best = res
         pol = None
         if polish and not res.interrupted:
             with tqdm(desc="slsqp", unit="gait", disable=quiet) as pbar:
-                p = opt.polish(ev, res.x, bounds=bounds, hold=hold, free=free,
-                               progress=pbar.update)  # fmt: skip
+                p = opt.polish(ev, res.x, bounds=bounds, hold=hold, free=free, progress=pbar.update)
             pol = {
-                "before_f": res.f, "after_f": p.f, "improved": p.f < res.f,
-                "relative_change": (p.f - res.f) / res.f, "evaluations": p.evaluations,
-                "wall_s": p.wall_s, "history": p.history,
-            }  # fmt: skip
+                "before_f": res.f,
+                "after_f": p.f,
+                "improved": p.f < res.f,
+                "relative_change": (p.f - res.f) / res.f,
+                "evaluations": p.evaluations,
+                "wall_s": p.wall_s,
+                "history": p.history,
+            }
             if p.f < res.f:
                 best = p
     wall = time.perf_counter() - t0
@@ -92,20 +120,27 @@ def run_optimize(
     out.mkdir(parents=True, exist_ok=True)
     params = gait.GaitParams.from_vector(best.x)
     with OutputSet(out) as files:  # an error or Ctrl-C leaves the previous result
-        full = study.run_gait(params, preset=None, morph=morph, cfg=spec.config(),
-                              integrator=spec.integrator,
-                              timestep=spec.timestep, grm_at=spec.grm_at, out_dir=files.sub("gait"),
-                              command=command)  # fmt: skip
+        full = study.run_gait(
+            params,
+            preset=None,
+            morph=morph,
+            cfg=spec.config(),
+            integrator=spec.integrator,
+            timestep=spec.timestep,
+            grm_at=spec.grm_at,
+            out_dir=files.sub("gait"),
+            command=command,
+        )
         t1pct = opt.time_to_within(res.history, res.f)
         table5 = study.table5_rows(full)
         rec = {
             "params": best.params(),
-            "params_deg": {k: math.degrees(v) for k, v in best.params().items()
-                           if k != gait.PERIOD_PARAM},
+            "params_deg": {
+                k: math.degrees(v) for k, v in best.params().items() if k != gait.PERIOD_PARAM
+            },
             "free_period": free_period,
             "period_s": spec.period if params.period_s is None else params.period_s,
-            "period_held_s": None if free_period else (spec.period if period is None
-                                                       else period),
+            "period_held_s": None if free_period else (spec.period if period is None else period),
             "cost_eq21": best.result["cost_eq21"],
             "objective": best.f,
             "speed_m_s": best.result["speed_m_s"],
@@ -129,15 +164,33 @@ def run_optimize(
             "speed_hold": hold.as_dict(),
             "polish": pol,
             "result": best.result,
-            "optimum_full_run": {k: full[k] for k in (
-                "cost_eq21", "speed_m_s", "stride_length_mm", "stride_width_mm",
-                "stride_duration_ms", "duty_factor", "hip_height_mm", "tiptoe_extent_mm",
-                "grm_peak_Nm", "grf_peak_N", "toe_slip_mm_max", "tracking_rms_deg",
-                "fwd_inv_max_rel_err", "periodicity_rel", "cost_per_joint",
-                "touchdown_toe_speed_m_s", "touchdown_joint_impulse_max_Nms",
-                "cost_share_1ms_after_touchdown")},
-            "bounds_rad": {n: [float(lo), float(hi)] for n, lo, hi in
-                           zip(opt.names_of(x0), *bounds, strict=True)},
+            "optimum_full_run": {
+                k: full[k]
+                for k in (
+                    "cost_eq21",
+                    "speed_m_s",
+                    "stride_length_mm",
+                    "stride_width_mm",
+                    "stride_duration_ms",
+                    "duty_factor",
+                    "hip_height_mm",
+                    "tiptoe_extent_mm",
+                    "grm_peak_Nm",
+                    "grf_peak_N",
+                    "toe_slip_mm_max",
+                    "tracking_rms_deg",
+                    "fwd_inv_max_rel_err",
+                    "periodicity_rel",
+                    "cost_per_joint",
+                    "touchdown_toe_speed_m_s",
+                    "touchdown_joint_impulse_max_Nms",
+                    "cost_share_1ms_after_touchdown",
+                )
+            },
+            "bounds_rad": {
+                n: [float(lo), float(hi)]
+                for n, lo, hi in zip(opt.names_of(x0), *bounds, strict=True)
+            },
             "table5": table5,
             "table5_within_2sd": sum(r["within_2sd"] for r in table5),
             "timestep_check": check,
@@ -147,10 +200,14 @@ def run_optimize(
             "history": res.history,
             "versions": versions(),
             "command": command,
-        }  # fmt: skip
-        figures.convergence(res.history, auth_f, files.path("convergence.png"),
-                            polish=pol["history"] if pol else None,
-                            authors_cost=auth["cost_eq21"])  # fmt: skip
+        }
+        figures.convergence(
+            res.history,
+            auth_f,
+            files.path("convergence.png"),
+            polish=pol["history"] if pol else None,
+            authors_cost=auth["cost_eq21"],
+        )
         files.write_json("optimum.json", rec)
         # optimum.json describes the whole set (gait/ included): it goes last.
         files.commit(last=["gait/gait.json", "optimum.json"])
@@ -168,8 +225,9 @@ def timestep_check(spec: EvalSpec, sim, x, result: dict) -> dict:
 
     from lizard_mj.biomech.parallel import evaluate_point
 
-    half = replace(spec, timestep=sim.model.opt.timestep / 2 if spec.timestep is None
-                   else spec.timestep / 2)  # fmt: skip
+    half = replace(
+        spec, timestep=sim.model.opt.timestep / 2 if spec.timestep is None else spec.timestep / 2
+    )
     fine = evaluate_point(half.build(), x)
     if not (fine["ok"] and result.get("ok", True)):
         return {"ok": False, "error": fine.get("error", "")}

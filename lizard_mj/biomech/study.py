@@ -38,8 +38,8 @@ def measure(sim: GaitSim, run: GaitRun, budget: dict | None = None) -> dict:
     """
     w = run.window
     st = run.stance[w]
-    names = sim.act_names
-    dof = {n: sim.hinge_dof[j] for j, n in enumerate(sim.hinge_names)}
+    names = sim.layout.act_names
+    dof = {n: sim.layout.hinge_dof[j] for j, n in enumerate(sim.layout.hinge_names)}
     cost_cols = np.array([dof[n] for n in COST_JOINTS])
     sq = run.tau[:, cost_cols] ** 2
     per_joint = {n: float(v) for n, v in zip(COST_JOINTS, sq.mean(axis=0), strict=True)}
@@ -74,12 +74,12 @@ def measure(sim: GaitSim, run: GaitRun, budget: dict | None = None) -> dict:
 
     # Tracking: every hinge joint but a stance foot's passive ankles (y; z too when welded)
     # and, when the yaw is not held in flight, root_yaw (its flight is an outcome).
-    err = run.qpos[w][:, sim.hinge_qpos] - np.tile(run.plan.q, (sim.cfg.periods, 1))[w]
+    err = run.qpos[w][:, sim.layout.hinge_qpos] - np.tile(run.plan.q, (sim.cfg.periods, 1))[w]
     mask = np.ones_like(err, dtype=bool)
     for i, side in enumerate(SIDES):
         for a in "yz" if sim.weld else "y":
-            mask[st[:, i], sim.hinge_names.index(f"hind_{side}_ankle_{a}")] = False
-    yaw_col = sim.hinge_names.index("root_yaw")
+            mask[st[:, i], sim.layout.hinge_names.index(f"hind_{side}_ankle_{a}")] = False
+    yaw_col = sim.layout.hinge_names.index("root_yaw")
     yaw_err = float(np.degrees(np.abs(err[:, yaw_col]).max()))
     if sim.cfg.yaw_hold == "stance":
         mask[:, yaw_col] = False
@@ -88,10 +88,10 @@ def measure(sim: GaitSim, run: GaitRun, budget: dict | None = None) -> dict:
 
     # Forward actuator forces vs inverse dynamics, as generalized forces on every hinge (both
     # as they act over the step: the joint torques plus the GRM servo's share).
-    inv = run.tau[:, sim.hinge_dof] + np.outer(run.grm, sim.grm_map)
-    fwd = run.actuator_force[w] @ sim.act_map
+    inv = run.tau[:, sim.layout.hinge_dof] + np.outer(run.grm, sim.layout.grm_map)
+    fwd = run.actuator_force[w] @ sim.layout.act_map
     rel_err = float(np.abs(inv - fwd).max() / max(np.abs(fwd).max(), 1e-300))
-    slides = float(np.abs(run.qfrc_inverse[:, sim.slide_dof]).max())
+    slides = float(np.abs(run.qfrc_inverse[:, sim.layout.slide_dof]).max())
 
     # The GRM: the external yaw moment, the ground's through the stance feet (their couples
     # about the vertical) plus the GRM servo's at the head (the paper's prescription in
@@ -135,10 +135,12 @@ def measure(sim: GaitSim, run: GaitRun, budget: dict | None = None) -> dict:
     total_sq = sq.sum(axis=1)
     td_share = float(total_sq[after_td].sum() / total_sq.sum())
     joint_impulse = max(
-        (max(abs(v) for k, v in td["joint_impulse_Nms"].items() if k in COST_JOINTS)
-         for td in run.touchdowns[-2:]),
+        (
+            max(abs(v) for k, v in td["joint_impulse_Nms"].items() if k in COST_JOINTS)
+            for td in run.touchdowns[-2:]
+        ),
         default=0.0,
-    )  # fmt: skip
+    )
     kin = kinematic_stride(sim, run.plan)
     if budget is None:
         budget = yaw_budget(sim, run)
@@ -201,7 +203,7 @@ def foot_turn(sim: GaitSim, run: GaitRun) -> float:
     if not st.any():
         return 0.0
     qpos = run.qpos[w]
-    _, xmat = batch_kinematics(sim.model, qpos, sim.foot_body)
+    _, xmat = batch_kinematics(sim.model, qpos, list(sim.layout.foot_body))
     worst = 0.0
     for i in range(2):
         k = np.flatnonzero(st[:, i])
@@ -232,11 +234,18 @@ def table5_rows(metrics: dict) -> list[dict]:
     rows = []
     for key, label, unit, model, real, sd in TABLE5:
         v = float(metrics[key]) * (100.0 if key == "duty_factor" else 1.0)
-        rows.append({
-            "key": key, "quantity": label, "unit": unit, "ours": v, "paper_model": model,
-            "real_mean": real, "real_sd": sd,
-            "within_2sd": within_2sd(v, real, sd),
-        })  # fmt: skip
+        rows.append(
+            {
+                "key": key,
+                "quantity": label,
+                "unit": unit,
+                "ours": v,
+                "paper_model": model,
+                "real_mean": real,
+                "real_sd": sd,
+                "within_2sd": within_2sd(v, real, sd),
+            }
+        )
     return rows
 
 
@@ -264,7 +273,7 @@ def series(sim: GaitSim, run: GaitRun) -> dict[str, np.ndarray]:
     dadr = [m.jnt_dofadr[m.joint(j).id] for j in PAPER_JOINTS]
     q_des = np.full((w.stop - w.start, len(PAPER_JOINTS)), np.nan)
     plan = np.tile(run.plan.q, (sim.cfg.periods, 1))[w]
-    for j, n in enumerate(sim.hinge_names):
+    for j, n in enumerate(sim.layout.hinge_names):
         q_des[:, PAPER_JOINTS.index(n)] = plan[:, j]
     return {
         "t_s": run.t[w],
@@ -330,9 +339,7 @@ def run_gait(
             "integrator": integrator,
         },
         "touchdowns": run.touchdowns[-2:],
-        "table5": [
-            {"label": r["quantity"], **r} for r in table5_rows(metrics)
-        ],
+        "table5": [{"label": r["quantity"], **r} for r in table5_rows(metrics)],
         "versions": versions(),
         "command": command if command is not None else sys.argv,
     }
@@ -346,8 +353,9 @@ def run_gait(
     return rec
 
 
-def _stage_gait(out: OutputSet, sim: GaitSim, run: GaitRun, rec: dict, figures: bool,
-                budget: dict) -> None:  # fmt: skip
+def _stage_gait(
+    out: OutputSet, sim: GaitSim, run: GaitRun, rec: dict, figures: bool, budget: dict
+) -> None:
     """``series.npz``, the figures and ``gait.json`` (which describes them) into ``out``."""
     np.savez_compressed(out.path("series.npz"), **series(sim, run))
     if figures:
@@ -355,6 +363,10 @@ def _stage_gait(out: OutputSet, sim: GaitSim, run: GaitRun, rec: dict, figures: 
 
         fig.tiptoe(sim, run, out.path("fig12_tiptoe.png"))
         fig.torques(sim, run, out.path("torques.png"))
-        fig.yaw_budget(budget, run.stance[run.window][budget["steps"]],
-                       out.path("yaw_budget.png"), title=rec.get("preset") or "")
+        fig.yaw_budget(
+            budget,
+            run.stance[run.window][budget["steps"]],
+            out.path("yaw_budget.png"),
+            title=rec.get("preset") or "",
+        )
     out.write_json("gait.json", rec)

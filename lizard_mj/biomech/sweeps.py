@@ -70,11 +70,15 @@ def fig10_points(amplitudes_deg: Sequence[float], resolution: int) -> list[dict]
         for at in amps:
             for bw in phases:
                 for bt in phases:
-                    pts.append({
-                        "index": len(pts), "waist_amplitude_deg": aw,
-                        "tail_amplitude_deg": at, "waist_phase_rad": float(bw),
-                        "tail_phase_rad": float(bt),
-                    })  # fmt: skip
+                    pts.append(
+                        {
+                            "index": len(pts),
+                            "waist_amplitude_deg": aw,
+                            "tail_amplitude_deg": at,
+                            "waist_phase_rad": float(bw),
+                            "tail_phase_rad": float(bt),
+                        }
+                    )
     return pts
 
 
@@ -101,11 +105,19 @@ def _meta(kind: str, evaluator: Evaluator, settings: dict, command: list[str] | 
 
 
 def run_fig10(
-    out: Path, evaluator: Evaluator, *, legs: GaitParams, amplitudes_deg=FIG10_AMPLITUDES_DEG,
-    resolution: int = FIG10_RESOLUTION, resume: bool = False, progress: bool = True,
-    flush_every_s: float = 5.0, command: list[str] | None = None,
-    check_timestep: float | None = 1e-5, check_points: int = 24,
-) -> dict:  # fmt: skip
+    out: Path,
+    evaluator: Evaluator,
+    *,
+    legs: GaitParams,
+    amplitudes_deg=FIG10_AMPLITUDES_DEG,
+    resolution: int = FIG10_RESOLUTION,
+    resume: bool = False,
+    progress: bool = True,
+    flush_every_s: float = 5.0,
+    command: list[str] | None = None,
+    check_timestep: float | None = 1e-5,
+    check_points: int = 24,
+) -> dict:
     """Fig 10 sweep into ``out``: ``fig10.parquet``, ``fig10.png``, ``fig10_summary.json``.
 
     ``check_points`` grid points spread over the sweep are run again at ``check_timestep``
@@ -116,19 +128,31 @@ def run_fig10(
     """
     pts = fig10_points(amplitudes_deg, resolution)
     settings = {
-        "amplitudes_deg": [float(a) for a in amplitudes_deg], "resolution": resolution,
+        "amplitudes_deg": [float(a) for a in amplitudes_deg],
+        "resolution": resolution,
         "legs": {k: v for k, v in legs.as_dict().items() if k in LEG_PARAMS},
         "phase_grid": "2 pi k / resolution, k = 0 .. resolution - 1",
-    }  # fmt: skip
-    store = ResultStore(out, "fig10", _meta("fig10", evaluator, settings, command),
-                        match=("sweep", "settings", "model"), resume=resume)  # fmt: skip
+    }
+    store = ResultStore(
+        out,
+        "fig10",
+        _meta("fig10", evaluator, settings, command),
+        match=("sweep", "settings", "model"),
+        resume=resume,
+    )
     done = store.done_indices()
     todo = [p for p in pts if p["index"] not in done]
     base = legs.vector()
     t0 = time.perf_counter()
     last = time.monotonic()
-    bar = tqdm(total=len(pts), initial=len(pts) - len(todo), desc="fig10", unit="gait",
-               disable=not progress, smoothing=0.05)  # fmt: skip
+    bar = tqdm(
+        total=len(pts),
+        initial=len(pts) - len(todo),
+        desc="fig10",
+        unit="gait",
+        disable=not progress,
+        smoothing=0.05,
+    )
     try:
         for i, res in evaluator.imap([fig10_vector(base, p) for p in todo]):
             store.add({**todo[i], **res})
@@ -144,8 +168,9 @@ def run_fig10(
     summary = fig10_summary(rows)
     summary.update(points=len(pts), computed=len(todo), wall_s=wall, table=str(store.final))
     if check_timestep is not None and check_points > 0:
-        summary["timestep_check"] = timestep_check(rows, evaluator, base, check_timestep,
-                                                   check_points)  # fmt: skip
+        summary["timestep_check"] = timestep_check(
+            rows, evaluator, base, check_timestep, check_points
+        )
     from lizard_mj.biomech.figures import fig10_heatmaps
 
     with OutputSet(out) as files:
@@ -168,8 +193,9 @@ def timestep_check(
         return {}
     pick = [ok[i] for i in np.linspace(0, len(ok) - 1, min(k, len(ok))).astype(int)]
     spec = replace(evaluator.spec, timestep=timestep)
-    with Evaluator(spec, evaluator.backend if evaluator.backend != "ray" else "threads",
-                   evaluator.workers) as ev:  # fmt: skip
+    with Evaluator(
+        spec, evaluator.backend if evaluator.backend != "ray" else "threads", evaluator.workers
+    ) as ev:
         ref = ev.map([fig10_vector(base, r) for r in pick])
     pairs = [(r["cost_eq21"], q["cost_eq21"]) for r, q in zip(pick, ref, strict=True) if q["ok"]]
     if len(pairs) < 2:
@@ -177,11 +203,14 @@ def timestep_check(
     a, b = np.array(pairs).T
     rel = a / b - 1.0
     return {
-        "reference_timestep_s": timestep, "sweep_timestep_s": evaluator.spec.timestep,
-        "points": len(pairs), "rel_diff_mean": float(rel.mean()),
-        "rel_diff_min": float(rel.min()), "rel_diff_max": float(rel.max()),
+        "reference_timestep_s": timestep,
+        "sweep_timestep_s": evaluator.spec.timestep,
+        "points": len(pairs),
+        "rel_diff_mean": float(rel.mean()),
+        "rel_diff_min": float(rel.min()),
+        "rel_diff_max": float(rel.max()),
         "spearman": float(spearmanr(a, b)[0]),
-    }  # fmt: skip
+    }
 
 
 def fig10_summary(rows: list[dict]) -> dict:
@@ -208,14 +237,19 @@ def fig10_summary(rows: list[dict]) -> dict:
         with np.errstate(all="ignore"):
             w_spread = float(np.nanmean(np.nanmax(grid, 0) - np.nanmin(grid, 0)))
             t_spread = float(np.nanmean(np.nanmax(grid, 1) - np.nanmin(grid, 1)))
-        panels.append({
-            "waist_amplitude_deg": key[0], "tail_amplitude_deg": key[1],
-            "min_cost_eq21": best["cost_eq21"], "waist_phase_rad": best["waist_phase_rad"],
-            "tail_phase_rad": best["tail_phase_rad"],
-            "mean_cost_eq21": float(np.mean([r["cost_eq21"] for r in ok])),
-            "waist_phase_spread": w_spread, "tail_phase_spread": t_spread,
-            "failed": len(rs) - len(ok),
-        })  # fmt: skip
+        panels.append(
+            {
+                "waist_amplitude_deg": key[0],
+                "tail_amplitude_deg": key[1],
+                "min_cost_eq21": best["cost_eq21"],
+                "waist_phase_rad": best["waist_phase_rad"],
+                "tail_phase_rad": best["tail_phase_rad"],
+                "mean_cost_eq21": float(np.mean([r["cost_eq21"] for r in ok])),
+                "waist_phase_spread": w_spread,
+                "tail_phase_spread": t_spread,
+                "failed": len(rs) - len(ok),
+            }
+        )
     costs = [r["cost_eq21"] for r in rows if r["ok"]]
     return {
         "failed": sum(not r["ok"] for r in rows),
@@ -226,12 +260,21 @@ def fig10_summary(rows: list[dict]) -> dict:
 
 
 def run_fig13(
-    out: Path, evaluator: Evaluator, *, start: GaitParams,
-    amplitudes_deg=FIG13_AMPLITUDES_DEG, budget: int = 200, sigma0: float = 0.08,
-    seed: int = 1, hold: opt.SpeedHold | None = None, resume: bool = False,
-    progress: bool = True, command: list[str] | None = None, free_period: bool = True,
+    out: Path,
+    evaluator: Evaluator,
+    *,
+    start: GaitParams,
+    amplitudes_deg=FIG13_AMPLITUDES_DEG,
+    budget: int = 200,
+    sigma0: float = 0.08,
+    seed: int = 1,
+    hold: opt.SpeedHold | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    command: list[str] | None = None,
+    free_period: bool = True,
     passes: int | None = None,
-) -> dict:  # fmt: skip
+) -> dict:
     """Fig 13 sweep into ``out``: table, CSV, figure and trend summary.
 
     Writes ``fig13.parquet``, ``fig13.csv``, ``fig13.png`` and ``fig13_summary.json``
@@ -269,17 +312,28 @@ def run_fig13(
     bounds = opt.param_bounds(compile_model(evaluator.spec.morph()), period=free_period)
     period0 = evaluator.spec.period if start.period_s is None else start.period_s
     settings = {
-        "amplitudes_deg": amps, "budget_per_amplitude": budget, "sigma0": sigma0,
-        "seed": seed, "speed_hold": hold.as_dict(),
+        "amplitudes_deg": amps,
+        "budget_per_amplitude": budget,
+        "sigma0": sigma0,
+        "seed": seed,
+        "speed_hold": hold.as_dict(),
         "body_phases_rad": [start.waist_phase, start.tail_phase],
         "start_legs": {k: v for k, v in start.as_dict().items() if k in LEG_PARAMS},
         "rule": "waist amplitude = A, tail amplitude = -A; legs re-optimised (CMA-ES)",
-        "period": ({"free": True, "bounds_s": list(PERIOD_BOUNDS_S), "start_s": period0}
-                   if free_period else {"free": False, "held_s": period0}),
+        "period": (
+            {"free": True, "bounds_s": list(PERIOD_BOUNDS_S), "start_s": period0}
+            if free_period
+            else {"free": False, "held_s": period0}
+        ),
         "passes": passes,
-    }  # fmt: skip
-    store = ResultStore(out, "fig13", _meta("fig13", evaluator, settings, command),
-                        match=("sweep", "settings", "model"), resume=resume)  # fmt: skip
+    }
+    store = ResultStore(
+        out,
+        "fig13",
+        _meta("fig13", evaluator, settings, command),
+        match=("sweep", "settings", "model"),
+        resume=resume,
+    )
     done = {int(r["index"]): r for r in store.done()}
     free = np.array([n in searched for n in names])
     x_prev = (start.with_period(period0) if free_period else start).vector()
@@ -299,16 +353,32 @@ def run_fig13(
                 continue
             x0 = x_prev.copy()
             x0[0], x0[2] = math.radians(a), -math.radians(a)
-            r = opt.cmaes(evaluator, x0, bounds=bounds, budget=budget, sigma0=sigma0,
-                          seed=seed + index, hold=hold, restarts=0, free=free,
-                          progress=bar.update)  # fmt: skip
+            r = opt.cmaes(
+                evaluator,
+                x0,
+                bounds=bounds,
+                budget=budget,
+                sigma0=sigma0,
+                seed=seed + index,
+                hold=hold,
+                restarts=0,
+                free=free,
+                progress=bar.update,
+            )
             if r.interrupted:
                 raise KeyboardInterrupt
-            row = {"index": index, "amplitude_deg": a, "pass": 1 + (index >= len(amps)),
-                   "period_s": period0, **r.params(), "objective": r.f,
-                   **{k: r.result.get(k, math.nan) for k in RESULT_KEYS},
-                   "ok": bool(r.result.get("ok", False)), "evaluations": r.evaluations,
-                   "wall_s": r.wall_s}  # fmt: skip
+            row = {
+                "index": index,
+                "amplitude_deg": a,
+                "pass": 1 + (index >= len(amps)),
+                "period_s": period0,
+                **r.params(),
+                "objective": r.f,
+                **{k: r.result.get(k, math.nan) for k in RESULT_KEYS},
+                "ok": bool(r.result.get("ok", False)),
+                "evaluations": r.evaluations,
+                "wall_s": r.wall_s,
+            }
             store.add(row)
             store.flush()
             x_prev = r.x if row["ok"] else x_prev
@@ -318,16 +388,34 @@ def run_fig13(
     wall = time.perf_counter() - t0
     searched_rows = store.finish({"wall_s_last_run": wall})
     rows = best_per_amplitude(searched_rows)
-    cols = ["amplitude_deg", "stride_length_mm", "stride_duration_ms", "stride_frequency_hz",
-            "duty_factor", "period_s", "speed_m_s", "cost_eq21", "objective", "hip_height_mm",
-            "flight_share",
-            *PARAM_NAMES, "evaluations", "pass"]  # fmt: skip
+    cols = [
+        "amplitude_deg",
+        "stride_length_mm",
+        "stride_duration_ms",
+        "stride_frequency_hz",
+        "duty_factor",
+        "period_s",
+        "speed_m_s",
+        "cost_eq21",
+        "objective",
+        "hip_height_mm",
+        "flight_share",
+        *PARAM_NAMES,
+        "evaluations",
+        "pass",
+    ]
     from lizard_mj.biomech.figures import fig13_curves
 
-    trend = {**fig13_trend(rows, bounds), "free_period": free_period, "passes": passes,
-             "pass_kept": [r["pass"] for r in rows],
-             "pass_gain": pass_gain(searched_rows), "wall_s_last_run": wall,
-             "settings": settings, "versions": versions()}  # fmt: skip
+    trend = {
+        **fig13_trend(rows, bounds),
+        "free_period": free_period,
+        "passes": passes,
+        "pass_kept": [r["pass"] for r in rows],
+        "pass_gain": pass_gain(searched_rows),
+        "wall_s_last_run": wall,
+        "settings": settings,
+        "versions": versions(),
+    }
     with OutputSet(out) as files:
         with open(files.path("fig13.csv"), "w", newline="") as f:
             w = csv.writer(f)
@@ -369,17 +457,30 @@ def pass_gain(rows: list[dict]) -> dict:
         return {}
     ratio = [two[a]["objective"] / one[a]["objective"] for a in both]
     # Each pass alone: how much of the trend is the path the continuation took.
-    rho = {str(k): fig13_trend(list(d.values()))["stride_length_mm"].get("rho", math.nan)
-           for k, d in ((1, one), (2, two))}  # fmt: skip
-    return {"amplitudes": len(both), "objective_ratio_min": float(min(ratio)),
-            "objective_ratio_max": float(max(ratio)),
-            "pass2_better": int(sum(x < 1 for x in ratio)),
-            "stride_length_rho_by_pass": rho}  # fmt: skip
+    rho = {
+        str(k): fig13_trend(list(d.values()))["stride_length_mm"].get("rho", math.nan)
+        for k, d in ((1, one), (2, two))
+    }
+    return {
+        "amplitudes": len(both),
+        "objective_ratio_min": float(min(ratio)),
+        "objective_ratio_max": float(max(ratio)),
+        "pass2_better": int(sum(x < 1 for x in ratio)),
+        "stride_length_rho_by_pass": rho,
+    }
 
 
 #: Fig 13's quantities whose trend with amplitude :func:`fig13_trend` measures.
-FIG13_TRENDS = ("stride_length_mm", "stride_duration_ms", "stride_frequency_hz", "duty_factor",
-                "flight_share", "period_s", "speed_m_s", "cost_eq21")  # fmt: skip
+FIG13_TRENDS = (
+    "stride_length_mm",
+    "stride_duration_ms",
+    "stride_frequency_hz",
+    "duty_factor",
+    "flight_share",
+    "period_s",
+    "speed_m_s",
+    "cost_eq21",
+)
 
 
 def fig13_trend(rows: list[dict], bounds: tuple | None = None) -> dict:
@@ -409,9 +510,15 @@ def fig13_trend(rows: list[dict], bounds: tuple | None = None) -> dict:
         if len(v) >= 3 and np.ptp(v) > 0:
             res = spearmanr(amp, v)
             rho, p = float(res[0]), float(res[1])
-        out[key] = {"rho": rho, "p": p, "first": float(v[0]), "last": float(v[-1]),
-                    "min": float(v.min()), "max": float(v.max()),
-                    "paper": list(FIG13_PAPER[key]) if key in FIG13_PAPER else None}  # fmt: skip
+        out[key] = {
+            "rho": rho,
+            "p": p,
+            "first": float(v[0]),
+            "last": float(v[-1]),
+            "min": float(v.min()),
+            "max": float(v.max()),
+            "paper": list(FIG13_PAPER[key]) if key in FIG13_PAPER else None,
+        }
     if bounds is not None:
         lo, hi = (np.asarray(b, dtype=float) for b in bounds)
         names = (*LEG_PARAMS, *([PERIOD_PARAM] if len(lo) > len(PARAM_NAMES) else []))
@@ -419,7 +526,6 @@ def fig13_trend(rows: list[dict], bounds: tuple | None = None) -> dict:
         for n in names:
             j = FREE_PERIOD_NAMES.index(n)
             tol = 0.005 * (hi[j] - lo[j])
-            on[n] = [r["amplitude_deg"] for r in ok
-                     if min(r[n] - lo[j], hi[j] - r[n]) <= tol]  # fmt: skip
+            on[n] = [r["amplitude_deg"] for r in ok if min(r[n] - lo[j], hi[j] - r[n]) <= tol]
         out["on_bound"] = on
     return out

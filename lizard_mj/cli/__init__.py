@@ -76,12 +76,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"lizard-mj: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:  # a full disk, a folder that went away, ...
-        print(f"lizard-mj: error: {os_error(exc, exc.filename or 'the results')}",
-              file=sys.stderr)  # fmt: skip
+        print(f"lizard-mj: error: {os_error(exc, exc.filename or 'the results')}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("lizard-mj: interrupted; finished results are kept (sweeps: rerun with --resume)",
-              file=sys.stderr)  # fmt: skip
+        print(
+            "lizard-mj: interrupted; finished results are kept (sweeps: rerun with --resume)",
+            file=sys.stderr,
+        )
         return 130
 
 

@@ -39,7 +39,8 @@ def integer(kind: str, minimum: int | None = None, maximum: int | None = None):
             v = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(
-                f"{kind} must be an integer, got {text[:40]!r}") from None
+                f"{kind} must be an integer, got {text[:40]!r}"
+            ) from None
         if minimum is not None and v < minimum:
             raise argparse.ArgumentTypeError(f"{kind} must be >= {minimum}, got {v}")
         if maximum is not None and v > maximum:
@@ -62,8 +63,9 @@ def max_parallel() -> int:
     cores = os.cpu_count() or 1
     try:
         with open("/proc/meminfo") as f:
-            avail = next(int(line.split()[1]) * 1024 for line in f
-                         if line.startswith("MemAvailable:"))  # fmt: skip
+            avail = next(
+                int(line.split()[1]) * 1024 for line in f if line.startswith("MemAvailable:")
+            )
     except (OSError, StopIteration, ValueError):
         avail = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_AVPHYS_PAGES")
     return max(1, min(16 * cores, avail // WORKER_BYTES))

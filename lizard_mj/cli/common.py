@@ -6,8 +6,10 @@ import argparse
 import sys
 from pathlib import Path
 
-PRESET_HELP = ("a named gait: 'authors' (the authors' published optimum) or 'optimum' (our "
-               "CMA-ES optimum of Eq 21 at 4 m/s)")  # fmt: skip
+PRESET_HELP = (
+    "a named gait: 'authors' (the authors' published optimum) or 'optimum' (our "
+    "CMA-ES optimum of Eq 21 at 4 m/s)"
+)
 
 
 class Parser(argparse.ArgumentParser):
@@ -40,14 +42,18 @@ def gait_params(args):
 def add_contact_model(p: argparse.ArgumentParser) -> None:
     """``--stance`` and ``--yaw-hold``: the stance contact and when the pelvis yaw is held."""
     p.add_argument(
-        "--stance", choices=("weld", "connect"), default="weld",
+        "--stance",
+        choices=("weld", "connect"),
+        default="weld",
         help="stance contact: 'weld' (default, the paper's Eq 11: the foot held in position, "
         "heading and roll, pitching about the toe; the ground's moment on it is the GRM) or "
         "'connect' (the toe alone pinned; the GRM servo at the head holds the yaw)",
-    )  # fmt: skip
+    )
     p.add_argument(
-        "--yaw-hold", choices=("always", "stance"), default="always",
+        "--yaw-hold",
+        choices=("always", "stance"),
+        default="always",
         help="when the pelvis yaw is held on 20 deg sin(2 pi t/T): all stride as the paper "
         "prescribes (default; in flight by the GRM servo at the head) or only while a hind "
         "foot is on the ground (no external moment in flight)",
-    )  # fmt: skip
+    )

@@ -34,21 +34,47 @@ examples:
 
 def add_parsers(sub) -> None:
     """Add ``crosscheck`` to the ``lizard-mj`` subparsers."""
-    c = sub.add_parser("crosscheck", help="compare the 33-DOF model with the authors' code "
-                       "(GNU Octave)", description=HELP,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    c.add_argument("--authors-repo", type=Path, required=True, metavar="DIR",
-                   help="checkout of imationzzz/LizardSimulation")
+    c = sub.add_parser(
+        "crosscheck",
+        help="compare the 33-DOF model with the authors' code (GNU Octave)",
+        description=HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    c.add_argument(
+        "--authors-repo",
+        type=Path,
+        required=True,
+        metavar="DIR",
+        help="checkout of imationzzz/LizardSimulation",
+    )
     c.add_argument("--out", type=Path, required=True, help="output folder")
-    c.add_argument("--preset", action="append", default=[], metavar="NAME",
-                   help="a named gait (authors, optimum); repeatable")
-    c.add_argument("--params", action="append", default=[], type=Path, metavar="FILE.json",
-                   help="a parameter file (nine Table 4 values, rad); repeatable")
-    c.add_argument("--torque-window", metavar="START:STOP",
-                   help="their steps (1-based, STOP exclusive, at most 400) whose torques are "
-                   "compared; default: 40 steps around the left lift-off in the last period")
-    c.add_argument("--docs", type=Path, metavar="DIR",
-                   help="also write DIR/crosscheck.md and its figures (DIR/crosscheck/)")
+    c.add_argument(
+        "--preset",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="a named gait (authors, optimum); repeatable",
+    )
+    c.add_argument(
+        "--params",
+        action="append",
+        default=[],
+        type=Path,
+        metavar="FILE.json",
+        help="a parameter file (nine Table 4 values, rad); repeatable",
+    )
+    c.add_argument(
+        "--torque-window",
+        metavar="START:STOP",
+        help="their steps (1-based, STOP exclusive, at most 400) whose torques are "
+        "compared; default: 40 steps around the left lift-off in the last period",
+    )
+    c.add_argument(
+        "--docs",
+        type=Path,
+        metavar="DIR",
+        help="also write DIR/crosscheck.md and its figures (DIR/crosscheck/)",
+    )
     c.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
@@ -68,8 +94,9 @@ def cmd_crosscheck(args) -> int:
         gaits = study.default_gaits()
     writable_dir(args.out)
     with OutputSet(args.out) as out:
-        doc = study.run_crosscheck(args.authors_repo, gaits, out, window, command_line(),
-                                   progress=not args.quiet)  # fmt: skip
+        doc = study.run_crosscheck(
+            args.authors_repo, gaits, out, window, command_line(), progress=not args.quiet
+        )
         out.commit(last=["crosscheck.json"])
     if args.docs is not None:
         import shutil
@@ -85,10 +112,12 @@ def cmd_crosscheck(args) -> int:
             docs.commit(last=["crosscheck.md"])
     for r in doc["gaits"]:
         k, m = r["kinematics"], r["metrics"]["stride_length_mm"]
-        print(f"{r['gait']}: stride theirs {m['authors_code']:.2f} mm, our replica "
-              f"{m['our_sliding_replica']:.2f}, our forward {m['our_forward_model']:.2f}; "
-              f"J points {k['points_J1_J20_m']['max_abs']:.2g} m, flags differing "
-              f"{k['stance_flag_mismatches']}")
+        print(
+            f"{r['gait']}: stride theirs {m['authors_code']:.2f} mm, our replica "
+            f"{m['our_sliding_replica']:.2f}, our forward {m['our_forward_model']:.2f}; "
+            f"J points {k['points_J1_J20_m']['max_abs']:.2g} m, flags differing "
+            f"{k['stance_flag_mismatches']}"
+        )
     print(f"wrote {args.out / 'crosscheck.json'} and crosscheck.md")
     return 0
 

@@ -49,30 +49,40 @@ def add_parsers(sub) -> None:
         "4.4/2.76/2.0 g, shoulder/hip offsets of the authors' code)",
     )
     g.add_argument(
-        "--periods", type=integer("--periods", 2, 1000), default=4,
+        "--periods",
+        type=integer("--periods", 2, 1000),
+        default=4,
         help="stride periods to simulate, the last measured (default 4; T = 0.03 s each)",
-    )  # fmt: skip
+    )
     g.add_argument(
-        "--timestep", type=number("timestep"), default=None,
+        "--timestep",
+        type=number("timestep"),
+        default=None,
         help="MuJoCo time step in s (default 1e-5 = T/3000); must divide T = 0.03 s",
-    )  # fmt: skip
+    )
     g.add_argument(
-        "--integrator", default="discrete",
+        "--integrator",
+        default="discrete",
         help="MuJoCo integrator: discrete (default: constraints and implicit servos solved "
         "together, stable with a welded foot), implicitfast or implicit; Euler is unstable "
         "with these servo gains",
-    )  # fmt: skip
+    )
     add_contact_model(g)
     g.add_argument(
-        "--grm-at", choices=("root", "pelvis"), default="root",
+        "--grm-at",
+        choices=("root", "pelvis"),
+        default="root",
         help="where the GRM (the external yaw moment holding the pelvis yaw) acts: on the "
         "paper's virtual yaw joint q3 at the head (default), or on the pelvis, where the stance "
         "legs attach (then the waist no longer carries it)",
-    )  # fmt: skip
+    )
     g.add_argument(
-        "--period", type=number("--period"), default=None, metavar="S",
+        "--period",
+        type=number("--period"),
+        default=None,
+        metavar="S",
         help="stride period in s, 0.015-0.12 (default: the parameters' period_s, or 0.03)",
-    )  # fmt: skip
+    )
     g.add_argument("--no-figures", action="store_true", help="write no figures")
     g.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
@@ -85,13 +95,17 @@ def cmd_gait(args) -> int:
     if args.period is not None:
         params = params.with_period(args.period)
     morph = model.morphology(args.morphology)
-    cfg = gait.GaitConfig(periods=args.periods, yaw_hold=args.yaw_hold,
-                          stance=args.stance).validate()  # fmt: skip
+    cfg = gait.GaitConfig(
+        periods=args.periods, yaw_hold=args.yaw_hold, stance=args.stance
+    ).validate()
     out = args.out
     rec = study.run_gait(
         params,
-        preset=(args.preset if args.preset is None or args.period is None
-                else f"{args.preset} at period {args.period:g} s"),
+        preset=(
+            args.preset
+            if args.preset is None or args.period is None
+            else f"{args.preset} at period {args.period:g} s"
+        ),
         morph=morph,
         cfg=cfg,
         integrator=args.integrator,
@@ -103,8 +117,10 @@ def cmd_gait(args) -> int:
     )
     if not args.quiet:
         source = args.preset or args.params
-        print(f"gait: {source}, morphology {morph.name}, {args.stance} stance, yaw held "
-              f"{args.yaw_hold}")
+        print(
+            f"gait: {source}, morphology {morph.name}, {args.stance} stance, yaw held "
+            f"{args.yaw_hold}"
+        )
         print(study.table5(rec))
         print(
             f"\ncost Eq 21 {rec['cost_eq21']:.4g} N^2 m^2, "

@@ -25,29 +25,56 @@ examples:
 
 def add_video_options(p: argparse.ArgumentParser, slowdown: float, camera: str) -> None:
     """Camera, frame rate, slow-down and size options shared by render and theory --video."""
-    p.add_argument("--camera", choices=("top", "side", "track", "quad"), default=camera,
-                   help=f"view: top, side, track (following, oblique) or quad (front, side, "
-                   f"top and perspective in a 2 x 2 layout); default {camera}")  # fmt: skip
-    p.add_argument("--fps", type=number("--fps"), default=30.0,
-                   help="video frames per second (default 30)")
-    p.add_argument("--slowdown", type=number("--slowdown"), default=slowdown,
-                   help=f"seconds of video per simulated second (default {slowdown:g})")
-    p.add_argument("--width", type=integer("--width"), default=640,
-                   help="frame width in pixels (default 640; the whole quad for --camera quad)")
-    p.add_argument("--height", type=integer("--height"), default=480,
-                   help="frame height in pixels (default 480)")
+    p.add_argument(
+        "--camera",
+        choices=("top", "side", "track", "quad"),
+        default=camera,
+        help=f"view: top, side, track (following, oblique) or quad (front, side, "
+        f"top and perspective in a 2 x 2 layout); default {camera}",
+    )
+    p.add_argument(
+        "--fps", type=number("--fps"), default=30.0, help="video frames per second (default 30)"
+    )
+    p.add_argument(
+        "--slowdown",
+        type=number("--slowdown"),
+        default=slowdown,
+        help=f"seconds of video per simulated second (default {slowdown:g})",
+    )
+    p.add_argument(
+        "--width",
+        type=integer("--width"),
+        default=640,
+        help="frame width in pixels (default 640; the whole quad for --camera quad)",
+    )
+    p.add_argument(
+        "--height",
+        type=integer("--height"),
+        default=480,
+        help="frame height in pixels (default 480)",
+    )
 
 
 def add_parsers(sub) -> None:
     """Add ``render`` to the ``lizard-mj`` subparsers."""
-    r = sub.add_parser("render", help="offscreen MP4 of a gait on the 33-DOF model",
-                       description=HELP_RENDER,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    add_gait_source(r, "JSON with the nine Table 4 parameters by name (rad), flat or under "
-                    "'params' (gait.json and optimum.json work)")  # fmt: skip
+    r = sub.add_parser(
+        "render",
+        help="offscreen MP4 of a gait on the 33-DOF model",
+        description=HELP_RENDER,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_gait_source(
+        r,
+        "JSON with the nine Table 4 parameters by name (rad), flat or under "
+        "'params' (gait.json and optimum.json work)",
+    )
     r.add_argument("--out", type=Path, required=True, help="output .mp4 file")
-    r.add_argument("--periods", type=integer("--periods", 1, 100), default=2,
-                   help="stride periods shown (T = 30 ms each; default 2)")
+    r.add_argument(
+        "--periods",
+        type=integer("--periods", 1, 100),
+        default=2,
+        help="stride periods shown (T = 30 ms each; default 2)",
+    )
     add_video_options(r, slowdown=25.0, camera="track")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -61,13 +88,24 @@ def cmd_render(args) -> int:
         raise LizardInputError(f"--out must name an .mp4 file, got {args.out}")
     check_video(args.camera, args.fps, args.slowdown, args.width, args.height)
     params = gait_params(args)
-    info = gait_video(params, args.out, camera=args.camera, periods=args.periods, fps=args.fps,
-                      slowdown=args.slowdown, width=args.width, height=args.height,
-                      progress=not args.quiet)  # fmt: skip
+    info = gait_video(
+        params,
+        args.out,
+        camera=args.camera,
+        periods=args.periods,
+        fps=args.fps,
+        slowdown=args.slowdown,
+        width=args.width,
+        height=args.height,
+        progress=not args.quiet,
+    )
     if not args.quiet:
-        print(f"wrote {info['path']}: {info['frames']} frames, {info['width']}x"
-              f"{info['height']}, {info['fps']:g} fps ({info['sim_seconds'] * 1e3:.0f} ms "
-              f"simulated, {info['slowdown']:g}x slower)", file=sys.stdout)  # fmt: skip
+        print(
+            f"wrote {info['path']}: {info['frames']} frames, {info['width']}x"
+            f"{info['height']}, {info['fps']:g} fps ({info['sim_seconds'] * 1e3:.0f} ms "
+            f"simulated, {info['slowdown']:g}x slower)",
+            file=sys.stdout,
+        )
     return 0
 
 

@@ -85,122 +85,219 @@ examples:
 
 def _add_engine(p: argparse.ArgumentParser, default_timestep: str) -> None:
     p.add_argument(
-        "--backend", choices=("serial", "threads", "processes", "ray"), default="threads",
+        "--backend",
+        choices=("serial", "threads", "processes", "ray"),
+        default="threads",
         help="where the gait evaluations run: serial, a thread pool (default), spawned "
         "processes, or Ray (local instance, or a cluster with --address)",
-    )  # fmt: skip
-    p.add_argument("--workers", type=parallel("--workers"), default=None,
-                   help="parallel workers (default: every core)")  # fmt: skip
-    p.add_argument("--address", default=None,
-                   help="Ray cluster address, e.g. ray://head:10001 (--backend ray only)")
-    p.add_argument("--morphology", default="paper",
-                   help="'paper' (Table 2, default) or 'authors-code'")  # fmt: skip
+    )
+    p.add_argument(
+        "--workers",
+        type=parallel("--workers"),
+        default=None,
+        help="parallel workers (default: every core)",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="Ray cluster address, e.g. ray://head:10001 (--backend ray only)",
+    )
+    p.add_argument(
+        "--morphology", default="paper", help="'paper' (Table 2, default) or 'authors-code'"
+    )
     add_contact_model(p)
     p.add_argument(
-        "--grm-at", choices=("root", "pelvis"), default="root",
+        "--grm-at",
+        choices=("root", "pelvis"),
+        default="root",
         help="where the GRM acts: the paper's virtual yaw joint at the head (default) or "
         "the pelvis",
-    )  # fmt: skip
+    )
     p.add_argument(
-        "--timestep", type=number("--timestep"), default=None,
+        "--timestep",
+        type=number("--timestep"),
+        default=None,
         help=f"MuJoCo time step in s (default {default_timestep}); must divide T = 0.03 s "
         "(a gait with a period of its own keeps the same steps per period)",
-    )  # fmt: skip
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
 
 
 def _add_speed(p: argparse.ArgumentParser, unset: bool = False) -> None:
     """``--speed`` and ``--speed-tol``; ``unset``: no default here (the command resolves it)."""
-    p.add_argument("--speed", type=number("--speed"), default=None if unset else 4.0,
-                   help="target speed v* in m/s (default 4.0, section 4)")  # fmt: skip
     p.add_argument(
-        "--speed-tol", type=number("--speed-tol", allow_inf=True),
+        "--speed",
+        type=number("--speed"),
+        default=None if unset else 4.0,
+        help="target speed v* in m/s (default 4.0, section 4)",
+    )
+    p.add_argument(
+        "--speed-tol",
+        type=number("--speed-tol", allow_inf=True),
         default=None if unset else 0.05,
         help="half-width in m/s of the speed band with no penalty (default 0.05; 'inf' "
         "switches the speed hold off)",
-    )  # fmt: skip
+    )
 
 
 def add_parsers(sub) -> None:
     """Add ``optimize``, ``sweep`` and ``reproduce`` to the ``lizard-mj`` subparsers."""
-    o = sub.add_parser("optimize", help="CMA-ES search for the torque-minimising gait (Eq 21)",
-                       description=HELP_OPTIMIZE,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    o = sub.add_parser(
+        "optimize",
+        help="CMA-ES search for the torque-minimising gait (Eq 21)",
+        description=HELP_OPTIMIZE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     o.add_argument("--out", type=Path, required=True, help="output folder")
-    o.add_argument("--budget", type=integer("--budget", 1, 10**7), default=3000,
-                   help="most gait evaluations, all restarts together (default 3000)")
+    o.add_argument(
+        "--budget",
+        type=integer("--budget", 1, 10**7),
+        default=3000,
+        help="most gait evaluations, all restarts together (default 3000)",
+    )
     o.add_argument("--seed", type=seed(), default=1, help="random seed, 1 .. 2^32-1 (default 1)")
     o.add_argument(
-        "--sigma0", type=number("--sigma0"), default=0.15,
+        "--sigma0",
+        type=number("--sigma0"),
+        default=0.15,
         help="initial CMA-ES step in units of each parameter's bound width (default 0.15)",
-    )  # fmt: skip
-    o.add_argument("--start", choices=("authors", "random"), default="authors",
-                   help="start at the authors' preset (default) or a random point of the box")
-    o.add_argument("--restarts", type=integer("--restarts", 0, 100), default=2,
-                   help="CMA-ES restarts after the first run (IPOP, default 2)")
-    o.add_argument("--polish", action="store_true",
-                   help="polish the CMA-ES optimum with SLSQP (forward-difference gradients)")
-    o.add_argument("--free-period", action="store_true",
-                   help="search the stride period too (period_s in [0.015, 0.12] s, starting "
-                   "at 0.03 s)")  # fmt: skip
-    o.add_argument("--period", type=number("--period"), default=None, metavar="S",
-                   help="hold the stride period at S seconds, in [0.015, 0.12] (default "
-                   "0.03, section 4)")  # fmt: skip
+    )
+    o.add_argument(
+        "--start",
+        choices=("authors", "random"),
+        default="authors",
+        help="start at the authors' preset (default) or a random point of the box",
+    )
+    o.add_argument(
+        "--restarts",
+        type=integer("--restarts", 0, 100),
+        default=2,
+        help="CMA-ES restarts after the first run (IPOP, default 2)",
+    )
+    o.add_argument(
+        "--polish",
+        action="store_true",
+        help="polish the CMA-ES optimum with SLSQP (forward-difference gradients)",
+    )
+    o.add_argument(
+        "--free-period",
+        action="store_true",
+        help="search the stride period too (period_s in [0.015, 0.12] s, starting at 0.03 s)",
+    )
+    o.add_argument(
+        "--period",
+        type=number("--period"),
+        default=None,
+        metavar="S",
+        help="hold the stride period at S seconds, in [0.015, 0.12] (default 0.03, section 4)",
+    )
     _add_speed(o)
     _add_engine(o, "1e-5 = T/3000")
 
-    s = sub.add_parser("sweep", help="the paper's sweeps: fig10 (cost maps) or fig13 "
-                       "(stride vs undulation)", description=HELP_SWEEP,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    s = sub.add_parser(
+        "sweep",
+        help="the paper's sweeps: fig10 (cost maps) or fig13 (stride vs undulation)",
+        description=HELP_SWEEP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     s.add_argument("figure", choices=("fig10", "fig13"), help="which sweep")
     s.add_argument("--out", type=Path, required=True, help="output folder")
-    s.add_argument("--resume", action="store_true",
-                   help="finish a sweep already in --out, computing only the missing points")
-    s.add_argument("--resolution", type=integer("--resolution", 1, 400), default=None,
-                   help="fig10: phase samples per axis in each panel (default 40, the paper's)")
     s.add_argument(
-        "--amplitudes", type=number("amplitude"), nargs="+", default=None, metavar="DEG",
+        "--resume",
+        action="store_true",
+        help="finish a sweep already in --out, computing only the missing points",
+    )
+    s.add_argument(
+        "--resolution",
+        type=integer("--resolution", 1, 400),
+        default=None,
+        help="fig10: phase samples per axis in each panel (default 40, the paper's)",
+    )
+    s.add_argument(
+        "--amplitudes",
+        type=number("amplitude"),
+        nargs="+",
+        default=None,
+        metavar="DEG",
         help="fig10: panel amplitudes in deg (default 10 20 30 40); fig13: the amplitudes "
         "(default 2 4 ... 40)",
-    )  # fmt: skip
-    s.add_argument("--budget", type=integer("--budget", 1, 10**6), default=None,
-                   help="fig13: CMA-ES evaluations per amplitude and pass (default 200; with "
-                   "the period free 400 settles the trend, as reproduce runs it)")
-    s.add_argument("--seed", type=seed(), default=None,
-                   help="fig13: random seed, 1 .. 2^32-1 (default 1)")
-    s.add_argument("--passes", type=integer("--passes", 1, 2), default=None,
-                   help="fig13: 1 (up the amplitudes) or 2 (up, then back down from the "
-                   "largest; each amplitude keeps the better search). Default 2 with the "
-                   "period free, 1 with --fixed-period")  # fmt: skip
-    s.add_argument("--fixed-period", action="store_const", const=True, default=None,
-                   help="fig13: hold the stride period at T = 30 ms (default: searched with "
-                   "the legs, 15-120 ms, as the paper's Fig 13 has it)")  # fmt: skip
-    s.add_argument("--flush-every", type=number("--flush-every"), default=None, metavar="S",
-                   help="fig10: seconds between writes of finished points to disk (default 5; "
-                   "0 writes every point)")  # fmt: skip
+    )
+    s.add_argument(
+        "--budget",
+        type=integer("--budget", 1, 10**6),
+        default=None,
+        help="fig13: CMA-ES evaluations per amplitude and pass (default 200; with "
+        "the period free 400 settles the trend, as reproduce runs it)",
+    )
+    s.add_argument(
+        "--seed", type=seed(), default=None, help="fig13: random seed, 1 .. 2^32-1 (default 1)"
+    )
+    s.add_argument(
+        "--passes",
+        type=integer("--passes", 1, 2),
+        default=None,
+        help="fig13: 1 (up the amplitudes) or 2 (up, then back down from the "
+        "largest; each amplitude keeps the better search). Default 2 with the "
+        "period free, 1 with --fixed-period",
+    )
+    s.add_argument(
+        "--fixed-period",
+        action="store_const",
+        const=True,
+        default=None,
+        help="fig13: hold the stride period at T = 30 ms (default: searched with "
+        "the legs, 15-120 ms, as the paper's Fig 13 has it)",
+    )
+    s.add_argument(
+        "--flush-every",
+        type=number("--flush-every"),
+        default=None,
+        metavar="S",
+        help="fig10: seconds between writes of finished points to disk (default 5; "
+        "0 writes every point)",
+    )
     _add_speed(s, unset=True)
     _add_engine(s, "2e-5 for fig10 (T/1500; docs/models.md), 1e-5 for fig13")
 
-    r = sub.add_parser("reproduce", help="the main job: every study and report.md",
-                       description=HELP_REPRODUCE,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    r = sub.add_parser(
+        "reproduce",
+        help="the main job: every study and report.md",
+        description=HELP_REPRODUCE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     r.add_argument("--out", type=Path, required=True, help="output folder")
     r.add_argument("--quick", action="store_true", help="coarse grids, small budgets")
     r.add_argument("--resume", action="store_true", help="resume the sweeps already in --out")
     r.add_argument("--seed", type=seed(), default=1, help="random seed, 1 .. 2^32-1 (default 1)")
     r.add_argument(
-        "--backend", choices=("serial", "threads", "processes", "ray"), default="threads",
+        "--backend",
+        choices=("serial", "threads", "processes", "ray"),
+        default="threads",
         help="where the gait evaluations run (default threads)",
-    )  # fmt: skip
-    r.add_argument("--workers", type=parallel("--workers"), default=None,
-                   help="parallel workers (default: every core)")
+    )
+    r.add_argument(
+        "--workers",
+        type=parallel("--workers"),
+        default=None,
+        help="parallel workers (default: every core)",
+    )
     r.add_argument("--address", default=None, help="Ray cluster address (--backend ray)")
-    r.add_argument("--docs", type=Path, default=None, metavar="DIR",
-                   help="also publish the report as DIR/results.md with its figures in "
-                   "DIR/results/ (the project's docs/results.md is made this way)")
-    r.add_argument("--crosscheck", type=Path, default=None, metavar="FILE",
-                   help="a crosscheck.json of 'lizard-mj crosscheck' (GNU Octave and the "
-                   "authors' code; not run here) whose table the report includes")
+    r.add_argument(
+        "--docs",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="also publish the report as DIR/results.md with its figures in "
+        "DIR/results/ (the project's docs/results.md is made this way)",
+    )
+    r.add_argument(
+        "--crosscheck",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="a crosscheck.json of 'lizard-mj crosscheck' (GNU Octave and the "
+        "authors' code; not run here) whose table the report includes",
+    )
     r.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
@@ -210,8 +307,13 @@ def _spec(args, default_timestep: float | None):
 
     morphology(args.morphology)  # a clear error for an unknown name, before any worker
     step = args.timestep if args.timestep is not None else default_timestep
-    return EvalSpec(morphology=args.morphology, grm_at=args.grm_at, stance=args.stance,
-                    yaw_hold=args.yaw_hold, timestep=step)  # fmt: skip
+    return EvalSpec(
+        morphology=args.morphology,
+        grm_at=args.grm_at,
+        stance=args.stance,
+        yaw_hold=args.yaw_hold,
+        timestep=step,
+    )
 
 
 def _hold(args):
@@ -233,11 +335,23 @@ def cmd_optimize(args) -> int:
     hold = _hold(args)
     out = args.out
     rec = run_optimize(
-        out, spec=spec, backend=args.backend, workers=args.workers, address=args.address,
-        budget=args.budget, seed=args.seed, sigma0=args.sigma0, start=args.start,
-        restarts=args.restarts, polish=args.polish, hold=hold, quiet=args.quiet,
-        command=command_line(), free_period=args.free_period, period=args.period,
-    )  # fmt: skip
+        out,
+        spec=spec,
+        backend=args.backend,
+        workers=args.workers,
+        address=args.address,
+        budget=args.budget,
+        seed=args.seed,
+        sigma0=args.sigma0,
+        start=args.start,
+        restarts=args.restarts,
+        polish=args.polish,
+        hold=hold,
+        quiet=args.quiet,
+        command=command_line(),
+        free_period=args.free_period,
+        period=args.period,
+    )
     if not args.quiet:
         print_optimum(rec)
         print(f"wrote {out / 'optimum.json'}")
@@ -255,28 +369,42 @@ def print_optimum(rec: dict) -> None:
     if rec["polish"]:
         p = rec["polish"]
         verdict = "helped" if p["improved"] else "did not help"
-        print(f"SLSQP polish {verdict}: f {p['before_f']:.5g} -> {p['after_f']:.5g} "
-              f"({100 * p['relative_change']:+.2f} %, {p['evaluations']} evaluations)")
+        print(
+            f"SLSQP polish {verdict}: f {p['before_f']:.5g} -> {p['after_f']:.5g} "
+            f"({100 * p['relative_change']:+.2f} %, {p['evaluations']} evaluations)"
+        )
     print("params (deg): " + ", ".join(f"{k} {v:.2f}" for k, v in rec["params_deg"].items()))
     if "period_s" in rec:
         held = "held" if rec.get("period_held_s") is not None else "searched"
         print(f"stride period {1e3 * rec['period_s']:.2f} ms ({held})")
     if rec.get("table5"):
-        print(f"Table 5: {rec['table5_within_2sd']} of {len(rec['table5'])} rows within 2 SD "
-              "of the real lizard: " + ", ".join(
-                  f"{r['quantity'].lower()} {r['ours']:.1f} {r['unit']}" for r in rec["table5"]))
+        print(
+            f"Table 5: {rec['table5_within_2sd']} of {len(rec['table5'])} rows within 2 SD "
+            "of the real lizard: "
+            + ", ".join(
+                f"{r['quantity'].lower()} {r['ours']:.1f} {r['unit']}" for r in rec["table5"]
+            )
+        )
     c = rec.get("timestep_check") or {}
     if c.get("ok"):
-        print(f"half the step ({c['half_timestep_s']:.3g} s) changes the cost by "
-              f"{100 * c['cost_rel_change']:+.2f} % and the stride by "
-              f"{100 * c['stride_rel_change']:+.2f} %")
+        print(
+            f"half the step ({c['half_timestep_s']:.3g} s) changes the cost by "
+            f"{100 * c['cost_rel_change']:+.2f} % and the stride by "
+            f"{100 * c['stride_rel_change']:+.2f} %"
+        )
 
 
 #: Flags each sweep uses, and their defaults; a flag of the other sweep is refused.
 SWEEP_FLAGS = {
     "fig10": {"resolution": 40, "flush_every": 5.0},
-    "fig13": {"budget": 200, "seed": 1, "speed": 4.0, "speed_tol": 0.05,
-              "fixed_period": False, "passes": None},
+    "fig13": {
+        "budget": 200,
+        "seed": 1,
+        "speed": 4.0,
+        "speed_tol": 0.05,
+        "fixed_period": False,
+        "passes": None,
+    },
 }
 
 
@@ -286,8 +414,9 @@ def _sweep_flags(args) -> None:
     for name in SWEEP_FLAGS[other]:
         if getattr(args, name) is not None:
             flag = "--" + name.replace("_", "-")
-            raise LizardInputError(f"{flag} is for sweep {other} only; sweep {args.figure} "
-                                   "does not use it")  # fmt: skip
+            raise LizardInputError(
+                f"{flag} is for sweep {other} only; sweep {args.figure} does not use it"
+            )
     for name, default in SWEEP_FLAGS[args.figure].items():
         if getattr(args, name) is None:
             setattr(args, name, default)
@@ -308,49 +437,78 @@ def cmd_sweep(args) -> int:
         _check_timestep(spec)
         amps = args.amplitudes or sweeps.FIG10_AMPLITUDES_DEG
         with Evaluator(spec, args.backend, args.workers, args.address) as ev:
-            s = sweeps.run_fig10(out, ev, legs=gait.preset("authors"), amplitudes_deg=amps,
-                                 resolution=args.resolution, resume=args.resume,
-                                 progress=not args.quiet, command=command,
-                                 flush_every_s=args.flush_every)  # fmt: skip
+            s = sweeps.run_fig10(
+                out,
+                ev,
+                legs=gait.preset("authors"),
+                amplitudes_deg=amps,
+                resolution=args.resolution,
+                resume=args.resume,
+                progress=not args.quiet,
+                command=command,
+                flush_every_s=args.flush_every,
+            )
         if not args.quiet:
-            print(f"fig10: {s['points']} points ({s['computed']} computed now, "
-                  f"{s['failed']} not runnable) in {s['wall_s']:.1f} s; cost "
-                  f"{s['cost_min']:.3g} .. {s['cost_max']:.3g} N^2 m^2")
+            print(
+                f"fig10: {s['points']} points ({s['computed']} computed now, "
+                f"{s['failed']} not runnable) in {s['wall_s']:.1f} s; cost "
+                f"{s['cost_min']:.3g} .. {s['cost_max']:.3g} N^2 m^2"
+            )
             print(f"wrote {s['table']} and {out / 'fig10.png'}")
         return 0
     spec = _spec(args, None)
     _check_timestep(spec)
     amps = args.amplitudes or sweeps.FIG13_AMPLITUDES_DEG
     with Evaluator(spec, args.backend, args.workers, args.address) as ev:
-        s = sweeps.run_fig13(out, ev, start=gait.preset("authors"), amplitudes_deg=amps,
-                             budget=args.budget, seed=args.seed, hold=_hold(args),
-                             resume=args.resume, progress=not args.quiet,
-                             command=command, free_period=not args.fixed_period,
-                             passes=args.passes)  # fmt: skip
+        s = sweeps.run_fig13(
+            out,
+            ev,
+            start=gait.preset("authors"),
+            amplitudes_deg=amps,
+            budget=args.budget,
+            seed=args.seed,
+            hold=_hold(args),
+            resume=args.resume,
+            progress=not args.quiet,
+            command=command,
+            free_period=not args.fixed_period,
+            passes=args.passes,
+        )
     if not args.quiet:
         for r in s["rows"]:
-            print(f"  {r['amplitude_deg']:5.1f} deg: stride {r['stride_length_mm']:.1f} mm, "
-                  f"{r['stride_duration_ms']:.1f} ms, duty {100 * r['duty_factor']:.1f} %, "
-                  f"speed {r['speed_m_s']:.3f} m/s, cost {r['cost_eq21']:.4g}")
+            print(
+                f"  {r['amplitude_deg']:5.1f} deg: stride {r['stride_length_mm']:.1f} mm, "
+                f"{r['stride_duration_ms']:.1f} ms, duty {100 * r['duty_factor']:.1f} %, "
+                f"speed {r['speed_m_s']:.3f} m/s, cost {r['cost_eq21']:.4g}"
+            )
         print_trend(s["trend"])
-        print(f"wrote {s['table']}, {out / 'fig13.csv'}, {out / 'fig13.png'} and "
-              f"{out / 'fig13_summary.json'}")
+        print(
+            f"wrote {s['table']}, {out / 'fig13.csv'}, {out / 'fig13.png'} and "
+            f"{out / 'fig13_summary.json'}"
+        )
     return 0
 
 
 def print_trend(trend: dict) -> None:
     """The Fig 13 trends: Spearman rho against amplitude and end points, ours and the paper's."""
-    for key, label, scale in (("stride_length_mm", "stride length (mm)", 1.0),
-                              ("stride_duration_ms", "stride duration (ms)", 1.0),
-                              ("stride_frequency_hz", "stride frequency (Hz)", 1.0),
-                              ("duty_factor", "duty factor (%)", 100.0)):  # fmt: skip
+    for key, label, scale in (
+        ("stride_length_mm", "stride length (mm)", 1.0),
+        ("stride_duration_ms", "stride duration (ms)", 1.0),
+        ("stride_frequency_hz", "stride frequency (Hz)", 1.0),
+        ("duty_factor", "duty factor (%)", 100.0),
+    ):
         t = trend.get(key)
         if not t:
             continue
-        paper = (f"; paper {t['paper'][0] * scale:.1f} -> {t['paper'][1] * scale:.1f}"
-                 if t.get("paper") else "")  # fmt: skip
-        print(f"  {label}: Spearman rho {t['rho']:+.2f}, {t['first'] * scale:.1f} -> "
-              f"{t['last'] * scale:.1f}{paper}")
+        paper = (
+            f"; paper {t['paper'][0] * scale:.1f} -> {t['paper'][1] * scale:.1f}"
+            if t.get("paper")
+            else ""
+        )
+        print(
+            f"  {label}: Spearman rho {t['rho']:+.2f}, {t['first'] * scale:.1f} -> "
+            f"{t['last'] * scale:.1f}{paper}"
+        )
 
 
 def cmd_reproduce(args) -> int:
@@ -360,10 +518,17 @@ def cmd_reproduce(args) -> int:
     out = args.out
     if args.crosscheck is not None:
         report.read_crosscheck(args.crosscheck)  # a bad file is one line, before any study
-    path = report.reproduce(out, quick=args.quick, resume=args.resume, seed=args.seed,
-                            backend=args.backend, workers=args.workers,
-                            address=args.address, quiet=args.quiet,
-                            crosscheck=args.crosscheck)  # fmt: skip
+    path = report.reproduce(
+        out,
+        quick=args.quick,
+        resume=args.resume,
+        seed=args.seed,
+        backend=args.backend,
+        workers=args.workers,
+        address=args.address,
+        quiet=args.quiet,
+        crosscheck=args.crosscheck,
+    )
     if args.docs is not None:
         path = report.publish(out, args.docs)
     if not args.quiet:

@@ -127,11 +127,15 @@ def add_parsers(sub) -> None:
     )
     t.add_argument("--no-figures", action="store_true", help="write no figures")
     t.add_argument("--quiet", action="store_true", help="no progress bar, no table")
-    t.add_argument("--video", type=Path, default=None, metavar="FILE.mp4",
-                   help="also render the (first) variant's optimum offscreen to this MP4 "
-                   "(see lizard-mj render --help)")  # fmt: skip
+    t.add_argument(
+        "--video",
+        type=Path,
+        default=None,
+        metavar="FILE.mp4",
+        help="also render the (first) variant's optimum offscreen to this MP4 "
+        "(see lizard-mj render --help)",
+    )
     add_video_options(t, slowdown=10.0, camera="top")
-
 
 
 def _morphology(args, base):
@@ -177,15 +181,25 @@ def cmd_theory(args) -> int:
     from lizard_mj.three_link.sim import ThreeLinkSim
 
     # The integrator and the step are checked here, before the progress bar and any work.
-    ThreeLinkSim(morphs[names[0]], cfg, integrator=args.integrator, timestep=args.timestep,
-                 nthread=1)  # fmt: skip
+    ThreeLinkSim(
+        morphs[names[0]], cfg, integrator=args.integrator, timestep=args.timestep, nthread=1
+    )
     out = args.out
     records = study.run_variants(
-        morphs, out, cfg, grm_max=grm, evaluate_only=evaluate, starts=starts,
-        integrator=args.integrator, timestep=args.timestep, nthread=args.threads,
-        check_integrators=not args.no_integrator_check, figures=not args.no_figures,
-        custom=custom, quiet=args.quiet,
-    )  # fmt: skip
+        morphs,
+        out,
+        cfg,
+        grm_max=grm,
+        evaluate_only=evaluate,
+        starts=starts,
+        integrator=args.integrator,
+        timestep=args.timestep,
+        nthread=args.threads,
+        check_integrators=not args.no_integrator_check,
+        figures=not args.no_figures,
+        custom=custom,
+        quiet=args.quiet,
+    )
     if not args.quiet:
         print(study.format_table(records))
         print(f"\nwrote {out}")
@@ -194,13 +208,26 @@ def cmd_theory(args) -> int:
         from lizard_mj.three_link.sim import ThreeLinkSim, Undulation
 
         rec = records[0]
-        x = Undulation.from_degrees(rec["waist_amplitude_deg"], rec["waist_phase_rad"],
-                                    rec["tail_amplitude_deg"], rec["tail_phase_rad"]).vector()
-        sim = ThreeLinkSim(morphs[names[0]], cfg, integrator=args.integrator,
-                           timestep=args.timestep, nthread=1)  # fmt: skip
-        info = theory_video(sim, x, args.video, camera=args.camera, fps=args.fps,
-                            slowdown=args.slowdown, width=args.width, height=args.height,
-                            progress=not args.quiet)  # fmt: skip
+        x = Undulation.from_degrees(
+            rec["waist_amplitude_deg"],
+            rec["waist_phase_rad"],
+            rec["tail_amplitude_deg"],
+            rec["tail_phase_rad"],
+        ).vector()
+        sim = ThreeLinkSim(
+            morphs[names[0]], cfg, integrator=args.integrator, timestep=args.timestep, nthread=1
+        )
+        info = theory_video(
+            sim,
+            x,
+            args.video,
+            camera=args.camera,
+            fps=args.fps,
+            slowdown=args.slowdown,
+            width=args.width,
+            height=args.height,
+            progress=not args.quiet,
+        )
         if not args.quiet:
             print(f"wrote {info['path']}: {info['frames']} frames")
     return 0

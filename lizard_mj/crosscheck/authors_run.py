@@ -30,13 +30,19 @@ from lizard_mj.errors import LizardInputError
 
 #: Files a snapshot of the authors' repository must hold for the cross-check.
 REQUIRED_FILES = (
-    "RunLizard.m", "PosJ.m", "COM.m", "COMNq.m", "DynEquAndVirJ.m",
-    "ConDynEquAndVirJForHind.m", "A1Mat.m", "A15Mat.m", "gMat.m",
-)  # fmt: skip
+    "RunLizard.m",
+    "PosJ.m",
+    "COM.m",
+    "COMNq.m",
+    "DynEquAndVirJ.m",
+    "ConDynEquAndVirJForHind.m",
+    "A1Mat.m",
+    "A15Mat.m",
+    "gMat.m",
+)
 
 GET_REPO = (
-    "get it with 'git clone https://github.com/imationzzz/LizardSimulation' and pass that "
-    "folder"
+    "get it with 'git clone https://github.com/imationzzz/LizardSimulation' and pass that folder"
 )
 GET_OCTAVE = "install GNU Octave (Debian/Ubuntu: 'apt-get install octave')"
 
@@ -51,21 +57,58 @@ _ANIMATION = "%% Animation"
 _LOOP = "for i=1:RunNum"
 
 #: The morphology arrays of their RunLizard.m are read from it, not typed here.
-_MORPH_NAMES = ("bodyM", "lforeM", "rforeM", "lhindM", "rhindM", "bodyL", "lforeL", "rforeL",
-                "lhindL", "rhindL", "bodyW", "lforeW", "rforeW", "lhindW", "rhindW", "bodyH",
-                "lforeH", "rforeH", "lhindH", "rhindH", "shopelP")  # fmt: skip
+_MORPH_NAMES = (
+    "bodyM",
+    "lforeM",
+    "rforeM",
+    "lhindM",
+    "rhindM",
+    "bodyL",
+    "lforeL",
+    "rforeL",
+    "lhindL",
+    "rhindL",
+    "bodyW",
+    "lforeW",
+    "rforeW",
+    "lhindW",
+    "rhindW",
+    "bodyH",
+    "lforeH",
+    "rforeH",
+    "lhindH",
+    "rhindH",
+    "shopelP",
+)
 #: Their matrix functions' morphology arguments, in their order.
 _MORPH_ARGS = ", ".join(_MORPH_NAMES)
 
 
 def _octave_command(octave: str, repo: Path, folder: str, script: str) -> list[str]:
     """Octave running ``folder/script.m`` with their repository on its path."""
-    return [octave, "--no-gui", "--quiet", "--no-window-system", "--eval",
-            f"addpath('{repo}'); cd('{folder}'); {script}"]  # fmt: skip
+    return [
+        octave,
+        "--no-gui",
+        "--quiet",
+        "--no-window-system",
+        "--eval",
+        f"addpath('{repo}'); cd('{folder}'); {script}",
+    ]
 
 
-SAVED = ("Q", "q", "dq", "d2q", "Tor", "For", "Cont", "Com", "LizHeight", "T",
-         *(f"PointJ{k}" for k in range(1, 21)))  # fmt: skip
+SAVED = (
+    "Q",
+    "q",
+    "dq",
+    "d2q",
+    "Tor",
+    "For",
+    "Cont",
+    "Com",
+    "LizHeight",
+    "T",
+    *(f"PointJ{k}" for k in range(1, 21)),
+)
 
 
 def check_repo(path: str | Path) -> Path:
@@ -94,8 +137,9 @@ def find_octave() -> str:
     raise LizardInputError(f"GNU Octave not found (octave-cli on PATH); {GET_OCTAVE}")
 
 
-def derived_script(source: str, x: np.ndarray, *, periods: int, window: tuple[int, int],
-                   out_mat: str) -> str:  # fmt: skip
+def derived_script(
+    source: str, x: np.ndarray, *, periods: int, window: tuple[int, int], out_mat: str
+) -> str:
     """Their RunLizard.m, made into the cross-check's run (see the module docstring).
 
     Args:
@@ -105,8 +149,11 @@ def derived_script(source: str, x: np.ndarray, *, periods: int, window: tuple[in
         window: First and last step (1-based, inclusive) whose torques are computed.
         out_mat: Where the script saves its arrays (MAT v7).
     """
-    for pat, what in ((_X_LINE, "design vector 'x = [...]'"), (_RUNNUM, "'RunNum = ...'"),
-                      (_PERIOD, "'PeriodTime = ...'")):  # fmt: skip
+    for pat, what in (
+        (_X_LINE, "design vector 'x = [...]'"),
+        (_RUNNUM, "'RunNum = ...'"),
+        (_PERIOD, "'PeriodTime = ...'"),
+    ):
         if len(pat.findall(source)) != 1:
             raise LizardInputError(
                 f"the authors' RunLizard.m has no single {what} line: not the published "
@@ -119,11 +166,12 @@ def derived_script(source: str, x: np.ndarray, *, periods: int, window: tuple[in
     vec = "; ".join(repr(float(v)) for v in x)
     s = _X_LINE.sub(lambda _: f"x = [{vec}];", source)
     s = _RUNNUM.sub(lambda _: f"RunNum = PeriodNum*{int(periods)};", s)
-    s = _TORQUE_CALL.sub(
-        lambda m: f"if (i >= XC_W0) && (i <= XC_W1)\n{m.group(0)}\nend", s
+    s = _TORQUE_CALL.sub(lambda m: f"if (i >= XC_W0) && (i <= XC_W1)\n{m.group(0)}\nend", s)
+    s = s.replace(
+        _LOOP,
+        f"{_LOOP}\n    if mod(i, 200) == 0, printf('XC_STEP %d\\n', i); fflush(stdout); end",
+        1,
     )
-    s = s.replace(_LOOP, f"{_LOOP}\n    if mod(i, 200) == 0, printf('XC_STEP %d\\n', i); "
-                  "fflush(stdout); end", 1)  # fmt: skip
     s = s.split(_ANIMATION)[0]
     head = f"XC_W0 = {int(window[0])}; XC_W1 = {int(window[1])};\n"
     names = "', '".join(SAVED)
@@ -148,8 +196,15 @@ class AuthorsRun:
         return np.stack([self.arrays[f"PointJ{k}"].T for k in range(1, 21)], axis=1)
 
 
-def run_authors(repo: Path, x, *, periods: int = 4, window: tuple[int, int] = (0, -1),
-                timeout: float = 3600.0, progress=None) -> AuthorsRun:  # fmt: skip
+def run_authors(
+    repo: Path,
+    x,
+    *,
+    periods: int = 4,
+    window: tuple[int, int] = (0, -1),
+    timeout: float = 3600.0,
+    progress=None,
+) -> AuthorsRun:
     """Run the authors' code for a gait under Octave and read its arrays back.
 
     Args:
@@ -172,15 +227,17 @@ def run_authors(repo: Path, x, *, periods: int = 4, window: tuple[int, int] = (0
     source = (repo / "RunLizard.m").read_text(encoding="utf-8", errors="replace")
     with tempfile.TemporaryDirectory(prefix="lizard-mj-octave-") as tmp:
         out_mat = os.path.join(tmp, "authors_run.mat")
-        script = derived_script(source, np.asarray(x, float), periods=periods, window=window,
-                                out_mat=out_mat)  # fmt: skip
+        script = derived_script(
+            source, np.asarray(x, float), periods=periods, window=window, out_mat=out_mat
+        )
         (Path(tmp) / "lizard_xc_run.m").write_text(script, encoding="utf-8")
         cmd = _octave_command(octave, repo, tmp, "lizard_xc_run")
         t0 = time.perf_counter()
         lines: list[str] = []
         env = {**os.environ, "OCTAVE_HISTFILE": os.devnull}
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                cwd=tmp, env=env)  # fmt: skip
+        proc = subprocess.Popen(
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp, env=env
+        )
         try:
             assert proc.stdout is not None
             for line in proc.stdout:
@@ -209,8 +266,14 @@ def run_authors(repo: Path, x, *, periods: int = 4, window: tuple[int, int] = (0
     for k, v in arrays.items():
         if not np.all(np.isfinite(v)):
             raise LizardInputError(f"the authors' code gave non-finite {k} for this gait")
-    return AuthorsRun(arrays=arrays, x=np.asarray(x, float), periods=periods,
-                      window=tuple(window), seconds=seconds, octave=octave)  # fmt: skip
+    return AuthorsRun(
+        arrays=arrays,
+        x=np.asarray(x, float),
+        periods=periods,
+        window=tuple(window),
+        seconds=seconds,
+        octave=octave,
+    )
 
 
 def octave_matrices(repo: Path, postures: np.ndarray, morph: dict) -> dict[str, np.ndarray]:
@@ -251,17 +314,21 @@ printf('XC_DONE\\n');
         (Path(tmp) / "lizard_xc_mats.m").write_text(script, encoding="utf-8")
         res = subprocess.run(
             _octave_command(octave, repo, tmp, "lizard_xc_mats"),
-            capture_output=True, text=True, cwd=tmp, timeout=600,
-        )  # fmt: skip
+            capture_output=True,
+            text=True,
+            cwd=tmp,
+            timeout=600,
+        )
         if "XC_DONE" not in res.stdout or not os.path.exists(out):
             err = (res.stderr or res.stdout).strip().splitlines() or ["no output"]
-            raise LizardInputError(f"the authors' inertia matrices failed under Octave: "
-                                   f"{err[0][:200]}")  # fmt: skip
+            raise LizardInputError(
+                f"the authors' inertia matrices failed under Octave: {err[0][:200]}"
+            )
         raw = scipy.io.loadmat(out)
-    return {"A": np.asarray(raw["A"], float).reshape(-1, 33, 33),
-            "g": np.asarray(raw["g"], float).reshape(-1, 33)}  # fmt: skip
-
-
+    return {
+        "A": np.asarray(raw["A"], float).reshape(-1, 33, 33),
+        "g": np.asarray(raw["g"], float).reshape(-1, 33),
+    }
 
 
 def read_morphology(repo: Path) -> dict[str, list[float]]:

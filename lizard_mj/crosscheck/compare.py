@@ -34,22 +34,40 @@ HEADING = np.array([[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]])
 LEGS = (("fore", "left"), ("fore", "right"), ("hind", "left"), ("hind", "right"))
 #: Their q1..q33, by our joint names.
 THEIR_JOINTS = (
-    "root_x", "root_y", "root_yaw", "waist", "tail",
-    *[f"{limb}_{side}_{j}" for limb, side in LEGS
-      for j in ((("shoulder_z", "shoulder_x", "shoulder_y") if limb == "fore"
-                 else ("hip_z", "hip_x", "hip_y")) + ("knee", "ankle_z", "ankle_x", "ankle_y"))],
-)  # fmt: skip
+    "root_x",
+    "root_y",
+    "root_yaw",
+    "waist",
+    "tail",
+    *[
+        f"{limb}_{side}_{j}"
+        for limb, side in LEGS
+        for j in (
+            (
+                ("shoulder_z", "shoulder_x", "shoulder_y")
+                if limb == "fore"
+                else ("hip_z", "hip_x", "hip_y")
+            )
+            + ("knee", "ankle_z", "ankle_x", "ankle_y")
+        )
+    ],
+)
 #: Sign of each of their coordinates in ours: the root slides' axes are HEADING's.
 SIGN = np.array([-1.0, -1.0] + [1.0] * 31)
 #: Their q index (0-based) of each leg's ankle z (x, y follow).
-ANKLE_Q = {("fore", "left"): 9, ("fore", "right"): 16, ("hind", "left"): 23,
-           ("hind", "right"): 30}  # fmt: skip
+ANKLE_Q = {("fore", "left"): 9, ("fore", "right"): 16, ("hind", "left"): 23, ("hind", "right"): 30}
 #: Their joint points J1..J20 as our bodies and sites: ("body"|"site"|"tail_end", name).
 POINTS = (
-    ("site", "head"), ("body", "posterior"), ("body", "tail"), ("tail_end", "tail"),
-    *[(kind, f"{limb}_{side}_{part}") for limb, side in LEGS
-      for kind, part in (("body", "femur"), ("body", "tibia"), ("body", "foot"), ("site", "toe"))],
-)  # fmt: skip
+    ("site", "head"),
+    ("body", "posterior"),
+    ("body", "tail"),
+    ("tail_end", "tail"),
+    *[
+        (kind, f"{limb}_{side}_{part}")
+        for limb, side in LEGS
+        for kind, part in (("body", "femur"), ("body", "tibia"), ("body", "foot"), ("site", "toe"))
+    ],
+)
 
 
 def _rzxy(a, b, c) -> np.ndarray:
@@ -133,8 +151,9 @@ def map_curvature(model: mujoco.MjModel, q_theirs: np.ndarray, v: np.ndarray) ->
     return (d1 + d2) / h**2
 
 
-def dynamics_in_their_coordinates(model: mujoco.MjModel, q: np.ndarray, dq: np.ndarray,
-                                  data: mujoco.MjData | None = None) -> dict:  # fmt: skip
+def dynamics_in_their_coordinates(
+    model: mujoco.MjModel, q: np.ndarray, dq: np.ndarray, data: mujoco.MjData | None = None
+) -> dict:
     """MuJoCo's equations of motion written in their coordinates at one state.
 
     Returns:
@@ -155,8 +174,15 @@ def dynamics_in_their_coordinates(model: mujoco.MjModel, q: np.ndarray, dq: np.n
     mujoco.mj_fullM(model, d, M)
     A = Jm.T @ M @ Jm
     bias = Jm.T @ (d.qfrc_bias + M @ c)
-    return {"A": A, "bias": bias, "gravity": gravity, "Jm": Jm, "curv": c,
-            "qpos": d.qpos.copy(), "qvel": d.qvel.copy()}  # fmt: skip
+    return {
+        "A": A,
+        "bias": bias,
+        "gravity": gravity,
+        "Jm": Jm,
+        "curv": c,
+        "qpos": d.qpos.copy(),
+        "qvel": d.qvel.copy(),
+    }
 
 
 def flight_torques(dyn: dict, d2q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -176,9 +202,11 @@ def our_points(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
 
     In their world frame, with the body plane at z = 0.
     """
-    bodies = sorted({model.body(n).id for k, n in POINTS if k == "body"}
-                    | {model.site_bodyid[model.site(n).id] for k, n in POINTS if k == "site"}
-                    | {model.body("tail").id})  # fmt: skip
+    bodies = sorted(
+        {model.body(n).id for k, n in POINTS if k == "body"}
+        | {model.site_bodyid[model.site(n).id] for k, n in POINTS if k == "site"}
+        | {model.body("tail").id}
+    )
     xpos, xmat = batch_kinematics(model, qpos, bodies)
     idx = {b: i for i, b in enumerate(bodies)}
     z0 = float(model.body_pos[model.body("anterior").id][2])
@@ -211,8 +239,9 @@ def com_offset(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
     return c @ HEADING.T
 
 
-def sliding_pin(model: mujoco.MjModel, q_plan: np.ndarray, foot_len: float, ankle_swing: float,
-                periods: int) -> dict:  # fmt: skip
+def sliding_pin(
+    model: mujoco.MjModel, q_plan: np.ndarray, foot_len: float, ankle_swing: float, periods: int
+) -> dict:
     """Their kinematic run (RunLizard.m's stance and flight rules) on our model's kinematics.
 
     Args:
@@ -290,8 +319,7 @@ def their_femur_inertia(model: mujoco.MjModel, morph) -> mujoco.MjModel:
     """
     for limb in ("fore", "hind"):
         length, width, mass = morph.link(f"{limb}_femur")
-        inertia = mass / 12 * np.array([2 * width**2, length**2 + width**2,
-                                        length**2 + width**2])  # fmt: skip
+        inertia = mass / 12 * np.array([2 * width**2, length**2 + width**2, length**2 + width**2])
         for side in SIDES:
             b = model.body(f"{limb}_{side}_femur").id
             model.body_inertia[b] = inertia
@@ -299,8 +327,14 @@ def their_femur_inertia(model: mujoco.MjModel, morph) -> mujoco.MjModel:
     return model
 
 
-def gait_metrics(points: np.ndarray, cont: np.ndarray, com: np.ndarray, ground: float,
-                 period_steps: int, dt: float) -> dict:  # fmt: skip
+def gait_metrics(
+    points: np.ndarray,
+    cont: np.ndarray,
+    com: np.ndarray,
+    ground: float,
+    period_steps: int,
+    dt: float,
+) -> dict:
     """Table 5 quantities of a run in their format (last period measured).
 
     Stride length: centre-of-mass travel over the last period; stride width: lateral distance
@@ -353,7 +387,6 @@ def toe_slide(points: np.ndarray, cont: np.ndarray, dt: float) -> dict:
             v = np.linalg.norm(points[b, toe, :2] - points[b - 1, toe, :2]) / dt
             out["liftoff_speed_m_s"] = max(out["liftoff_speed_m_s"], float(v))
     return out
-
 
 
 def contact_jacobian(

@@ -47,11 +47,18 @@ def default_gaits() -> list[tuple[str, GaitParams]]:
     still = dataclasses.replace(a, waist_amplitude=d2, tail_amplitude=-d2)
     big = dataclasses.replace(a, waist_amplitude=d40, tail_amplitude=-d40)
     legs = dataclasses.replace(
-        a, hip_z_amplitude=1.2 * a.hip_z_amplitude, hip_y_amplitude=1.2 * a.hip_y_amplitude,
+        a,
+        hip_z_amplitude=1.2 * a.hip_z_amplitude,
+        hip_y_amplitude=1.2 * a.hip_y_amplitude,
         knee_amplitude=1.2 * a.knee_amplitude,
-    )  # fmt: skip
-    return [("authors", a), ("optimum", preset("optimum")), ("authors-body-still", still),
-            ("authors-body-40", big), ("authors-long-legs", legs.validate())]  # fmt: skip
+    )
+    return [
+        ("authors", a),
+        ("optimum", preset("optimum")),
+        ("authors-body-still", still),
+        ("authors-body-40", big),
+        ("authors-long-legs", legs.validate()),
+    ]
 
 
 def parse_window(text: str | None) -> tuple[int, int] | None:
@@ -87,8 +94,13 @@ def _window_around_liftoff(cont: np.ndarray) -> tuple[int, int]:
 
 def _their_kinematics(run: authors_run.AuthorsRun) -> dict:
     a = run.arrays
-    return {"points": run.points, "cont": a["Cont"].astype(int), "com": a["Com"].T,
-            "ground": float(a["LizHeight"][0]), "q": a["q"].T}  # fmt: skip
+    return {
+        "points": run.points,
+        "cont": a["Cont"].astype(int),
+        "com": a["Com"].T,
+        "ground": float(a["LizHeight"][0]),
+        "q": a["q"].T,
+    }
 
 
 def _max_diff(a: np.ndarray, b: np.ndarray, start: int) -> dict:
@@ -99,8 +111,14 @@ def _max_diff(a: np.ndarray, b: np.ndarray, start: int) -> dict:
 
 def _metric_rows(theirs: dict, others: dict[str, dict]) -> dict:
     rows = {}
-    for key in ("stride_length_mm", "speed_m_s", "stride_width_mm", "duty_factor",
-                "both_feet_up", "hip_height_mm"):  # fmt: skip
+    for key in (
+        "stride_length_mm",
+        "speed_m_s",
+        "stride_width_mm",
+        "duty_factor",
+        "both_feet_up",
+        "hip_height_mm",
+    ):
         t = theirs[key]
         rows[key] = {"authors_code": t}
         for name, m in others.items():
@@ -140,8 +158,10 @@ def _torque_check(model: mujoco.MjModel, run: authors_run.AuthorsRun) -> dict:
         peak = float(np.abs(theirs[3:]).max())
         diff = np.abs(tau - theirs)
         row = {
-            "step": step, "phase": "flight" if cont[i] == 0 else "stance",
-            "their_peak_Nm": peak, "max_abs_diff_Nm": float(diff[3:].max()),
+            "step": step,
+            "phase": "flight" if cont[i] == 0 else "stance",
+            "their_peak_Nm": peak,
+            "max_abs_diff_Nm": float(diff[3:].max()),
             "max_rel_diff": float(diff[3:].max() / peak) if peak else float("nan"),
             "worst_joint": compare.THEIR_JOINTS[3 + int(diff[3:].argmax())],
             "their_virtual_max": float(np.abs(theirs[:3]).max()),
@@ -158,10 +178,12 @@ def _torque_check(model: mujoco.MjModel, run: authors_run.AuthorsRun) -> dict:
         return max(rs, key=lambda r: r["max_rel_diff"]) if rs else None
 
     return {
-        "window": [first, last], "steps": rows,
+        "window": [first, last],
+        "steps": rows,
         "flight_max_rel_diff": worst(flight)["max_rel_diff"] if flight else None,
         "stance_max_rel_diff": worst(stance)["max_rel_diff"] if stance else None,
-        "flight_worst": worst(flight), "stance_worst": worst(stance),
+        "flight_worst": worst(flight),
+        "stance_worst": worst(stance),
         "series": {"theirs": tor[first - 1 : last], "ours": ours},
     }
 
@@ -180,10 +202,16 @@ def _inertia_check(model: mujoco.MjModel, q: np.ndarray, steps: list[int], mats:
         r, c = np.unravel_index(int(R.argmax()), R.shape)
         if R.max() > out["A_max_scaled_diff"]:
             out["A_max_scaled_diff"] = float(R.max())
-            worst = {"row": compare.THEIR_JOINTS[r], "col": compare.THEIR_JOINTS[c],
-                     "ours": float(A[r, c]), "theirs": float(At[r, c]), "step": s + 1}  # fmt: skip
-        out["g_max_rel_diff"] = max(out["g_max_rel_diff"],
-                                    float(np.abs(g - gt).max() / np.abs(gt).max()))  # fmt: skip
+            worst = {
+                "row": compare.THEIR_JOINTS[r],
+                "col": compare.THEIR_JOINTS[c],
+                "ours": float(A[r, c]),
+                "theirs": float(At[r, c]),
+                "step": s + 1,
+            }
+        out["g_max_rel_diff"] = max(
+            out["g_max_rel_diff"], float(np.abs(g - gt).max() / np.abs(gt).max())
+        )
         diag = np.abs(np.diag(A) - np.diag(At)) / np.diag(At)
         out.setdefault("diag_rel_diff", {})
         out.setdefault("diag_theirs_minus_ours", {})
@@ -196,8 +224,9 @@ def _inertia_check(model: mujoco.MjModel, q: np.ndarray, steps: list[int], mats:
     return out
 
 
-def crosscheck_gait(repo: Path, name: str, params: GaitParams,
-                    window: tuple[int, int] | None, progress=None) -> dict:  # fmt: skip
+def crosscheck_gait(
+    repo: Path, name: str, params: GaitParams, window: tuple[int, int] | None, progress=None
+) -> dict:
     """Everything the cross-check compares for one gait (see the module docstring)."""
     from lizard_mj.biomech.kinematic_stance import kinematic_stride, sliding_pin
     from lizard_mj.biomech.sim import GaitSim
@@ -208,12 +237,18 @@ def crosscheck_gait(repo: Path, name: str, params: GaitParams,
     dt = cfg.period / THEIR_STEPS
     model = compile_model(morph)
     foot = morph.link("hind_foot")[0]
-    replica = compare.sliding_pin(model, compare.their_plan(params, cfg, THEIR_STEPS), foot,
-                                  cfg.hind_ankle_angle, THEIR_PERIODS)  # fmt: skip
+    replica = compare.sliding_pin(
+        model,
+        compare.their_plan(params, cfg, THEIR_STEPS),
+        foot,
+        cfg.hind_ankle_angle,
+        THEIR_PERIODS,
+    )
     if window is None:  # the replica's contact flags are theirs (checked below)
         window = _window_around_liftoff(replica["cont"])
-    run = authors_run.run_authors(repo, params.vector(), periods=THEIR_PERIODS, window=window,
-                                  progress=progress)  # fmt: skip
+    run = authors_run.run_authors(
+        repo, params.vector(), periods=THEIR_PERIODS, window=window, progress=progress
+    )
     theirs = _their_kinematics(run)
     start = 2  # their first two steps are drawn with the yaw of the step before
     kinematics = {
@@ -223,28 +258,36 @@ def crosscheck_gait(repo: Path, name: str, params: GaitParams,
         "stance_flag_mismatches": int((replica["cont"] != theirs["cont"]).sum()),
         "ground_height_m": abs(replica["ground"] - theirs["ground"]),
     }
-    m_theirs = compare.gait_metrics(theirs["points"], theirs["cont"], theirs["com"],
-                                    theirs["ground"], THEIR_STEPS, dt)  # fmt: skip
-    m_replica = compare.gait_metrics(replica["points"], replica["cont"], replica["com"],
-                                     replica["ground"], THEIR_STEPS, dt)  # fmt: skip
+    m_theirs = compare.gait_metrics(
+        theirs["points"], theirs["cont"], theirs["com"], theirs["ground"], THEIR_STEPS, dt
+    )
+    m_replica = compare.gait_metrics(
+        replica["points"], replica["cont"], replica["com"], replica["ground"], THEIR_STEPS, dt
+    )
     sim = GaitSim(morph, cfg)
     fwd = sim.run(params)
     ours = measure(sim, fwd)
     plan = fwd.plan
     fwd_m = {
-        "stride_length_mm": ours["stride_length_mm"], "speed_m_s": ours["speed_m_s"],
-        "stride_width_mm": ours["stride_width_mm"], "duty_factor": ours["duty_factor"],
+        "stride_length_mm": ours["stride_length_mm"],
+        "speed_m_s": ours["speed_m_s"],
+        "stride_width_mm": ours["stride_width_mm"],
+        "duty_factor": ours["duty_factor"],
         "both_feet_up": float((~plan.stance.any(axis=1)).mean()),
-        "hip_height_mm": ours["hip_height_mm"], "tiptoe_extent_mm": ours["tiptoe_extent_mm"],
-    }  # fmt: skip
-    nosl = {"stride_length_mm": ours["kinematic_stride_length_mm"],
-            "speed_m_s": ours["kinematic_speed_m_s"]}  # fmt: skip
+        "hip_height_mm": ours["hip_height_mm"],
+        "tiptoe_extent_mm": ours["tiptoe_extent_mm"],
+    }
+    nosl = {
+        "stride_length_mm": ours["kinematic_stride_length_mm"],
+        "speed_m_s": ours["kinematic_speed_m_s"],
+    }
     # Our kinematic reference with the authors' sliding pin, on our own plan at their step.
     sim_k = GaitSim(morph, dataclasses.replace(cfg, periods=THEIR_PERIODS), timestep=dt)
     plan_k = sim_k.plan(params)
     slid = kinematic_stride(sim_k, plan_k, pin="sliding")
     kinematics["our_plan_sliding_pin_flag_mismatches"] = int(
-        (sliding_pin(sim_k, plan_k, THEIR_PERIODS)["cont"] != theirs["cont"]).sum())
+        (sliding_pin(sim_k, plan_k, THEIR_PERIODS)["cont"] != theirs["cont"]).sum()
+    )
     slide_theirs = compare.toe_slide(theirs["points"], theirs["cont"], dt)
     slide_replica = compare.toe_slide(replica["points"], replica["cont"], dt)
     dyn_model = compile_model(dataclasses.replace(morph, segment_shape="box"))
@@ -259,7 +302,8 @@ def crosscheck_gait(repo: Path, name: str, params: GaitParams,
     inertia = _inertia_check(dyn_model, theirs["q"], steps, mats)
     inertia_cyl = _inertia_check(cyl_model, theirs["q"], steps, mats)
     femur_model = compare.their_femur_inertia(
-        compile_model(dataclasses.replace(morph, segment_shape="box")), morph)
+        compile_model(dataclasses.replace(morph, segment_shape="box")), morph
+    )
     femur_model.dof_armature[:] = 0.0
     inertia_femur = _inertia_check(femur_model, theirs["q"], steps, mats)
     series = torques.pop("series")
@@ -269,13 +313,18 @@ def crosscheck_gait(repo: Path, name: str, params: GaitParams,
         "params": params.as_dict(),
         "octave_seconds": run.seconds,
         "kinematics": kinematics,
-        "metrics": _metric_rows(m_theirs, {
-            "our_sliding_replica": m_replica, "our_sliding_pin_reference": slid,
-            "our_no_slip_reference": nosl,
-            "our_forward_model": fwd_m,
-        }),
+        "metrics": _metric_rows(
+            m_theirs,
+            {
+                "our_sliding_replica": m_replica,
+                "our_sliding_pin_reference": slid,
+                "our_no_slip_reference": nosl,
+                "our_forward_model": fwd_m,
+            },
+        ),
         "toe_slide": {
-            "authors_code": slide_theirs, "our_sliding_replica": slide_replica,
+            "authors_code": slide_theirs,
+            "our_sliding_replica": slide_replica,
             "our_forward_model_max_mm": ours["toe_slip_mm_max"],
         },
         "inertia_box": inertia,
@@ -283,8 +332,14 @@ def crosscheck_gait(repo: Path, name: str, params: GaitParams,
         "inertia_box_their_femur_axis": inertia_femur,
         "torques_box": torques,
         "torques_cylinder": torques_cyl,
-        "_figures": {"theirs": theirs, "replica": replica, "forward": fwd, "sim": sim,
-                     "torque_series": series, "window": torques["window"]},
+        "_figures": {
+            "theirs": theirs,
+            "replica": replica,
+            "forward": fwd,
+            "sim": sim,
+            "torque_series": series,
+            "window": torques["window"],
+        },
     }
 
 
@@ -312,16 +367,18 @@ def markdown(records: list[dict], repo_commit: str | None) -> str:
     ]
     for r in records:
         k = r["kinematics"]
-        lines.append(f"| {r['gait']} | {_fmt(k['points_J1_J20_m']['max_abs'], 3)} | "
-                     f"{_fmt(k['com_m']['max_abs'], 3)} | {k['stance_flag_mismatches']} | "
-                     f"{_fmt(k['ground_height_m'], 3)} | "
-                     f"{k.get('our_plan_sliding_pin_flag_mismatches', 'n/a')} |")  # fmt: skip
+        lines.append(
+            f"| {r['gait']} | {_fmt(k['points_J1_J20_m']['max_abs'], 3)} | "
+            f"{_fmt(k['com_m']['max_abs'], 3)} | {k['stance_flag_mismatches']} | "
+            f"{_fmt(k['ground_height_m'], 3)} | "
+            f"{k.get('our_plan_sliding_pin_flag_mismatches', 'n/a')} |"
+        )
     lines += [
         "",
         "## Stride (last period): theirs, our replica of their rule, our models",
         "",
         "The sliding-pin reference is our own plan and kinematics "
-        "(`kinematic_stride(..., pin=\"sliding\")`) at their step T/1000; the no-slip "
+        '(`kinematic_stride(..., pin="sliding")`) at their step T/1000; the no-slip '
         "kinematic reference and the forward model are the paper's fixed tiptoe.",
         "",
         "| gait | quantity | authors' code | our sliding replica | our sliding-pin reference "
@@ -329,8 +386,14 @@ def markdown(records: list[dict], repo_commit: str | None) -> str:
         "|---|---|---|---|---|---|---|",
     ]
     for r in records:
-        for key in ("stride_length_mm", "speed_m_s", "stride_width_mm", "duty_factor",
-                    "both_feet_up", "hip_height_mm"):  # fmt: skip
+        for key in (
+            "stride_length_mm",
+            "speed_m_s",
+            "stride_width_mm",
+            "duty_factor",
+            "both_feet_up",
+            "hip_height_mm",
+        ):
             row = r["metrics"][key]
             lines.append(
                 f"| {r['gait']} | {key} | {_fmt(row['authors_code'])} | "
@@ -394,14 +457,19 @@ def markdown(records: list[dict], repo_commit: str | None) -> str:
             continue
         worst = inn["A_worst"] or {}
         diag = max(inn["diag_rel_diff"].items(), key=lambda kv: kv[1])
-        lines.append(f"| {r['gait']} | {_fmt(inn['A_max_scaled_diff'], 3)} "
-                     f"({worst.get('row', '-')}, {worst.get('col', '-')}) | "
-                     f"{diag[0]} {_fmt(diag[1], 3)} |")  # fmt: skip
+        lines.append(
+            f"| {r['gait']} | {_fmt(inn['A_max_scaled_diff'], 3)} "
+            f"({worst.get('row', '-')}, {worst.get('col', '-')}) | "
+            f"{diag[0]} {_fmt(diag[1], 3)} |"
+        )
     morph = MORPHOLOGIES["authors-code"]
     length, width, mass = morph.link("fore_foot")
     own = mass * (length**2 + width**2) / 12
-    left = [r["inertia_box_their_femur_axis"]["diag_theirs_minus_ours"] for r in records
-            if r.get("inertia_box_their_femur_axis")]  # fmt: skip
+    left = [
+        r["inertia_box_their_femur_axis"]["diag_theirs_minus_ours"]
+        for r in records
+        if r.get("inertia_box_their_femur_axis")
+    ]
     if left:
         lines += [
             "",
@@ -414,9 +482,13 @@ def markdown(records: list[dict], repo_commit: str | None) -> str:
             "ankle angles): the foot's kinetic energy is taken with an angular velocity its "
             "orientation does not have.",
         ]
-    lines += ["", "Figures: `toe_paths_<gait>.png` (their drawn hind toes, our replica and our "
-              "forward run, top view), `torques_<gait>.png` (their torques and ours over the "
-              "window).", ""]  # fmt: skip
+    lines += [
+        "",
+        "Figures: `toe_paths_<gait>.png` (their drawn hind toes, our replica and our "
+        "forward run, top view), `torques_<gait>.png` (their torques and ours over the "
+        "window).",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -430,20 +502,30 @@ def figures(record: dict, toe_png: Path, torque_png: Path) -> None:
     f = record["_figures"]
     n = THEIR_STEPS
     fig, ax = plt.subplots(figsize=(8, 4.2), constrained_layout=True)
-    runs = ((f["theirs"]["points"], "authors' code (drawn toe)", "-"),
-            (f["replica"]["points"], "our replica of their rule", "--"))
+    runs = (
+        (f["theirs"]["points"], "authors' code (drawn toe)", "-"),
+        (f["replica"]["points"], "our replica of their rule", "--"),
+    )
     for pts, label, style in runs:
         for j, side in ((15, "left"), (19, "right")):
-            ax.plot(pts[-2 * n :, j, 0] * 1e3, pts[-2 * n :, j, 1] * 1e3, style,
-                    label=f"{label}, {side}")  # fmt: skip
+            ax.plot(
+                pts[-2 * n :, j, 0] * 1e3,
+                pts[-2 * n :, j, 1] * 1e3,
+                style,
+                label=f"{label}, {side}",
+            )
     fwd, sim = f["forward"], f["sim"]
     toe = fwd.toe[-2 * sim.n_period :]  # our world; theirs = HEADING @ ours
     start = compare.HEADING @ fwd.toe[-2 * sim.n_period, 0]
     off = f["theirs"]["points"][-2 * n, 15, :2] - start[:2]
     for i, side in enumerate(("left", "right")):
         p = toe[:, i] @ compare.HEADING.T
-        ax.plot((p[:, 0] + off[0]) * 1e3, (p[:, 1] + off[1]) * 1e3, ":",
-                label=f"our forward MuJoCo (no slip), {side}")  # fmt: skip
+        ax.plot(
+            (p[:, 0] + off[0]) * 1e3,
+            (p[:, 1] + off[1]) * 1e3,
+            ":",
+            label=f"our forward MuJoCo (no slip), {side}",
+        )
     ax.set_xlabel("x in their frame (mm; the lizard runs toward -x)")
     ax.set_ylabel("y (mm)")
     ax.set_title(f"{record['gait']}: hind toes over the last two periods")
@@ -454,8 +536,14 @@ def figures(record: dict, toe_png: Path, torque_png: Path) -> None:
     s = f["torque_series"]
     first, last = f["window"]
     steps = np.arange(first, last + 1)
-    joints = ("waist", "tail", "hind_left_hip_z", "hind_left_hip_x", "hind_left_hip_y",
-              "hind_left_knee")  # fmt: skip
+    joints = (
+        "waist",
+        "tail",
+        "hind_left_hip_z",
+        "hind_left_hip_x",
+        "hind_left_hip_y",
+        "hind_left_knee",
+    )
     fig, axes = plt.subplots(2, 3, figsize=(10, 5), sharex=True, constrained_layout=True)
     for ax, name in zip(axes.ravel(), joints, strict=True):
         j = compare.THEIR_JOINTS.index(name)
@@ -476,16 +564,24 @@ def repo_commit(repo: Path) -> str | None:
     import subprocess
 
     try:
-        out = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True,
-                             text=True, timeout=10)  # fmt: skip
+        out = subprocess.run(
+            ["git", "-C", str(repo), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
     except (OSError, subprocess.SubprocessError):
         return None
     return out.stdout.strip() or None if out.returncode == 0 else None
 
 
 def run_crosscheck(
-    repo: Path, gaits: list[tuple[str, GaitParams]], out, window: tuple[int, int] | None,
-    command: list[str], progress: bool = True,
+    repo: Path,
+    gaits: list[tuple[str, GaitParams]],
+    out,
+    window: tuple[int, int] | None,
+    command: list[str],
+    progress: bool = True,
 ) -> dict:
     """Cross-check every gait into the output set ``out`` (:class:`~lizard_mj.outputs.OutputSet`).
 

@@ -7,17 +7,25 @@ Example::
     ts = env.reset()
     while not ts.last():
         ts = env.step(env.action_spec().generate_value())
+
+Modules: :mod:`.physics` (the physics and its stance contacts), :mod:`.features` (what the
+tasks observe), :mod:`.tasks` (the task), :mod:`.suite` (factories and tags),
+:mod:`.strength` (the servos' force limits), :mod:`.policies` (reference policies).
 """
 
 from __future__ import annotations
 
-from lizard_mj.envs.lizard import SUITE, Physics, Run, Undulate
+import inspect
+
+from lizard_mj.envs.physics import Physics, Setup
+from lizard_mj.envs.suite import SUITE
+from lizard_mj.envs.tasks import Lizard
+from lizard_mj.errors import LizardInputError, lookup
 
 TASKS = tuple(SUITE)
 
 
-def load(task_name: str, task_kwargs: dict | None = None,
-         environment_kwargs: dict | None = None):  # fmt: skip
+def load(task_name: str, task_kwargs: dict | None = None, environment_kwargs: dict | None = None):
     """A :class:`dm_control.rl.control.Environment` for ``task_name`` (``run``, ``undulate``).
 
     Args:
@@ -28,15 +36,23 @@ def load(task_name: str, task_kwargs: dict | None = None,
         environment_kwargs: Keyword arguments of ``control.Environment``.
 
     Raises:
-        LizardInputError: an unknown task name.
+        LizardInputError: an unknown task name, or a ``task_kwargs`` key the task does not
+            take.
     """
-    from lizard_mj.errors import lookup
-
     factory = lookup(SUITE, task_name, "task")
+    if task_kwargs is not None and not isinstance(task_kwargs, dict):
+        raise LizardInputError(f"task_kwargs must be a dict, got {type(task_kwargs).__name__}")
     kw = dict(task_kwargs or {})
+    allowed = [p for p in inspect.signature(factory).parameters if p != "environment_kwargs"]
+    unknown = sorted(set(kw) - set(allowed))
+    if unknown:
+        raise LizardInputError(
+            f"task_kwargs has unknown key(s) {', '.join(map(repr, unknown))}: the "
+            f"{task_name!r} task takes {', '.join(allowed)}"
+        )
     if environment_kwargs is not None:
         kw["environment_kwargs"] = environment_kwargs
     return factory(**kw)
 
 
-__all__ = ["SUITE", "TASKS", "Physics", "Run", "Undulate", "load"]
+__all__ = ["SUITE", "TASKS", "Lizard", "Physics", "Setup", "load"]

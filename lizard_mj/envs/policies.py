@@ -22,14 +22,19 @@ def sine_policy(p: GaitParams, period: float = paper.GAIT_PERIOD) -> Callable[[f
     w = 2 * math.pi / period
 
     def act(t: float) -> np.ndarray:
-        return np.array([p.waist_amplitude * math.sin(w * t + p.waist_phase),
-                         p.tail_amplitude * math.sin(w * t + p.tail_phase)])  # fmt: skip
+        return np.array(
+            [
+                p.waist_amplitude * math.sin(w * t + p.waist_phase),
+                p.tail_amplitude * math.sin(w * t + p.tail_phase),
+            ]
+        )
 
     return act
 
 
-def episode(policy: Callable[[float], np.ndarray], seed: int = 0,
-            gait: GaitParams | None = None) -> dict:  # fmt: skip
+def episode(
+    policy: Callable[[float], np.ndarray], seed: int = 0, gait: GaitParams | None = None
+) -> dict:
     """One ``undulate`` episode under ``policy`` (targets at each control step's end).
 
     Returns:
@@ -50,8 +55,12 @@ def episode(policy: Callable[[float], np.ndarray], seed: int = 0,
         speeds.append(env.physics.forward_speed())
         sq.append(env.physics.squared_torque())
     skip = int(paper.GAIT_PERIOD / dt)
-    return {"return": ret, "steps": len(sq), "speed_m_s": float(np.mean(speeds[skip:])),
-            "mean_sq_torque": float(np.mean(sq[skip:]))}  # fmt: skip
+    return {
+        "return": ret,
+        "steps": len(sq),
+        "speed_m_s": float(np.mean(speeds[skip:])),
+        "mean_sq_torque": float(np.mean(sq[skip:])),
+    }
 
 
 def undulation_table(seed: int = 0) -> dict:
@@ -62,9 +71,15 @@ def undulation_table(seed: int = 0) -> dict:
         body (waist = tail = 0) and the authors' body sines; ``seed``.
     """
     opt, authors = preset("optimum"), preset("authors")
-    straight = GaitParams.from_mapping({**opt.as_dict(), "waist_amplitude": 0.0,
-                                        "tail_amplitude": 0.0})  # fmt: skip
-    rows = {name: episode(sine_policy(p), seed) for name, p in (
-        ("the optimum's own sines", opt), ("straight body (0, 0)", straight),
-        ("the authors' body sines", authors))}  # fmt: skip
+    straight = GaitParams.from_mapping(
+        {**opt.as_dict(), "waist_amplitude": 0.0, "tail_amplitude": 0.0}
+    )
+    rows = {
+        name: episode(sine_policy(p), seed)
+        for name, p in (
+            ("the optimum's own sines", opt),
+            ("straight body (0, 0)", straight),
+            ("the authors' body sines", authors),
+        )
+    }
     return {"seed": seed, "rows": rows}

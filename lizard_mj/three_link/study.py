@@ -458,8 +458,9 @@ def run_variants(
     if grm_max == "min":  # the search for the smallest GRM, and one more start from its point
         per_variant += len(DEFAULT_STARTS) + (0 if evaluate_only is not None else 1)
     records = []
-    with tqdm(total=len(names) * per_variant, desc="theory", unit="run", disable=quiet,
-              file=sys.stderr) as bar:  # fmt: skip
+    with tqdm(
+        total=len(names) * per_variant, desc="theory", unit="run", disable=quiet, file=sys.stderr
+    ) as bar:
         for n in names:
             bar.set_postfix_str(f"variant {n}")
             folder = out / n if len(names) > 1 else out

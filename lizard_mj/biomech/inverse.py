@@ -1,0 +1,155 @@
+"""Inverse dynamics of a recorded gait (Eqs 10-20) with ``mj_inverse``, on a thread pool.
+
+:class:`InversePass` splits the measured window into contiguous blocks, one per thread
+(``mj_inverse`` releases the GIL), each with its own copy of the model: the discrete-time
+inverse of the implicit integrators depends on the servos' damping, so each block switches the
+servo set-up with the contact phase as the forward run did. :func:`joint_torques` splits the
+generalized forces into joint torques and the GRM.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from concurrent.futures import ThreadPoolExecutor
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+from lizard_mj.biomech.layout import Layout
+from lizard_mj.biomech.mechanics import Mechanics
+
+if TYPE_CHECKING:
+    from lizard_mj.biomech.sim import GaitRun
+
+
+def joint_torques(
+    layout: Layout, qfrc: np.ndarray, share: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Split ``mj_inverse``'s generalized forces into joint torques and the GRM.
+
+    ``share`` (:meth:`~lizard_mj.biomech.mechanics.Mechanics.implicit_share`, per actuator)
+    is taken off first, so that the torques are those that act over each step. Only the GRM
+    acts on root_yaw (q3), so the GRM is qfrc[q3] over its coefficient there; the joint torques
+    are what is left once the GRM's share (its coefficients on q3 and, for
+    ``grm_at="pelvis"``, on the waist) is taken away.
+
+    Returns:
+        ``tau`` (n, nv), joint torques (N m; zero on the slides and on q3), and ``grm``
+        (n,), the GRM servo's moment at the head (N m).
+    """
+    tau = qfrc.copy()
+    if share is not None:
+        tau[:, layout.hinge_dof] -= share @ layout.act_map
+    q3 = layout.hinge_names.index("root_yaw")
+    grm = tau[:, layout.hinge_dof[q3]] / layout.grm_map[q3]
+    tau[:, layout.hinge_dof] -= np.outer(grm, layout.grm_map)
+    tau[:, layout.slide_dof] = 0.0
+    return tau, grm
+
+
+class InversePass:
+    """``mj_inverse`` over a run's window on ``nthread`` threads, each with a model copy.
+
+    Each call runs its blocks on a thread pool that it opens and shuts as a context manager,
+    so no thread outlives a call.
+
+    Args:
+        model: The simulator's model; its step, stance time constants and root height are
+            read at each call, so the copies follow :meth:`GaitSim.use_period
+            <lizard_mj.biomech.sim.GaitSim.use_period>` and the gait's hip height.
+        mech: The contact and servo mechanics of the run.
+        nthread: Threads (default: every core, at most 8).
+    """
+
+    def __init__(self, model: mujoco.MjModel, mech: Mechanics, nthread: int | None = None):
+        self.model = model
+        self.mech = mech
+        n = max(1, min(nthread or os.cpu_count() or 1, 8))
+        self._copies = [(mm, mujoco.MjData(mm)) for mm in (copy.copy(model) for _ in range(n))]
+
+    def __call__(self, run: GaitRun) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Inverse dynamics over ``run.window``.
+
+        Returns:
+            ``qfrc_inverse`` (nwindow, nv): generalized forces that must act (N m; N for the
+            slides, ideally zero), ``grf`` (nwindow, 2, 3): the reaction force on each hind
+            foot (N, world frame; zero in swing) and ``foot_moment`` (nwindow, 2, 3): the
+            ground's moment on each hind foot about its toe (N m, world frame; zero in swing
+            and in a ``connect`` stance). :func:`joint_torques` splits the first.
+
+        Each stance equality's three constraint rows are the force on its foot site: the toe's
+        and the lateral point's add up to the GRF, and the lateral point's force about the toe
+        is the moment (along the line between the two points the pair has a component that is
+        the solver's, not the ground's; it has no moment about the toe).
+        """
+        w = run.window
+        n = w.stop - w.start
+        tau = np.zeros((n, self.model.nv))
+        grf = np.zeros((n, 2, 3))
+        moment = np.zeros((n, 2, 3))
+        cuts = np.linspace(0, n, len(self._copies) + 1).astype(int)
+        blocks = [
+            (mm, d, a, b) for (mm, d), a, b in zip(self._copies, cuts[:-1], cuts[1:], strict=True)
+        ]
+        with ThreadPoolExecutor(len(blocks)) as pool:
+            list(pool.map(lambda blk: self._block(run, *blk, tau, grf, moment), blocks))
+        return tau, grf, moment
+
+    def _block(
+        self,
+        run: GaitRun,
+        m: mujoco.MjModel,
+        d: mujoco.MjData,
+        a: int,
+        b: int,
+        tau: np.ndarray,
+        grf: np.ndarray,
+        moment: np.ndarray,
+    ) -> None:
+        lay, mech = self.mech.layout, self.mech
+        m.body_pos[:] = self.model.body_pos
+        m.opt.timestep = self.model.opt.timestep  # the gait's period (use_period)
+        m.eq_solref[:] = self.model.eq_solref
+        m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)  # not read here
+        k0 = run.window.start
+        mujoco.mj_resetData(m, d)
+        phase = None
+        # Per step, the stance equalities' row forces in a fixed layout (three slots per
+        # equality, in equality order) and the foot sites; the wrench follows after the loop.
+        efc = np.zeros((b - a, 3 * m.neq))
+        sites = [*lay.toe_site, *lay.lateral_site]
+        where = np.zeros((b - a, 4, 3))
+        src = dst = np.zeros(0, dtype=int)
+        eq, eq_twist = list(lay.eq), list(lay.eq_twist)
+        mocap = list(lay.mocap)
+        for r in range(a, b):
+            k = k0 + r
+            d.qpos[:] = run.qpos[k]
+            d.qvel[:] = run.qvel[k]
+            d.qacc[:] = run.qacc[k]
+            st = (bool(run.stance[k, 0]), bool(run.stance[k, 1]))
+            new_phase = st != phase
+            if new_phase:  # servos and equalities change only at contact switches
+                phase = st
+                mech.set_phase(m, st)
+                d.eq_active[eq] = st
+                d.eq_active[eq_twist] = [v and mech.weld for v in st]
+                d.mocap_pos[mocap] = run.anchors[k]
+                d.mocap_quat[mocap] = run.anchor_quat[k]
+            mujoco.mj_inverse(m, d)
+            tau[r] = d.qfrc_inverse
+            if new_phase:  # where each equality's rows are (equality rows come first)
+                rows = np.flatnonzero(d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+                ids = d.efc_id[rows]
+                src = np.concatenate([rows[ids == e] for e in range(m.neq)])
+                dst = np.concatenate([3 * e + np.arange((ids == e).sum()) for e in range(m.neq)])
+            if src.size:
+                efc[r - a, dst] = d.efc_force[src]
+                where[r - a] = d.site_xpos[sites]
+        for i in range(2):
+            f_toe = efc[:, 3 * lay.eq[i] : 3 * lay.eq[i] + 3]
+            f_lat = efc[:, 3 * lay.eq_twist[i] : 3 * lay.eq_twist[i] + 3]
+            grf[a:b, i] = f_toe + f_lat
+            moment[a:b, i] = np.cross(where[:, 2 + i] - where[:, i], f_lat)

@@ -1,0 +1,162 @@
+"""The kinematic plan of one stride period (section 3B, Fig 8): joint angles, ground, stance.
+
+The sine joint motions (:mod:`.gait`) on the step grid; forward kinematics (:mod:`.fk`,
+MuJoCo's recursion vectorised) gives each hind toe's height with the foot in its swing
+posture. The ground sits at the lowest hind-toe height plus half the foot's vertical extent,
+``min z_toe + L_foot sin(135 deg) / 2`` (section 3B), and the body plane is put at that hip
+height above the plane z = 0. A hind foot is in stance while its swing-posture toe is at or
+below the ground; then its ankle angle about y is ``pi - asin((z_ankle - z_ground) / L_foot)``
+so the toe stays on the ground (Fig 8). The relative ankle angles that keep each foot's world
+orientation are found from the tibia's orientation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from lizard_mj.biomech.fk import batch_kinematics
+from lizard_mj.biomech.gait import GaitConfig, GaitParams, joint_motion
+from lizard_mj.biomech.layout import LEGS, Layout
+from lizard_mj.biomech.model import SIDES
+from lizard_mj.errors import LizardInputError
+
+
+def _rz(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _ry(a) -> np.ndarray:
+    """Rotation about y by ``a``: (3, 3) for a number, (n, 3, 3) for an array of angles."""
+    a = np.asarray(a, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros((*a.shape, 3, 3))
+    R[..., 0, 0], R[..., 0, 2], R[..., 1, 1], R[..., 2, 0], R[..., 2, 2] = c, s, 1.0, -s, c
+    return R
+
+
+def zxy_angles(R: np.ndarray) -> np.ndarray:
+    """Angles (a, b, c) with R = Rz(a) Rx(b) Ry(c): the ankle's z, x, y hinges. R: (..., 3, 3)."""
+    b = np.arcsin(np.clip(R[..., 2, 1], -1.0, 1.0))
+    a = np.arctan2(-R[..., 0, 1], R[..., 1, 1])
+    c = np.arctan2(-R[..., 2, 0], R[..., 2, 2])
+    return np.stack([a, b, c], axis=-1)
+
+
+@dataclass
+class Plan:
+    """Kinematic plan of one period on the step grid (section 3B).
+
+    Attributes:
+        q: Planned angle of every hinge joint (nstep_period, 31), in the order
+            :data:`~lizard_mj.biomech.model.ACTUATED` (q3 .. q33, rad).
+        qd: Planned rate (rad/s).
+        stance: Hind-foot stance flags (nstep_period, 2), left then right.
+        ground: Ground height below the body plane, negative (m).
+        hip_height: Height of the body plane above the ground (m).
+        swing_toe_z: Swing-posture hind toe height relative to the body plane (m), (n, 2).
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    stance: np.ndarray
+    ground: float
+    hip_height: float
+    swing_toe_z: np.ndarray
+
+
+def leg_frames(m: mujoco.MjModel, layout: Layout, qpos: np.ndarray) -> tuple[dict, dict]:
+    """Each leg's tibia orientation (n, 3, 3) and ankle point (n, 3) for poses (n, nq).
+
+    Keyed by ``(limb, side)``; world frame, from the model's forward kinematics
+    (:func:`~lizard_mj.biomech.fk.batch_kinematics`). The ankles' own angles do not move
+    either.
+    """
+    xpos, xmat = batch_kinematics(m, qpos, list(layout.tibia))
+    tib = {leg: xmat[:, j] for j, leg in enumerate(LEGS)}
+    ankle = {leg: xpos[:, j] + xmat[:, j] @ layout.foot_off[j] for j, leg in enumerate(LEGS)}
+    return tib, ankle
+
+
+def check_ranges(m: mujoco.MjModel, layout: Layout, q: np.ndarray) -> None:
+    """Raise if a planned hinge angle (n, 31) leaves its joint's range."""
+    for a, name in enumerate(layout.hinge_names):
+        jid = m.joint(name).id
+        if not m.jnt_limited[jid]:
+            continue
+        lo, hi = m.jnt_range[jid]
+        qmin, qmax = float(q[:, a].min()), float(q[:, a].max())
+        if qmin < lo or qmax > hi:
+            raise LizardInputError(
+                f"the gait drives {name} to [{math.degrees(qmin):.1f}, "
+                f"{math.degrees(qmax):.1f}] deg, past its range [{math.degrees(lo):.1f}, "
+                f"{math.degrees(hi):.1f}] deg"
+            )
+
+
+def make_plan(
+    m: mujoco.MjModel,
+    layout: Layout,
+    params: GaitParams,
+    cfg: GaitConfig,
+    dt: float,
+    n: int,
+    hind_foot_len: float,
+) -> Plan:
+    """Kinematic plan of one period of ``n`` steps; raises on a joint driven past its range.
+
+    Args:
+        m: The lizard's model; its root body's height is reset to the file's (so a plan does
+            not depend on the gait planned before it, not even in the last bit).
+        layout: ``m``'s layout.
+        params: The gait.
+        cfg: Gait settings.
+        dt: The step (s): ``cfg.period / n``, as the simulator holds it.
+        n: Steps per period.
+        hind_foot_len: Length of the hind foot (m), Table 2.
+    """
+    t = dt * np.arange(n)
+    motion = joint_motion(params, cfg, t)
+    q = np.zeros((n, len(layout.hinge_names)))
+    qd = np.zeros_like(q)
+    for j, name in enumerate(layout.hinge_names):
+        if name in motion:
+            q[:, j], qd[:, j] = motion[name]
+    qpos = np.zeros((n, m.nq))
+    qpos[:, layout.hinge_qpos] = q  # the ankle columns of q are still zero here
+    m.body_pos[layout.root][2] = layout.root_z0
+    tib, ankle = leg_frames(m, layout, qpos)
+    body_z = float(m.body_pos[layout.root][2])
+    heading = _rz(math.pi)  # the authors' world frame in ours (x tailward -> headward)
+    swing_abs = {"fore": heading, "hind": heading @ _ry(cfg.hind_ankle_angle)}
+    lh = hind_foot_len
+    toe_dz = lh * swing_abs["hind"][2, 0]  # the swing foot's toe below its ankle
+    toe_z = np.stack([ankle[("hind", s)][:, 2] for s in SIDES], axis=1) - body_z + toe_dz
+    ground = float(toe_z.min() + 0.5 * lh * math.sin(cfg.hind_ankle_angle))
+    stance = toe_z <= ground
+    share = stance.mean(axis=0)
+    if np.any(share >= 1.0):
+        raise LizardInputError(
+            "the hind toes never leave the ground (stance all stride): the hip and knee "
+            "motion is too small for a running gait"
+        )
+    for limb, side in LEGS:
+        R_abs = np.broadcast_to(swing_abs[limb], (n, 3, 3)).copy()
+        if limb == "hind":
+            i = SIDES.index(side)
+            za = ankle[(limb, side)][:, 2] - body_z
+            s = np.clip((za - ground) / lh, -1.0, 1.0)
+            theta = math.pi - np.arcsin(s)
+            k = stance[:, i]
+            R_abs[k] = heading @ _ry(theta[k])
+        rel = np.einsum("nji,njk->nik", tib[(limb, side)], R_abs)
+        ang = np.unwrap(zxy_angles(rel), axis=0)
+        cols = layout.ankle_cols[(limb, side)]
+        q[:, cols] = ang
+        qd[:, cols] = (np.roll(ang, -1, axis=0) - np.roll(ang, 1, axis=0)) / (2 * dt)
+    check_ranges(m, layout, q)
+    return Plan(q=q, qd=qd, stance=stance, ground=ground, hip_height=-ground, swing_toe_z=toe_z)
