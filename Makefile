@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= results
 
-.PHONY: setup lock run test bench results lint clean
+.PHONY: setup lock run test test-fast bench results lint format clean
 
 ## setup installs exactly requirements.lock (versions and hashes), then this package on top
 ## without resolving anything again; the lock is made from pyproject.toml by `make lock`.
@@ -37,7 +37,12 @@ run: setup
 
 test: setup
 	$(BIN)/ruff check lizard_mj tests experiments
+	$(BIN)/ruff format --check lizard_mj tests experiments
 	$(BIN)/python -m pytest -q
+
+## The fast lane for development: the tests not marked slow.
+test-fast: setup
+	$(BIN)/python -m pytest -q -m "not slow"
 
 ## Timings (bench.json) and docs/performance.md, from one run.
 bench: setup
@@ -50,6 +55,10 @@ results: setup
 
 lint: setup
 	$(BIN)/ruff check lizard_mj tests experiments
+	$(BIN)/ruff format --check lizard_mj tests experiments
+
+format: setup
+	$(BIN)/ruff format lizard_mj tests experiments
 
 clean:
 	rm -rf $(VENV) results bench.json

@@ -260,7 +260,7 @@ def bench_search(points: int, skip_cmaes: bool, skip_fig13: bool = False) -> dic
     from lizard_mj.biomech import sweeps
     from lizard_mj.biomech.model import compile_model
     from lizard_mj.biomech.parallel import BACKENDS, EvalSpec, Evaluator
-    from lizard_mj.report import FIG10_TIMESTEP
+    from lizard_mj.reproduce import FIG10_TIMESTEP
 
     cores = os.cpu_count() or 1
     grid = sweeps.fig10_points(sweeps.FIG10_AMPLITUDES_DEG, sweeps.FIG10_RESOLUTION)

@@ -11,76 +11,8 @@ from pathlib import Path
 
 from lizard_mj.cli.argtypes import integer, number, parallel, seed
 from lizard_mj.cli.common import add_contact_model, command_line
+from lizard_mj.cli.help_text import HELP_OPTIMIZE, HELP_REPRODUCE, HELP_SWEEP
 from lizard_mj.errors import LizardInputError
-
-HELP_OPTIMIZE = """\
-Torque-minimising gait search on the 33-DOF model (paper section 4, Eq 21, Table 4): CMA-ES
-(pycma, bounds from the joint ranges in mjcf/lizard.xml, restarts with a doubled population)
-over the nine Table 4 parameters, minimising the Eq 21 cost (mean over a period of the summed
-squared torques of q4..q33, N^2 m^2) at the target speed. The period is fixed (T = 30 ms)
-unless --free-period makes it a tenth parameter, period_s, in [15, 120] ms (Fig 13's points
-have periods of their own; the real lizard's stride lasts 80 +- 3 ms), or --period holds it
-at another value. Every period runs on 3000 steps (the step is T/3000). The speed is the
-stride the legs sweep over T; it is held by a penalty:
-  f = cost_eq21 + 100 N^2 m^2/(m/s)^2 * max(0, |v - speed| - speed_tol)^2.
-Writes OUT/optimum.json (params by name in rad and period_s in s, cost_eq21,
-authors_cost_eq21, evaluations, wall_s, seed, history, speed reached, polish outcome, table5:
-ours beside the paper's model and the real lizard with whether each is within 2 SD of it,
-timestep_check: the optimum at half the step), OUT/convergence.png, and the optimum's full
-evaluation (4 periods, mj_inverse, Table 5, Fig 12) in OUT/gait/.
-
-examples:
-  lizard-mj optimize --out results/opt
-  lizard-mj optimize --out results/opt --budget 3000 --seed 2 --start random --polish
-  lizard-mj optimize --out results/opt-free --free-period
-  lizard-mj optimize --out results/opt-80ms --period 0.08   (the real lizard's stride period)
-  lizard-mj optimize --out results/opt --backend processes --workers 2"""
-
-HELP_SWEEP = """\
-The paper's sweeps on the 33-DOF model, written incrementally (Parquet parts renamed into
-place) so that a killed sweep rerun with --resume computes only what is missing.
-
-  fig10: Eq 21 cost over waist and tail motion, A sin(2 pi t/T + b) for each: one panel per
-         (waist amplitude, tail amplitude) pair, each a waist-phase x tail-phase grid of
-         --resolution^2 points (the paper's panels are 40 x 40). Legs: the authors' gait.
-         Writes OUT/fig10.parquet, OUT/fig10.png, OUT/fig10_summary.json.
-  fig13: waist = tail amplitude (tail with the authors' sign) from 2 to 40 deg in 20 steps;
-         at each, the five leg parameters and the stride period (15-120 ms) re-optimised by
-         CMA-ES for Eq 21 at the held speed, warm-started from the previous amplitude
-         (--fixed-period holds T at 30 ms); with the period free a second pass comes back
-         down from 40 deg and each amplitude keeps the better of its two searches (the
-         trend is then not the continuation's path). Writes OUT/fig13.parquet, OUT/fig13.csv
-         (amplitude_deg, stride_length_mm, stride_duration_ms, stride_frequency_hz,
-         duty_factor, period_s, speed_m_s, cost_eq21, ...), OUT/fig13.png (Fig 13 b-d
-         beside the paper's end points) and OUT/fig13_summary.json (Spearman rho of each
-         quantity against the amplitude, end points).
-
-examples:
-  lizard-mj sweep fig10 --out results/fig10                 (full 4 x 4 x 40 x 40 grid)
-  lizard-mj sweep fig10 --out results/fig10q --resolution 8 --amplitudes 10 40
-  lizard-mj sweep fig10 --out results/fig10 --resume        (after a kill or Ctrl-C)
-  lizard-mj sweep fig13 --out results/fig13 --budget 200
-  lizard-mj sweep fig13 --out results/fig13-30ms --fixed-period"""
-
-HELP_REPRODUCE = """\
-The main job: the three-link study (section 2, Figs 5-6), the authors' preset on the 33-DOF
-model (Table 5, Fig 12), the torque-minimising search (Eq 21) at T = 30 ms, with the stride
-period free and with it held at the real lizard's 80 ms, the sweeps of Fig 10 and Fig 13
-(period free), Table 5 at the Fig 13 optimum at 40 deg, then OUT/report.md with every figure
-and one table: quantity, paper's model, real lizard, ours, difference.
-
-  --quick: coarse grids and small budgets (about 5 minutes on 2 cores): three-link variant
-           (a) only, optimize budget 300 (each of the three searches), Fig 10 8 x 8 phases
-           at 10 and 40 deg, Fig 13 at 5 amplitudes with 60 evaluations each, two passes.
-  full:    all five three-link variants, optimize budget 3000 (+ SLSQP polish at 30 ms),
-           Fig 10 at 4 x 4 amplitudes x 40 x 40 phases, Fig 13 at 20 amplitudes x 400
-           evaluations, two passes (about 45 minutes on 2 cores).
-
-examples:
-  lizard-mj reproduce --out results --quick
-  lizard-mj reproduce --out results
-  lizard-mj reproduce --out results --resume               (finish an interrupted run)
-  lizard-mj reproduce --out results/full --docs docs       (docs/results.md: make results)"""
 
 
 def _add_engine(p: argparse.ArgumentParser, default_timestep: str) -> None:
@@ -514,11 +446,12 @@ def print_trend(trend: dict) -> None:
 def cmd_reproduce(args) -> int:
     """Run ``lizard-mj reproduce``."""
     from lizard_mj import report
+    from lizard_mj.reproduce import reproduce
 
     out = args.out
     if args.crosscheck is not None:
         report.read_crosscheck(args.crosscheck)  # a bad file is one line, before any study
-    path = report.reproduce(
+    path = reproduce(
         out,
         quick=args.quick,
         resume=args.resume,

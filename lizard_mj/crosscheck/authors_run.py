@@ -28,6 +28,10 @@ import numpy as np
 
 from lizard_mj.errors import LizardInputError
 
+#: Steps per period in their code (PeriodNum) and periods run (RunLizard.m).
+THEIR_STEPS = 1000
+THEIR_PERIODS = 4
+
 #: Files a snapshot of the authors' repository must hold for the cross-check.
 REQUIRED_FILES = (
     "RunLizard.m",

@@ -1,0 +1,297 @@
+"""``lizard-mj reproduce``: every study of the paper into one folder, then ``report.md``.
+
+The studies are a table of stages (:data:`STAGES`) run by one loop: the three-link study
+(section 2, Figs 5-6), the authors' preset on the 33-DOF model (Table 5, Fig 12), the
+torque-minimising searches (Eq 21; the period as the paper had it, free, and held at the real
+lizard's), the Fig 10 and Fig 13 sweeps, Table 5 of the Fig 13 optimum, and the dm_control
+``undulate`` task's reference policies. Each stage calls the library's own study pipeline;
+:func:`lizard_mj.report.write_report` then reads what they wrote.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lizard_mj.outputs import write_atomic
+from lizard_mj.records import to_json, versions, writable_dir
+from lizard_mj.report import read_crosscheck, write_report
+
+QUICK = {
+    "theory_variants": "a",
+    "budget": 300,
+    "fig10_amplitudes": (10.0, 40.0),
+    "fig10_resolution": 8,
+    "fig13_amplitudes": (2.0, 10.0, 20.0, 30.0, 40.0),
+    "fig13_budget": 60,
+}
+FULL = {
+    "theory_variants": "all",
+    "budget": 3000,
+    "fig10_amplitudes": (10.0, 20.0, 30.0, 40.0),
+    "fig10_resolution": 40,
+    "fig13_amplitudes": tuple(float(a) for a in range(2, 41, 2)),
+    # 400, not the sweep's default 200: with the period free, 200 evaluations a search leave
+    # the two passes' stride trends apart (Spearman rho +0.71 up, +0.41 down); at 400 they
+    # agree (+0.86, +0.90) and the kept points rise steadily (fig13_summary.json, pass_gain).
+    "fig13_budget": 400,
+}
+#: The real lizard's stride duration (s), Table 5 (80 +- 3 ms): the held period of one search.
+REAL_PERIOD_S = 0.080
+#: Fig 10's time step (s): T/1500; fig10_summary.json (timestep_check) gives its cost bias
+#: against 1e-5 s.
+FIG10_TIMESTEP = 2e-5
+
+
+@dataclass
+class Context:
+    """What every stage of one ``reproduce`` run reads, and what the stages pass on."""
+
+    out: Path
+    quick: bool
+    resume: bool
+    seed: int
+    backend: str
+    workers: int | None
+    address: str | None
+    quiet: bool
+    mode: dict
+    command: list[str]
+    results: dict = field(default_factory=dict)
+
+    @property
+    def tag(self) -> str:
+        """Suffix of the sweep and Table 5 folders of a quick run."""
+        return "-quick" if self.quick else ""
+
+    def search(self, folder: str, *, polish: bool, **kw) -> None:
+        """The Eq 21 search (CMA-ES from the authors' gait, 2 restarts) into ``folder``."""
+        from lizard_mj.biomech.optimize import SpeedHold
+        from lizard_mj.biomech.parallel import EvalSpec
+        from lizard_mj.biomech.search import run_optimize
+
+        run_optimize(
+            self.out / folder,
+            spec=EvalSpec(),
+            backend=self.backend,
+            workers=self.workers,
+            address=self.address,
+            budget=self.mode["budget"],
+            seed=self.seed,
+            sigma0=0.15,
+            start="authors",
+            restarts=2,
+            polish=polish,
+            hold=SpeedHold(),
+            quiet=self.quiet,
+            command=self.command,
+            **kw,
+        )
+
+    def gait(self, params, preset: str | None, folder: str) -> None:
+        """One gait of the 33-DOF model in full (gait.json, series, figures) into ``folder``."""
+        from lizard_mj.biomech import gait, study
+        from lizard_mj.biomech.model import morphology
+
+        study.run_gait(
+            params,
+            preset=preset,
+            morph=morphology("paper"),
+            cfg=gait.GaitConfig(),
+            out_dir=self.out / folder,
+            command=self.command,
+        )
+
+
+def _theory(c: Context) -> None:
+    from lizard_mj.three_link import model, study
+
+    v = c.mode["theory_variants"]
+    names = list(model.VARIANTS) if v == "all" else [v]
+    study.run_variants(
+        {n: model.variant(n) for n in names},
+        c.out / "theory" / ("a" if c.quick else ""),
+        quiet=True,
+    )
+
+
+def _gait(c: Context) -> None:
+    from lizard_mj.biomech import gait
+
+    c.gait(gait.preset("authors"), "authors", "gait")
+
+
+def _optimize(c: Context) -> None:
+    c.search("optimize", polish=True)
+
+
+def _optimize_period(c: Context) -> None:
+    c.search("optimize-free-period", polish=False, free_period=True)
+    c.search("optimize-80ms", polish=False, period=REAL_PERIOD_S)
+
+
+def _fig10(c: Context) -> None:
+    from lizard_mj.biomech import gait, sweeps
+    from lizard_mj.biomech.parallel import EvalSpec, Evaluator
+
+    for name in ("fig10", "fig13"):
+        folder = c.out / f"{name}{c.tag}"
+        if folder.exists() and not c.resume:
+            shutil.rmtree(folder)  # reproduce owns these folders; --resume keeps them
+    with Evaluator(EvalSpec(timestep=FIG10_TIMESTEP), c.backend, c.workers, c.address) as ev:
+        sweeps.run_fig10(
+            c.out / f"fig10{c.tag}",
+            ev,
+            legs=gait.preset("authors"),
+            amplitudes_deg=c.mode["fig10_amplitudes"],
+            resolution=c.mode["fig10_resolution"],
+            resume=c.resume,
+            progress=not c.quiet,
+            command=c.command,
+        )
+
+
+def _fig13(c: Context) -> None:
+    from lizard_mj.biomech import gait, sweeps
+    from lizard_mj.biomech.optimize import SpeedHold
+    from lizard_mj.biomech.parallel import EvalSpec, Evaluator
+
+    with Evaluator(EvalSpec(), c.backend, c.workers, c.address) as ev:
+        c.results["fig13"] = sweeps.run_fig13(
+            c.out / f"fig13{c.tag}",
+            ev,
+            start=gait.preset("authors"),
+            amplitudes_deg=c.mode["fig13_amplitudes"],
+            budget=c.mode["fig13_budget"],
+            seed=c.seed,
+            hold=SpeedHold(),
+            resume=c.resume,
+            progress=not c.quiet,
+            command=c.command,
+        )
+
+
+def _fig13_top(c: Context) -> dict:
+    return max((r for r in c.results["fig13"]["rows"] if r["ok"]), key=lambda r: r["amplitude_deg"])
+
+
+def _table5(c: Context) -> None:
+    from lizard_mj.biomech import gait
+
+    top = _fig13_top(c)
+    params = gait.GaitParams.from_mapping({n: top[n] for n in gait.FREE_PERIOD_NAMES})
+    c.gait(params, None, f"table5{c.tag}")
+
+
+def _envs(c: Context) -> None:
+    from lizard_mj.envs.policies import undulation_table
+
+    (c.out / "envs").mkdir(exist_ok=True)
+    table = {**undulation_table(c.seed), "versions": versions(), "command": c.command}
+    write_atomic(c.out / "envs" / "undulate.json", to_json(table))
+
+
+def fig10_points_of(mode: dict) -> range:
+    """The Fig 10 grid points of a mode: amplitude pairs times phase pairs."""
+    return range(len(mode["fig10_amplitudes"]) ** 2 * mode["fig10_resolution"] ** 2)
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One study of ``reproduce``: its timing key, its progress line and what it runs."""
+
+    key: str
+    title: Callable[[Context], str]
+    run: Callable[[Context], None]
+
+
+#: The studies in the order they run (a later stage may read an earlier one's results).
+STAGES: tuple[Stage, ...] = (
+    Stage("theory", lambda c: "three-link study (section 2)", _theory),
+    Stage("gait", lambda c: "authors' preset on the 33-DOF model (Table 5, Fig 12)", _gait),
+    Stage(
+        "optimize",
+        lambda c: f"CMA-ES search for the Eq 21 optimum (budget {c.mode['budget']}) + SLSQP polish",
+        _optimize,
+    ),
+    Stage(
+        "optimize_period",
+        lambda c: (
+            "the same search with the stride period free, and held at the real lizard's "
+            f"{1e3 * REAL_PERIOD_S:g} ms (budget {c.mode['budget']} each)"
+        ),
+        _optimize_period,
+    ),
+    Stage(
+        "fig10",
+        lambda c: f"Fig 10 sweep ({len(fig10_points_of(c.mode))} gaits)",
+        _fig10,
+    ),
+    Stage(
+        "fig13",
+        lambda c: (
+            f"Fig 13 sweep ({len(c.mode['fig13_amplitudes'])} amplitudes, legs and stride "
+            "period re-optimised, up and back down)"
+        ),
+        _fig13,
+    ),
+    Stage(
+        "table5",
+        lambda c: f"Table 5: the Fig 13 optimum at {_fig13_top(c)['amplitude_deg']:g} deg in full",
+        _table5,
+    ),
+    Stage(
+        "envs", lambda c: "dm_control undulate task: the optimum's body sines as the policy", _envs
+    ),
+)
+
+
+def reproduce(
+    out: Path,
+    *,
+    quick: bool = False,
+    resume: bool = False,
+    seed: int = 1,
+    backend: str = "threads",
+    workers: int | None = None,
+    address: str | None = None,
+    quiet: bool = False,
+    mode: dict | None = None,
+    crosscheck: Path | None = None,
+) -> Path:
+    """Run every study into ``out`` and write ``out/report.md``; returns its path.
+
+    ``mode`` overrides entries of :data:`QUICK` / :data:`FULL` (grid sizes, budgets).
+    ``crosscheck``: a ``crosscheck.json`` of ``lizard-mj crosscheck`` (it needs GNU Octave and
+    the authors' code, so it is not run here); it is copied to ``out/crosscheck/`` and its
+    table goes into the report.
+    """
+    out = writable_dir(Path(out))
+    ctx = Context(
+        out=out,
+        quick=quick,
+        resume=resume,
+        seed=seed,
+        backend=backend,
+        workers=workers,
+        address=address,
+        quiet=quiet,
+        mode={**(QUICK if quick else FULL), **(mode or {})},
+        command=["lizard-mj", *sys.argv[1:]],
+    )
+    if crosscheck is not None:
+        cc = read_crosscheck(Path(crosscheck))
+        (out / "crosscheck").mkdir(exist_ok=True)
+        write_atomic(out / "crosscheck" / "crosscheck.json", to_json(cc))
+    timings: dict[str, float] = {}
+    for i, stage in enumerate(STAGES, 1):
+        t = time.perf_counter()
+        if not quiet:
+            print(f"[{i}/{len(STAGES)}] {stage.title(ctx)}", flush=True)
+        stage.run(ctx)
+        timings[stage.key] = time.perf_counter() - t
+    return write_report(out, quick=quick, timings=timings, command=ctx.command, backend=backend)
