@@ -80,7 +80,7 @@ def os_error(exc: OSError, what: str) -> LizardInputError:
     if exc.errno == errno.ENOSPC:
         return LizardInputError(
             f"no space left on the device while writing {what}; finished "
-            "results are kept, free space and rerun (sweeps: --resume)"
+            "results are kept, free space and rerun (sweeps: `resume`)"
         )
     return LizardInputError(f"cannot write {what}: {exc.strerror or exc}")
 

@@ -85,6 +85,9 @@ TABLE5 = (
     ("duty_factor", "Duty factor", "%", 25.7, 24.0, 1.0),
     ("hip_height_mm", "Hip height", "mm", 30.3, 28.0, 1.0),
 )
+#: The real lizard's stride duration (s) and its SD, Table 5.
+REAL_STRIDE_DURATION_S = next(r[4] for r in TABLE5 if r[0] == "stride_duration_ms") * 1e-3
+REAL_STRIDE_DURATION_SD_S = next(r[5] for r in TABLE5 if r[0] == "stride_duration_ms") * 1e-3
 #: Fig 12: tiptoe trajectory extents (mm) of the paper's model and of the real lizard.
 FIG12_MODEL_MM = {"x": 58.5, "y": 25.8, "z": 8.7}
 FIG12_REAL_MM = {"x": 199.0, "y": 49.0, "z": 56.0}

@@ -79,7 +79,7 @@ def write_mp4(path: Path, frames: Sequence[np.ndarray], fps: float) -> Path:
     _ffmpeg()
     path = Path(path)
     if path.suffix.lower() != ".mp4":
-        raise LizardInputError(f"--out must name an .mp4 file, got {path}")
+        raise LizardInputError(f"`out` must name an .mp4 file, got {path}")
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp:  # a kill or a full disk leaves the old video
         mediapy.write_video(tmp, list(frames), fps=fps)
@@ -108,19 +108,19 @@ def check_video(camera: str, fps: float, slowdown: float, width: int, height: in
 def _check_frame(camera: str, width: int, height: int) -> None:
     if camera not in CAMERAS:
         raise LizardInputError(f"unknown camera {camera!r}: choose one of {', '.join(CAMERAS)}")
-    for name, v in (("--width", width), ("--height", height)):
+    for name, v in (("`width`", width), ("`height`", height)):
         if not (isinstance(v, int) and 16 <= v <= 4096):
             raise LizardInputError(f"{name} must be an integer in [16, 4096] pixels, got {v}")
     if camera == "quad" and (width < 32 or height < 32):
-        raise LizardInputError("--width and --height must be >= 32 pixels for --camera quad")
+        raise LizardInputError("`width` and `height` must be >= 32 pixels for `camera` quad")
 
 
 def frame_times(duration: float, fps: float, slowdown: float) -> np.ndarray:
     """Simulated times (s) of the frames of a video of ``duration`` simulated seconds."""
     if not (math.isfinite(fps) and 1.0 <= fps <= 240.0):
-        raise LizardInputError(f"--fps must be in [1, 240] frames/s, got {fps:g}")
+        raise LizardInputError(f"`fps` must be in [1, 240] frames/s, got {fps:g}")
     if not (math.isfinite(slowdown) and 1.0 <= slowdown <= 1000.0):
-        raise LizardInputError(f"--slowdown must be in [1, 1000], got {slowdown:g}")
+        raise LizardInputError(f"`slowdown` must be in [1, 1000], got {slowdown:g}")
     n = max(1, int(duration * slowdown * fps))
     return np.arange(n) / (fps * slowdown)
 
@@ -259,9 +259,9 @@ def gait_video(
     from lizard_mj.biomech.sim import GaitSim
 
     if not (isinstance(periods, int) and 1 <= periods <= 50):
-        raise LizardInputError(f"--periods must be an integer in [1, 50], got {periods}")
+        raise LizardInputError(f"`periods` must be an integer in [1, 50], got {periods}")
     if not str(out).lower().endswith(".mp4"):
-        raise LizardInputError(f"--out must name an .mp4 file, got {out}")
+        raise LizardInputError(f"`out` must name an .mp4 file, got {out}")
     check_video(camera, fps, slowdown, width, height)
     sim = GaitSim(morph or MORPHOLOGIES["paper"], GaitConfig(periods=periods + 1))
     run = sim.run(params, inverse=True, inverse_window="all")
@@ -335,7 +335,7 @@ def theory_video(
     from tqdm import tqdm
 
     if not str(out).lower().endswith(".mp4"):
-        raise LizardInputError(f"--video must name an .mp4 file, got {out}")
+        raise LizardInputError(f"`video` must name an .mp4 file, got {out}")
     check_video(camera, fps, slowdown, width, height)
     x = np.asarray(x, dtype=float)
     state, _, _ = sim.rollout(x[None])

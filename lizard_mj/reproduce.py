@@ -17,6 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from lizard_mj import paper
 from lizard_mj.outputs import write_atomic
 from lizard_mj.records import to_json, versions, writable_dir
 from lizard_mj.report import read_crosscheck, write_report
@@ -40,8 +41,8 @@ FULL = {
     # agree (+0.86, +0.90) and the kept points rise steadily (fig13_summary.json, pass_gain).
     "fig13_budget": 400,
 }
-#: The real lizard's stride duration (s), Table 5 (80 +- 3 ms): the held period of one search.
-REAL_PERIOD_S = 0.080
+#: The real lizard's stride duration (s), Table 5: the held period of one search.
+REAL_PERIOD_S = paper.REAL_STRIDE_DURATION_S
 #: Fig 10's time step (s): T/1500; fig10_summary.json (timestep_check) gives its cost bias
 #: against 1e-5 s.
 FIG10_TIMESTEP = 2e-5
@@ -82,9 +83,6 @@ class Context:
             address=self.address,
             budget=self.mode["budget"],
             seed=self.seed,
-            sigma0=0.15,
-            start="authors",
-            restarts=2,
             polish=polish,
             hold=SpeedHold(),
             quiet=self.quiet,

@@ -64,8 +64,8 @@ class ResultStore:
         exists = self.meta_path.exists() or parts_exist
         if exists and not resume:
             raise LizardInputError(
-                f"{self.folder} already holds a {name} table: pass --resume to finish it, or "
-                "choose another --out"
+                f"{self.folder} already holds a {name} table: pass `resume` to finish it, or "
+                "choose another `out`"
             )
         if exists:
             old = self._old_meta()
@@ -74,7 +74,7 @@ class ResultStore:
                     raise LizardInputError(
                         f"cannot resume {self.final}: it was made with {k} = {old.get(k)!r}, "
                         f"this run has {self.meta.get(k)!r}; use the same settings or another "
-                        "--out"
+                        "`out`"
                     )
         self.parts.mkdir(parents=True, exist_ok=True)
         remove_stale(self.parts)  # writes that a kill interrupted
@@ -94,16 +94,16 @@ class ResultStore:
         if not self.meta_path.is_file():
             raise LizardInputError(
                 f"{what} is missing, so its parts cannot be matched to settings; rerun into "
-                f"another --out, or remove {self.parts.name} to start over"
+                f"another `out`, or remove {self.parts.name} to start over"
             )
         try:
             old = json.loads(self.meta_path.read_text())
         except (OSError, UnicodeDecodeError, ValueError) as exc:
             raise LizardInputError(
-                f"{what} is not readable ({type(exc).__name__}); rerun into another --out"
+                f"{what} is not readable ({type(exc).__name__}); rerun into another `out`"
             ) from None
         if not isinstance(old, dict):
-            raise LizardInputError(f"{what} is not a table description; rerun into another --out")
+            raise LizardInputError(f"{what} is not a table description; rerun into another `out`")
         return old
 
     def _check_parts(self) -> None:
@@ -132,7 +132,7 @@ class ResultStore:
             if digest != self.digest:
                 raise LizardInputError(
                     f"cannot resume {self.folder}: part {part.name} was made with other settings "
-                    f"than {self.meta_path.name} describes; rerun into another --out"
+                    f"than {self.meta_path.name} describes; rerun into another `out`"
                 )
 
     def _schema_meta(self) -> dict[bytes, bytes]:

@@ -9,12 +9,14 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from lizard_mj.records import to_json
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
+@pytest.mark.slow
 def test_every_bad_input_is_one_line_and_exit_2(tmp_path):
     doc = tmp_path / "bad_inputs.md"
     script = ROOT / "experiments" / "bad_input_table.py"

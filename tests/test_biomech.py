@@ -58,11 +58,23 @@ def test_sizes_and_names_are_pinned():
         assert m.actuator(a).name == m.joint(m.actuator_trnid[a, 0]).name
     assert {m.actuator(a).name for a in range(m.nu)} == set(model.ACTUATED)
     assert m.neq == 4 and m.nmocap == 2
+    lf = model.MORPHOLOGIES["paper"].link("hind_foot")[0]  # Table 2: 13 mm
     for side in ("left", "right"):
-        assert m.site(f"hind_{side}_toe").id >= 0
-        assert m.site(f"hind_{side}_toe_lateral").id >= 0
-        assert m.equality(f"hind_{side}_stance").id >= 0
-        assert m.equality(f"hind_{side}_stance_twist").id >= 0
+        toe, lat = m.site(f"hind_{side}_toe"), m.site(f"hind_{side}_toe_lateral")
+        foot = m.body(f"hind_{side}_foot").id
+        # the toe at the foot's tip, the lateral point one foot length beside it
+        assert toe.bodyid[0] == lat.bodyid[0] == foot
+        np.testing.assert_allclose(toe.pos, [lf, 0, 0], atol=1e-12)
+        np.testing.assert_allclose(lat.pos, [lf, lf, 0], atol=1e-12)
+        # both off until a touch-down switches them on (eq_active)
+        for eq, site1, site2, active in (
+            (f"hind_{side}_stance", toe.id, m.site(f"hind_{side}_anchor").id, 0),
+            (f"hind_{side}_stance_twist", lat.id, m.site(f"hind_{side}_anchor_lateral").id, 0),
+        ):
+            e = m.equality(eq)
+            assert e.type[0] == mujoco.mjtEq.mjEQ_CONNECT
+            assert m.eq_objtype[e.id] == mujoco.mjtObj.mjOBJ_SITE
+            assert (e.obj1id[0], e.obj2id[0], e.active0[0]) == (site1, site2, active)
     assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_DISCRETE
 
 
@@ -215,7 +227,18 @@ def test_tracking_and_table5_kinematics(metrics):
     assert metrics["tiptoe_extent_mm"]["x"] == pytest.approx(58.5, rel=0.05)
     assert metrics["tiptoe_extent_mm"]["z"] == pytest.approx(8.7, rel=0.05)
     assert metrics["stride_duration_ms"] == pytest.approx(30.0)
-    assert 0 < metrics["cost_eq21"] < 10
+
+
+def test_cost_eq21_is_the_mean_summed_squared_torque(sim_and_run, metrics):
+    """Eq 21 from gait.json against the inverse pass's q4..q33 torques, summed and averaged
+    over the measured period here (and against the short evaluation the search uses)."""
+    s, run = sim_and_run
+    lay = s.layout
+    dofs = [lay.hinge_dof[lay.hinge_names.index(j)] for j in model.COST_JOINTS]
+    assert len(dofs) == 30 and run.tau.shape[0] == s.n_period
+    expected = float(np.mean(np.sum(run.tau[:, dofs] ** 2, axis=1)))
+    assert metrics["cost_eq21"] == pytest.approx(expected, rel=1e-9)
+    assert s.evaluate(gait.preset("authors"))["cost_eq21"] == pytest.approx(expected, rel=3e-3)
 
 
 def test_cost_per_joint_from_the_inverse_pass_matches_the_forward_servos(sim_and_run):
@@ -385,6 +408,7 @@ def test_file_gains_are_the_derived_ones():
     )
 
 
+@pytest.mark.slow
 def test_random_gaits_run_or_fail_cleanly():
     # Any parameter vector either runs to finite metrics or stops with one clear error.
     rng = np.random.default_rng(3)

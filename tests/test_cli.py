@@ -160,6 +160,7 @@ def test_all_variants_table(tmp_path, monkeypatch):
         assert (tmp_path / v / "theory.json").is_file()
 
 
+@pytest.mark.slow
 def test_theory_default_is_the_papers_grm_setting(tmp_path):
     """Section 2C: "the GRM (M_z) is set to a minimum value". The default bound is 5 % above
     the smallest reachable peak; the optimum is the S-shape of Fig 5 with the waist swinging

@@ -167,7 +167,7 @@ def test_derived_script_replaces_x_and_wraps_the_torque_calls():
 def test_torque_window_is_checked():
     assert study.parse_window("3170:3200") == (3170, 3199)
     for bad in ("5:2", "0:10", "a:b", "3:4002", "3:1000"):
-        with pytest.raises(LizardInputError, match="--torque-window"):
+        with pytest.raises(LizardInputError, match="`torque_window`"):
             study.parse_window(bad)
 
 

@@ -90,6 +90,7 @@ def test_initial_state_is_randomized(task):
 
 
 @pytest.mark.parametrize("task", TASKS)
+@pytest.mark.slow
 def test_bang_bang_actions_at_the_bounds_never_raise(task):
     """Each action component at its lower or upper bound, switched at random every control
     step: a full episode for each of 12 seeds without a PhysicsError or a MuJoCo warning."""

@@ -18,6 +18,8 @@ import pytest
 
 from lizard_mj import outputs
 
+pytestmark = pytest.mark.slow
+
 GAIT_SET = ("gait.json", "series.npz", "fig12_tiptoe.png", "torques.png")
 
 

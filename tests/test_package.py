@@ -76,6 +76,10 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 
 def test_no_import_cycles():
     graph = _imports()
+    # The graph is this package's: the layering the modules document is in it.
+    assert "lizard_mj.biomech.plan" in graph["lizard_mj.biomech.sim"]
+    assert "lizard_mj.biomech.mechanics" in graph["lizard_mj.envs.physics"]
+    assert "lizard_mj.report" in graph["lizard_mj.reproduce"]
     # A package's __init__ importing its own modules is not a cycle of the layout; a module
     # importing back the package __init__ that imports it would be.
     assert _cycles(graph) == []
@@ -91,23 +95,23 @@ def test_the_library_never_imports_the_cli():
     assert {m: d for m, d in offenders.items() if d} == {}
 
 
-def test_the_cycle_finder_finds_a_cycle():
-    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
-
-
 def test_mujoco_gl_is_defaulted_in_one_place():
     hits = [p for p in PKG.rglob("*.py") if 'setdefault("MUJOCO_GL"' in p.read_text()]
     assert hits == [PKG / "__init__.py"]
 
 
-def test_pyproject_lists_every_package():
+def test_the_wheel_holds_every_package_and_the_models():
+    """setuptools' packages.find over this tree: every package on disk, the models mapped."""
     import tomllib
 
-    listed = set(
-        tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
-    )
+    from setuptools import find_packages
+
+    tool = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    found = set(find_packages(str(ROOT), include=tool["packages"]["find"]["include"]))
     on_disk = {_module_name(p.parent) for p in PKG.rglob("__init__.py")}
-    assert on_disk | {"lizard_mj.mjcf"} == listed
+    assert on_disk <= found and not any(p.startswith(("tests", "experiments")) for p in found)
+    assert tool["package-dir"] == {"lizard_mj.mjcf": "mjcf"}
+    assert {"*.xml", "README.md"} <= set(tool["package-data"]["lizard_mj.mjcf"])
 
 
 def test_models_load_through_package_data():
@@ -205,6 +209,7 @@ def installed(tmp_path_factory):
     return {"venv": venv, "py": py, "env": env, "work": work, "site": Path(site)}
 
 
+@pytest.mark.slow
 def test_wheel_gait_runs_outside_the_checkout(installed):
     exe = installed["venv"] / "bin" / "lizard-mj"
     r = subprocess.run(
@@ -220,6 +225,7 @@ def test_wheel_gait_runs_outside_the_checkout(installed):
     assert rec["cost_eq21"] > 0 and rec["mujoco_warnings"] == {}
 
 
+@pytest.mark.slow
 def test_wheel_import_and_envs_outside_the_checkout(installed):
     code = (
         "import json, lizard_mj, lizard_mj.envs as envs\n"

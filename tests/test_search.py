@@ -86,7 +86,7 @@ def test_evaluator_rejects_bad_settings():
         parallel.Evaluator(parallel.EvalSpec(), "gpu")
     with pytest.raises(LizardInputError, match="workers"):
         parallel.Evaluator(parallel.EvalSpec(), "threads", workers=0)
-    with pytest.raises(LizardInputError, match="--address is for --backend ray"):
+    with pytest.raises(LizardInputError, match="`address` is for `backend` ray"):
         parallel.Evaluator(parallel.EvalSpec(), "threads", address="ray://x:1")
     with (
         parallel.Evaluator(parallel.EvalSpec(), "serial") as ev,
@@ -104,7 +104,7 @@ def test_speed_penalty_and_failed_gaits():
     ok = {"ok": True, "cost_eq21": 0.3, "speed_m_s": 4.0}
     assert optimize.objective(ok, hold) == 0.3
     assert optimize.objective({"ok": False}, hold) == optimize.FAIL_COST
-    with pytest.raises(LizardInputError, match="--speed"):
+    with pytest.raises(LizardInputError, match="`speed`"):
         optimize.SpeedHold(target=-1.0).validate()
 
 
@@ -154,7 +154,7 @@ def test_store_refuses_to_overwrite_and_checks_settings(tmp_path):
     s = ResultStore(tmp_path, "t", {"settings": {"a": 1}}, match=("settings",))
     s.add({"index": 0, "v": 1.0})
     s.finish()
-    with pytest.raises(LizardInputError, match="--resume"):
+    with pytest.raises(LizardInputError, match="`resume`"):
         ResultStore(tmp_path, "t", {"settings": {"a": 1}}, match=("settings",))
     with pytest.raises(LizardInputError, match="settings"):
         ResultStore(tmp_path, "t", {"settings": {"a": 2}}, match=("settings",), resume=True)

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lizard_mj import paper
+from lizard_mj import defaults, paper
 from lizard_mj.errors import LizardInputError, lookup
 from lizard_mj.outputs import recover
 
@@ -237,13 +237,13 @@ def preset(name: str) -> GaitParams:
 #: foot is held in position, heading and roll and pitches about the toe as Fig 8 has it; the
 #: ground's moment on it is the GRM. ``connect``: the toe alone is pinned (a point contact,
 #: no ground moment; the GRM servo at the head holds the yaw in stance too).
-STANCE_MODELS = ("weld", "connect")
+STANCE_MODELS = defaults.STANCE_MODELS
 
 #: When the pelvis yaw is held on 20 deg sin(2 pi t / T): ``always``, as the paper
 #: prescribes it, by the ground through the stance foot and by the GRM servo at the head in
 #: flight (and in a ``connect`` stance); ``stance``, only while a hind foot is on the ground
 #: (no external moment in flight: the yaw moves as the body's angular momentum lets it).
-YAW_HOLDS = ("always", "stance")
+YAW_HOLDS = defaults.YAW_HOLDS
 
 
 @dataclass(frozen=True)

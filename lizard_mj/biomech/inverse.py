@@ -12,16 +12,13 @@ from __future__ import annotations
 import copy
 import os
 from concurrent.futures import ThreadPoolExecutor
-from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from lizard_mj.biomech.layout import Layout
 from lizard_mj.biomech.mechanics import Mechanics
-
-if TYPE_CHECKING:
-    from lizard_mj.biomech.sim import GaitRun
+from lizard_mj.biomech.runs import GaitRun
 
 
 def joint_torques(

@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass
 import mujoco
 import numpy as np
 
-from lizard_mj import paper
+from lizard_mj import defaults, paper
 from lizard_mj.errors import LizardInputError, lookup
 from lizard_mj.mjutil import set_integration, set_servo_gains
 from lizard_mj.paths import load_spec
@@ -172,6 +172,9 @@ MORPHOLOGIES: dict[str, Morphology] = {
 }
 
 
+assert tuple(MORPHOLOGIES) == defaults.MORPHOLOGY_NAMES
+
+
 def morphology(name: str) -> Morphology:
     """A named morphology (``paper`` or ``authors-code``)."""
     return lookup(MORPHOLOGIES, name, "morphology")
@@ -264,7 +267,7 @@ def weld_stance_inertia(model: mujoco.MjModel) -> np.ndarray:
 #: Where the external yaw moment that holds the pelvis yaw (the GRM) acts: ``root``, on the
 #: paper's virtual yaw joint q3 at the head; ``pelvis``, on the pelvis (body2), through a
 #: fixed tendon root_yaw + waist (= the pelvis yaw), whose servo replaces root_yaw's.
-GRM_PLACES = ("root", "pelvis")
+GRM_PLACES = defaults.GRM_PLACES
 
 
 def make_spec(
@@ -391,7 +394,7 @@ def make_spec(
 #: welded foot and the stiff servos that brace its leg stay stable (implicitfast solves the
 #: constraint in M and lets them chatter); for all of them ``mjENBL_INVDISCRETE`` makes
 #: ``mj_inverse`` the exact inverse of a step.
-INTEGRATORS = ("discrete", "implicitfast", "implicit", "Euler")
+INTEGRATORS = defaults.INTEGRATORS
 
 
 def compile_model(

@@ -26,6 +26,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from lizard_mj import defaults, paper
 from lizard_mj.biomech.gait import FREE_PERIOD_NAMES, PARAM_NAMES, PERIOD_BOUNDS_S
 from lizard_mj.biomech.parallel import Evaluator
 from lizard_mj.errors import LizardInputError
@@ -44,16 +45,16 @@ class SpeedHold:
         weight: Penalty weight w (N^2 m^2 per (m/s)^2).
     """
 
-    target: float = 4.0
-    tol: float = 0.05
-    weight: float = 100.0
+    target: float = paper.RUN_SPEED
+    tol: float = defaults.SPEED_TOL
+    weight: float = defaults.SPEED_WEIGHT
 
     def validate(self) -> SpeedHold:
         """Raise :class:`LizardInputError` on a non-physical setting."""
         if not (math.isfinite(self.target) and 0.0 < self.target <= 50.0):
-            raise LizardInputError(f"--speed must be in (0, 50] m/s, got {self.target:g}")
+            raise LizardInputError(f"`speed` must be in (0, 50] m/s, got {self.target:g}")
         if not (self.tol >= 0.0):
-            raise LizardInputError(f"--speed-tol must be >= 0 m/s, got {self.tol:g}")
+            raise LizardInputError(f"`speed_tol` must be >= 0 m/s, got {self.tol:g}")
         if not (math.isfinite(self.weight) and self.weight >= 0.0):
             raise LizardInputError(f"speed penalty weight must be >= 0, got {self.weight:g}")
         return self
@@ -287,11 +288,11 @@ def check_search(budget: int, sigma0: float, n: int = len(PARAM_NAMES)) -> None:
     least = popsize(n)
     if not (isinstance(budget, int) and budget >= least):
         raise LizardInputError(
-            f"--budget must be at least {least} evaluations (one CMA-ES "
+            f"`budget` must be at least {least} evaluations (one CMA-ES "
             f"generation of {n} parameters), got {budget!r}"
         )
     if not (math.isfinite(sigma0) and 0.0 < sigma0 <= 1.0):
-        raise LizardInputError(f"--sigma0 must be in (0, 1] (box widths), got {sigma0:g}")
+        raise LizardInputError(f"`sigma0` must be in (0, 1] (box widths), got {sigma0:g}")
 
 
 def cmaes(

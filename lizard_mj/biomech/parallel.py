@@ -30,11 +30,19 @@ from dataclasses import asdict, dataclass
 
 from threadpoolctl import threadpool_limits
 
-from lizard_mj.biomech.gait import FREE_PERIOD_NAMES, PARAM_NAMES, GaitConfig, GaitParams
-from lizard_mj.biomech.model import morphology
+from lizard_mj import defaults, paper
+from lizard_mj.biomech.gait import (
+    FREE_PERIOD_NAMES,
+    PARAM_NAMES,
+    STANCE_MODELS,
+    YAW_HOLDS,
+    GaitConfig,
+    GaitParams,
+)
+from lizard_mj.biomech.model import GRM_PLACES, INTEGRATORS, morphology
 from lizard_mj.errors import LizardInputError
 
-BACKENDS = ("serial", "threads", "processes", "ray")
+BACKENDS = defaults.BACKENDS
 #: Result keys of one evaluation, all floats (NaN where the gait could not be run).
 RESULT_KEYS = (
     "cost_eq21",
@@ -68,12 +76,12 @@ class EvalSpec:
 
     morphology: str = "paper"
     timestep: float | None = None
-    grm_at: str = "root"
-    yaw_hold: str = "always"
-    stance: str = "weld"
-    integrator: str = "discrete"
-    period: float = 0.03
-    speed: float = 4.0
+    grm_at: str = GRM_PLACES[0]
+    yaw_hold: str = YAW_HOLDS[0]
+    stance: str = STANCE_MODELS[0]
+    integrator: str = INTEGRATORS[0]
+    period: float = paper.GAIT_PERIOD
+    speed: float = paper.RUN_SPEED
 
     def morph(self):
         """The :class:`~lizard_mj.biomech.model.Morphology` named by this spec."""
@@ -160,12 +168,12 @@ def check_ray_address(address: str, timeout_s: float = RAY_CONNECT_TIMEOUT_S) ->
             import grpc  # noqa: F401  (what ray[client] adds)
         except ImportError:
             raise LizardInputError(
-                f"--address {address} is Ray's client form, which needs ray[client]: "
+                f"`address` {address} is Ray's client form, which needs ray[client]: "
                 "pip install 'lizard-mj[ray]' (or pip install 'ray[client]')"
             ) from None
     host, _, port = rest.rpartition(":")
     if not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise LizardInputError(f"--address must be host:port or ray://host:port, got {address!r}")
+        raise LizardInputError(f"`address` must be host:port or ray://host:port, got {address!r}")
     try:
         with socket.create_connection((host, int(port)), timeout=timeout_s):
             pass
@@ -208,7 +216,7 @@ class Evaluator:
         if workers is not None and (not isinstance(workers, int) or workers < 1):
             raise LizardInputError(f"workers must be a positive integer, got {workers!r}")
         if address is not None and backend != "ray":
-            raise LizardInputError("--address is for --backend ray only")
+            raise LizardInputError("`address` is for `backend` ray only")
         self.spec = spec
         self.backend = backend
         self.workers = 1 if backend == "serial" else (workers or os.cpu_count() or 1)
@@ -241,7 +249,7 @@ class Evaluator:
             import ray
         except ImportError:
             raise LizardInputError(
-                "--backend ray needs Ray: pip install 'lizard-mj[ray]' (or pip install ray)"
+                "`backend` ray needs Ray: pip install 'lizard-mj[ray]' (or pip install ray)"
             ) from None
         if not ray.is_initialized():
             if address:

@@ -10,9 +10,11 @@ writes ``optimum.json`` (with Table 5 beside the real lizard) and ``convergence.
 from __future__ import annotations
 
 import math
+import sys
 import time
 from pathlib import Path
 
+from lizard_mj import defaults
 from lizard_mj.biomech import figures, gait, study
 from lizard_mj.biomech import optimize as opt
 from lizard_mj.biomech.model import compile_model
@@ -26,18 +28,18 @@ def run_optimize(
     out: Path,
     *,
     spec: EvalSpec,
-    backend: str,
-    workers: int | None,
-    address: str | None,
-    budget: int,
-    seed: int,
-    sigma0: float,
-    start: str,
-    restarts: int,
-    polish: bool,
-    hold,
-    quiet: bool,
-    command: list[str],
+    backend: str = defaults.DEFAULT_BACKEND,
+    workers: int | None = None,
+    address: str | None = None,
+    budget: int = defaults.OPTIMIZE["budget"],
+    seed: int = defaults.OPTIMIZE["seed"],
+    sigma0: float = defaults.OPTIMIZE["sigma0"],
+    start: str = defaults.OPTIMIZE["start"],
+    restarts: int = defaults.OPTIMIZE["restarts"],
+    polish: bool = False,
+    hold=None,
+    quiet: bool = False,
+    command: list[str] | None = None,
     free_period: bool = False,
     period: float | None = None,
 ) -> dict:
@@ -55,7 +57,7 @@ def run_optimize(
         start: ``authors`` (the authors' preset) or ``random`` (a random point of the box).
         restarts: IPOP restarts after the first run.
         polish: Polish the optimum with SLSQP.
-        hold: The speed hold (:class:`~.optimize.SpeedHold`).
+        hold: The speed hold (:class:`~.optimize.SpeedHold`; default: 4 m/s, section 4).
         quiet: No progress bar.
         command: The command line recorded in ``optimum.json``.
         free_period: Search the stride period too (``period_s``, a tenth parameter, within
@@ -66,8 +68,10 @@ def run_optimize(
 
     if free_period and period is not None:
         raise LizardInputError(
-            "--free-period and --period exclude each other: the period is either searched or held"
+            "`free_period` and `period` exclude each other: the period is either searched or held"
         )
+    hold = hold if hold is not None else opt.SpeedHold()
+    command = command if command is not None else ["lizard-mj", *sys.argv[1:]]
     authors = gait.preset("authors")
     x0 = authors.vector()
     free = None

@@ -306,7 +306,7 @@ class GaitSim:
             raise LizardInputError(
                 f"the simulation diverged ({'' if finite else 'non-finite state, '}MuJoCo "
                 f"warnings: {raised}): the gait is too violent for the servos at this step; "
-                "try a smaller timestep"
+                "try a smaller `timestep`"
             )
         lay = self.layout
         every = np.arange(0, len(start), 5)  # every 5th step catches a joint that lost it

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from lizard_mj import defaults
 from lizard_mj.biomech import optimize as opt
 from lizard_mj.biomech.gait import (
     FREE_PERIOD_NAMES,
@@ -61,15 +62,15 @@ def _check_amplitudes(amps: Sequence[float], name: str) -> list[float]:
         raise LizardInputError(f"{name} needs at least one amplitude")
     for a in out:
         if not (math.isfinite(a) and 0.0 <= a <= 60.0):
-            raise LizardInputError(f"{name} amplitudes must be in [0, 60] deg, got {a:g}")
+            raise LizardInputError(f"{name} must be in [0, 60] deg, got {a:g}")
     return out
 
 
 def fig10_points(amplitudes_deg: Sequence[float], resolution: int) -> list[dict]:
     """Every Fig 10 grid point: index, the two amplitudes (deg) and two phases (rad)."""
     if not (isinstance(resolution, int) and 2 <= resolution <= 400):
-        raise LizardInputError(f"--resolution must be an integer in [2, 400], got {resolution}")
-    amps = _check_amplitudes(amplitudes_deg, "--amplitudes")
+        raise LizardInputError(f"`resolution` must be an integer in [2, 400], got {resolution}")
+    amps = _check_amplitudes(amplitudes_deg, "`amplitudes`")
     phases = 2 * math.pi * np.arange(resolution) / resolution
     pts = []
     for aw in amps:
@@ -119,7 +120,7 @@ def run_fig10(
     resolution: int = FIG10_RESOLUTION,
     resume: bool = False,
     progress: bool = True,
-    flush_every_s: float = 5.0,
+    flush_every_s: float = defaults.FIG10_FLUSH_S,
     command: list[str] | None = None,
     check_timestep: float | None = 1e-5,
     check_points: int = 24,
@@ -226,15 +227,15 @@ def run_fig13(
     *,
     start: GaitParams,
     amplitudes_deg=FIG13_AMPLITUDES_DEG,
-    budget: int = 200,
-    sigma0: float = 0.08,
-    seed: int = 1,
+    budget: int = defaults.FIG13["budget"],
+    sigma0: float = defaults.FIG13["sigma0"],
+    seed: int = defaults.FIG13["seed"],
     hold: opt.SpeedHold | None = None,
     resume: bool = False,
     progress: bool = True,
     command: list[str] | None = None,
-    free_period: bool = True,
-    passes: int | None = None,
+    free_period: bool = defaults.FIG13["free_period"],
+    passes: int | None = defaults.FIG13["passes"],
 ) -> dict:
     """Fig 13 sweep into ``out``: table, CSV, figure and trend summary.
 
@@ -260,10 +261,10 @@ def run_fig13(
             better search); default 2 with the period free, 1 with it held (the sweep as it
             was before the period could move).
     """
-    amps = _check_amplitudes(amplitudes_deg, "--amplitudes")
+    amps = _check_amplitudes(amplitudes_deg, "`amplitudes`")
     passes = (2 if free_period else 1) if passes is None else passes
     if passes not in (1, 2):
-        raise LizardInputError(f"--passes must be 1 or 2, got {passes!r}")
+        raise LizardInputError(f"`passes` must be 1 or 2, got {passes!r}")
     hold = (hold or opt.SpeedHold()).validate()
     names = FREE_PERIOD_NAMES if free_period else PARAM_NAMES
     searched = (*LEG_PARAMS, PERIOD_PARAM) if free_period else LEG_PARAMS

@@ -14,7 +14,7 @@ import sys
 
 from lizard_mj.cli import crosscheck, gait, render, search, theory
 from lizard_mj.cli.common import Parser
-from lizard_mj.errors import LizardInputError
+from lizard_mj.errors import LizardInputError, as_flags
 
 #: Command modules, in the order ``--help`` lists their commands.
 MODULES = (theory, gait, search, render, crosscheck)
@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
                 stack.enter_context((owned_folder if kind == "folder" else owned_file)(path))
             return commands[args.command](args)
     except LizardInputError as exc:
-        print(f"lizard-mj: error: {exc}", file=sys.stderr)
+        print(f"lizard-mj: error: {as_flags(str(exc))}", file=sys.stderr)
         return 2
     except OSError as exc:  # a full disk, a folder that went away, ...
         print(f"lizard-mj: error: {os_error(exc, exc.filename or 'the results')}", file=sys.stderr)

@@ -37,23 +37,3 @@ def gait_params(args):
     from lizard_mj.biomech import gait
 
     return gait.preset(args.preset) if args.preset else gait.GaitParams.from_json(args.params)
-
-
-def add_contact_model(p: argparse.ArgumentParser) -> None:
-    """``--stance`` and ``--yaw-hold``: the stance contact and when the pelvis yaw is held."""
-    p.add_argument(
-        "--stance",
-        choices=("weld", "connect"),
-        default="weld",
-        help="stance contact: 'weld' (default, the paper's Eq 11: the foot held in position, "
-        "heading and roll, pitching about the toe; the ground's moment on it is the GRM) or "
-        "'connect' (the toe alone pinned; the GRM servo at the head holds the yaw)",
-    )
-    p.add_argument(
-        "--yaw-hold",
-        choices=("always", "stance"),
-        default="always",
-        help="when the pelvis yaw is held on 20 deg sin(2 pi t/T): all stride as the paper "
-        "prescribes (default; in flight by the GRM servo at the head) or only while a hind "
-        "foot is on the ground (no external moment in flight)",
-    )

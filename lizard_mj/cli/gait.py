@@ -5,10 +5,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from lizard_mj.cli.argtypes import integer, number
-from lizard_mj.cli.common import add_contact_model, add_gait_source, command_line, gait_params
+from lizard_mj.cli.argtypes import integer
+from lizard_mj.cli.common import add_gait_source, command_line, gait_params
+from lizard_mj.cli.options import PERIOD_RANGE, T, add_model, add_period
+from lizard_mj.defaults import INTEGRATORS
 
-HELP_GAIT = """\
+HELP_GAIT = f"""\
 Biomechanical model (paper sections 3-4, appendix A2): 15 bodies, 33 DOFs, run forward in
 MuJoCo with sine joint motions (Eq 3, Table 3), no-slip hind-foot stance and PD servos; the
 joint torques come from mj_inverse. Writes OUT/gait.json (Table 5 quantities, Eq 21 cost,
@@ -18,7 +20,7 @@ and prints Table 5 beside the paper's model and the real lizard.
 
 The nine gait parameters (Table 4, radians): waist_amplitude, waist_phase, tail_amplitude,
 tail_phase, hip_z_amplitude, hip_z_offset, hip_x_amplitude, hip_y_amplitude, knee_amplitude;
-optionally period_s, the stride period in s (0.015-0.12; without it T = 0.03 s). --period
+optionally period_s, the stride period in s ({PERIOD_RANGE}; without it T = {T:g} s). --period
 runs the same joint motion at another period (3000 steps a period whatever it is).
 
 examples:
@@ -43,46 +45,21 @@ def add_parsers(sub) -> None:
     )
     g.add_argument("--out", type=Path, required=True, help="output folder")
     g.add_argument(
-        "--morphology",
-        default="paper",
-        help="'paper' (Table 2, default) or 'authors-code' (lengths 55/44/80 mm, masses "
-        "4.4/2.76/2.0 g, shoulder/hip offsets of the authors' code)",
-    )
-    g.add_argument(
         "--periods",
         type=integer("--periods", 2, 1000),
         default=4,
-        help="stride periods to simulate, the last measured (default 4; T = 0.03 s each)",
-    )
-    g.add_argument(
-        "--timestep",
-        type=number("timestep"),
-        default=None,
-        help="MuJoCo time step in s (default 1e-5 = T/3000); must divide T = 0.03 s",
+        help=f"stride periods to simulate, the last measured (default %(default)s; T = {T:g} s "
+        "each)",
     )
     g.add_argument(
         "--integrator",
-        default="discrete",
-        help="MuJoCo integrator: discrete (default: constraints and implicit servos solved "
-        "together, stable with a welded foot), implicitfast or implicit; Euler is unstable "
-        "with these servo gains",
+        default=INTEGRATORS[0],
+        help=f"MuJoCo integrator, one of {', '.join(INTEGRATORS)}: discrete (the default: "
+        "constraints and implicit servos solved together, stable with a welded foot), "
+        "implicitfast or implicit; Euler is unstable with these servo gains",
     )
-    add_contact_model(g)
-    g.add_argument(
-        "--grm-at",
-        choices=("root", "pelvis"),
-        default="root",
-        help="where the GRM (the external yaw moment holding the pelvis yaw) acts: on the "
-        "paper's virtual yaw joint q3 at the head (default), or on the pelvis, where the stance "
-        "legs attach (then the waist no longer carries it)",
-    )
-    g.add_argument(
-        "--period",
-        type=number("--period"),
-        default=None,
-        metavar="S",
-        help="stride period in s, 0.015-0.12 (default: the parameters' period_s, or 0.03)",
-    )
+    add_model(g, "1e-5 = T/3000")
+    add_period(g, f"the parameters' period_s, or T = {T:g} s")
     g.add_argument("--no-figures", action="store_true", help="write no figures")
     g.add_argument("--quiet", action="store_true", help="print nothing but errors")
 

@@ -2,16 +2,43 @@
 
 from __future__ import annotations
 
-HELP_OPTIMIZE = """\
+from lizard_mj import defaults, paper
+from lizard_mj.biomech.gait import PERIOD_BOUNDS_S
+from lizard_mj.reproduce import FULL, QUICK
+
+_T_MS = f"{1e3 * paper.GAIT_PERIOD:g} ms"
+_PERIODS_MS = f"{1e3 * PERIOD_BOUNDS_S[0]:g}-{1e3 * PERIOD_BOUNDS_S[1]:g} ms"
+_REAL_MS = f"{1e3 * paper.REAL_STRIDE_DURATION_S:g} +- {1e3 * paper.REAL_STRIDE_DURATION_SD_S:g} ms"
+_A13 = paper.FIG13_AMPLITUDES_DEG
+_W = defaults.SPEED_WEIGHT
+_A13_LINE = f"from {_A13[0]:g} to {_A13[-1]:g} deg in {len(_A13)} steps"
+_REAL = f"{1e3 * paper.REAL_STRIDE_DURATION_S:g} ms"
+
+
+def _mode(m: dict) -> dict:
+    """A reproduce mode's sizes as the help text names them."""
+    return {
+        "budget": m["budget"],
+        "res": f"{m['fig10_resolution']} x {m['fig10_resolution']}",
+        "amps10": " and ".join(f"{a:g}" for a in m["fig10_amplitudes"]),
+        "n10": f"{len(m['fig10_amplitudes'])} x {len(m['fig10_amplitudes'])}",
+        "n13": len(m["fig13_amplitudes"]),
+        "b13": m["fig13_budget"],
+    }
+
+
+_Q, _F = _mode(QUICK), _mode(FULL)
+
+HELP_OPTIMIZE = f"""\
 Torque-minimising gait search on the 33-DOF model (paper section 4, Eq 21, Table 4): CMA-ES
 (pycma, bounds from the joint ranges in mjcf/lizard.xml, restarts with a doubled population)
 over the nine Table 4 parameters, minimising the Eq 21 cost (mean over a period of the summed
-squared torques of q4..q33, N^2 m^2) at the target speed. The period is fixed (T = 30 ms)
-unless --free-period makes it a tenth parameter, period_s, in [15, 120] ms (Fig 13's points
-have periods of their own; the real lizard's stride lasts 80 +- 3 ms), or --period holds it
+squared torques of q4..q33, N^2 m^2) at the target speed. The period is fixed (T = {_T_MS})
+unless --free-period makes it a tenth parameter, period_s, in {_PERIODS_MS} (Fig 13's points
+have periods of their own; the real lizard's stride lasts {_REAL_MS}), or --period holds it
 at another value. Every period runs on 3000 steps (the step is T/3000). The speed is the
 stride the legs sweep over T; it is held by a penalty:
-  f = cost_eq21 + 100 N^2 m^2/(m/s)^2 * max(0, |v - speed| - speed_tol)^2.
+  f = cost_eq21 + {_W:g} N^2 m^2/(m/s)^2 * max(0, |v - speed| - speed_tol)^2.
 Writes OUT/optimum.json (params by name in rad and period_s in s, cost_eq21,
 authors_cost_eq21, evaluations, wall_s, seed, history, speed reached, polish outcome, table5:
 ours beside the paper's model and the real lizard with whether each is within 2 SD of it,
@@ -26,7 +53,7 @@ examples:
   lizard-mj optimize --out results/opt --backend processes --workers 2"""
 
 
-HELP_SWEEP = """\
+HELP_SWEEP = f"""\
 The paper's sweeps on the 33-DOF model, written incrementally (Parquet parts renamed into
 place) so that a killed sweep rerun with --resume computes only what is missing.
 
@@ -34,11 +61,11 @@ place) so that a killed sweep rerun with --resume computes only what is missing.
          (waist amplitude, tail amplitude) pair, each a waist-phase x tail-phase grid of
          --resolution^2 points (the paper's panels are 40 x 40). Legs: the authors' gait.
          Writes OUT/fig10.parquet, OUT/fig10.png, OUT/fig10_summary.json.
-  fig13: waist = tail amplitude (tail with the authors' sign) from 2 to 40 deg in 20 steps;
-         at each, the five leg parameters and the stride period (15-120 ms) re-optimised by
-         CMA-ES for Eq 21 at the held speed, warm-started from the previous amplitude
-         (--fixed-period holds T at 30 ms); with the period free a second pass comes back
-         down from 40 deg and each amplitude keeps the better of its two searches (the
+  fig13: waist = tail amplitude (tail with the authors' sign) {_A13_LINE};
+         at each, the five leg parameters and the stride period ({_PERIODS_MS}) re-optimised
+         by CMA-ES for Eq 21 at the held speed, warm-started from the previous amplitude
+         (--fixed-period holds T at {_T_MS}); with the period free a second pass comes back
+         down from {_A13[-1]:g} deg and each amplitude keeps the better of its two searches (the
          trend is then not the continuation's path). Writes OUT/fig13.parquet, OUT/fig13.csv
          (amplitude_deg, stride_length_mm, stride_duration_ms, stride_frequency_hz,
          duty_factor, period_s, speed_m_s, cost_eq21, ...), OUT/fig13.png (Fig 13 b-d
@@ -53,19 +80,21 @@ examples:
   lizard-mj sweep fig13 --out results/fig13-30ms --fixed-period"""
 
 
-HELP_REPRODUCE = """\
+HELP_REPRODUCE = f"""\
 The main job: the three-link study (section 2, Figs 5-6), the authors' preset on the 33-DOF
-model (Table 5, Fig 12), the torque-minimising search (Eq 21) at T = 30 ms, with the stride
-period free and with it held at the real lizard's 80 ms, the sweeps of Fig 10 and Fig 13
-(period free), Table 5 at the Fig 13 optimum at 40 deg, then OUT/report.md with every figure
+model (Table 5, Fig 12), the torque-minimising search (Eq 21) at T = {_T_MS}, with the stride
+period free and with it held at the real lizard's {_REAL}, the sweeps of Fig 10 and
+Fig 13 (period free), Table 5 at the Fig 13 optimum at 40 deg, then OUT/report.md with every figure
 and one table: quantity, paper's model, real lizard, ours, difference.
 
   --quick: coarse grids and small budgets (about 5 minutes on 2 cores): three-link variant
-           (a) only, optimize budget 300 (each of the three searches), Fig 10 8 x 8 phases
-           at 10 and 40 deg, Fig 13 at 5 amplitudes with 60 evaluations each, two passes.
-  full:    all five three-link variants, optimize budget 3000 (+ SLSQP polish at 30 ms),
-           Fig 10 at 4 x 4 amplitudes x 40 x 40 phases, Fig 13 at 20 amplitudes x 400
-           evaluations, two passes (about 45 minutes on 2 cores).
+           (a) only, optimize budget {_Q["budget"]} (each of the three searches), Fig 10
+           {_Q["res"]} phases at {_Q["amps10"]} deg, Fig 13 at {_Q["n13"]} amplitudes with
+           {_Q["b13"]} evaluations each, two passes.
+  full:    all five three-link variants, optimize budget {_F["budget"]} (+ SLSQP polish at
+           {_T_MS}), Fig 10 at {_F["n10"]} amplitudes x {_F["res"]} phases, Fig 13 at
+           {_F["n13"]} amplitudes x {_F["b13"]} evaluations, two passes (about 45 minutes on
+           2 cores).
 
 examples:
   lizard-mj reproduce --out results --quick

@@ -9,67 +9,29 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from lizard_mj.cli.argtypes import integer, number, parallel, seed
-from lizard_mj.cli.common import add_contact_model, command_line
+from lizard_mj import defaults, paper
+from lizard_mj.cli.argtypes import integer, number, seed
+from lizard_mj.cli.common import command_line
 from lizard_mj.cli.help_text import HELP_OPTIMIZE, HELP_REPRODUCE, HELP_SWEEP
+from lizard_mj.cli.options import (
+    PERIOD_RANGE,
+    T,
+    add_backend,
+    add_model,
+    add_period,
+    add_speed,
+)
 from lizard_mj.errors import LizardInputError
+
+_OPT = defaults.OPTIMIZE
+_F10 = {"resolution": paper.FIG10_RESOLUTION, "flush_every_s": defaults.FIG10_FLUSH_S}
+_F13 = defaults.FIG13
 
 
 def _add_engine(p: argparse.ArgumentParser, default_timestep: str) -> None:
-    p.add_argument(
-        "--backend",
-        choices=("serial", "threads", "processes", "ray"),
-        default="threads",
-        help="where the gait evaluations run: serial, a thread pool (default), spawned "
-        "processes, or Ray (local instance, or a cluster with --address)",
-    )
-    p.add_argument(
-        "--workers",
-        type=parallel("--workers"),
-        default=None,
-        help="parallel workers (default: every core)",
-    )
-    p.add_argument(
-        "--address",
-        default=None,
-        help="Ray cluster address, e.g. ray://head:10001 (--backend ray only)",
-    )
-    p.add_argument(
-        "--morphology", default="paper", help="'paper' (Table 2, default) or 'authors-code'"
-    )
-    add_contact_model(p)
-    p.add_argument(
-        "--grm-at",
-        choices=("root", "pelvis"),
-        default="root",
-        help="where the GRM acts: the paper's virtual yaw joint at the head (default) or "
-        "the pelvis",
-    )
-    p.add_argument(
-        "--timestep",
-        type=number("--timestep"),
-        default=None,
-        help=f"MuJoCo time step in s (default {default_timestep}); must divide T = 0.03 s "
-        "(a gait with a period of its own keeps the same steps per period)",
-    )
+    add_backend(p)
+    add_model(p, default_timestep)
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
-
-
-def _add_speed(p: argparse.ArgumentParser, unset: bool = False) -> None:
-    """``--speed`` and ``--speed-tol``; ``unset``: no default here (the command resolves it)."""
-    p.add_argument(
-        "--speed",
-        type=number("--speed"),
-        default=None if unset else 4.0,
-        help="target speed v* in m/s (default 4.0, section 4)",
-    )
-    p.add_argument(
-        "--speed-tol",
-        type=number("--speed-tol", allow_inf=True),
-        default=None if unset else 0.05,
-        help="half-width in m/s of the speed band with no penalty (default 0.05; 'inf' "
-        "switches the speed hold off)",
-    )
 
 
 def add_parsers(sub) -> None:
@@ -84,27 +46,32 @@ def add_parsers(sub) -> None:
     o.add_argument(
         "--budget",
         type=integer("--budget", 1, 10**7),
-        default=3000,
-        help="most gait evaluations, all restarts together (default 3000)",
+        default=_OPT["budget"],
+        help="most gait evaluations, all restarts together (default %(default)s)",
     )
-    o.add_argument("--seed", type=seed(), default=1, help="random seed, 1 .. 2^32-1 (default 1)")
+    o.add_argument(
+        "--seed",
+        type=seed(),
+        default=_OPT["seed"],
+        help="random seed, 1 .. 2^32-1 (default %(default)s)",
+    )
     o.add_argument(
         "--sigma0",
         type=number("--sigma0"),
-        default=0.15,
-        help="initial CMA-ES step in units of each parameter's bound width (default 0.15)",
+        default=_OPT["sigma0"],
+        help="initial CMA-ES step in units of each parameter's bound width (default %(default)s)",
     )
     o.add_argument(
         "--start",
         choices=("authors", "random"),
-        default="authors",
-        help="start at the authors' preset (default) or a random point of the box",
+        default=_OPT["start"],
+        help="start at the authors' preset or a random point of the box (default %(default)s)",
     )
     o.add_argument(
         "--restarts",
         type=integer("--restarts", 0, 100),
-        default=2,
-        help="CMA-ES restarts after the first run (IPOP, default 2)",
+        default=_OPT["restarts"],
+        help="CMA-ES restarts after the first run (IPOP, default %(default)s)",
     )
     o.add_argument(
         "--polish",
@@ -114,16 +81,10 @@ def add_parsers(sub) -> None:
     o.add_argument(
         "--free-period",
         action="store_true",
-        help="search the stride period too (period_s in [0.015, 0.12] s, starting at 0.03 s)",
+        help=f"search the stride period too (period_s in {PERIOD_RANGE}, starting at {T:g} s)",
     )
-    o.add_argument(
-        "--period",
-        type=number("--period"),
-        default=None,
-        metavar="S",
-        help="hold the stride period at S seconds, in [0.015, 0.12] (default 0.03, section 4)",
-    )
-    _add_speed(o)
+    add_period(o, f"T = {T:g} s, section 4")
+    add_speed(o)
     _add_engine(o, "1e-5 = T/3000")
 
     s = sub.add_parser(
@@ -143,7 +104,8 @@ def add_parsers(sub) -> None:
         "--resolution",
         type=integer("--resolution", 1, 400),
         default=None,
-        help="fig10: phase samples per axis in each panel (default 40, the paper's)",
+        help=f"fig10: phase samples per axis in each panel (default {_F10['resolution']}, the "
+        "paper's)",
     )
     s.add_argument(
         "--amplitudes",
@@ -158,7 +120,7 @@ def add_parsers(sub) -> None:
         "--budget",
         type=integer("--budget", 1, 10**6),
         default=None,
-        help="fig13: CMA-ES evaluations per amplitude and pass (default 200; with "
+        help=f"fig13: CMA-ES evaluations per amplitude and pass (default {_F13['budget']}; with "
         "the period free 400 settles the trend, as reproduce runs it)",
     )
     s.add_argument(
@@ -177,18 +139,19 @@ def add_parsers(sub) -> None:
         action="store_const",
         const=True,
         default=None,
-        help="fig13: hold the stride period at T = 30 ms (default: searched with "
-        "the legs, 15-120 ms, as the paper's Fig 13 has it)",
+        help=f"fig13: hold the stride period at T = {T:g} s (default: searched with "
+        f"the legs, {PERIOD_RANGE}, as the paper's Fig 13 has it)",
     )
     s.add_argument(
         "--flush-every",
         type=number("--flush-every"),
         default=None,
         metavar="S",
-        help="fig10: seconds between writes of finished points to disk (default 5; "
+        help=f"fig10: seconds between writes of finished points to disk (default "
+        f"{_F10['flush_every_s']:g}; "
         "0 writes every point)",
     )
-    _add_speed(s, unset=True)
+    add_speed(s, unset=True)
     _add_engine(s, "2e-5 for fig10 (T/1500; docs/models.md), 1e-5 for fig13")
 
     r = sub.add_parser(
@@ -200,20 +163,13 @@ def add_parsers(sub) -> None:
     r.add_argument("--out", type=Path, required=True, help="output folder")
     r.add_argument("--quick", action="store_true", help="coarse grids, small budgets")
     r.add_argument("--resume", action="store_true", help="resume the sweeps already in --out")
-    r.add_argument("--seed", type=seed(), default=1, help="random seed, 1 .. 2^32-1 (default 1)")
     r.add_argument(
-        "--backend",
-        choices=("serial", "threads", "processes", "ray"),
-        default="threads",
-        help="where the gait evaluations run (default threads)",
+        "--seed",
+        type=seed(),
+        default=_OPT["seed"],
+        help="random seed, 1 .. 2^32-1 (default %(default)s)",
     )
-    r.add_argument(
-        "--workers",
-        type=parallel("--workers"),
-        default=None,
-        help="parallel workers (default: every core)",
-    )
-    r.add_argument("--address", default=None, help="Ray cluster address (--backend ray)")
+    add_backend(r)
     r.add_argument(
         "--docs",
         type=Path,
@@ -328,14 +284,14 @@ def print_optimum(rec: dict) -> None:
 
 #: Flags each sweep uses, and their defaults; a flag of the other sweep is refused.
 SWEEP_FLAGS = {
-    "fig10": {"resolution": 40, "flush_every": 5.0},
+    "fig10": {"resolution": _F10["resolution"], "flush_every": _F10["flush_every_s"]},
     "fig13": {
-        "budget": 200,
-        "seed": 1,
-        "speed": 4.0,
-        "speed_tol": 0.05,
-        "fixed_period": False,
-        "passes": None,
+        "budget": _F13["budget"],
+        "seed": _F13["seed"],
+        "speed": paper.RUN_SPEED,
+        "speed_tol": defaults.SPEED_TOL,
+        "fixed_period": not _F13["free_period"],
+        "passes": _F13["passes"],
     },
 }
 

@@ -119,13 +119,13 @@ def check_repo(path: str | Path) -> Path:
     """The folder of a snapshot of the authors' repository, or one clear error."""
     p = Path(path).expanduser()
     if not p.exists():
-        raise LizardInputError(f"--authors-repo {p}: no such folder; {GET_REPO}")
+        raise LizardInputError(f"`authors_repo` {p}: no such folder; {GET_REPO}")
     if not p.is_dir():
-        raise LizardInputError(f"--authors-repo {p} is a file, not a folder; {GET_REPO}")
+        raise LizardInputError(f"`authors_repo` {p} is a file, not a folder; {GET_REPO}")
     missing = [f for f in REQUIRED_FILES if not (p / f).is_file()]
     if missing:
         raise LizardInputError(
-            f"--authors-repo {p} is not the authors' repository (imationzzz/LizardSimulation): "
+            f"`authors_repo` {p} is not the authors' repository (imationzzz/LizardSimulation): "
             f"no {missing[0]}; {GET_REPO}"
         )
     return p.resolve()

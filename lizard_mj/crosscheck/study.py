@@ -69,12 +69,12 @@ def parse_window(text: str | None) -> tuple[int, int] | None:
     except ValueError:
         n = THEIR_STEPS * THEIR_PERIODS
         raise LizardInputError(
-            f"--torque-window must be START:STOP (their step numbers, 1..{n}), got {text!r}"
+            f"`torque_window` must be START:STOP (their step numbers, 1..{n}), got {text!r}"
         ) from None
     n = THEIR_STEPS * THEIR_PERIODS
     if not (3 <= a < b <= n + 1) or b - a > 400:
         raise LizardInputError(
-            f"--torque-window {text}: need 3 <= START < STOP <= {n + 1} and at most 400 steps "
+            f"`torque_window` {text}: need 3 <= START < STOP <= {n + 1} and at most 400 steps "
             "(their torque pass takes about a second a step)"
         )
     return a, b - 1

@@ -342,7 +342,7 @@ class ThreeLinkSim:
             raise LizardInputError(
                 f"the servos lost track of the motion by {math.degrees(worst):.1f} deg: the "
                 f"integration is unstable at timestep {dt:g} s with the {self.integrator} "
-                "integrator, or the motion is out of reach; use a smaller --timestep"
+                "integrator, or the motion is out of reach; use a smaller `timestep`"
             )
 
         n = self.n_period

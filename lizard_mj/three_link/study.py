@@ -205,10 +205,10 @@ def parse_grm_max(value: str | float) -> str | float:
         v = float(value)
     except ValueError:
         raise LizardInputError(
-            f"--grm-max must be rigid, min, none or a number (N m), got {value!r}"
+            f"`grm_max` must be rigid, min, none or a number (N m), got {value!r}"
         ) from None
     if not (math.isfinite(v) and v > 0):
-        raise LizardInputError(f"--grm-max must be a positive finite moment (N m), got {value}")
+        raise LizardInputError(f"`grm_max` must be a positive finite moment (N m), got {value}")
     return v
 
 

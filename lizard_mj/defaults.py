@@ -1,0 +1,35 @@
+"""The library's defaults and choices that are not the paper's, in one place.
+
+The paper's own numbers live in :mod:`lizard_mj.paper`; this module holds the settings this
+package chose (search budgets, backends, contact models, the speed hold), each read by the
+function or class that uses it as its default and by the CLI's help. It imports nothing
+heavy, so ``lizard-mj --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+#: Where batched gait evaluations run (:class:`lizard_mj.biomech.parallel.Evaluator`).
+BACKENDS = ("serial", "threads", "processes", "ray")
+DEFAULT_BACKEND = "threads"
+#: MuJoCo integrators the 33-DOF model accepts; the first is the default.
+INTEGRATORS = ("discrete", "implicitfast", "implicit", "Euler")
+#: Where the GRM servo acts: the paper's virtual yaw joint at the head, or the pelvis.
+GRM_PLACES = ("root", "pelvis")
+#: Stance contacts (:class:`lizard_mj.biomech.gait.GaitConfig`); the first is the paper's.
+STANCE_MODELS = ("weld", "connect")
+#: When the pelvis yaw is held: all stride (the paper) or only in stance.
+YAW_HOLDS = ("always", "stance")
+#: The morphologies by name (:data:`lizard_mj.biomech.model.MORPHOLOGIES`).
+MORPHOLOGY_NAMES = ("paper", "authors-code")
+
+#: The speed hold of the searches: band half-width (m/s) and penalty weight (N^2 m^2/(m/s)^2).
+SPEED_TOL = 0.05
+SPEED_WEIGHT = 100.0
+
+#: ``lizard-mj optimize``: CMA-ES evaluations, seed, initial step (box widths), start, restarts.
+OPTIMIZE = {"budget": 3000, "seed": 1, "sigma0": 0.15, "start": "authors", "restarts": 2}
+#: Fig 10 sweep: seconds between writes of finished points.
+FIG10_FLUSH_S = 5.0
+#: Fig 13 sweep: CMA-ES evaluations per amplitude and pass, initial step, seed, whether the
+#: stride period is searched, and the passes (None: 2 with the period free, 1 without).
+FIG13 = {"budget": 200, "sigma0": 0.08, "seed": 1, "free_period": True, "passes": None}
