@@ -100,17 +100,15 @@ def test_mujoco_gl_is_defaulted_in_one_place():
     assert hits == [PKG / "__init__.py"]
 
 
-def test_the_wheel_holds_every_package_and_the_models():
-    """setuptools' packages.find over this tree: every package on disk, the models mapped."""
+def test_pyproject_lists_every_package_and_maps_the_models():
+    """Every package on disk is in pyproject's list, and the models are mapped into the wheel."""
     import tomllib
 
-    from setuptools import find_packages
-
     tool = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
-    found = set(find_packages(str(ROOT), include=tool["packages"]["find"]["include"]))
     on_disk = {_module_name(p.parent) for p in PKG.rglob("__init__.py")}
-    assert on_disk <= found and not any(p.startswith(("tests", "experiments")) for p in found)
+    assert on_disk | {"lizard_mj.mjcf"} == set(tool["packages"])
     assert tool["package-dir"] == {"lizard_mj.mjcf": "mjcf"}
+    assert (ROOT / "mjcf" / "__init__.py").is_file()
     assert {"*.xml", "README.md"} <= set(tool["package-data"]["lizard_mj.mjcf"])
 
 
@@ -272,3 +270,20 @@ def test_readme_is_a_front_door_and_its_links_resolve():
         for target in re.findall(r"\]\(([^)#]+)\)", doc.read_text()):
             if "://" not in target:
                 assert (doc.parent / target).exists(), (doc.name, target)
+
+
+def test_the_readme_layout_names_every_module():
+    """The README's layout block names each package and module of the tree, and nothing else."""
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    block = text.split("## Layout", 1)[1].split("```", 2)[1]
+    words = set(re.findall(r"[a-z_0-9]+", block))
+    for path in PKG.rglob("*.py"):
+        if path.stem in ("__init__", "__main__") or path.parent.name == "cli":
+            continue
+        assert path.stem in words, f"README's layout block does not name {path.relative_to(ROOT)}"
+    for sub in (p.parent.name for p in PKG.glob("*/__init__.py")):
+        assert f"{sub}/" in block, sub
+    for top in re.findall(r"^([a-z_]+/)", block, flags=re.M):
+        assert (ROOT / top).is_dir(), top

@@ -27,15 +27,14 @@ a step (:meth:`.Mechanics.implicit_share`), which does not depend on the integra
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from dataclasses import replace
 
 import mujoco
 import numpy as np
-from mujoco import rollout
 
+from lizard_mj.biomech.forward import MAX_TRACKING_ERROR, forward_run
 from lizard_mj.biomech.gait import GaitConfig, GaitParams
 from lizard_mj.biomech.inverse import InversePass, joint_torques
 from lizard_mj.biomech.layout import CONTROL_SPEC, STATE_SPEC, Layout
@@ -52,7 +51,6 @@ from lizard_mj.biomech.model import (
 from lizard_mj.biomech.plan import Plan, leg_frames, make_plan, zxy_angles
 from lizard_mj.biomech.runs import ForwardRun, GaitRun
 from lizard_mj.errors import LizardInputError
-from lizard_mj.mjutil import warning_counts
 
 __all__ = [
     "CONTROL_SPEC",
@@ -64,9 +62,6 @@ __all__ = [
     "Plan",
     "zxy_angles",
 ]
-
-#: A joint this far off its planned angle (rad) means the run is not the motion asked for.
-MAX_TRACKING_ERROR = math.radians(20.0)
 
 
 class GaitSim:
@@ -216,112 +211,12 @@ class GaitSim:
 
     # --------------------------------------------------------------- running
     def forward(self, plan: Plan, nstep: int) -> ForwardRun:
-        """The forward run of ``nstep`` steps on ``plan``, chunked between contact switches.
+        """The forward run of ``nstep`` steps on ``plan`` (:func:`.forward.forward_run`).
 
         Raises:
             LizardInputError: the run diverges or a joint cannot follow its plan.
         """
-        m, d, lay, mech = self.model, self.data, self.layout, self.mech
-        m.body_pos[lay.root][2] = plan.hip_height
-        reps = -(-nstep // self.n_period)
-        stance = np.tile(plan.stance, (reps, 1))[:nstep]
-        # Servo inputs of one period, repeated: ctrl = target + (kv/kp) target rate.
-        ctrl = plan.q @ lay.act_map.T + lay.servo_lead * (plan.qd @ lay.act_map.T)
-
-        self.initial_state(plan)
-        nstate = mujoco.mj_stateSize(m, STATE_SPEC)
-        start = np.empty((nstep, nstate))
-        after = np.empty((nstep, nstate))
-        sensor = np.empty((nstep, m.nsensordata))
-        anchors = np.zeros((nstep, 2, 3))
-        anchor_quat = np.zeros((nstep, 2, 4))
-        control = np.zeros((nstep, lay.ncontrol))
-        inputs = np.empty(lay.ncontrol)  # ctrl, eq_active, mocap_pos, mocap_quat
-        control[:, : m.nu] = np.tile(ctrl, (reps, 1))[:nstep]
-        switch = np.flatnonzero(np.any(stance[1:] != stance[:-1], axis=1)) + 1
-        bounds = [0, *switch.tolist(), nstep]
-        active = [False, False]
-        touchdowns: list[dict] = []
-        rd = self.rollout_data
-        mujoco.mj_resetData(m, rd)
-        mocap = list(lay.mocap)
-        for k0, k1 in itertools.pairwise(bounds):
-            mujoco.mj_forward(m, d)
-            want = [bool(v) for v in stance[k0]]
-            for i in range(2):
-                if want[i] and not active[i]:
-                    touchdowns.append(
-                        {
-                            "foot": SIDES[i],
-                            "step": k0,
-                            "t": k0 * self.dt,
-                            "anchor": d.site_xpos[lay.toe_site[i]].tolist(),
-                            "toe_speed_m_s": mech.toe_speed(m, d, i),
-                        }
-                    )
-            landing, pinned, hit = mech.switch_stance(m, d, want)
-            active = want
-            if hit is not None:
-                lam, carried = hit
-                joint_impulse = {
-                    n: float(carried[lay.hinge_dof[j]]) for j, n in enumerate(lay.hinge_names)
-                }
-                for td in touchdowns[-len(landing) :]:
-                    td["toe_impulse_Ns"] = lam[pinned.index(SIDES.index(td["foot"]))].tolist()
-                    td["joint_impulse_Nms"] = joint_impulse
-            mech.set_phase(m, active)
-            anchors[k0:k1] = d.mocap_pos[mocap]
-            anchor_quat[k0:k1] = d.mocap_quat[mocap]
-            mujoco.mj_getState(m, d, inputs, CONTROL_SPEC)
-            control[k0:k1, m.nu :] = inputs[m.nu :]  # the chunk's stance and anchors
-            mujoco.mj_getState(m, d, start[k0], STATE_SPEC)
-            rollout.rollout(  # shapes are right by construction: skip the wrapper's checks
-                [m],
-                [rd],
-                start[None, k0],
-                control[None, k0:k1],
-                control_spec=CONTROL_SPEC,
-                nstep=k1 - k0,
-                state=after[None, k0:k1],
-                sensordata=sensor[None, k0:k1],
-                skip_checks=True,
-            )
-            start[k0 + 1 : k1] = after[k0 : k1 - 1]
-            mujoco.mj_setState(m, d, after[k1 - 1], STATE_SPEC)
-            mujoco.mj_setState(m, d, control[k1 - 1], CONTROL_SPEC)
-            if not np.all(np.isfinite(after[k1 - 1])):
-                break
-        mech.set_phase(m, (False, False))
-        warnings = warning_counts([rd, d])
-        self._check(plan, start, after, warnings)
-        return ForwardRun(
-            start, after, sensor, anchors, anchor_quat, control, stance, touchdowns, warnings
-        )
-
-    def _check(self, plan: Plan, start: np.ndarray, after: np.ndarray, warnings: dict) -> None:
-        """Raise if the run diverged or a joint could not follow its plan."""
-        finite = bool(np.all(np.isfinite(after)))
-        if warnings or not finite:
-            raised = ", ".join(f"{k} x{v}" for k, v in warnings.items()) or "none"
-            raise LizardInputError(
-                f"the simulation diverged ({'' if finite else 'non-finite state, '}MuJoCo "
-                f"warnings: {raised}): the gait is too violent for the servos at this step; "
-                "try a smaller `timestep`"
-            )
-        lay = self.layout
-        every = np.arange(0, len(start), 5)  # every 5th step catches a joint that lost it
-        qpos = start[every, 1 : 1 + self.model.nq]
-        err = np.abs(qpos[:, lay.hinge_qpos] - plan.q[every % self.n_period])
-        if self.cfg.yaw_hold == "stance":  # the yaw is not held in flight: an outcome
-            err[:, lay.hinge_names.index("root_yaw")] = 0.0
-        worst = int(np.argmax(err.max(axis=0)))
-        if err[:, worst].max() > MAX_TRACKING_ERROR:
-            raise LizardInputError(
-                f"{lay.hinge_names[worst]} cannot follow the gait: "
-                f"{math.degrees(err[:, worst].max()):.1f} deg off its plan (limit "
-                f"{math.degrees(MAX_TRACKING_ERROR):.0f} deg); the motion is too fast or the "
-                "legs leave their workspace"
-            )
+        return forward_run(self, plan, nstep)
 
     def run(
         self, params: GaitParams, *, inverse: bool = True, inverse_window: str = "last"

@@ -29,14 +29,23 @@ from lizard_mj.errors import LizardInputError
 from lizard_mj.mjutil import warning_counts
 from lizard_mj.three_link import grf as grf_mod
 from lizard_mj.three_link.config import Evaluation, TheoryConfig, Undulation
+from lizard_mj.three_link.measure import (  # noqa: F401 (the sensor layout, re-exported)
+    MAX_TRACKING_ERROR,
+    S_PX,
+    S_PY,
+    S_T,
+    S_TT,
+    S_TW,
+    S_TY,
+    S_W,
+    S_YAW,
+    foot_positions,
+    measure,
+)
 from lizard_mj.three_link.model import SERVO_BANDWIDTH, VARIANTS, Morphology, compile_model
 
 CONTROL_SPEC = int(mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED)
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
-# Sensor layout of mjcf/three_link.xml.
-S_TW, S_TT, S_TY, S_PX, S_PY, S_YAW, S_W, S_T = 0, 1, 2, 3, 4, 6, 7, 8
-#: A servo this far off its target (rad) means the run is not the motion asked for.
-MAX_TRACKING_ERROR = math.radians(30.0)
 
 
 class ThreeLinkSim:
@@ -300,87 +309,11 @@ class ThreeLinkSim:
         return out
 
     def _foot_positions(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """World position of the stance foot at every step (NaN in flight).
-
-        The foot lands ``foot_distance`` from the posterior body's COM at ``+-foot_angle``
-        from its heading and stays there (no slip) until it lifts.
-        """
-        c = self.cfg
-        k = np.arange(self.nstep)
-        ts = c.duty * c.period
-        k_td = np.clip(k - np.rint((self.tau + 0.5 * ts) / self.dt).astype(int), 0, None)
-        ang = s[k_td, S_YAW] + self.side * c.foot_angle
-        fxw = s[k_td, S_PX] + c.foot_distance * np.cos(ang)
-        fyw = s[k_td, S_PY] + c.foot_distance * np.sin(ang)
-        off = self.side == 0
-        fxw[off] = np.nan
-        fyw[off] = np.nan
-        return fxw, fyw
+        """World position of the stance foot at every step (:func:`.measure.foot_positions`)."""
+        return foot_positions(self, s)
 
     def _measure(
         self, x: np.ndarray, state: np.ndarray, s: np.ndarray, warnings: dict[str, int]
     ) -> Evaluation:
-        w = self.window
-        dt = self.dt
-        tw, tt, ty = self.step_average_torques(x, state, s).T
-        foot_x, foot_y = self._foot_positions(s)
-        on = self.side != 0
-        m_grf = np.zeros(self.nstep)
-        m_grf[on] = (foot_x[on] - s[on, S_PX]) * self.fy[on] - (foot_y[on] - s[on, S_PY]) * self.fx[
-            on
-        ]
-        grm = ty - m_grf
-        nper = self.cfg.measure_periods
-        cost = float(np.sum(tw[w] ** 2 + tt[w] ** 2) * dt / nper)
-
-        q_des, _ = self._desired_on_grid(x, "start")
-        q_act = s[:, [S_YAW, S_W, S_T]]
-        err = q_act[w] - q_des[w]
-        tracking = np.sqrt(np.mean(err**2, axis=0))
-        worst = float(np.max(np.abs(q_act - q_des)))
-        if worst > MAX_TRACKING_ERROR:
-            raise LizardInputError(
-                f"the servos lost track of the motion by {math.degrees(worst):.1f} deg: the "
-                f"integration is unstable at timestep {dt:g} s with the {self.integrator} "
-                "integrator, or the motion is out of reach; use a smaller `timestep`"
-            )
-
-        n = self.n_period
-        if w.start >= n:
-            prev = slice(w.start - n, w.stop - n)
-            torques = np.stack([tw, tt])
-            scale = max(float(np.max(np.abs(torques[:, w]))), 1e-300)
-            periodicity = float(np.max(np.abs(torques[:, w] - torques[:, prev])) / scale)
-        else:
-            periodicity = float("nan")
-
-        series = {
-            "waist_torque": tw[w],
-            "tail_torque": tt[w],
-            "yaw_torque": ty[w],
-            "grm": grm[w],
-            "grf_moment": m_grf[w],
-            "fx": self.fx[w],
-            "fy": self.fy[w],
-            "side": self.side[w],
-            "yaw": q_act[w, 0],
-            "waist": q_act[w, 1],
-            "tail": q_act[w, 2],
-            "yaw_desired": q_des[w, 0],
-            "waist_desired": q_des[w, 1],
-            "tail_desired": q_des[w, 2],
-            "pelvis_x": s[w, S_PX],
-            "pelvis_y": s[w, S_PY],
-            "foot_x": foot_x[w],
-            "foot_y": foot_y[w],
-        }
-        return Evaluation(
-            x=np.array(x),
-            cost=cost,
-            grm_peak=float(np.max(np.abs(grm[w]))),
-            periodicity=periodicity,
-            tracking_rms=tracking,
-            t=self.t[w],
-            series=series,
-            warnings=dict(warnings),
-        )
+        """The :class:`Evaluation` of one rollout (:func:`.measure.measure`)."""
+        return measure(self, x, state, s, warnings)
