@@ -210,6 +210,7 @@ def test_sweep_killed_with_sigkill_resumes_without_recomputing(tmp_path):
     subprocess.run(_sweep_cmd(out, "--resume"), cwd=ROOT, env=env, check=True)
     summary = json.loads((out / "fig10_summary.json").read_text())
     assert summary["computed"] == 100 - finished
+    assert set(summary["versions"]) >= {"lizard_mj", "mujoco", "numpy"}
     assert not list(parts.glob("*.tmp"))
     rows = pq.read_table(out / "fig10.parquet").to_pylist()
     assert [r["index"] for r in rows] == list(range(100))
@@ -265,6 +266,7 @@ def test_fig13_sweep_at_the_held_period(tmp_path):
     assert (tmp_path / "fig13.png").exists()
     summ = json.loads((tmp_path / "fig13_summary.json").read_text())
     assert not summ["free_period"] and summ["passes"] == 1
+    assert summ["versions"]["mujoco"] == __import__("mujoco").__version__
 
 
 def test_fig13_sweep_with_the_period_free(tmp_path, capsys):

@@ -175,6 +175,7 @@ def run_fig10(
     summary = fig10_summary(rows)
     summary.update(points=len(pts), computed=len(todo), wall_s=wall, table=str(store.final))
     summary["timestep_s"] = evaluator.spec.timestep  # None: the model's own step
+    summary["versions"] = versions()
     if check_timestep is not None and check_points > 0:
         summary["timestep_check"] = timestep_check(
             rows, evaluator, base, check_timestep, check_points
@@ -385,6 +386,6 @@ def run_fig13(
             for r in rows:
                 w.writerow([r[c] for c in cols])
         fig13_curves(rows, files.path("fig13.png"), free_period=free_period)
-        files.write_json("fig13_summary.json", trend)
+        files.write_json("fig13_summary.json", {**trend, "versions": versions()})
         files.commit(last=["fig13.csv", "fig13_summary.json"])
     return {"rows": rows, "wall_s": wall, "table": str(store.final), "trend": trend}
