@@ -8,7 +8,6 @@ number in it is read from those files; :func:`publish` copies it into ``docs/``.
 from __future__ import annotations
 
 import json
-import math
 import re
 import shutil
 from pathlib import Path
@@ -193,22 +192,8 @@ def write_report(
                 "",
             )
         )
-    # Fig 10: waist vs tail amplitude effect.
-    panels = s10["panels"]
-    waist_amps = sorted({p["waist_amplitude_deg"] for p in panels})
-    tail_amps = sorted({p["tail_amplitude_deg"] for p in panels})
-
-    def mean_over(key: str, val: float) -> float:
-        vs = [p["mean_cost_eq21"] for p in panels if p[key] == val]
-        return sum(vs) / len(vs)
-
-    w_range = max(mean_over("waist_amplitude_deg", a) for a in waist_amps) - min(
-        mean_over("waist_amplitude_deg", a) for a in waist_amps
-    )
-    t_range = max(mean_over("tail_amplitude_deg", a) for a in tail_amps) - min(
-        mean_over("tail_amplitude_deg", a) for a in tail_amps
-    )
-    ratio = w_range / t_range if t_range > 0 else math.inf
+    # Fig 10: waist vs tail, as the sweep's summary measured it.
+    ratio = s10["amplitude_effect"]["waist_over_tail"]
     rows.append(
         (
             "Fig 10: cost change with waist amplitude / with tail amplitude (panel means)",
@@ -218,8 +203,8 @@ def write_report(
             "agrees" if ratio > 1 else "disagrees",
         )
     )
-    top = max(panels, key=lambda p: (p["waist_amplitude_deg"], p["tail_amplitude_deg"]))
-    spread = top["waist_phase_spread"] / top["tail_phase_spread"]
+    top = s10["phase_spread_top"]
+    spread = top["waist_over_tail"]
     rows.append(
         (
             f"Fig 10: cost spread over waist phase / over tail phase "

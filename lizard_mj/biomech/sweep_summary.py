@@ -71,6 +71,41 @@ def fig10_summary(rows: list[dict]) -> dict:
         "cost_min": min(costs) if costs else math.nan,
         "cost_max": max(costs) if costs else math.nan,
         "panels": panels,
+        **_fig10_dominance(panels),
+    }
+
+
+def _fig10_dominance(panels: list[dict]) -> dict:
+    """Which of waist and tail moves the Fig 10 cost more (the paper: the waist).
+
+    ``amplitude_effect``: the range of the panel mean cost over the waist amplitudes and over
+    the tail amplitudes (N^2 m^2) and their ratio; ``phase_spread_top``: in the panel of the
+    largest amplitudes, the cost's spread over the waist phase over that over the tail phase.
+    """
+    if not panels:
+        return {"amplitude_effect": None, "phase_spread_top": None}
+
+    def mean_over(key: str, val: float) -> float:
+        vs = [p["mean_cost_eq21"] for p in panels if p[key] == val]
+        return sum(vs) / len(vs)
+
+    ranges = {}
+    for key in ("waist_amplitude_deg", "tail_amplitude_deg"):
+        means = [mean_over(key, a) for a in sorted({p[key] for p in panels})]
+        ranges[key] = max(means) - min(means)
+    w, t = ranges["waist_amplitude_deg"], ranges["tail_amplitude_deg"]
+    top = max(panels, key=lambda p: (p["waist_amplitude_deg"], p["tail_amplitude_deg"]))
+    return {
+        "amplitude_effect": {
+            "waist_range": w,
+            "tail_range": t,
+            "waist_over_tail": w / t if t > 0 else math.inf,
+        },
+        "phase_spread_top": {
+            "waist_amplitude_deg": top["waist_amplitude_deg"],
+            "tail_amplitude_deg": top["tail_amplitude_deg"],
+            "waist_over_tail": top["waist_phase_spread"] / top["tail_phase_spread"],
+        },
     }
 
 

@@ -76,7 +76,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"lizard-mj: error: {as_flags(str(exc))}", file=sys.stderr)
         return 2
     except OSError as exc:  # a full disk, a folder that went away, ...
-        print(f"lizard-mj: error: {os_error(exc, exc.filename or 'the results')}", file=sys.stderr)
+        msg = as_flags(str(os_error(exc, exc.filename or "the results")))
+        print(f"lizard-mj: error: {msg}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(
