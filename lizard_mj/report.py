@@ -35,8 +35,8 @@ def _step_text(s10: dict, period_ms: float) -> str:
     """The Fig 10 sweep's step as the summary records it, and as a fraction of T."""
     h = s10.get("timestep_s")
     if h is None:
-        return "the model's own step (T/3000)"
-    return f"{h:g} s (T/{round(period_ms * 1e-3 / h)})"
+        return "the model's own step = T/3000"
+    return f"{h:g} s = T/{round(period_ms * 1e-3 / h)}"
 
 
 def _step_line(c: dict) -> str:

@@ -75,7 +75,7 @@ class Context:
         from lizard_mj.biomech.parallel import EvalSpec
         from lizard_mj.biomech.search import run_optimize
 
-        run_optimize(
+        rec = run_optimize(
             self.out / folder,
             spec=EvalSpec(),
             backend=self.backend,
@@ -89,6 +89,8 @@ class Context:
             command=self.command,
             **kw,
         )
+        if rec["interrupted"]:  # Ctrl-C: the later studies would build on a partial result
+            raise KeyboardInterrupt
 
     def gait(self, params, preset: str | None, folder: str) -> None:
         """One gait of the 33-DOF model in full (gait.json, series, figures) into ``folder``."""

@@ -163,6 +163,70 @@ def test_optimize_killed_mid_commit_never_mixes_runs(tmp_path):
         _cli(*args, "--seed", "1", "--out", out)  # back to the old set for the next kill
 
 
+def _bytes(folder: Path) -> dict[str, str]:
+    """Every file under ``folder`` (but the lock) by relative path: its bytes' sha256."""
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and p.name != outputs.LOCK_NAME
+    }
+
+
+def _interrupt_when(out: Path, pattern: str, *argv, timeout: float = 120.0):
+    """Start ``lizard-mj`` and send it SIGINT once its stderr matches ``pattern``."""
+    import re
+    import threading
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "lizard_mj.cli", *map(str, argv)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    err: list[str] = []
+    fd = proc.stderr.fileno()  # os.read returns what is there: tqdm writes without newlines
+    chunks = iter(lambda: os.read(fd, 4096), b"")
+    reader = threading.Thread(target=lambda: err.extend(c.decode(errors="replace") for c in chunks))
+    reader.start()
+    deadline = time.monotonic() + timeout
+    while not re.search(pattern, "".join(err)) and time.monotonic() < deadline:
+        assert proc.poll() is None, "".join(err)
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    rc = proc.wait(timeout=600)
+    reader.join()
+    proc.stderr.close()
+    return rc, "".join(err)
+
+
+def test_ctrl_c_during_optimize_keeps_the_finished_result_byte_for_byte(tmp_path):
+    """Ctrl-C mid-search: the finished optimum.json and gait/ stay byte for byte, the best so
+    far goes to OUT/interrupted/ with one line on stderr, exit 130; Ctrl-C before the first
+    generation returns writes nothing and says so."""
+    out = tmp_path / "opt"
+    args = ("optimize", "--restarts", "0", "--backend", "serial")
+    _cli(*args, "--budget", "10", "--quiet", "--out", out)
+    before = _bytes(out)
+    assert {"optimum.json", "gait/gait.json", "gait/series.npz"} <= set(before)
+    # mid-search: once CMA-ES has evaluated two generations
+    rc, err = _interrupt_when(out, r"cma-es:.*\| *(2\d|[3-9]\d|\d{3,})/5000", *args,
+                              "--budget", "5000", "--seed", "2", "--out", out)  # fmt: skip
+    assert rc == 130, err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("lizard-mj: interrupted after") and "Traceback" not in err, err
+    assert str(out / "interrupted") in last
+    assert {k: v for k, v in _bytes(out).items() if not k.startswith("interrupted/")} == before
+    partial = json.loads((out / "interrupted" / "optimum.json").read_text())
+    assert partial["interrupted"] is True and partial["evaluations"] < 5000
+    gait = json.loads((out / "interrupted" / "gait" / "gait.json").read_text())
+    assert partial["params"] == gait["params"]
+    # before the first generation: nothing new anywhere
+    snapshot = _bytes(out)
+    rc, err = _interrupt_when(out, r"cma-es: +0%", *args, "--budget", "5000", "--out", out)
+    assert rc == 130 and "Traceback" not in err and "budget too small" not in err, err
+    assert err.strip().splitlines()[-1].startswith("lizard-mj: interrupted"), err
+    assert _bytes(out) == snapshot
+
+
 def test_render_killed_before_its_rename_keeps_the_old_video(tmp_path):
     video = tmp_path / "run.mp4"
     args = (

@@ -26,7 +26,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from lizard_mj import defaults, paper
+from lizard_mj import defaults, interrupts, paper
 from lizard_mj.biomech.gait import FREE_PERIOD_NAMES, PARAM_NAMES, PERIOD_BOUNDS_S
 from lizard_mj.biomech.parallel import Evaluator
 from lizard_mj.errors import LizardInputError
@@ -176,6 +176,10 @@ class _BudgetSpentError(Exception):
     """Raised inside the objective when the evaluation budget is spent."""
 
 
+class _StopRequestedError(Exception):
+    """Raised inside the objective after a batch once Ctrl-C asked the search to stop."""
+
+
 class _Tracker:
     """Evaluates batches in box coordinates and remembers the best point and a history."""
 
@@ -250,6 +254,8 @@ class _Tracker:
 
     def __call__(self, U: Sequence[Sequence[float]]) -> list[float]:
         U = list(U)
+        if interrupts.requested():
+            raise _StopRequestedError
         if self.count + len(U) > self.budget:  # not a whole generation left: stop here
             raise _BudgetSpentError
         X = [self.full(u) for u in U]
@@ -272,6 +278,8 @@ class _Tracker:
                 "restart": self.restart,
             }
         )
+        if interrupts.requested():  # this batch is kept; the search stops here
+            raise _StopRequestedError
         return fs
 
 
@@ -365,11 +373,13 @@ def cmaes(
         stop = ", ".join(f"{k}" for k in es.stop()) or "done"
     except _BudgetSpentError:
         stop = "budget"
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, _StopRequestedError):
         stop, interrupted = "interrupted", True
     if tr.count >= budget and stop != "interrupted":
         stop = "budget"
     if not tr.best_res:
+        if interrupted:  # Ctrl-C before the first generation came back: nothing to keep
+            raise KeyboardInterrupt
         raise LizardInputError("the search evaluated no gait (budget too small?)")
     return tr.result(stop, interrupted)
 
@@ -419,7 +429,7 @@ def polish(
             options={"maxiter": maxiter, "ftol": 1e-10},
         )
         stop = "done"
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, _StopRequestedError):
         stop = "interrupted"
     return tr.result(stop, stop == "interrupted")
 

@@ -14,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-from lizard_mj import defaults
+from lizard_mj import defaults, interrupts
 from lizard_mj.biomech import figures, gait, study
 from lizard_mj.biomech import optimize as opt
 from lizard_mj.biomech.model import compile_model
@@ -22,6 +22,9 @@ from lizard_mj.biomech.parallel import EvalSpec, Evaluator
 from lizard_mj.errors import LizardInputError
 from lizard_mj.outputs import OutputSet
 from lizard_mj.records import versions
+
+#: Where an interrupted search writes its best so far, inside its output folder.
+INTERRUPTED = "interrupted"
 
 
 def run_optimize(
@@ -63,6 +66,14 @@ def run_optimize(
         free_period: Search the stride period too (``period_s``, a tenth parameter, within
             :data:`~lizard_mj.biomech.gait.PERIOD_BOUNDS_S`; it starts at ``spec.period``).
         period: Hold the stride period at this value (s) instead of ``spec.period``.
+
+    Returns:
+        ``optimum.json``'s record; its ``folder`` is where the set was written: ``out``, or,
+        for a search that Ctrl-C cut short (``interrupted``), ``out/interrupted/``, so that a
+        finished result already in ``out`` stays as it is.
+
+    Raises:
+        KeyboardInterrupt: Ctrl-C before the search had a result (nothing is written).
     """
     from tqdm import tqdm
 
@@ -84,27 +95,30 @@ def run_optimize(
     morph = spec.morph()
     bounds = opt.param_bounds(compile_model(morph), period=len(x0) > len(gait.PARAM_NAMES))
     t0 = time.perf_counter()
-    with Evaluator(spec, backend, workers, address) as ev:
+    # Ctrl-C from here to the end of the search stops it between batches (its best so far
+    # kept); a second Ctrl-C, or one in the final full run, interrupts at once.
+    with Evaluator(spec, backend, workers, address) as ev, interrupts.stop_requests():
         n_workers = ev.workers
         auth = ev.map([authors.vector()])[0]
         auth_f = opt.objective(auth, hold)
-        bar = tqdm(total=budget, desc="cma-es", unit="gait", disable=quiet)
-        res = opt.cmaes(
-            ev,
-            x0,
-            bounds=bounds,
-            budget=budget,
-            sigma0=sigma0,
-            seed=seed,
-            hold=hold,
-            restarts=restarts,
-            free=free,
-            random_start=start == "random",
-            progress=bar.update,
-        )
-        bar.close()
+        # closed before any message: Ctrl-C ends the bar, then the one line
+        with tqdm(total=budget, desc="cma-es", unit="gait", disable=quiet) as bar:
+            res = opt.cmaes(
+                ev,
+                x0,
+                bounds=bounds,
+                budget=budget,
+                sigma0=sigma0,
+                seed=seed,
+                hold=hold,
+                restarts=restarts,
+                free=free,
+                random_start=start == "random",
+                progress=bar.update,
+            )
         best = res
         pol = None
+        interrupted = res.interrupted
         if polish and not res.interrupted:
             with tqdm(desc="slsqp", unit="gait", disable=quiet) as pbar:
                 p = opt.polish(ev, res.x, bounds=bounds, hold=hold, free=free, progress=pbar.update)
@@ -116,11 +130,17 @@ def run_optimize(
                 "evaluations": p.evaluations,
                 "wall_s": p.wall_s,
                 "history": p.history,
+                "interrupted": p.interrupted,
             }
+            interrupted = p.interrupted
             if p.f < res.f:
                 best = p
     wall = time.perf_counter() - t0
     check = timestep_check(spec, sim, best.x, best.result)
+    if interrupted:
+        # A finished result is replaced only by a finished one: the best so far of a search
+        # cut short goes beside it, in a folder that says so.
+        out = out / INTERRUPTED
     out.mkdir(parents=True, exist_ok=True)
     params = gait.GaitParams.from_vector(best.x)
     with OutputSet(out) as files:  # an error or Ctrl-C leaves the previous result
@@ -164,7 +184,7 @@ def run_optimize(
             "start": start,
             "restarts": restarts,
             "stop": res.stop,
-            "interrupted": res.interrupted,
+            "interrupted": interrupted,
             "speed_hold": hold.as_dict(),
             "polish": pol,
             "result": best.result,
@@ -215,7 +235,7 @@ def run_optimize(
         files.write_json("optimum.json", rec)
         # optimum.json describes the whole set (gait/ included): it goes last.
         files.commit(last=["gait/gait.json", "optimum.json"])
-    return rec
+    return {**rec, "folder": str(out)}
 
 
 def timestep_check(spec: EvalSpec, sim, x, result: dict) -> dict:

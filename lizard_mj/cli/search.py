@@ -7,6 +7,7 @@ Thin commands over :mod:`lizard_mj.biomech.search`, :mod:`lizard_mj.biomech.swee
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from lizard_mj import defaults, paper
@@ -240,10 +241,18 @@ def cmd_optimize(args) -> int:
         free_period=args.free_period,
         period=args.period,
     )
+    folder = Path(rec["folder"])
     if not args.quiet:
         print_optimum(rec)
-        print(f"wrote {out / 'optimum.json'}")
-    return 130 if rec["interrupted"] else 0
+        print(f"wrote {folder / 'optimum.json'}")
+    if rec["interrupted"]:
+        print(
+            f"lizard-mj: interrupted after {rec['evaluations']} evaluations: the best so far "
+            f"is in {folder}; a finished result in {out} is untouched",
+            file=sys.stderr,
+        )
+        return 130
+    return 0
 
 
 def print_optimum(rec: dict) -> None:
