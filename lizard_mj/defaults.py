@@ -13,6 +13,8 @@ BACKENDS = ("serial", "threads", "processes", "ray")
 DEFAULT_BACKEND = "threads"
 #: MuJoCo integrators the 33-DOF model accepts; the first is the default.
 INTEGRATORS = ("discrete", "implicitfast", "implicit", "Euler")
+#: MuJoCo integrators the three-link model accepts; the first (the paper's RK4) the default.
+THREE_LINK_INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
 #: Where the GRM servo acts: the paper's virtual yaw joint at the head, or the pelvis.
 GRM_PLACES = ("root", "pelvis")
 #: Stance contacts (:class:`lizard_mj.biomech.gait.GaitConfig`); the first is the paper's.
@@ -25,6 +27,14 @@ MORPHOLOGY_NAMES = ("paper", "authors-code")
 #: The speed hold of the searches: band half-width (m/s) and penalty weight (N^2 m^2/(m/s)^2).
 SPEED_TOL = 0.05
 SPEED_WEIGHT = 100.0
+
+#: Offscreen video: the views, and the frame rate (frames/s) and size (pixels) of a video.
+CAMERAS = ("top", "side", "track", "quad")
+VIDEO = {"fps": 30.0, "width": 640, "height": 480}
+#: A gait video: its view, stride periods shown, seconds of video per simulated second.
+GAIT_VIDEO = {"camera": "track", "periods": 2, "slowdown": 25.0}
+#: A three-link video: its view and slow-down.
+THEORY_VIDEO = {"camera": "top", "slowdown": 10.0}
 
 #: ``lizard-mj optimize``: CMA-ES evaluations, seed, initial step (box widths), start, restarts.
 OPTIMIZE = {"budget": 3000, "seed": 1, "sigma0": 0.15, "start": "authors", "restarts": 2}

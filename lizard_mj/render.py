@@ -20,10 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
+from lizard_mj import defaults
 from lizard_mj.errors import LizardInputError
 from lizard_mj.outputs import atomic_path
 
-CAMERAS = ("top", "side", "track", "quad")
+CAMERAS = defaults.CAMERAS
 #: Free cameras of the quad view (front and perspective have no fixed camera in the scene).
 _FREE_VIEWS = {
     "front": {"azimuth": 180.0, "elevation": -12.0, "distance": 0.4},
@@ -238,12 +239,12 @@ def gait_video(
     params,
     out: Path,
     *,
-    camera: str = "track",
-    periods: int = 2,
-    fps: float = 30.0,
-    slowdown: float = 25.0,
-    width: int = 640,
-    height: int = 480,
+    camera: str = defaults.GAIT_VIDEO["camera"],
+    periods: int = defaults.GAIT_VIDEO["periods"],
+    fps: float = defaults.VIDEO["fps"],
+    slowdown: float = defaults.GAIT_VIDEO["slowdown"],
+    width: int = defaults.VIDEO["width"],
+    height: int = defaults.VIDEO["height"],
     morph=None,
     arrow_m_per_N: float = 0.003,
     progress: bool = True,
@@ -320,11 +321,11 @@ def theory_video(
     x: np.ndarray,
     out: Path,
     *,
-    camera: str = "top",
-    fps: float = 30.0,
-    slowdown: float = 10.0,
-    width: int = 640,
-    height: int = 480,
+    camera: str = defaults.THEORY_VIDEO["camera"],
+    fps: float = defaults.VIDEO["fps"],
+    slowdown: float = defaults.THEORY_VIDEO["slowdown"],
+    width: int = defaults.VIDEO["width"],
+    height: int = defaults.VIDEO["height"],
     progress: bool = True,
 ) -> dict:
     """Render a three-link run (design vector ``x``, rad) of ``sim`` to ``out`` (MP4).

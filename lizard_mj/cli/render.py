@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from lizard_mj import defaults, paper
 from lizard_mj.cli.argtypes import integer, number
 from lizard_mj.cli.common import add_gait_source, gait_params
 
@@ -27,13 +28,16 @@ def add_video_options(p: argparse.ArgumentParser, slowdown: float, camera: str) 
     """Camera, frame rate, slow-down and size options shared by render and theory --video."""
     p.add_argument(
         "--camera",
-        choices=("top", "side", "track", "quad"),
+        choices=defaults.CAMERAS,
         default=camera,
         help=f"view: top, side, track (following, oblique) or quad (front, side, "
         f"top and perspective in a 2 x 2 layout); default {camera}",
     )
     p.add_argument(
-        "--fps", type=number("--fps"), default=30.0, help="video frames per second (default 30)"
+        "--fps",
+        type=number("--fps"),
+        default=defaults.VIDEO["fps"],
+        help="video frames per second (default %(default)g)",
     )
     p.add_argument(
         "--slowdown",
@@ -44,14 +48,14 @@ def add_video_options(p: argparse.ArgumentParser, slowdown: float, camera: str) 
     p.add_argument(
         "--width",
         type=integer("--width"),
-        default=640,
-        help="frame width in pixels (default 640; the whole quad for --camera quad)",
+        default=defaults.VIDEO["width"],
+        help="frame width in pixels (default %(default)s; the whole quad for --camera quad)",
     )
     p.add_argument(
         "--height",
         type=integer("--height"),
-        default=480,
-        help="frame height in pixels (default 480)",
+        default=defaults.VIDEO["height"],
+        help="frame height in pixels (default %(default)s)",
     )
 
 
@@ -72,10 +76,12 @@ def add_parsers(sub) -> None:
     r.add_argument(
         "--periods",
         type=integer("--periods", 1, 100),
-        default=2,
-        help="stride periods shown (T = 30 ms each; default 2)",
+        default=defaults.GAIT_VIDEO["periods"],
+        help=f"stride periods shown (T = {1e3 * paper.GAIT_PERIOD:g} ms each; default %(default)s)",
     )
-    add_video_options(r, slowdown=25.0, camera="track")
+    add_video_options(
+        r, slowdown=defaults.GAIT_VIDEO["slowdown"], camera=defaults.GAIT_VIDEO["camera"]
+    )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
 
 

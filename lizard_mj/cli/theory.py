@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from lizard_mj import defaults, paper
 from lizard_mj.cli.argtypes import integer, number, parallel
 from lizard_mj.cli.render import add_video_options
 from lizard_mj.errors import LizardInputError
@@ -95,16 +96,19 @@ def add_parsers(sub) -> None:
     )
     t.add_argument(
         "--integrator",
-        metavar="{RK4,Euler,implicit,implicitfast}",
-        default="RK4",
-        help="MuJoCo integrator: RK4 (the paper's, default), Euler, implicit, implicitfast",
+        metavar="{" + ",".join(defaults.THREE_LINK_INTEGRATORS) + "}",
+        default=defaults.THREE_LINK_INTEGRATORS[0],
+        help="MuJoCo integrator: "
+        + ", ".join(defaults.THREE_LINK_INTEGRATORS)
+        + " (default %(default)s, the paper's)",
     )
     t.add_argument(
         "--timestep",
         metavar="S",
         type=number("timestep"),
         default=None,
-        help="integration step (s); must divide Tp = 0.092 s (default 2.5e-5)",
+        help=f"integration step (s); must divide Tp = {paper.THEORY_PERIOD:g} s (default: the "
+        "model file's 2.5e-5)",
     )
     t.add_argument(
         "--warmup-periods",
@@ -135,7 +139,9 @@ def add_parsers(sub) -> None:
         help="also render the (first) variant's optimum offscreen to this MP4 "
         "(see lizard-mj render --help)",
     )
-    add_video_options(t, slowdown=10.0, camera="top")
+    add_video_options(
+        t, slowdown=defaults.THEORY_VIDEO["slowdown"], camera=defaults.THEORY_VIDEO["camera"]
+    )
 
 
 def _morphology(args, base):

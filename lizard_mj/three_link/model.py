@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass
 import mujoco
 import numpy as np
 
-from lizard_mj import paper
+from lizard_mj import defaults, paper
 from lizard_mj.errors import LizardInputError, lookup
 from lizard_mj.mjutil import set_integration, set_servo_gains
 from lizard_mj.paths import load_spec
@@ -162,7 +162,7 @@ def make_spec(
 def compile_model(
     morph: Morphology = VARIANTS["a"],
     *,
-    integrator: str = "RK4",
+    integrator: str = defaults.THREE_LINK_INTEGRATORS[0],
     timestep: float | None = None,
     servo_bandwidth: float = SERVO_BANDWIDTH,
 ) -> mujoco.MjModel:
@@ -179,5 +179,5 @@ def compile_model(
         The compiled model.
     """
     spec = make_spec(morph, servo_bandwidth=servo_bandwidth)
-    set_integration(spec, integrator, timestep, ("RK4", "Euler", "implicit", "implicitfast"))
+    set_integration(spec, integrator, timestep, defaults.THREE_LINK_INTEGRATORS)
     return spec.compile()

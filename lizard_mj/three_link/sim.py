@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from lizard_mj import defaults
 from lizard_mj.errors import LizardInputError
 from lizard_mj.mjutil import warning_counts
 from lizard_mj.three_link import grf as grf_mod
@@ -66,7 +67,7 @@ class ThreeLinkSim:
         morph: Morphology = VARIANTS["a"],
         cfg: TheoryConfig | None = None,
         *,
-        integrator: str = "RK4",
+        integrator: str = defaults.THREE_LINK_INTEGRATORS[0],
         timestep: float | None = None,
         nthread: int | None = None,
         servo_bandwidth: float = SERVO_BANDWIDTH,

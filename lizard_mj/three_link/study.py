@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize
 
-from lizard_mj import reference
+from lizard_mj import defaults, reference
 from lizard_mj.errors import LizardInputError
 from lizard_mj.outputs import OutputSet
 from lizard_mj.records import versions
@@ -26,7 +26,7 @@ from lizard_mj.three_link.model import Morphology
 from lizard_mj.three_link.optimize import DEFAULT_STARTS, optimize, wrap_phases
 from lizard_mj.three_link.sim import Evaluation, TheoryConfig, ThreeLinkSim
 
-INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
+INTEGRATORS = defaults.THREE_LINK_INTEGRATORS
 
 
 def s_shape_fraction(ev: Evaluation) -> float:
