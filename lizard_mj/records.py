@@ -6,12 +6,18 @@ import json
 import math
 import os
 import platform
+import sys
 from pathlib import Path
 
 import numpy as np
 
 import lizard_mj
 from lizard_mj.errors import LizardInputError
+
+
+def command_line() -> list[str]:
+    """The command line of this run as results record it: ``lizard-mj`` and its arguments."""
+    return ["lizard-mj", *sys.argv[1:]]
 
 
 def versions() -> dict[str, str]:

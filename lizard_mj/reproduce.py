@@ -11,7 +11,6 @@ lizard's), the Fig 10 and Fig 13 sweeps, Table 5 of the Fig 13 optimum, and the 
 from __future__ import annotations
 
 import shutil
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -19,7 +18,7 @@ from pathlib import Path
 
 from lizard_mj import paper
 from lizard_mj.outputs import write_atomic
-from lizard_mj.records import to_json, versions, writable_dir
+from lizard_mj.records import command_line, to_json, versions, writable_dir
 from lizard_mj.report import read_crosscheck, write_report
 
 QUICK = {
@@ -71,7 +70,6 @@ class Context:
 
     def search(self, folder: str, *, polish: bool, **kw) -> None:
         """The Eq 21 search (CMA-ES from the authors' gait, 2 restarts) into ``folder``."""
-        from lizard_mj.biomech.optimize import SpeedHold
         from lizard_mj.biomech.parallel import EvalSpec
         from lizard_mj.biomech.search import run_optimize
 
@@ -84,7 +82,6 @@ class Context:
             budget=self.mode["budget"],
             seed=self.seed,
             polish=polish,
-            hold=SpeedHold(),
             quiet=self.quiet,
             command=self.command,
             **kw,
@@ -157,7 +154,6 @@ def _fig10(c: Context) -> None:
 
 def _fig13(c: Context) -> None:
     from lizard_mj.biomech import gait, sweeps
-    from lizard_mj.biomech.optimize import SpeedHold
     from lizard_mj.biomech.parallel import EvalSpec, Evaluator
 
     with Evaluator(EvalSpec(), c.backend, c.workers, c.address) as ev:
@@ -168,21 +164,18 @@ def _fig13(c: Context) -> None:
             amplitudes_deg=c.mode["fig13_amplitudes"],
             budget=c.mode["fig13_budget"],
             seed=c.seed,
-            hold=SpeedHold(),
             resume=c.resume,
             progress=not c.quiet,
             command=c.command,
         )
-
-
-def _fig13_top(c: Context) -> dict:
-    return max((r for r in c.results["fig13"]["rows"] if r["ok"]), key=lambda r: r["amplitude_deg"])
+    rows = c.results["fig13"]["rows"]
+    c.results["fig13_top"] = max((r for r in rows if r["ok"]), key=lambda r: r["amplitude_deg"])
 
 
 def _table5(c: Context) -> None:
     from lizard_mj.biomech import gait
 
-    top = _fig13_top(c)
+    top = c.results["fig13_top"]
     params = gait.GaitParams.from_mapping({n: top[n] for n in gait.FREE_PERIOD_NAMES})
     c.gait(params, None, f"table5{c.tag}")
 
@@ -195,9 +188,9 @@ def _envs(c: Context) -> None:
     write_atomic(c.out / "envs" / "undulate.json", to_json(table))
 
 
-def fig10_points_of(mode: dict) -> range:
+def fig10_points(mode: dict) -> int:
     """The Fig 10 grid points of a mode: amplitude pairs times phase pairs."""
-    return range(len(mode["fig10_amplitudes"]) ** 2 * mode["fig10_resolution"] ** 2)
+    return len(mode["fig10_amplitudes"]) ** 2 * mode["fig10_resolution"] ** 2
 
 
 @dataclass(frozen=True)
@@ -228,7 +221,7 @@ STAGES: tuple[Stage, ...] = (
     ),
     Stage(
         "fig10",
-        lambda c: f"Fig 10 sweep ({len(fig10_points_of(c.mode))} gaits)",
+        lambda c: f"Fig 10 sweep ({fig10_points(c.mode)} gaits)",
         _fig10,
     ),
     Stage(
@@ -241,7 +234,10 @@ STAGES: tuple[Stage, ...] = (
     ),
     Stage(
         "table5",
-        lambda c: f"Table 5: the Fig 13 optimum at {_fig13_top(c)['amplitude_deg']:g} deg in full",
+        lambda c: (
+            f"Table 5: the Fig 13 optimum at {c.results['fig13_top']['amplitude_deg']:g} deg "
+            "in full"
+        ),
         _table5,
     ),
     Stage(
@@ -281,7 +277,7 @@ def reproduce(
         address=address,
         quiet=quiet,
         mode={**(QUICK if quick else FULL), **(mode or {})},
-        command=["lizard-mj", *sys.argv[1:]],
+        command=command_line(),
     )
     if crosscheck is not None:
         cc = read_crosscheck(Path(crosscheck))

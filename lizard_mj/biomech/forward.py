@@ -60,7 +60,7 @@ def forward_run(sim, plan: Plan, nstep: int) -> ForwardRun:
     touchdowns: list[dict] = []
     rd = sim.rollout_data
     mujoco.mj_resetData(m, rd)
-    mocap = list(lay.mocap)
+    mocap = lay.mocap
     for k0, k1 in itertools.pairwise(bounds):
         mujoco.mj_forward(m, d)
         want = [bool(v) for v in stance[k0]]

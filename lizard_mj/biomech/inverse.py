@@ -116,11 +116,10 @@ class InversePass:
         # Per step, the stance equalities' row forces in a fixed layout (three slots per
         # equality, in equality order) and the foot sites; the wrench follows after the loop.
         efc = np.zeros((b - a, 3 * m.neq))
-        sites = [*lay.toe_site, *lay.lateral_site]
+        sites = np.concatenate([lay.toe_site, lay.lateral_site])
         where = np.zeros((b - a, 4, 3))
         src = dst = np.zeros(0, dtype=int)
-        eq, eq_twist = list(lay.eq), list(lay.eq_twist)
-        mocap = list(lay.mocap)
+        eq, eq_twist, mocap = lay.eq, lay.eq_twist, lay.mocap
         for r in range(a, b):
             k = k0 + r
             d.qpos[:] = run.qpos[k]

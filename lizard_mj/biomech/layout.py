@@ -61,7 +61,8 @@ class Layout:
         slide_dof: DOFs of the root slides ``root_x``, ``root_y``.
         yaw_dof: DOF of ``root_yaw`` (q3).
         servo_lead: kv / kp of each servo (s): ctrl = q_d + lead * qdot_d.
-        toe_site, lateral_site: Hind toe sites and the points beside them (left, right).
+        toe_site, lateral_site: Hind toe sites and the points beside them (left, right); these
+            and the other per-side ids are read-only int arrays, to index MjData with.
         foot_body: Hind foot bodies.
         eq, eq_twist: The stance equalities (toe) and the twist ones (lateral point).
         ankle_y_dof, ankle_z_dof: DOFs of the hind ankles' y and z hinges.
@@ -75,6 +76,7 @@ class Layout:
         sensors: Each sensor's (address, dimension) in ``sensordata``, by name.
         act_sensor: Sensor addresses of each actuator's ``{name}_torque``.
         cost_cols: Actuator indices of the cost joints q4..q33 (Eq 21).
+        pelvis_qpos: qpos addresses of root_yaw and the waist (their sum is the pelvis yaw).
         ncontrol: Size of a :data:`CONTROL_SPEC` row.
     """
 
@@ -90,15 +92,15 @@ class Layout:
     slide_dof: np.ndarray
     yaw_dof: int
     servo_lead: np.ndarray
-    toe_site: tuple[int, int]
-    lateral_site: tuple[int, int]
-    foot_body: tuple[int, int]
-    eq: tuple[int, int]
-    eq_twist: tuple[int, int]
+    toe_site: np.ndarray
+    lateral_site: np.ndarray
+    foot_body: np.ndarray
+    eq: np.ndarray
+    eq_twist: np.ndarray
     ankle_y_dof: tuple[int, int]
     ankle_z_dof: tuple[int, int]
-    mocap: tuple[int, int]
-    tibia: tuple[int, ...]
+    mocap: np.ndarray
+    tibia: np.ndarray
     foot_off: np.ndarray
     ankle_cols: dict
     yaw_act: int
@@ -107,7 +109,8 @@ class Layout:
     weld_brace: tuple[tuple[int, ...], tuple[int, ...]]
     sensors: dict
     act_sensor: np.ndarray
-    cost_cols: tuple[int, ...]
+    cost_cols: np.ndarray
+    pelvis_qpos: np.ndarray
     ncontrol: int
 
     @classmethod
@@ -122,10 +125,10 @@ class Layout:
         grm_name = "pelvis_yaw" if "pelvis_yaw" in act_names else "root_yaw"
         expected = sorted([*ACTUATED[1:], grm_name])
         if sorted(act_names) != expected:
-            missing = sorted(set(expected) - set(act_names)) or sorted(set(act_names))
+            odd = sorted(set(expected) ^ set(act_names))
             raise LizardInputError(
                 f"the model's actuators do not match the naming scheme (missing or extra: "
-                f"{', '.join(missing[:4])})"
+                f"{', '.join(odd[:4])})"
             )
         joint = {n: _id(m, "joint", n) for n in ("root_x", "root_y", *ACTUATED)}
         hinge_dof = [m.jnt_dofadr[joint[j]] for j in ACTUATED]
@@ -148,15 +151,15 @@ class Layout:
             if f"{a}_torque" not in sens:
                 raise LizardInputError(f"the model has no sensor named '{a}_torque'")
 
-        def per_side(kind: str, pattern: str) -> tuple[int, int]:
-            return tuple(_id(m, kind, pattern.format(s=s)) for s in SIDES)
+        def per_side(kind: str, pattern: str) -> np.ndarray:
+            return _arr([_id(m, kind, pattern.format(s=s)) for s in SIDES])
 
         def act(name: str) -> int:
             return act_names.index(name)
 
-        tibia = tuple(_id(m, "body", f"{limb}_{side}_tibia") for limb, side in LEGS)
+        tibia = _arr([_id(m, "body", f"{limb}_{side}_tibia") for limb, side in LEGS])
         foot = [_id(m, "body", f"{limb}_{side}_foot") for limb, side in LEGS]
-        mocap = tuple(int(m.body_mocapid[b]) for b in per_side("body", "hind_{s}_anchor"))
+        mocap = _arr([m.body_mocapid[b] for b in per_side("body", "hind_{s}_anchor")])
         root = _id(m, "body", "anterior")
         return cls(
             grm_name=grm_name,
@@ -190,7 +193,8 @@ class Layout:
             weld_brace=tuple(tuple(act(f"hind_{s}_{j}") for j in WELD_BRACED) for s in SIDES),
             sensors=sens,
             act_sensor=_arr([sens[f"{a}_torque"][0] for a in act_names]),
-            cost_cols=tuple(act(j) for j in COST_JOINTS),
+            cost_cols=_arr([act(j) for j in COST_JOINTS]),
+            pelvis_qpos=_arr([m.jnt_qposadr[joint[j]] for j in ("root_yaw", "waist")]),
             ncontrol=int(mujoco.mj_stateSize(m, CONTROL_SPEC)),
         )
 

@@ -162,7 +162,7 @@ class Mechanics:
     def toe_speed(self, m: mujoco.MjModel, d: mujoco.MjData, i: int) -> float:
         """Speed of hind toe ``i`` (m/s); the kinematics of ``d`` must be current."""
         v = np.zeros(6)
-        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self.layout.toe_site[i], v, 0)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, int(self.layout.toe_site[i]), v, 0)
         return float(np.linalg.norm(v[3:]))
 
     def switch_stance(
@@ -233,10 +233,10 @@ class Mechanics:
         free = list(lay.slide_dof) + ([lay.yaw_dof] if self.weld else [])
         jr = np.zeros((3, m.nv))
         for r, i in enumerate(active):
-            mujoco.mj_jacSite(m, d, J[per * r : per * r + 3], None, lay.toe_site[i])
+            mujoco.mj_jacSite(m, d, J[per * r : per * r + 3], None, int(lay.toe_site[i]))
             free.append(lay.ankle_y_dof[i])  # the passive stance ankle y
             if self.weld:
-                mujoco.mj_jacBody(m, d, None, jr, lay.foot_body[i])
+                mujoco.mj_jacBody(m, d, None, jr, int(lay.foot_body[i]))
                 axes = d.xmat[lay.foot_body[i]].reshape(3, 3)[:, [0, 2]].T  # long axis, normal
                 # rows as the velocity of a point one foot length out: one unit with the toe's
                 J[per * r + 3 : per * r + 5] = self.hind_foot_len * (axes @ jr)

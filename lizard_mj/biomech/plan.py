@@ -76,7 +76,7 @@ def leg_frames(m: mujoco.MjModel, layout: Layout, qpos: np.ndarray) -> tuple[dic
     (:func:`~lizard_mj.biomech.fk.batch_kinematics`). The ankles' own angles do not move
     either.
     """
-    xpos, xmat = batch_kinematics(m, qpos, list(layout.tibia))
+    xpos, xmat = batch_kinematics(m, qpos, layout.tibia)
     tib = {leg: xmat[:, j] for j, leg in enumerate(LEGS)}
     ankle = {leg: xpos[:, j] + xmat[:, j] @ layout.foot_off[j] for j, leg in enumerate(LEGS)}
     return tib, ankle

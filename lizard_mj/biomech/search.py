@@ -10,7 +10,6 @@ writes ``optimum.json`` (with Table 5 beside the real lizard) and ``convergence.
 from __future__ import annotations
 
 import math
-import sys
 import time
 from pathlib import Path
 
@@ -21,7 +20,7 @@ from lizard_mj.biomech.model import compile_model
 from lizard_mj.biomech.parallel import EvalSpec, Evaluator
 from lizard_mj.errors import LizardInputError
 from lizard_mj.outputs import OutputSet
-from lizard_mj.records import versions
+from lizard_mj.records import command_line, versions
 
 #: Where an interrupted search writes its best so far, inside its output folder.
 INTERRUPTED = "interrupted"
@@ -82,7 +81,7 @@ def run_optimize(
             "`free_period` and `period` exclude each other: the period is either searched or held"
         )
     hold = hold if hold is not None else opt.SpeedHold()
-    command = command if command is not None else ["lizard-mj", *sys.argv[1:]]
+    command = command if command is not None else command_line()
     authors = gait.preset("authors")
     x0 = authors.vector()
     free = None

@@ -320,7 +320,7 @@ class GaitSim:
         fw = self.forward(plan, k0 + n)
         _, _, acting = self._acting(fw.start[k0:], fw.after[k0:], fw.sensor[k0:], fw.stance[k0:])
         sensor = fw.sensor[k0:]
-        sq = acting[:, list(self.layout.cost_cols)] ** 2
+        sq = acting[:, self.layout.cost_cols] ** 2
         speed = float(np.linalg.norm(self.layout.sensor(sensor, "com_vel")[:, :2].mean(axis=0)))
         per = dict(zip(COST_JOINTS, sq.mean(axis=0).tolist(), strict=True))
         return {

@@ -203,7 +203,7 @@ def foot_turn(sim: GaitSim, run: GaitRun) -> float:
     if not st.any():
         return 0.0
     qpos = run.qpos[w]
-    _, xmat = batch_kinematics(sim.model, qpos, list(sim.layout.foot_body))
+    _, xmat = batch_kinematics(sim.model, qpos, sim.layout.foot_body)
     worst = 0.0
     for i in range(2):
         k = np.flatnonzero(st[:, i])

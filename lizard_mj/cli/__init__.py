@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import signal
 import sys
 
 from lizard_mj.cli import crosscheck, gait, render, search, theory
@@ -81,9 +80,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"lizard-mj: error: {msg}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        # Handled here: a library's re-raise of the same Ctrl-C during shutdown must not turn
-        # the exit status 130 into a death by SIGINT.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
         print(
             "lizard-mj: interrupted; finished results are kept (sweeps: rerun with --resume)",
             file=sys.stderr,

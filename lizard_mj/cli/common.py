@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+
+from lizard_mj.records import command_line  # noqa: F401 (the commands' import)
 
 PRESET_HELP = (
     "a named gait: 'authors' (the authors' published optimum) or 'optimum' (our "
@@ -18,11 +19,6 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str):
         """Print one line and exit 2."""
         self.exit(2, f"lizard-mj: error: {message} (see {self.prog} --help)\n")
-
-
-def command_line() -> list[str]:
-    """The command line of this run, as results record it."""
-    return ["lizard-mj", *sys.argv[1:]]
 
 
 def add_gait_source(p: argparse.ArgumentParser, params_help: str) -> None:

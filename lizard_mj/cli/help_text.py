@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 from lizard_mj import defaults, paper
-from lizard_mj.biomech.gait import PERIOD_BOUNDS_S
+from lizard_mj.cli.options import PERIOD_RANGE_MS as _PERIODS_MS
 from lizard_mj.reproduce import FULL, QUICK
 
 _T_MS = f"{1e3 * paper.GAIT_PERIOD:g} ms"
-_PERIODS_MS = f"{1e3 * PERIOD_BOUNDS_S[0]:g}-{1e3 * PERIOD_BOUNDS_S[1]:g} ms"
 _REAL_MS = f"{1e3 * paper.REAL_STRIDE_DURATION_S:g} +- {1e3 * paper.REAL_STRIDE_DURATION_SD_S:g} ms"
 _A13 = paper.FIG13_AMPLITUDES_DEG
 _W = defaults.SPEED_WEIGHT

@@ -25,17 +25,16 @@ class Features:
 
     def pelvis_yaw(self) -> float:
         """Yaw of the posterior body (pelvis) relative to the running direction (rad)."""
-        m = self.model.ptr
-        a, b = (m.jnt_qposadr[m.joint(j).id] for j in ("root_yaw", "waist"))
+        a, b = self.layout.pelvis_qpos
         return float(self.data.qpos[a] + self.data.qpos[b])
 
     def toe_heights(self) -> np.ndarray:
         """Height of each hind toe above the ground (m), left then right."""
-        return self.data.site_xpos[list(self.layout.toe_site), 2].copy()
+        return self.data.site_xpos[self.layout.toe_site, 2].copy()
 
     def stance(self) -> np.ndarray:
         """1.0 for a hind foot pinned to the ground, left then right (``eq_active``)."""
-        return self.data.eq_active[list(self.layout.eq)].astype(float)
+        return self.data.eq_active[self.layout.eq].astype(float)
 
     def joint_angles(self) -> np.ndarray:
         """Angles of the 31 hinge joints q3..q33 (rad), actuator order."""
@@ -88,7 +87,7 @@ class Features:
 
     def joint_torques(self) -> np.ndarray:
         """Servo torques of q4..q33 (N m) over the last step: the torques of Eq 21."""
-        return self.acting_forces()[list(self.layout.cost_cols)]
+        return self.acting_forces()[self.layout.cost_cols]
 
     def squared_torque(self) -> float:
         """Sum of the squared torques of q4..q33 (N^2 m^2), the integrand of Eq 21."""

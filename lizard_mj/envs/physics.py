@@ -32,7 +32,7 @@ from mujoco import rollout
 from lizard_mj.biomech.gait import GaitConfig, GaitParams
 from lizard_mj.biomech.layout import CONTROL_SPEC, Layout
 from lizard_mj.biomech.mechanics import Mechanics
-from lizard_mj.biomech.model import INTEGRATORS, MORPHOLOGIES, SIDES, compile_model, make_spec
+from lizard_mj.biomech.model import INTEGRATORS, MORPHOLOGIES, SIDES, make_spec
 from lizard_mj.biomech.plan import Plan, make_plan
 from lizard_mj.envs.features import Features
 from lizard_mj.envs.strength import FORCE_LIMITS
@@ -74,18 +74,6 @@ class Setup:
     activation_s: float = 0.0
 
 
-def _plan(setup: Setup) -> tuple[mujoco.MjModel, Layout, GaitConfig, Plan]:
-    """The gait model's model, layout, settings and the legs' plan (kinematics only)."""
-    cfg = GaitConfig(periods=2, stance=setup.stance).validate()
-    morph = MORPHOLOGIES["paper"]
-    base = compile_model(morph)
-    lay = Layout.from_model(base)
-    dt = float(base.opt.timestep)
-    n = round(cfg.period / dt)
-    plan = make_plan(base, lay, setup.gait, cfg, dt, n, morph.link("hind_foot")[0])
-    return base, lay, cfg, plan
-
-
 def action_bounds(lay: Layout, plan: Plan, m: mujoco.MjModel, names: tuple[str, ...]):
     """Each controlled joint's action range (rad): the gait's own range widened by 15 deg.
 
@@ -118,15 +106,16 @@ def compile_task_model(setup: Setup) -> tuple[mujoco.MjModel, Layout, GaitConfig
     controlled servo's action range as ``actuator_user`` (lo, hi) and, as its ``ctrlrange``,
     the largest input an action in that range gives it (the target path between three
     actions reaches 1/8 of the range past it, the rate lead ``kv/kp`` times the rate cap
-    more). The body plane sits at the plan's hip height.
+    more). The ranges come from the plan, which is made on the compiled model (kinematics
+    only), so they are written into its arrays. The body plane sits at the plan's hip height.
     """
-    base, lay, cfg, plan = _plan(setup)
+    cfg = GaitConfig(periods=2, stance=setup.stance).validate()
+    morph = MORPHOLOGIES["paper"]
     tau = setup.activation_s
     filt = tuple((n, tau) for n in setup.controlled) if tau else ()
-    morph = MORPHOLOGIES["paper"]
     spec = make_spec(morph, activation_filter=filt)
     set_integration(spec, INTEGRATORS[0], None, INTEGRATORS)
-    spec.nuserdata = 3 * len(setup.controlled) + 1 + base.nu
+    spec.nuserdata = 3 * len(setup.controlled) + 1 + len(spec.actuators)
     spec.nuser_actuator = 2
     for s in SIDES:
         spec.add_sensor(
@@ -135,23 +124,25 @@ def compile_task_model(setup: Setup) -> tuple[mujoco.MjModel, Layout, GaitConfig
             objtype=mujoco.mjtObj.mjOBJ_XBODY,
             objname=f"hind_{s}_foot",
         )
-    limits = FORCE_LIMITS[setup.stance]
-    lo, hi = action_bounds(lay, plan, base, setup.controlled)
-    caps = rate_caps(lay, plan)
-    for a in spec.actuators:
-        a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        a.forcerange = [-limits[a.name], limits[a.name]]
-        a.userdata = [0.0, 0.0]
-    for j, name in enumerate(setup.controlled):
-        a = spec.actuator(name)
-        i = lay.act_names.index(name)
-        reach = (hi[j] - lo[j]) / 8 if setup.rate_reference else 0.0
-        lead = lay.servo_lead[i] * caps[i] if setup.rate_reference else 0.0
-        a.userdata = [lo[j], hi[j]]
-        a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        a.ctrlrange = [lo[j] - reach - lead, hi[j] + reach + lead]
     m = spec.compile()
     m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
+    lay = Layout.from_model(m)
+    dt = float(m.opt.timestep)
+    plan = make_plan(
+        m, lay, setup.gait, cfg, dt, round(cfg.period / dt), morph.link("hind_foot")[0]
+    )
+    limits = np.array([FORCE_LIMITS[setup.stance][n] for n in lay.act_names])
+    m.actuator_forcelimited[:] = 1
+    m.actuator_forcerange[:] = np.stack([-limits, limits], axis=1)
+    idx = [lay.act_names.index(n) for n in setup.controlled]
+    lo, hi = action_bounds(lay, plan, m, setup.controlled)
+    if setup.rate_reference:  # the path's reach past the actions, then the rate lead
+        reach, lead = (hi - lo) / 8, lay.servo_lead[idx] * rate_caps(lay, plan)[idx]
+    else:
+        reach = lead = np.zeros_like(lo)
+    m.actuator_user[idx] = np.stack([lo, hi], axis=1)
+    m.actuator_ctrllimited[idx] = 1
+    m.actuator_ctrlrange[idx] = np.stack([lo - reach - lead, hi + reach + lead], axis=1)
     m.body_pos[lay.root][2] = plan.hip_height
     return m, lay, cfg, plan
 
@@ -232,12 +223,11 @@ class Physics(Features, dm_mujoco.Physics):
         self._ud_k = 3 * nc  # the plan step at which the current action was set
         self._ud_force = slice(3 * nc + 1, 3 * nc + 1 + m.nu)  # servo forces of the last step
         self._actadr = m.actuator_actadr[self._ctrl_idx] if setup.activation_s else None
-        self._foot_z = [m.sensor_adr[m.sensor(f"hind_{s}_foot_pos").id] + 2 for s in SIDES]
+        self._foot_z = [lay.sensors[f"hind_{s}_foot_pos"][0] + 2 for s in SIDES]
         # How far a hind toe in its swing posture (135 deg, toe forward and down) is below
         # its ankle: the gait model's stance rule compares that toe with the ground.
         self._swing_drop = self.mech.hind_foot_len * math.sin(cfg.hind_ankle_angle)
         self._nfull = mujoco.mj_stateSize(m, _FULL)  # the rollouts' start state
-        self._ninputs = mujoco.mj_stateSize(m, CONTROL_SPEC)
 
     # ------------------------------------------------------------ running
     def controlled_actuators(self) -> np.ndarray:
@@ -307,7 +297,7 @@ class Physics(Features, dm_mujoco.Physics):
 
     def _sync(self) -> None:
         """Servo set-up of the contact phase that ``eq_active`` holds."""
-        eq = list(self.layout.eq)
+        eq = self.layout.eq
         self.mech.set_phase(self.model.ptr, tuple(bool(v) for v in self.data.eq_active[eq]))
 
     def _down(self, foot_z: np.ndarray) -> np.ndarray:
@@ -322,12 +312,12 @@ class Physics(Features, dm_mujoco.Physics):
         """Stance wanted at plan step ``k``: the plan's, or the rule on the live kinematics."""
         if self.setup.schedule == "plan":
             return [bool(v) for v in self.plan.stance[k % self._n_period]]
-        return [bool(v) for v in self._down(self.data.xpos[list(self.layout.foot_body), 2])]
+        return [bool(v) for v in self._down(self.data.xpos[self.layout.foot_body, 2])]
 
     def _switch(self, want: list[bool]) -> None:
         """Touch-downs and lift-offs to reach ``want`` (kinematics must be current)."""
         m, d = self.model.ptr, self.data.ptr
-        if want == [bool(v) for v in d.eq_active[list(self.layout.eq)]]:
+        if want == [bool(v) for v in d.eq_active[self.layout.eq]]:
             return
         self.mech.switch_stance(m, d, want, robust=True)
         self._sync()
@@ -412,7 +402,7 @@ class Physics(Features, dm_mujoco.Physics):
     def step(self, nstep: int = 1) -> None:
         """``nstep`` physics steps, split only where a foot lands or lifts off."""
         m, d = self.model.ptr, self.data.ptr
-        eq = list(self.layout.eq)
+        eq = self.layout.eq
         with self.check_invalid_state():
             self._sync()
             ctrl = self._controls(nstep)
@@ -429,7 +419,7 @@ class Physics(Features, dm_mujoco.Physics):
                     after = self.plan.stance[(k + 1 + np.arange(n)) % self._n_period]
                     flips = np.flatnonzero(np.any(after != active, axis=1)).tolist()
                     n = flips[0] + 1 if flips else n
-                inputs = np.empty((n, self._ninputs))
+                inputs = np.empty((n, self.layout.ncontrol))
                 mujoco.mj_getState(m, d, inputs[0], CONTROL_SPEC)  # this stance, its anchors
                 inputs[1:] = inputs[0]
                 inputs[:, : m.nu] = ctrl[j : j + n]
@@ -439,7 +429,7 @@ class Physics(Features, dm_mujoco.Physics):
                     # Foot heights after each step: the next step's sensors, and for the last
                     # step the kinematics of the state the rollout ended in.
                     mujoco.mj_kinematics(m, d)
-                    feet = d.xpos[list(self.layout.foot_body), 2]
+                    feet = d.xpos[self.layout.foot_body, 2]
                     z = np.vstack([sens[1:, self._foot_z], feet[None]])
                     flips = np.flatnonzero(np.any(self._down(z) != active, axis=1)).tolist()
                     if flips and flips[0] + 1 < n:  # redo up to that step: exact continuation
