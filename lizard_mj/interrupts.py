@@ -43,3 +43,10 @@ def stop_requests() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+class Interrupted(Exception):  # noqa: N818 - what happened, not an error of the user's
+    """Ctrl-C stopped a run after it kept what it had; the message says where that is.
+
+    The command line prints ``lizard-mj: interrupted: <message>`` and exits with status 130.
+    """

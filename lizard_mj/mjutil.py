@@ -46,7 +46,7 @@ def set_servo_gains(
     """
     kp = bandwidth**2 * inertia
     kv = 2 * damping * bandwidth * inertia
-    act = spec.actuator(name)
+    act = element(spec, "actuator", name)
     act.gainprm[0] = kp
     act.biasprm[1] = -kp
     act.biasprm[2] = -kv
@@ -70,6 +70,75 @@ def set_integration(
         if not (math.isfinite(timestep) and 0 < timestep <= 1e-3):
             raise LizardInputError(f"timestep must be in (0, 1e-3] s, got {timestep:g}")
         spec.option.timestep = timestep
+
+
+def _mem_available() -> int | None:
+    """Bytes of memory free for a new allocation (Linux ``MemAvailable``; None elsewhere)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def check_fits(nstep: int, bytes_per_step: int, what: str, fewer: str = "periods") -> None:
+    """Refuse a run whose recorded arrays cannot fit in the memory that is free.
+
+    ``bytes_per_step`` is what one step of the run keeps at its peak; ``fewer`` names the
+    parameter that sets how many periods it runs.
+
+    Raises:
+        LizardInputError: ``nstep`` steps need more memory than the machine has free.
+    """
+    need = nstep * bytes_per_step
+    avail = _mem_available()
+    if avail is not None and need > avail:
+        raise LizardInputError(
+            f"{what} of {nstep:,} steps needs about {need / 2**30:.3g} GiB, more than the "
+            f"{avail / 2**30:.3g} GiB free: use a larger `timestep` or fewer `{fewer}`"
+        )
+
+
+def folder_note() -> str:
+    """Where the model files came from, when the user chose them (``LIZARD_MJ_MJCF``)."""
+    import os
+
+    folder = os.environ.get("LIZARD_MJ_MJCF")
+    if not folder:
+        return ""
+    return (
+        f"; LIZARD_MJ_MJCF names {folder}, whose files lack what the package needs: unset "
+        "it to use the models installed with the package"
+    )
+
+
+def element(spec: mujoco.MjSpec, kind: str, name: str):
+    """``spec.<kind>(name)`` (a body, site, geom, actuator, sensor), or one clear error.
+
+    Raises:
+        LizardInputError: the model has no such element (a user's model folder lacks it).
+    """
+    found = getattr(spec, kind)(name)
+    if found is None:
+        raise LizardInputError(f"the model has no {kind} named {name!r}{folder_note()}")
+    return found
+
+
+def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
+    """``spec.compile()``, with MuJoCo's compile error as one clear line.
+
+    Raises:
+        LizardInputError: the edited model does not compile (a user's model folder whose
+            files name elements the package's edits do not find).
+    """
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        first = " ".join(str(exc).split())[:160]
+        raise LizardInputError(f"the model does not compile ({first}){folder_note()}") from None
 
 
 #: MuJoCo's own warning messages, once :func:`quiet_mujoco` routes them here (the last 1000).

@@ -1,14 +1,18 @@
 """Output folders that one run owns, and result sets that appear whole or not at all.
 
 * :func:`owned_folder`: a run takes an exclusive lock on its output folder (``fcntl.flock`` on
-  ``.lizard-mj.lock``, which holds the owner's pid) before it writes anything; a second run
-  into the same folder stops at once with one line naming the holder.
+  ``.lizard-mj.lock``, which holds the owner's pid, and is removed when the run ends) before it
+  writes anything; a second run into that folder, a folder inside it or one above it stops at
+  once with one line naming the holder.
 * :class:`OutputSet`: every file of a run is written under a temporary name beside its final
   one; :meth:`OutputSet.commit` fsyncs them, writes a journal of the renames (atomically), then
   renames each file into place, the describing JSON last. A run killed before the journal
   leaves the previous result untouched (its temporary files are removed by the next run into
-  the folder); one killed after it is rolled forward by :func:`recover`, which every reader and
-  the next run call first. So a folder holds the old set or the new one, never a mix.
+  the folder); one killed after it is rolled forward by :func:`recover`, which the next run
+  into the folder calls first, while readers refuse the folder until then
+  (:func:`check_settled`). The journal holds names relative to its folder, each checked to be
+  a temporary of this package inside it. So a folder holds the old set or the new one, never
+  a mix.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ import errno
 import fcntl
 import json
 import os
-import shutil
+import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
@@ -85,21 +89,108 @@ def os_error(exc: OSError, what: str) -> LizardInputError:
     return LizardInputError(f"cannot write {what}: {exc.strerror or exc}")
 
 
-def recover(folder: Path) -> None:
-    """Finish a commit that a killed run had journalled (roll forward), if there is one."""
-    journal = Path(folder) / JOURNAL_NAME
+#: What a journal of this package says it is (a journal of another form is refused).
+JOURNAL_FORMAT = "lizard-mj commit journal 2"
+
+
+def _journal_error(journal: Path, why: str) -> LizardInputError:
+    return LizardInputError(
+        f"{journal} is not a commit journal of this package ({why}): nothing was renamed; "
+        "move it away if the folder is yours"
+    )
+
+
+def _inside(folder: Path, rel: object, journal: Path) -> Path:
+    """``folder / rel`` for a relative name that stays inside ``folder``; refuse anything else."""
+    if not isinstance(rel, str) or not rel or "\x00" in rel:
+        raise _journal_error(journal, f"an entry {rel!r} is not a file name")
+    parts = rel.split("/")
+    if rel.startswith("/") or any(q in ("", ".", "..") for q in parts) or len(parts) > 2:
+        raise _journal_error(journal, f"{rel!r} is not a name inside its folder")
+    path = folder / rel
+    if path.parent.is_symlink() or not path.resolve().is_relative_to(folder.resolve()):
+        raise _journal_error(journal, f"{rel!r} leads outside its folder")
+    return path
+
+
+def _journal_renames(folder: Path) -> list[tuple[Path, Path]] | None:
+    """The renames a pending journal in ``folder`` asks for, every entry checked; None: none.
+
+    Each entry must be a temporary of this package (``.tmp-<pid>-<name>``) and its final name,
+    side by side inside ``folder`` (or one sub-folder down). Anything else is refused.
+    """
+    journal = folder / JOURNAL_NAME
     if not journal.is_file():
-        return
+        if journal.exists() or journal.is_symlink():
+            raise _journal_error(journal, "it is not a plain file")
+        return None
+    if journal.is_symlink():
+        raise _journal_error(journal, "it is a link")
     try:
-        renames = json.loads(journal.read_text())["renames"]
-    except (OSError, ValueError, KeyError):  # a journal is written atomically: not ours
+        if journal.stat().st_size > 1 << 20:
+            raise _journal_error(journal, "it is over 1 MiB")
+        doc = json.loads(journal.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        raise _journal_error(journal, "not readable JSON") from None
+    if not isinstance(doc, dict) or doc.get("format") != JOURNAL_FORMAT:
+        raise _journal_error(journal, f"no format {JOURNAL_FORMAT!r}")
+    renames = doc.get("renames")
+    if not isinstance(renames, list):
+        raise _journal_error(journal, "no list of renames")
+    out = []
+    for entry in renames:
+        if not (isinstance(entry, list) and len(entry) == 2):
+            raise _journal_error(journal, "an entry is not a pair of names")
+        tmp, final = (_inside(folder, r, journal) for r in entry)
+        if tmp.parent != final.parent or not (
+            _is_ours(tmp.name) and tmp.name.endswith(f"-{final.name}")
+        ):
+            raise _journal_error(journal, f"{entry[0]!r} is not a temporary of {entry[1]!r}")
+        out.append((tmp, final))
+    return out
+
+
+def pending_commit(folder: Path) -> bool:
+    """Whether ``folder`` holds the journal of a commit that a killed run did not finish."""
+    journal = Path(folder) / JOURNAL_NAME
+    return journal.exists() or journal.is_symlink()
+
+
+def check_settled(folder: Path, what: str) -> None:
+    """For readers: refuse a folder whose last commit was cut short (a writer finishes it).
+
+    Raises:
+        LizardInputError: ``folder`` holds a pending journal; reading it would mix two runs.
+    """
+    if pending_commit(folder):
+        raise LizardInputError(
+            f"cannot read {what}: {folder} holds a commit that a killed run did not finish; "
+            "rerun the command that wrote it (any lizard-mj run into that folder finishes it)"
+        )
+
+
+def recover(folder: Path) -> None:
+    """Finish a commit that a killed run had journalled (roll forward), if there is one.
+
+    The journal names files relative to its own folder, so this works from any working
+    directory and in a copy of the folder (the copy is rolled forward, never the original).
+    Only a writer that owns ``folder`` calls it.
+
+    Raises:
+        LizardInputError: the journal is malformed or names anything but this package's
+            temporaries inside ``folder``; nothing is renamed then.
+    """
+    folder = Path(folder)
+    renames = _journal_renames(folder)
+    if renames is None:
         return
     for tmp, final in renames:
-        if os.path.exists(tmp):
+        if tmp.is_file() and not tmp.is_symlink():
             os.replace(tmp, final)
-    for d in {os.path.dirname(f) for _, f in renames}:
-        _fsync_dir(Path(d))
-    journal.unlink(missing_ok=True)
+    for d in {f.parent for _, f in renames}:
+        _fsync_dir(d)
+    (folder / JOURNAL_NAME).unlink(missing_ok=True)
+    _fsync_dir(folder)
 
 
 class OutputSet:
@@ -109,14 +200,17 @@ class OutputSet:
         folder: Output folder (must exist).
     """
 
-    def __init__(self, folder: Path, _files: dict | None = None, _prefix: str = "") -> None:
+    def __init__(
+        self, folder: Path, _files: dict | None = None, _prefix: str = "", _made=None
+    ) -> None:
         self.folder = Path(folder)
         self._files: dict[Path, Path] = {} if _files is None else _files
+        self._made: list[Path] = [] if _made is None else _made  # folders this set created
         self._prefix = _prefix
 
     def sub(self, name: str) -> OutputSet:
         """A view that stages files under ``name/`` into the same set."""
-        return OutputSet(self.folder, self._files, f"{self._prefix}{name}/")
+        return OutputSet(self.folder, self._files, f"{self._prefix}{name}/", self._made)
 
     def final(self, name: str) -> Path:
         """Where ``name`` will be once committed."""
@@ -125,7 +219,10 @@ class OutputSet:
     def path(self, name: str) -> Path:
         """A temporary path to write ``name`` to (same suffix, beside the final file)."""
         final = self.final(name)
-        final.parent.mkdir(parents=True, exist_ok=True)
+        if not final.parent.is_dir():
+            missing = [d for d in (final.parent, *final.parent.parents) if not d.exists()]
+            final.parent.mkdir(parents=True, exist_ok=True)
+            self._made.extend(missing)  # deepest first: removed in this order if left empty
         tmp = self._files[final] = temp_name(final)
         return tmp
 
@@ -146,19 +243,31 @@ class OutputSet:
         order = [f for f in self._files if f not in tail] + [f for f in tail if f in self._files]
         for final in order:
             _fsync_file(self._files[final])
+
+        def rel(path: Path) -> str:
+            return path.relative_to(self.folder).as_posix()
+
         journal = self.folder / JOURNAL_NAME
-        write_atomic(
-            journal, json.dumps({"renames": [[str(self._files[f]), str(f)] for f in order]})
-        )
+        doc = {
+            "format": JOURNAL_FORMAT,
+            "folder": str(self.folder.resolve()),  # for a person reading it; names are relative
+            "renames": [[rel(self._files[f]), rel(f)] for f in order],
+        }
+        write_atomic(journal, json.dumps(doc))
         _fsync_dir(self.folder)
         recover(self.folder)
         self._files.clear()
+        self._made.clear()
 
     def discard(self) -> None:
         """Remove the staged files (an aborted run)."""
         for tmp in self._files.values():
             tmp.unlink(missing_ok=True)
         self._files.clear()
+        for d in self._made:  # a folder this set made and nothing else filled
+            with contextlib.suppress(OSError):
+                d.rmdir()
+        self._made.clear()
 
     def __enter__(self) -> OutputSet:
         return self
@@ -168,31 +277,90 @@ class OutputSet:
             self.discard()
 
 
+#: Lock files this process holds (resolved paths): its own outputs may nest.
+_HELD: dict[Path, _Lock] = {}
+
+
+def _holder(lock_path: Path) -> str | None:
+    """The pid in ``lock_path`` if another process holds that lock, else None."""
+    try:
+        fd = os.open(lock_path, os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+    finally:
+        os.close(fd)  # closing drops a shared lock we took
+    return None
+
+
 class _Lock:
+    """An exclusive ``flock`` on ``path``, whose file is removed again when it is released.
+
+    A lock file that its holder removed may still be opened by a run that lost the race to
+    it; such a run sees that the name now leads to another file (or none) and tries again.
+    """
+
     def __init__(self, path: Path, what: str) -> None:
         self.path = path
-        try:
-            self.fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-        except OSError as exc:
-            raise LizardInputError(
-                f"cannot write to output folder {what}: {exc.strerror}"
-            ) from None
-        try:
-            fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            pid = os.pread(self.fd, 32, 0).decode(errors="replace").strip() or "?"
-            os.close(self.fd)
-            raise LizardInputError(
-                f"{what} is in use by another lizard-mj run (pid {pid}): wait for it to finish "
-                "or choose another output"
-            ) from None
-        os.ftruncate(self.fd, 0)
-        os.pwrite(self.fd, f"{os.getpid()}\n".encode(), 0)
+        for attempt in range(50):
+            try:
+                fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as exc:
+                raise LizardInputError(
+                    f"cannot write to output folder {what}: {exc.strerror}"
+                ) from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                pid = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+                os.close(fd)
+                if attempt < 3:  # a reader testing the lock holds it for microseconds
+                    time.sleep(0.02)
+                    continue
+                raise LizardInputError(
+                    f"{what} is in use by another lizard-mj run (pid {pid}): wait for it to "
+                    "finish or choose another output"
+                ) from None
+            try:
+                same = os.stat(path).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
+            os.close(fd)  # its holder removed it as we opened it: take the new one
+        else:  # pragma: no cover - fifty lost races in a row
+            raise LizardInputError(f"cannot lock {what}: its lock file keeps changing")
+        self.fd = fd
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        self.key = path.resolve()
+        _HELD[self.key] = self
 
     def release(self) -> None:
+        """Remove the lock file (still holding it), then let go."""
+        _HELD.pop(self.key, None)
+        with contextlib.suppress(OSError):
+            os.unlink(self.path)
         with contextlib.suppress(OSError):
             fcntl.flock(self.fd, fcntl.LOCK_UN)
             os.close(self.fd)
+
+
+def _others_around(out: Path) -> tuple[Path, str] | None:
+    """A folder above ``out``, or inside it, that another run holds: (folder, pid)."""
+    real = out.resolve()
+    for d in real.parents:
+        lock = d / LOCK_NAME
+        if lock not in _HELD and (pid := _holder(lock)) is not None:
+            return d, pid
+    for lock in real.rglob(LOCK_NAME):
+        if lock.parent != real and lock.resolve() not in _HELD:
+            if (pid := _holder(lock)) is not None:
+                return lock.parent, pid
+    return None
 
 
 def _is_ours(name: str) -> bool:
@@ -201,47 +369,87 @@ def _is_ours(name: str) -> bool:
     return name.startswith(TMP_PREFIX) and head.isdigit() and bool(rest)
 
 
+def _alive(pid: int) -> bool:
+    """Whether a process ``pid`` runs (ours counts as alive: its staged files are live)."""
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return pid < 2**31  # another user's process
+    return True
+
+
+def _stale(p: Path) -> bool:
+    """A temporary of ours whose writer is gone (a killed run): safe to remove."""
+    if not (p.is_file() and _is_ours(p.name)):
+        return False
+    pid = int(p.name.removeprefix(TMP_PREFIX).partition("-")[0])
+    return not _alive(pid)
+
+
 def remove_stale(folder: Path) -> None:
     """Temporary files of runs killed before their commit (we own the folder).
 
-    Looked for in the folder and its subfolders one level down, where result sets live.
+    Looked for in the folder and its subfolders one level down, where result sets live; a
+    temporary whose writer still runs is left alone.
     """
     for d in (folder, *(c for c in folder.iterdir() if c.is_dir() and not c.is_symlink())):
         for p in d.glob(f"{TMP_PREFIX}*"):
-            if p.is_file() and _is_ours(p.name):
+            if _stale(p):
                 p.unlink(missing_ok=True)
 
 
 @contextlib.contextmanager
 def owned_folder(out: Path) -> Iterator[Path]:
-    """Own the output folder ``out`` for the length of the block.
+    """Own the output folder ``out``, and every folder inside it, for the length of the block.
 
-    Creates it if needed, takes its lock, finishes a journalled commit of a killed run and
-    removes stale temporary files. On an error, a folder that this run created and left
-    empty is removed again.
+    Creates it if needed, takes its lock, refuses to go on while another run holds a folder
+    above or inside it, finishes a journalled commit of a killed run and removes stale
+    temporary files. The lock file goes when the block ends; on an error, a folder that this
+    run created and left empty is removed again.
 
     Raises:
-        LizardInputError: it cannot be created or written to, or another run holds it.
+        LizardInputError: it cannot be created or written to, another run holds it (or a
+            folder above or inside it), or it holds a journal that is not this package's.
     """
     out = Path(out)
-    created = not out.exists()
+    made = [d for d in (out, *out.parents) if not d.exists()]
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise LizardInputError(f"cannot write to output folder {out}: {exc.strerror}") from None
     if not out.is_dir():
         raise LizardInputError(f"output folder {out} is not a folder")
-    lock = _Lock(out / LOCK_NAME, str(out))  # held by another run: leave the folder be
     try:
+        lock = _Lock(out / LOCK_NAME, str(out))  # held by another run: leave the folder be
+    except BaseException:
+        _remove_empty(made)
+        raise
+    try:
+        if (other := _others_around(out)) is not None:
+            d, pid = other
+            raise LizardInputError(
+                f"{out} is in use by another lizard-mj run (pid {pid}) that writes {d}: wait "
+                "for it to finish or choose another output"
+            )
         recover(out)
         remove_stale(out)
         yield out
     except BaseException:
         lock.release()
-        if created and {p.name for p in out.iterdir()} <= {LOCK_NAME}:
-            shutil.rmtree(out, ignore_errors=True)
+        _remove_empty(made)
         raise
     lock.release()
+
+
+def _remove_empty(made: list[Path]) -> None:
+    """Remove the folders a failed run created (deepest first) while they are empty."""
+    for d in made:
+        with contextlib.suppress(OSError):
+            d.rmdir()
 
 
 @contextlib.contextmanager
@@ -249,7 +457,8 @@ def owned_file(path: Path) -> Iterator[Path]:
     """Own one output file (a video): a lock beside it, the folder checked first.
 
     Raises:
-        LizardInputError: its folder cannot be written to, or another run writes this file.
+        LizardInputError: its folder cannot be written to, or another run writes this file
+            or the folder it is in.
     """
     path = Path(path)
     parent = path.parent if str(path.parent) else Path(".")
@@ -259,11 +468,16 @@ def owned_file(path: Path) -> Iterator[Path]:
         raise LizardInputError(f"cannot write {path}: its folder {parent} does not exist")
     lock = _Lock(parent / f".{path.name}.lock", str(path))
     try:
-        for stale in parent.glob(f"{TMP_PREFIX}*-{path.name}"):  # of killed runs: we own it
-            if _is_ours(stale.name):
+        for d in (parent.resolve(), *parent.resolve().parents):
+            held = d / LOCK_NAME
+            if held not in _HELD and (pid := _holder(held)) is not None:
+                raise LizardInputError(
+                    f"{path} is in use by another lizard-mj run (pid {pid}) that writes {d}: "
+                    "wait for it to finish or choose another output"
+                )
+        for stale in parent.glob(f"{TMP_PREFIX}*-{path.name}"):  # of killed runs
+            if _stale(stale):
                 stale.unlink(missing_ok=True)
         yield path
     finally:
         lock.release()
-        with contextlib.suppress(OSError):
-            (parent / f".{path.name}.lock").unlink()

@@ -9,6 +9,7 @@ from pathlib import Path
 from lizard_mj import paper
 from lizard_mj.biomech.gait import PERIOD_BOUNDS_S as PERIOD_BOUNDS
 from lizard_mj.errors import LizardInputError
+from lizard_mj.jsonfile import read_json
 
 
 def _fmt(v, spec: str = ".3g") -> str:
@@ -87,14 +88,7 @@ def _three_link_section(out: Path, th: dict) -> list[str]:
 
 def read_crosscheck(path: Path) -> dict:
     """A ``crosscheck.json`` of ``lizard-mj crosscheck``; one clear error if it is not one."""
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise LizardInputError(f"cross-check file not found: {path}") from None
-    except (OSError, UnicodeDecodeError, ValueError) as e:
-        raise LizardInputError(
-            f"cannot read cross-check file {path}: {str(e).splitlines()[0][:80]}"
-        ) from None
+    doc = read_json(path, "cross-check file")
     if not (isinstance(doc, dict) and isinstance(doc.get("gaits"), list) and doc["gaits"]):
         raise LizardInputError(f"{path} is not a crosscheck.json of lizard-mj crosscheck")
     return doc

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lizard_mj import paper
+from lizard_mj.interrupts import Interrupted
 from lizard_mj.outputs import write_atomic
 from lizard_mj.records import command_line, to_json, versions, writable_dir
 from lizard_mj.report import read_crosscheck, write_report
@@ -87,7 +88,36 @@ class Context:
             **kw,
         )
         if rec["interrupted"]:  # Ctrl-C: the later studies would build on a partial result
-            raise KeyboardInterrupt
+            raise Interrupted(
+                f"the {folder} search stopped after {rec['evaluations']} evaluations: its best "
+                f"so far is in {rec['folder']}, a finished result in {self.out / folder} is "
+                "untouched; rerun reproduce to redo it"
+            )
+
+    def sweep_folder(self, name: str) -> Path:
+        """Where this run's sweep ``name`` goes: its folder, or ``NAME.next`` beside a finished one.
+
+        A run that does not resume starts the sweep over without touching a finished one in
+        ``NAME``: it sweeps into ``NAME.next`` and :meth:`swap_in` puts it in place when it is
+        done. A resumed run continues ``NAME.next`` when a run cut short left one.
+        """
+        folder = self.out / f"{name}{self.tag}"
+        nxt = folder.with_name(folder.name + NEXT)
+        _finish_swap(folder)
+        if self.resume:
+            return nxt if nxt.exists() else folder
+        if nxt.exists():
+            shutil.rmtree(nxt)  # a sweep cut short that this run, not resuming, starts over
+        return nxt if folder.exists() else folder
+
+    def swap_in(self, name: str, done: Path) -> None:
+        """Put a finished sweep ``done`` (``NAME.next``) in the place of ``NAME``."""
+        folder = self.out / f"{name}{self.tag}"
+        if done == folder:
+            return
+        if folder.exists():
+            folder.rename(folder.with_name(folder.name + OLD))
+        _finish_swap(folder, done)
 
     def gait(self, params, preset: str | None, folder: str) -> None:
         """One gait of the 33-DOF model in full (gait.json, series, figures) into ``folder``."""
@@ -135,13 +165,10 @@ def _fig10(c: Context) -> None:
     from lizard_mj.biomech import gait, sweeps
     from lizard_mj.biomech.parallel import EvalSpec, Evaluator
 
-    for name in ("fig10", "fig13"):
-        folder = c.out / f"{name}{c.tag}"
-        if folder.exists() and not c.resume:
-            shutil.rmtree(folder)  # reproduce owns these folders; --resume keeps them
+    folder = c.sweep_folder("fig10")
     with Evaluator(EvalSpec(timestep=FIG10_TIMESTEP), c.backend, c.workers, c.address) as ev:
         sweeps.run_fig10(
-            c.out / f"fig10{c.tag}",
+            folder,
             ev,
             legs=gait.preset("authors"),
             amplitudes_deg=c.mode["fig10_amplitudes"],
@@ -150,15 +177,17 @@ def _fig10(c: Context) -> None:
             progress=not c.quiet,
             command=c.command,
         )
+    c.swap_in("fig10", folder)
 
 
 def _fig13(c: Context) -> None:
     from lizard_mj.biomech import gait, sweeps
     from lizard_mj.biomech.parallel import EvalSpec, Evaluator
 
+    folder = c.sweep_folder("fig13")
     with Evaluator(EvalSpec(), c.backend, c.workers, c.address) as ev:
         c.results["fig13"] = sweeps.run_fig13(
-            c.out / f"fig13{c.tag}",
+            folder,
             ev,
             start=gait.preset("authors"),
             amplitudes_deg=c.mode["fig13_amplitudes"],
@@ -168,6 +197,7 @@ def _fig13(c: Context) -> None:
             progress=not c.quiet,
             command=c.command,
         )
+    c.swap_in("fig13", folder)
     rows = c.results["fig13"]["rows"]
     c.results["fig13_top"] = max((r for r in rows if r["ok"]), key=lambda r: r["amplitude_deg"])
 
@@ -186,6 +216,26 @@ def _envs(c: Context) -> None:
     (c.out / "envs").mkdir(exist_ok=True)
     table = {**undulation_table(c.seed), "versions": versions(), "command": c.command}
     write_atomic(c.out / "envs" / "undulate.json", to_json(table))
+
+
+#: Suffixes of a sweep folder's successor while it is made, and of its predecessor in the swap.
+NEXT, OLD = ".next", ".old"
+
+
+def _finish_swap(folder: Path, done: Path | None = None) -> None:
+    """Finish putting a finished sweep in place of ``folder`` (also after a kill mid-swap).
+
+    The swap is two renames (``NAME`` to ``NAME.old``, ``NAME.next`` to ``NAME``) and the
+    removal of ``NAME.old``; a kill between them leaves ``NAME.old``, from which this picks up.
+    """
+    old = folder.with_name(folder.name + OLD)
+    nxt = done if done is not None else folder.with_name(folder.name + NEXT)
+    if done is None and not old.exists():
+        return
+    if not folder.exists():
+        nxt.rename(folder)
+    if old.exists():
+        shutil.rmtree(old)
 
 
 def fig10_points(mode: dict) -> int:

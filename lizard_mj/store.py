@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -60,7 +61,7 @@ class ResultStore:
         self.match = tuple(match)
         self.digest = settings_digest(self.meta, self.match)
         self.meta["settings_digest"] = self.digest
-        parts_exist = self.parts.exists() and any(self.parts.glob("part-*.parquet"))
+        parts_exist = bool(part_files(self.parts))
         exists = self.meta_path.exists() or parts_exist
         if exists and not resume:
             raise LizardInputError(
@@ -82,11 +83,10 @@ class ResultStore:
             tmp.unlink()
         self.corrupt: list[str] = []
         self._check_parts()
-        write_atomic(self.meta_path, to_json(self.meta))
+        if not exists:  # a resumed table keeps its description until it is finished
+            write_atomic(self.meta_path, to_json(self.meta))
         self._rows: list[dict] = []
-        self._nparts = max(
-            (int(p.name.split("-")[1]) for p in self.parts.glob("part-*.parquet")), default=0
-        )
+        self._nparts = max((n for n, _ in part_files(self.parts).values()), default=0)
 
     def _old_meta(self) -> dict:
         """The settings of the table being resumed; one clear error if they cannot be read."""
@@ -115,7 +115,7 @@ class ResultStore:
         """
         import sys
 
-        for part in sorted(self.parts.glob("part-*.parquet")):
+        for part in part_files(self.parts):
             try:
                 meta = json.loads((pq.read_schema(part).metadata or {}).get(META_KEY, b"{}"))
             except Exception:
@@ -134,6 +134,7 @@ class ResultStore:
                     f"cannot resume {self.folder}: part {part.name} was made with other settings "
                     f"than {self.meta_path.name} describes; rerun into another `out`"
                 )
+        read_parts(self.folder, self.name)  # a grid index in two parts: one clear error
 
     def _schema_meta(self) -> dict[bytes, bytes]:
         return {META_KEY: to_json(self.meta, indent=None).encode()}
@@ -158,19 +159,28 @@ class ResultStore:
             return
         table = pa.Table.from_pylist(self._rows).replace_schema_metadata(self._schema_meta())
         self._nparts += 1
-        path = self.parts / f"part-{self._nparts:06d}-{os.getpid()}.parquet"
+        path = self.parts / f"part-{self._nparts:06d}-{os.getpid()}.parquet"  # PART_NAME
         _atomic_write_table(table, path)
         self._rows = []
 
-    def finish(self, extra_meta: dict | None = None) -> list[dict]:
-        """Flush, write the whole table sorted by index to ``NAME.parquet``; its rows."""
+    def finish(self, extra_meta: dict | None = None, files=None) -> list[dict]:
+        """Flush, write the whole table sorted by index to ``NAME.parquet``; its rows.
+
+        With ``files`` (an :class:`~lizard_mj.outputs.OutputSet`) the table and its updated
+        description are staged there, to appear with the rest of that set when it commits;
+        without, each is written atomically now.
+        """
         self.flush()
         if extra_meta:
             self.meta.update(json.loads(json.dumps(extra_meta, default=json_default)))
-            write_atomic(self.meta_path, to_json(self.meta))
         rows = sorted(self.done(), key=lambda r: int(r["index"]))
         table = pa.Table.from_pylist(rows).replace_schema_metadata(self._schema_meta())
-        _atomic_write_table(table, self.final)
+        if files is None:
+            write_atomic(self.meta_path, to_json(self.meta))
+            _atomic_write_table(table, self.final)
+        else:
+            files.write_json(self.meta_path.name, self.meta)
+            pq.write_table(table, files.path(self.final.name))
         return rows
 
 
@@ -182,10 +192,46 @@ def settings_digest(meta: dict, match: Sequence[str]) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
+#: A part's file name: ``part-<number>-<pid>.parquet``; nothing else in ``NAME.parts/`` is read.
+PART_NAME = re.compile(r"part-(\d{6,})-(\d+)\.parquet")
+
+
+def part_files(parts: Path) -> dict[Path, tuple[int, int]]:
+    """The part files in a ``NAME.parts/`` folder, sorted, each with its (number, pid).
+
+    Only names of the exact pattern :data:`PART_NAME` count: a copy (``part-000001-7
+    (1).parquet``), an editor's backup or a temporary is not a part.
+    """
+    if not parts.is_dir():
+        return {}
+    found = {}
+    for p in sorted(parts.iterdir()):
+        m = PART_NAME.fullmatch(p.name)
+        if m and p.is_file():
+            found[p] = (int(m.group(1)), int(m.group(2)))
+    return found
+
+
 def read_parts(folder: Path, name: str) -> list[dict]:
-    """The finished rows of a table in progress (or killed), read without touching it."""
-    parts = Path(folder) / f"{name}.parts"
-    return [r for p in sorted(parts.glob("part-*.parquet")) for r in pq.read_table(p).to_pylist()]
+    """The finished rows of a table in progress (or killed), read without touching it.
+
+    Raises:
+        LizardInputError: one grid index is in two parts (a part copied under a part's
+            name); the table would hold that point twice.
+    """
+    rows: list[dict] = []
+    seen: dict[int, str] = {}
+    for p in part_files(Path(folder) / f"{name}.parts"):
+        for r in pq.read_table(p).to_pylist():
+            i = int(r["index"])
+            if i in seen:
+                raise LizardInputError(
+                    f"{p.parent}: grid index {i} is in both {seen[i]} and {p.name} (a copied "
+                    "part?); remove one of them and rerun"
+                )
+            seen[i] = p.name
+            rows.append(r)
+    return rows
 
 
 def read_table(path: Path) -> tuple[list[dict], dict]:

@@ -18,9 +18,8 @@ set the gait (Table 4, :class:`GaitParams`); the rest is fixed as in the authors
 
 from __future__ import annotations
 
-import contextlib
-import json
 import math
+import numbers
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
@@ -28,7 +27,8 @@ import numpy as np
 
 from lizard_mj import defaults, paper
 from lizard_mj.errors import LizardInputError, lookup
-from lizard_mj.outputs import recover
+from lizard_mj.jsonfile import read_json
+from lizard_mj.outputs import check_settled
 
 #: Table 4 names, in Table 4 order (radians).
 PARAM_NAMES = (
@@ -116,7 +116,7 @@ class GaitParams:
         for n in names:
             v = values[n]
             unit = "s" if n == PERIOD_PARAM else "rad"
-            if isinstance(v, bool) or not isinstance(v, int | float):
+            if isinstance(v, bool | np.bool_) or not isinstance(v, numbers.Real):
                 raise LizardInputError(f"gait parameter {n!r} must be a number ({unit}), got {v!r}")
             try:
                 out[n] = float(v)
@@ -130,25 +130,8 @@ class GaitParams:
     def from_json(cls, path: str | Path) -> GaitParams:
         """Read ``{"params": {...}}`` or a flat ``{name: radians}`` JSON file."""
         p = Path(path)
-        with contextlib.suppress(OSError):  # a folder a killed run was committing: finish it
-            recover(p.parent)
-        try:
-            data = json.loads(p.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise LizardInputError(f"parameter file not found: {p}") from None
-        except IsADirectoryError:
-            raise LizardInputError(f"parameter file {p} is a folder, not a JSON file") from None
-        except OSError as exc:
-            raise LizardInputError(f"cannot read parameter file {p}: {exc.strerror}") from None
-        except UnicodeDecodeError:
-            raise LizardInputError(f"parameter file {p} is not UTF-8 text (JSON)") from None
-        except json.JSONDecodeError as e:
-            raise LizardInputError(f"parameter file {p} is not valid JSON: {e}") from None
-        except ValueError as e:  # e.g. an integer too long to read
-            raise LizardInputError(
-                f"parameter file {p} holds a number that cannot be read: "
-                f"{str(e).splitlines()[0][:80]}"
-            ) from None
+        check_settled(p.parent, str(p))  # a commit a killed run left half-done: not read
+        data = read_json(p, "parameter file")
         if isinstance(data, dict) and isinstance(data.get("params"), dict):
             data = data["params"]
         return cls.from_mapping(data)

@@ -15,6 +15,7 @@ import numpy as np
 
 from lizard_mj.biomech.model import ACTUATED, COST_JOINTS, SIDES
 from lizard_mj.errors import LizardInputError
+from lizard_mj.mjutil import folder_note
 
 #: State of a rollout's start and end: everything the physics holds.
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
@@ -42,7 +43,7 @@ def _id(m: mujoco.MjModel, kind: str, name: str) -> int:
     try:
         return int(getattr(m, kind)(name).id)
     except KeyError:
-        raise LizardInputError(f"the model has no {kind} named {name!r}") from None
+        raise LizardInputError(f"the model has no {kind} named {name!r}{folder_note()}") from None
 
 
 @dataclass(frozen=True, eq=False)
@@ -149,7 +150,7 @@ class Layout:
         }
         for a in act_names:
             if f"{a}_torque" not in sens:
-                raise LizardInputError(f"the model has no sensor named '{a}_torque'")
+                raise LizardInputError(f"the model has no sensor named '{a}_torque'{folder_note()}")
 
         def per_side(kind: str, pattern: str) -> np.ndarray:
             return _arr([_id(m, kind, pattern.format(s=s)) for s in SIDES])

@@ -25,7 +25,7 @@ import numpy as np
 
 from lizard_mj import defaults, paper
 from lizard_mj.errors import LizardInputError, lookup
-from lizard_mj.mjutil import set_integration, set_servo_gains
+from lizard_mj.mjutil import compile_spec, element, set_integration, set_servo_gains
 from lizard_mj.paths import load_spec
 
 SIDES = ("left", "right")
@@ -312,7 +312,7 @@ def make_spec(
     box = morph.segment_shape == "box"
 
     def segment(geom: str, end: tuple[float, float, float], width: float, mass: float) -> None:
-        g = spec.geom(geom)
+        g = element(spec, "geom", geom)
         g.fromto = [0, 0, 0, *end]
         if box:  # a cuboid width x width across, as the authors' inertia matrices have it
             g.type = mujoco.mjtGeom.mjGEOM_BOX
@@ -327,9 +327,9 @@ def make_spec(
     segment("anterior", (l1, 0, 0), w1, m1)
     segment("posterior", (l2, 0, 0), w2, m2)
     segment("tail", (l3, 0, 0), w3, m3)
-    spec.body("posterior").pos = [l1, 0, 0]
-    spec.body("tail").pos = [l2, 0, 0]
-    spec.site("pelvis").pos = [l2 / 2, 0, 0]
+    element(spec, "body", "posterior").pos = [l1, 0, 0]
+    element(spec, "body", "tail").pos = [l2, 0, 0]
+    element(spec, "site", "pelvis").pos = [l2 / 2, 0, 0]
     for limb in LIMBS:
         lf, wf, mf = morph.link(f"{limb}_femur")
         lt, wt, mt = morph.link(f"{limb}_tibia")
@@ -339,18 +339,18 @@ def make_spec(
         for side in SIDES:
             s = -1.0 if side == "left" else 1.0  # left limbs on the local -y side
             n = f"{limb}_{side}"
-            spec.body(f"{n}_femur").pos = [half + ox, s * oy, 0]
+            element(spec, "body", f"{n}_femur").pos = [half + ox, s * oy, 0]
             segment(f"{n}_femur", (0, s * lf, 0), wf, mf)
-            spec.body(f"{n}_tibia").pos = [0, s * lf, 0]
+            element(spec, "body", f"{n}_tibia").pos = [0, s * lf, 0]
             segment(f"{n}_tibia", (d * lt, 0, 0), wt, mt)
-            spec.body(f"{n}_foot").pos = [d * lt, 0, 0]
+            element(spec, "body", f"{n}_foot").pos = [d * lt, 0, 0]
             segment(f"{n}_foot", (d * lp, 0, 0), wp, mp)
-            spec.site(f"{n}_toe").pos = [d * lp, 0, 0]
+            element(spec, "site", f"{n}_toe").pos = [d * lp, 0, 0]
             if limb == "hind":  # the weld stance's second point, one foot length beside the toe
-                spec.site(f"{n}_toe_lateral").pos = [d * lp, lp, 0]
-                spec.site(f"{n}_anchor_lateral").pos = [0, lp, 0]
+                element(spec, "site", f"{n}_toe_lateral").pos = [d * lp, lp, 0]
+                element(spec, "site", f"{n}_anchor_lateral").pos = [0, lp, 0]
 
-    compiled = spec.compile()
+    compiled = compile_spec(spec)
     inertia = servo_inertia(compiled) + stance_inertia(compiled)
     model_names = [a.name for a in spec.actuators]
     for name, i_eff in zip(model_names, inertia, strict=True):
@@ -359,10 +359,10 @@ def make_spec(
         tendon = spec.add_tendon(name="pelvis_yaw")
         tendon.wrap_joint("root_yaw", 1.0)
         tendon.wrap_joint("waist", 1.0)
-        old = spec.actuator("root_yaw")
+        old = element(spec, "actuator", "root_yaw")
         gain, bias = list(old.gainprm), list(old.biasprm)
         spec.delete(old)
-        spec.delete(spec.sensor("root_yaw_torque"))
+        spec.delete(element(spec, "sensor", "root_yaw_torque"))
         act = spec.add_actuator(
             name="pelvis_yaw",
             target="pelvis_yaw",
@@ -381,7 +381,7 @@ def make_spec(
     for name, tau in activation_filter:
         if not (math.isfinite(tau) and tau > 0):
             raise LizardInputError(f"activation filter of {name}: tau must be > 0 s, got {tau}")
-        a = spec.actuator(name)
+        a = element(spec, "actuator", name)
         if a is None:
             raise LizardInputError(f"activation filter: no actuator named {name!r}")
         a.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
@@ -424,4 +424,4 @@ def compile_model(
         morph, servo_bandwidth=servo_bandwidth, grm_at=grm_at, activation_filter=activation_filter
     )
     set_integration(spec, integrator, timestep, INTEGRATORS)
-    return spec.compile()
+    return compile_spec(spec)

@@ -21,6 +21,7 @@ an optimiser can go on.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import threading
@@ -141,6 +142,24 @@ def _sim_for(spec: EvalSpec):
     return cache[spec]
 
 
+def _worker_init(parent: int) -> None:
+    """A process worker dies with the process that started it and leaves Ctrl-C to it.
+
+    Linux delivers SIGKILL to the worker when its parent ends, however it ends (SIGTERM,
+    SIGKILL, a crash); elsewhere the worker at least notices an orphaned start.
+    """
+    import ctypes
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the search between batches
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:  # the parent was gone before the line above took effect
+        os._exit(1)
+
+
 def _eval_chunk(spec: EvalSpec, xs: list[list[float]]) -> list[dict]:
     sim = _sim_for(spec)
     return [evaluate_point(sim, x) for x in xs]
@@ -236,7 +255,9 @@ class Evaluator:
             import multiprocessing
 
             ctx = multiprocessing.get_context("spawn")  # MuJoCo and threads: no fork
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx)
+            self._pool = ProcessPoolExecutor(
+                self.workers, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),)
+            )
         elif backend == "ray":
             try:
                 self._start_ray(address)

@@ -51,6 +51,10 @@ from lizard_mj.biomech.model import (
 from lizard_mj.biomech.plan import Plan, leg_frames, make_plan, zxy_angles
 from lizard_mj.biomech.runs import ForwardRun, GaitRun
 from lizard_mj.errors import LizardInputError
+from lizard_mj.mjutil import check_fits
+
+#: Memory one step of a gait run keeps at its peak (B): 4.4 kB measured at 40 periods.
+BYTES_PER_STEP = 5000
 
 __all__ = [
     "CONTROL_SPEC",
@@ -127,6 +131,7 @@ class GaitSim:
             )
         self.n_period = round(steps)
         self.nstep = self.n_period * self.cfg.periods
+        check_fits(self.nstep, BYTES_PER_STEP, "a gait run")
         self.window = slice(self.nstep - self.n_period, self.nstep)
         self.t = self.dt * np.arange(self.nstep)
         # A gait with a period of its own (GaitParams.period_s) runs on the same number of

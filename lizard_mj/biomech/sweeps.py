@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from lizard_mj import defaults
+from lizard_mj import defaults, interrupts
 from lizard_mj.biomech import optimize as opt
 from lizard_mj.biomech.gait import (
     FREE_PERIOD_NAMES,
@@ -160,33 +160,50 @@ def run_fig10(
         disable=not progress,
         smoothing=0.05,
     )
-    try:
-        for i, res in evaluator.imap([fig10_vector(base, p) for p in todo]):
-            store.add({**todo[i], **res})
-            bar.update(1)
-            if time.monotonic() - last > flush_every_s:
-                store.flush()
-                last = time.monotonic()
-    finally:
-        store.flush()  # Ctrl-C or an error: keep every finished point
-        bar.close()
+    stopped = False
+    with interrupts.stop_requests():  # Ctrl-C: the points so far are kept, then one line
+        try:
+            for i, res in evaluator.imap([fig10_vector(base, p) for p in todo]):
+                store.add({**todo[i], **res})
+                bar.update(1)
+                if interrupts.requested():
+                    stopped = True
+                    break
+                if time.monotonic() - last > flush_every_s:
+                    store.flush()
+                    last = time.monotonic()
+        finally:
+            store.flush()  # an error or a second Ctrl-C: keep every finished point
+            bar.close()
+    if stopped:
+        raise _stopped(store, len(store.done()), len(pts), "grid points")
     wall = time.perf_counter() - t0
-    rows = store.finish({"wall_s_last_run": wall, "computed_last_run": len(todo)})
-    summary = fig10_summary(rows)
-    summary.update(points=len(pts), computed=len(todo), wall_s=wall, table=str(store.final))
-    summary["timestep_s"] = evaluator.spec.timestep  # None: the model's own step
-    summary["versions"] = versions()
-    if check_timestep is not None and check_points > 0:
-        summary["timestep_check"] = timestep_check(
-            rows, evaluator, base, check_timestep, check_points
-        )
     from lizard_mj.biomech.figures import fig10_heatmaps
 
+    # The table, its description, the figure and the summary appear together: a resumed
+    # sweep cut short leaves the finished set it found as it was.
     with OutputSet(out) as files:
+        rows = store.finish({"wall_s_last_run": wall, "computed_last_run": len(todo)}, files)
+        summary = fig10_summary(rows)
+        summary.update(points=len(pts), computed=len(todo), wall_s=wall, table=store.final.name)
+        summary["timestep_s"] = evaluator.spec.timestep  # None: the model's own step
+        summary["versions"] = versions()
+        if check_timestep is not None and check_points > 0:
+            summary["timestep_check"] = timestep_check(
+                rows, evaluator, base, check_timestep, check_points
+            )
         fig10_heatmaps(rows, files.path("fig10.png"))
         files.write_json("fig10_summary.json", summary)
         files.commit(last=["fig10_summary.json"])
     return summary
+
+
+def _stopped(store: ResultStore, kept: int, total: int, what: str) -> interrupts.Interrupted:
+    """What a sweep that Ctrl-C stopped says: how much it kept, where, how to go on."""
+    return interrupts.Interrupted(
+        f"{kept} of {total} {what} are kept in {store.parts}; rerun with `resume` to finish "
+        f"(a finished {store.final.name} already there is untouched)"
+    )
 
 
 def timestep_check(
@@ -308,49 +325,56 @@ def run_fig13(
         order += [(len(amps) + j, a) for j, a in enumerate(reversed(amps))]
     t0 = time.perf_counter()
     bar = tqdm(total=len(order) * budget, desc="fig13", unit="gait", disable=not progress)
-    try:
-        for index, a in order:
-            if index in done:
-                x_prev = np.array([done[index][n] for n in names])
-                bar.update(budget)
-                continue
-            x0 = x_prev.copy()
-            x0[0], x0[2] = math.radians(a), -math.radians(a)
-            r = opt.cmaes(
-                evaluator,
-                x0,
-                bounds=bounds,
-                budget=budget,
-                sigma0=sigma0,
-                seed=seed + index,
-                hold=hold,
-                restarts=0,
-                free=free,
-                progress=bar.update,
-            )
-            if r.interrupted:
-                raise KeyboardInterrupt
-            row = {
-                "index": index,
-                "amplitude_deg": a,
-                "pass": 1 + (index >= len(amps)),
-                "period_s": period0,
-                **r.params(),
-                "objective": r.f,
-                **{k: r.result.get(k, math.nan) for k in RESULT_KEYS},
-                "ok": bool(r.result.get("ok", False)),
-                "evaluations": r.evaluations,
-                "wall_s": r.wall_s,
-            }
-            store.add(row)
+    stopped = False
+    with interrupts.stop_requests():  # Ctrl-C: the finished searches are kept, then one line
+        try:
+            for index, a in order:
+                if index in done:
+                    x_prev = np.array([done[index][n] for n in names])
+                    bar.update(budget)
+                    continue
+                x0 = x_prev.copy()
+                x0[0], x0[2] = math.radians(a), -math.radians(a)
+                try:
+                    r = opt.cmaes(
+                        evaluator,
+                        x0,
+                        bounds=bounds,
+                        budget=budget,
+                        sigma0=sigma0,
+                        seed=seed + index,
+                        hold=hold,
+                        restarts=0,
+                        free=free,
+                        progress=bar.update,
+                    )
+                except KeyboardInterrupt:  # before its first generation came back
+                    stopped = True
+                    break
+                if r.interrupted:  # a search cut short is no row: its amplitude is redone
+                    stopped = True
+                    break
+                row = {
+                    "index": index,
+                    "amplitude_deg": a,
+                    "pass": 1 + (index >= len(amps)),
+                    "period_s": period0,
+                    **r.params(),
+                    "objective": r.f,
+                    **{k: r.result.get(k, math.nan) for k in RESULT_KEYS},
+                    "ok": bool(r.result.get("ok", False)),
+                    "evaluations": r.evaluations,
+                    "wall_s": r.wall_s,
+                }
+                store.add(row)
+                store.flush()
+                x_prev = r.x if row["ok"] else x_prev
+        finally:
             store.flush()
-            x_prev = r.x if row["ok"] else x_prev
-    finally:
-        store.flush()
-        bar.close()
+            bar.close()
+    if stopped:
+        raise _stopped(store, len(store.done()), len(order), "amplitude searches")
     wall = time.perf_counter() - t0
-    searched_rows = store.finish({"wall_s_last_run": wall})
-    rows = best_per_amplitude(searched_rows)
     cols = [
         "amplitude_deg",
         "stride_length_mm",
@@ -369,17 +393,19 @@ def run_fig13(
     ]
     from lizard_mj.biomech.figures import fig13_curves
 
-    trend = {
-        **fig13_trend(rows, bounds),
-        "free_period": free_period,
-        "passes": passes,
-        "pass_kept": [r["pass"] for r in rows],
-        "pass_gain": pass_gain(searched_rows),
-        "wall_s_last_run": wall,
-        "settings": settings,
-        "versions": versions(),
-    }
-    with OutputSet(out) as files:
+    with OutputSet(out) as files:  # the table and what is made of it appear together
+        searched_rows = store.finish({"wall_s_last_run": wall}, files)
+        rows = best_per_amplitude(searched_rows)
+        trend = {
+            **fig13_trend(rows, bounds),
+            "free_period": free_period,
+            "passes": passes,
+            "pass_kept": [r["pass"] for r in rows],
+            "pass_gain": pass_gain(searched_rows),
+            "wall_s_last_run": wall,
+            "settings": settings,
+            "versions": versions(),
+        }
         with open(files.path("fig13.csv"), "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(cols)

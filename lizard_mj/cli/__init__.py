@@ -10,11 +10,15 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import signal
 import sys
+import threading
+from pathlib import Path
 
 from lizard_mj.cli import crosscheck, gait, render, search, theory
 from lizard_mj.cli.common import Parser
 from lizard_mj.errors import LizardInputError, as_flags
+from lizard_mj.interrupts import Interrupted
 
 #: Command modules, in the order ``--help`` lists their commands.
 MODULES = (theory, gait, search, render, crosscheck)
@@ -34,15 +38,35 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _outputs(args) -> list[tuple[str, object]]:
-    """What the command writes: ("folder", path) or ("file", path), owned while it runs."""
+    """What the command writes: ("folder", path) or ("file", path), owned while it runs.
+
+    Raises:
+        LizardInputError: two of them are the same path (``--docs`` as ``--out``).
+    """
     if args.command == "render":
         return [("file", args.out)]
-    out = [("folder", args.out)]
+    out = [("folder", args.out, "--out")]
     if getattr(args, "video", None) is not None:
-        out.append(("file", args.video))
+        out.append(("file", args.video, "--video"))
     if getattr(args, "docs", None) is not None:
-        out.append(("folder", args.docs))
-    return out
+        out.append(("folder", args.docs, "--docs"))
+    seen: dict = {}
+    for _, path, flag in out:
+        key = Path(path).resolve()
+        if key in seen:
+            raise LizardInputError(
+                f"{flag} {path} is the same as {seen[key]}: give each output a place of its own"
+            )
+        seen[key] = f"{flag} {path}"
+    return [(kind, path) for kind, path, _ in out]
+
+
+class _Terminated(BaseException):
+    """SIGTERM, raised where Python runs next so that a run cleans up as for Ctrl-C."""
+
+
+def _on_sigterm(signum, frame) -> None:
+    raise _Terminated
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,14 +90,32 @@ def main(argv: list[str] | None = None) -> int:
 
     quiet_mujoco()
     commands = {name: fn for mod in MODULES for name, fn in mod.COMMANDS.items()}
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if main_thread else None
     try:
         with contextlib.ExitStack() as stack:
             # One run owns its outputs: a second run into them stops here, before any work.
             for kind, path in _outputs(args):
                 stack.enter_context((owned_folder if kind == "folder" else owned_file)(path))
             return commands[args.command](args)
+    except Interrupted as exc:
+        print(f"lizard-mj: interrupted: {as_flags(str(exc))}", file=sys.stderr)
+        return 130
+    except _Terminated:
+        print(
+            "lizard-mj: terminated (SIGTERM); finished results are kept, staged files removed",
+            file=sys.stderr,
+        )
+        return 143
     except LizardInputError as exc:
         print(f"lizard-mj: error: {as_flags(str(exc))}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(
+            "lizard-mj: error: out of memory: use a larger --timestep, fewer periods, fewer "
+            "workers or a smaller grid",
+            file=sys.stderr,
+        )
         return 2
     except OSError as exc:  # a full disk, a folder that went away, ...
         msg = as_flags(str(os_error(exc, exc.filename or "the results")))
@@ -85,6 +127,9 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 130
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -36,7 +36,7 @@ from lizard_mj.biomech.model import INTEGRATORS, MORPHOLOGIES, SIDES, make_spec
 from lizard_mj.biomech.plan import Plan, make_plan
 from lizard_mj.envs.features import Features
 from lizard_mj.envs.strength import FORCE_LIMITS
-from lizard_mj.mjutil import set_integration
+from lizard_mj.mjutil import compile_spec, set_integration
 
 #: Control step (s): one action per 0.5 ms, 50 physics steps of 1e-5 s.
 CONTROL_TIMESTEP = 5e-4
@@ -124,7 +124,7 @@ def compile_task_model(setup: Setup) -> tuple[mujoco.MjModel, Layout, GaitConfig
             objtype=mujoco.mjtObj.mjOBJ_XBODY,
             objname=f"hind_{s}_foot",
         )
-    m = spec.compile()
+    m = compile_spec(spec)
     m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
     lay = Layout.from_model(m)
     dt = float(m.opt.timestep)

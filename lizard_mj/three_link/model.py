@@ -17,7 +17,7 @@ import numpy as np
 
 from lizard_mj import defaults, paper
 from lizard_mj.errors import LizardInputError, lookup
-from lizard_mj.mjutil import set_integration, set_servo_gains
+from lizard_mj.mjutil import compile_spec, element, set_integration, set_servo_gains
 from lizard_mj.paths import load_spec
 
 LINKS = ("anterior", "posterior", "tail")
@@ -141,20 +141,20 @@ def make_spec(
     spec.compiler.degree = False
     (l1, l2, l3), (m1, m2, m3), (w1, w2, w3) = morph.lengths, morph.masses, morph.widths
 
-    geoms = {g: spec.geom(g) for g in LINKS}
+    geoms = {g: element(spec, "geom", g) for g in LINKS}
     geoms["posterior"].fromto = [-l2 / 2, 0, 0, l2 / 2, 0, 0]
     geoms["anterior"].fromto = [0, 0, 0, l1, 0, 0]
     geoms["tail"].fromto = [0, 0, 0, -l3, 0, 0]
     for g, m, w in zip(LINKS, (m1, m2, m3), (w1, w2, w3), strict=True):
         geoms[g].mass = m
         geoms[g].size = [w / 2, 0, 0]
-    spec.body("anterior").pos = [l2 / 2, 0, 0]
-    spec.body("tail").pos = [-l2 / 2, 0, 0]
-    spec.site("waist_site").pos = [l2 / 2, 0, 0]
-    spec.site("tail_site").pos = [-l2 / 2, 0, 0]
+    element(spec, "body", "anterior").pos = [l2 / 2, 0, 0]
+    element(spec, "body", "tail").pos = [-l2 / 2, 0, 0]
+    element(spec, "site", "waist_site").pos = [l2 / 2, 0, 0]
+    element(spec, "site", "tail_site").pos = [-l2 / 2, 0, 0]
     if not (math.isfinite(servo_bandwidth) and servo_bandwidth > 0):
         raise LizardInputError(f"servo bandwidth must be > 0 rad/s, got {servo_bandwidth}")
-    for name, inertia in servo_inertia(spec.compile()).items():
+    for name, inertia in servo_inertia(compile_spec(spec)).items():
         set_servo_gains(spec, name, inertia, servo_bandwidth, servo_damping)
     return spec
 
@@ -180,4 +180,4 @@ def compile_model(
     """
     spec = make_spec(morph, servo_bandwidth=servo_bandwidth)
     set_integration(spec, integrator, timestep, defaults.THREE_LINK_INTEGRATORS)
-    return spec.compile()
+    return compile_spec(spec)

@@ -27,7 +27,7 @@ from mujoco import rollout
 
 from lizard_mj import defaults
 from lizard_mj.errors import LizardInputError
-from lizard_mj.mjutil import warning_counts
+from lizard_mj.mjutil import check_fits, warning_counts
 from lizard_mj.three_link import grf as grf_mod
 from lizard_mj.three_link.config import Evaluation, TheoryConfig, Undulation
 from lizard_mj.three_link.measure import (  # noqa: F401 (the sensor layout, re-exported)
@@ -47,6 +47,8 @@ from lizard_mj.three_link.model import SERVO_BANDWIDTH, VARIANTS, Morphology, co
 
 CONTROL_SPEC = int(mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED)
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+#: Memory one step of a three-link run keeps at its peak (B), a generous bound.
+BYTES_PER_STEP = 2000
 
 
 class ThreeLinkSim:
@@ -87,6 +89,7 @@ class ThreeLinkSim:
             )
         self.n_period = round(steps)
         self.nstep = self.n_period * (c.warmup_periods + c.measure_periods)
+        check_fits(self.nstep, BYTES_PER_STEP, "a three-link run", "warmup_periods")
         self.window = slice(self.n_period * c.warmup_periods, self.nstep)
         self.t = self.dt * np.arange(self.nstep)
         self.omega = 2 * math.pi / c.period
