@@ -34,6 +34,8 @@ def _files(tmp: Path) -> dict[str, Path]:
     f["bigint"].write_text('{"waist_amplitude": ' + "9" * 5000 + "}")
     f["badjson"] = tmp / "bad.json"
     f["badjson"].write_text("{waist_amplitude: 1")
+    import json
+
     good = {
         "waist_amplitude": 0.3,
         "waist_phase": 1.4,
@@ -45,8 +47,6 @@ def _files(tmp: Path) -> dict[str, Path]:
         "hip_y_amplitude": -0.54,
         "knee_amplitude": -0.31,
     }
-    import json
-
     for name, change in (
         ("unknown", {"wiast_amplitude": 0.1}),
         ("hugephase", {"waist_phase": 1e308}),
@@ -94,6 +94,49 @@ def _files(tmp: Path) -> dict[str, Path]:
     (f["badmeta"] / "fig10.meta.json").write_text("{oops")
     f["held"] = tmp / "held"
     f["held"].mkdir()
+    # a key twice, nesting past the parser, a device, a pipe, a file too large to be ours
+    f["dupkey"] = tmp / "dupkey.json"
+    f["dupkey"].write_text(json.dumps(good)[:-1] + ', "waist_amplitude": 0.5}')
+    f["deep"] = tmp / "deep.json"
+    f["deep"].write_text("[" * 100000 + "]" * 100000)
+    f["fifo"] = tmp / "fifo.json"
+    os.mkfifo(f["fifo"])
+    f["huge"] = tmp / "huge.json"
+    with open(f["huge"], "wb") as h:
+        h.truncate(17 << 20)  # sparse: 17 MiB on paper, nothing on disk
+    # folders whose commit journal a reader must not execute and a writer must refuse
+    from lizard_mj.outputs import JOURNAL_FORMAT, JOURNAL_NAME
+
+    f["pending"] = tmp / "pending"
+    f["pending"].mkdir()
+    (f["pending"] / "gait.json").write_text(json.dumps({"params": good}))
+    (f["pending"] / ".tmp-1-gait.json").write_text(json.dumps({"params": good}))
+    (f["pending"] / JOURNAL_NAME).write_text(
+        json.dumps({"format": JOURNAL_FORMAT, "renames": [[".tmp-1-gait.json", "gait.json"]]})
+    )
+    f["crafted"] = tmp / "crafted"
+    f["crafted"].mkdir()
+    (f["crafted"] / JOURNAL_NAME).write_text(
+        json.dumps({"format": JOURNAL_FORMAT, "renames": [[str(f["dupkey"]), str(tmp / "x")]]})
+    )
+    f["badjournal"] = tmp / "badjournal"
+    f["badjournal"].mkdir()
+    (f["badjournal"] / JOURNAL_NAME).write_text("{half a journ")
+    # model folders that lack a joint, a site the stance weld needs, a body, a servo's joint
+    for key, file, old, new in (
+        ("nojoint", "lizard.xml", 'joint name="hind_left_knee"', 'joint name="hind_left_knie"'),
+        ("nosite", "lizard.xml", 'site name="hind_left_anchor"', 'site name="hind_left_ankor"'),
+        ("nobody", "lizard.xml", 'body name="hind_left_tibia"', 'body name="hind_left_tibio"'),
+        ("nothreelink", "three_link.xml", 'joint name="waist"', 'joint name="wiast"'),
+    ):
+        f[key] = tmp / key
+        f[key].mkdir()
+        for p in (ROOT / "mjcf").glob("*.xml"):
+            text = p.read_text()
+            if p.name == file:
+                assert old in text, (file, old)
+                text = text.replace(old, new, 1)
+            (f[key] / p.name).write_text(text)
     return f
 
 
@@ -266,6 +309,64 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
         ),
         ("reproduce zero workers", ["reproduce", "--workers", "0", "--out", o], {}),
         ("unknown command", ["swim", "--out", o], {}),
+        ("a key given twice", ["gait", "--params", str(f["dupkey"]), "--out", o], {}),
+        ("params nested 100000 deep", ["gait", "--params", str(f["deep"]), "--out", o], {}),
+        ("params from a device", ["gait", "--params", "/dev/zero", "--out", o], {}),
+        ("params from a pipe", ["gait", "--params", str(f["fifo"]), "--out", o], {}),
+        ("params file of 17 MiB", ["gait", "--params", str(f["huge"]), "--out", o], {}),
+        (
+            "cross-check file with a key twice",
+            ["reproduce", "--crosscheck", str(f["dupkey"]), "--out", o],
+            {},
+        ),
+        (
+            "params beside an unfinished commit",
+            ["gait", "--params", str(f["pending"] / "gait.json"), "--out", o],
+            {},
+        ),
+        (
+            "journal naming files elsewhere",
+            ["gait", "--preset", "authors", "--out", str(f["crafted"])],
+            {},
+        ),
+        ("malformed journal", ["gait", "--preset", "authors", "--out", str(f["badjournal"])], {}),
+        (
+            "time step 1e-9 s (559 GiB of arrays)",
+            ["gait", "--preset", "authors", "--timestep", "1e-9", "--out", o],
+            {},
+        ),
+        ("three-link step 1e-12 s", ["theory", "--timestep", "1e-12", "--out", o], {}),
+        (
+            "model folder lacks a joint",
+            ["gait", "--preset", "authors", "--out", o],
+            {"LIZARD_MJ_MJCF": str(f["nojoint"])},
+        ),
+        (
+            "model folder lacks a stance site",
+            ["gait", "--preset", "authors", "--out", o],
+            {"LIZARD_MJ_MJCF": str(f["nosite"])},
+        ),
+        (
+            "model folder lacks a body",
+            ["optimize", "--budget", "10", "--out", o],
+            {"LIZARD_MJ_MJCF": str(f["nobody"])},
+        ),
+        (
+            "three-link model lacks a joint",
+            ["theory", *ev, *no_check, "--out", o],
+            {"LIZARD_MJ_MJCF": str(f["nothreelink"])},
+        ),
+        ("--docs the same as --out", ["reproduce", "--docs", o, "--out", o], {}),
+        (
+            "output inside a held folder",
+            ["gait", "--preset", "authors", "--out", str(f["held"] / "gait")],
+            {},
+        ),
+        (
+            "video inside a held folder",
+            ["render", "--preset", "authors", "--out", str(f["held"] / "run.mp4")],
+            {},
+        ),
     ]
 
 
@@ -338,6 +439,14 @@ def main() -> int:
                 )
             )
         os.close(fd)
+        # nothing the cases did may have moved a file or left a lock behind
+        problems = []
+        if (tmp / "x").exists() or not files["dupkey"].exists():
+            problems.append("a journal naming files elsewhere renamed one")
+        if not (files["pending"] / ".tmp-1-gait.json").exists():
+            problems.append("reading a parameter file executed its folder's journal")
+        held = files["held"] / ".lizard-mj.lock"
+        problems += [f"left a lock: {q}" for q in tmp.rglob("*.lock") if q != held]
     bad = [r for r in rows if not r["ok"]]
     table = ["| case | command | exit | what the user sees |", "|---|---|---|---|"]
     for r in rows:
@@ -349,7 +458,8 @@ def main() -> int:
             "",
             "Written by `python experiments/bad_input_table.py --doc docs/bad_inputs.md`: "
             f"{len(rows)} cases, {len(rows) - len(bad)} stop with exit status 2 and one line, "
-            "no traceback and no output folder left behind. TMP is the script's temporary folder.",
+            "no traceback, no output folder or lock file left behind and no file moved. TMP is "
+            "the script's temporary folder.",
             "",
             *table,
             "",
@@ -359,8 +469,10 @@ def main() -> int:
         args.doc.write_text(text)
     for r in bad:
         print(f"FAILED: {r['case']}: exit {r['exit']}, left output {r['left_output']}: {r['line']}")
+    for problem in problems:
+        print(f"FAILED: {problem}")
     print(f"{len(rows)} cases, {len(bad)} failed")
-    return 1 if bad else 0
+    return 1 if bad or problems else 0
 
 
 if __name__ == "__main__":

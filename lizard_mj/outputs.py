@@ -207,6 +207,8 @@ class OutputSet:
         self._files: dict[Path, Path] = {} if _files is None else _files
         self._made: list[Path] = [] if _made is None else _made  # folders this set created
         self._prefix = _prefix
+        if _files is None and self.folder.is_dir():
+            recover(self.folder)  # a journal a killed run left: finished, never overwritten
 
     def sub(self, name: str) -> OutputSet:
         """A view that stages files under ``name/`` into the same set."""

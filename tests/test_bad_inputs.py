@@ -50,3 +50,50 @@ def test_json_is_rfc_8259_and_says_where_numbers_were_not_finite():
     rec = json.loads(text)
     assert rec["b"] == [None, 2] and rec["c"]["d"] is None
     assert rec["non_finite_values"] == ["b[0]", "c.d"]
+
+
+def test_gait_params_take_numpy_numbers_and_refuse_what_is_not_a_number():
+    from lizard_mj.biomech.gait import GaitParams, preset
+
+    ref = preset("authors").as_dict()
+    for kind in (np.float32, np.float64, np.int64):
+        got = GaitParams.from_mapping({k: kind(round(v) if kind is np.int64 else v)
+                                       for k, v in ref.items()})  # fmt: skip
+        assert isinstance(got.waist_amplitude, float)
+    assert GaitParams.from_mapping({k: np.float64(v) for k, v in ref.items()}).as_dict() == ref
+    from lizard_mj.errors import LizardInputError
+
+    for bad in (np.bool_(True), True, "0.3", None, [0.3]):
+        with pytest.raises(LizardInputError, match="'waist_amplitude' must be a number"):
+            GaitParams.from_mapping({**ref, "waist_amplitude": bad})
+
+
+def test_strict_json_refuses_a_key_twice_at_any_depth():
+    from lizard_mj import jsonfile
+
+    with pytest.raises(ValueError):
+        jsonfile.loads('{"params": {"a": 1, "a": 2}}')
+    assert jsonfile.loads('{"a": {"b": 1}, "b": 2}') == {"a": {"b": 1}, "b": 2}
+
+
+def test_the_environments_name_a_bad_argument():
+    from lizard_mj import envs
+
+    cases = [
+        ({"task_kwargs": {"bogus": 1}}, "unknown key"),
+        ({"task_kwargs": {"random": "x"}}, "random must be"),
+        ({"task_kwargs": {"time_limit": math.nan}}, "time_limit must be"),
+        ({"environment_kwargs": {"time_limit": 1.0}}, "may not set time_limit"),
+    ]
+    for kwargs, message in cases:
+        with pytest.raises(ValueError, match=message):
+            envs.load("run", **kwargs)
+    env = envs.load("undulate")
+    env.reset()
+    state = env.physics.get_state()
+    with pytest.raises(ValueError, match="finite"):
+        env.physics.set_state(np.full_like(state, np.nan))
+    for action, message in ((np.full(env.action_spec().shape, np.nan), "finite"),
+                            (np.zeros(99), "shape")):  # fmt: skip
+        with pytest.raises(ValueError, match=message):
+            env.step(action)

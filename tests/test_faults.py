@@ -225,6 +225,13 @@ def test_ctrl_c_during_optimize_keeps_the_finished_result_byte_for_byte(tmp_path
     assert rc == 130 and "Traceback" not in err and "budget too small" not in err, err
     assert err.strip().splitlines()[-1].startswith("lizard-mj: interrupted"), err
     assert _bytes(out) == snapshot
+    # in the SLSQP polish after a finished CMA-ES run: the same rule
+    rc, err = _interrupt_when(out, r"slsqp", *args, "--budget", "10", "--polish", "--out", out)
+    assert rc == 130 and "Traceback" not in err, err
+    assert str(out / "interrupted") in err.strip().splitlines()[-1], err
+    assert {k: v for k, v in _bytes(out).items() if not k.startswith("interrupted/")} == before
+    partial = json.loads((out / "interrupted" / "optimum.json").read_text())
+    assert partial["interrupted"] is True and partial["polish"]["interrupted"] is True
 
 
 def test_render_killed_before_its_rename_keeps_the_old_video(tmp_path):
@@ -396,6 +403,7 @@ def test_a_full_disk_loses_no_finished_point(tmp_path, clean_sweep):
     assert len(err) == 1 and "no space left" in err[0], r.stderr
     kept = sorted((out / "fig10.parts").glob("part-*.parquet"))
     assert len(kept) == 4  # every point finished before the disk filled is on disk
+    assert not list(out.rglob("*.lock")) and not list(out.rglob(f"{outputs.TMP_PREFIX}*"))
     r = _sweep(out, "--resume")
     assert pq.read_table(out / "fig10.parquet").to_pylist() == clean_sweep
 
@@ -410,3 +418,149 @@ def test_owning_a_folder_removes_only_our_stale_temporaries(tmp_path):
     with outputs.owned_folder(tmp_path):
         pass
     assert not any(p.exists() for p in ours) and all(p.exists() for p in theirs)
+
+
+def _children(pid: int) -> set[int]:
+    """The processes whose parent is ``pid`` (from /proc)."""
+    kids = set()
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                kids.add(int(d.name))
+    return kids
+
+
+def _gone(pids: set[int], timeout: float = 20.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if not any(Path(f"/proc/{p}").exists() for p in pids):
+            return True
+        time.sleep(0.1)
+    return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc (Linux)")
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_process_workers_die_with_their_parent(tmp_path, sig):
+    out = tmp_path / "opt"
+    argv = ["optimize", "--backend", "processes", "--workers", "2", "--restarts", "0"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "lizard_mj.cli", *argv, "--budget", "5000", "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    err = b""
+    while b"cma-es" not in err:  # the workers are up once the search's bar shows
+        chunk = os.read(proc.stderr.fileno(), 4096)
+        assert chunk, err.decode()
+        err += chunk
+    kids = _children(proc.pid)
+    assert len(kids) >= 2
+    proc.send_signal(sig)
+    rc = proc.wait(timeout=120)
+    rest = proc.stderr.read().decode()
+    proc.stderr.close()
+    assert _gone(kids), "workers outlived their parent"
+    if sig == signal.SIGTERM:
+        assert rc == 143, rest
+        assert rest.strip().splitlines()[-1].startswith("lizard-mj: terminated"), rest
+        assert not list(out.rglob(f"{outputs.TMP_PREFIX}*")) and not list(out.rglob("*.lock"))
+
+
+def test_a_run_into_a_sub_folder_of_a_running_search_is_refused(tmp_path):
+    out = tmp_path / "opt"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "lizard_mj.cli", "optimize", "--backend", "serial",
+         "--restarts", "0", "--budget", "5000", "--out", str(out)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    err = b""
+    while b"cma-es" not in err:
+        chunk = os.read(proc.stderr.fileno(), 4096)
+        assert chunk, err.decode()
+        err += chunk
+    for argv in (
+        ["gait", "--preset", "authors", "--quiet", "--out", out / "gait"],
+        ["gait", "--preset", "authors", "--quiet", "--out", out / "interrupted" / "gait"],
+        ["render", "--preset", "authors", "--periods", "1", "--out", out / "x.mp4"],
+    ):
+        r = _cli(*argv, check=False)
+        lines = r.stderr.strip().splitlines()
+        assert r.returncode == 2 and len(lines) == 1, r.stderr
+        assert f"pid {proc.pid}" in lines[0] and "in use" in lines[0]
+    assert not (out / "gait").exists() and not (out / "interrupted").exists()
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=300) == 130
+    proc.stderr.close()
+
+
+def _fig13(out, *extra, check=True):
+    return _cli(
+        "sweep", "fig13", "--amplitudes", "2", "4", "--budget", "10", "--passes", "1",
+        "--backend", "serial", "--quiet", "--out", out, *extra, check=check,
+    )  # fmt: skip
+
+
+def test_ctrl_c_in_a_sweep_keeps_its_points_and_every_finished_result(tmp_path):
+    """Ctrl-C in fig10 mid-grid, in fig13 mid-search and before its first generation, each
+    into a folder that holds the other's finished result: exit 130 and one line naming where
+    the finished points are; the finished files byte for byte; a resume finishes the table."""
+    out = tmp_path / "s"
+    _fig13(out)
+    fig13 = _bytes(out)
+    rc, err = _interrupt_when(
+        out, r"fig10: +\d+%.*\| +([3-9]|[1-2]\d)/36",
+        "sweep", "fig10", "--resolution", "6", "--amplitudes", "10", "--backend", "serial",
+        "--flush-every", "0", "--out", out,
+    )  # fmt: skip
+    assert rc == 130 and "Traceback" not in err, err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("lizard-mj: interrupted: ") and "--resume" in last, err
+    assert str(out / "fig10.parts") in last
+    after = _bytes(out)
+    assert {k: after[k] for k in fig13} == fig13  # every finished fig13 file as it was
+    assert not (out / "fig10.parquet").exists() and not (out / "fig10_summary.json").exists()
+    grid = ("--resolution", "6", "--amplitudes", "10", "--backend", "serial", "--quiet")
+    _cli("sweep", "fig10", *grid, "--resume", "--out", out)
+    rows = pq.read_table(out / "fig10.parquet").to_pylist()
+    assert sorted(r["index"] for r in rows) == list(range(36))
+    after = _bytes(out)
+    assert {k: after[k] for k in fig13} == fig13
+    # fig13 cut short, mid-search and before its first generation, beside a finished fig10
+    fig10 = {k: v for k, v in after.items() if k.startswith("fig10")}
+    for pattern in (r"fig13: +\d+%.*\| +(1[5-9]|[2-9]\d)/180", r"fig13: +0%"):
+        other = tmp_path / f"o{len(pattern)}"
+        other.mkdir()
+        for name in fig10:
+            (other / name).parent.mkdir(parents=True, exist_ok=True)
+            (other / name).write_bytes((out / name).read_bytes())
+        rc, err = _interrupt_when(
+            other, pattern, "sweep", "fig13", "--amplitudes", "2", "4", "6", "--budget", "60",
+            "--passes", "1", "--backend", "serial", "--out", other,
+        )  # fmt: skip
+        assert rc == 130 and "Traceback" not in err and "budget too small" not in err, err
+        last = err.strip().splitlines()[-1]
+        assert last.startswith("lizard-mj: interrupted: ") and "amplitude searches" in last
+        assert {k: v for k, v in _bytes(other).items() if k.startswith("fig10")} == fig10
+        assert not (other / "fig13_summary.json").exists()
+
+
+def test_a_copied_part_is_refused_or_ignored_never_a_duplicate_row(tmp_path, clean_sweep):
+    out = tmp_path / "s"
+    _sweep(out)
+    table = (out / "fig10.parquet").read_bytes()
+    first = next(iter(sorted((out / "fig10.parts").glob("part-*.parquet"))))
+    copy = out / "fig10.parts" / "part-000100-1.parquet"  # a copy under a part's name
+    copy.write_bytes(first.read_bytes())
+    r = _sweep(out, "--resume", check=False)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and "grid index" in lines[0], r.stderr
+    assert copy.name in lines[0] and (out / "fig10.parquet").read_bytes() == table
+    copy.rename(out / "fig10.parts" / f"{first.stem} (copy).parquet")  # not a part's name
+    (out / "fig10.parts" / "part-x-notes.parquet").write_text("not a part")
+    _sweep(out, "--resume")
+    assert pq.read_table(out / "fig10.parquet").to_pylist() == clean_sweep

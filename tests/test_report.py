@@ -108,3 +108,35 @@ def test_table5_section_counts_rows_within_two_sd(tmp_path):
     assert "| Duty factor (%) | 20.0 | 20.0 | 25.7 | 24 ± 1 |" in text
     assert "| rows within 2 SD | 5 | 3 | 2 | |" in text
     assert report._table5_section(tmp_path / "nowhere", "") == []
+
+
+def test_a_fresh_reproduce_sweeps_beside_a_finished_sweep_and_swaps_it_in(tmp_path):
+    """A run that does not resume never deletes a finished sweep before its own is done, and
+    a kill in the middle of the swap is finished by the next run."""
+    from lizard_mj.reproduce import Context
+
+    def ctx(resume: bool) -> Context:
+        return Context(tmp_path, True, resume, 1, "serial", None, None, True, {}, [])
+
+    c = ctx(False)
+    assert c.sweep_folder("fig10") == tmp_path / "fig10-quick"  # nothing there yet
+    old = tmp_path / "fig10-quick"
+    old.mkdir()
+    (old / "fig10_summary.json").write_text("old")
+    nxt = c.sweep_folder("fig10")
+    assert nxt == tmp_path / "fig10-quick.next" and (old / "fig10_summary.json").exists()
+    nxt.mkdir()
+    (nxt / "fig10.parts").mkdir()  # cut short: a resumed run continues it
+    assert ctx(True).sweep_folder("fig10") == nxt
+    assert ctx(False).sweep_folder("fig10") == nxt and not nxt.exists()  # started over
+    nxt.mkdir()
+    (nxt / "fig10_summary.json").write_text("new")
+    old.rename(tmp_path / "fig10-quick.old")  # killed between the swap's two renames
+    assert c.sweep_folder("fig10") == nxt  # the swap finished first, then a fresh start
+    assert (old / "fig10_summary.json").read_text() == "new"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig10-quick"]
+    nxt.mkdir()
+    (nxt / "fig10_summary.json").write_text("newer")
+    c.swap_in("fig10", nxt)
+    assert (old / "fig10_summary.json").read_text() == "newer"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig10-quick"]

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from dm_control.rl import control
 from dm_control.utils import containers
 
@@ -66,6 +67,21 @@ def _make(
         raise ValueError(f"time_limit must be a finite number of seconds > 0, got {time_limit!r}")
     if gait is not None and not isinstance(gait, GaitParams):
         raise ValueError(f"gait must be a GaitParams, got {type(gait).__name__}")
+    if not (
+        random is None
+        or isinstance(random, np.random.RandomState)
+        or (isinstance(random, int | np.integer) and not isinstance(random, bool) and random >= 0)
+    ):
+        raise ValueError(
+            f"random must be None, a seed (int >= 0) or a numpy RandomState, got {random!r}"
+        )
+    env_kw = dict(environment_kwargs or {})
+    taken = sorted({"time_limit", "control_timestep", "physics", "task"} & set(env_kw))
+    if taken:
+        raise ValueError(
+            f"environment_kwargs may not set {', '.join(taken)}: the task sets them "
+            "(time_limit is a task keyword)"
+        )
     setup = setup_of((gait or preset(DEFAULT_GAIT)).validate())
     physics = Physics.make(setup)
     return control.Environment(
@@ -73,7 +89,7 @@ def _make(
         Lizard(setup, random=random, name=name),
         time_limit=time_limit,
         control_timestep=CONTROL_TIMESTEP,
-        **(environment_kwargs or {}),
+        **env_kw,
     )
 
 
