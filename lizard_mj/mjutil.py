@@ -84,11 +84,11 @@ def _mem_available() -> int | None:
     return None
 
 
-def check_fits(nstep: int, bytes_per_step: int, what: str, fewer: str = "periods") -> None:
+def check_fits(nstep: int, bytes_per_step: int, what: str, hint: str, unit: str = "steps") -> None:
     """Refuse a run whose recorded arrays cannot fit in the memory that is free.
 
-    ``bytes_per_step`` is what one step of the run keeps at its peak; ``fewer`` names the
-    parameter that sets how many periods it runs.
+    ``bytes_per_step`` is what one step (or frame) keeps at its peak; ``hint`` says which
+    parameters make it smaller.
 
     Raises:
         LizardInputError: ``nstep`` steps need more memory than the machine has free.
@@ -97,8 +97,8 @@ def check_fits(nstep: int, bytes_per_step: int, what: str, fewer: str = "periods
     avail = _mem_available()
     if avail is not None and need > avail:
         raise LizardInputError(
-            f"{what} of {nstep:,} steps needs about {need / 2**30:.3g} GiB, more than the "
-            f"{avail / 2**30:.3g} GiB free: use a larger `timestep` or fewer `{fewer}`"
+            f"{what} of {nstep:,} {unit} needs about {need / 2**30:.3g} GiB, more than the "
+            f"{avail / 2**30:.3g} GiB free: use {hint}"
         )
 
 

@@ -22,6 +22,7 @@ import numpy as np
 
 from lizard_mj import defaults
 from lizard_mj.errors import LizardInputError
+from lizard_mj.mjutil import check_fits
 from lizard_mj.outputs import atomic_path
 
 CAMERAS = defaults.CAMERAS
@@ -100,10 +101,25 @@ def read_mp4(path: Path) -> np.ndarray:
     return np.stack([np.frombuffer(f, np.uint8).reshape(h, w, 3) for f in gen])
 
 
-def check_video(camera: str, fps: float, slowdown: float, width: int, height: int) -> None:
-    """Raise :class:`LizardInputError` on a video setting that cannot be rendered."""
+def check_video(
+    camera: str, fps: float, slowdown: float, width: int, height: int, duration: float = 0.0
+) -> None:
+    """Raise :class:`LizardInputError` on a video setting that cannot be rendered.
+
+    ``duration`` (simulated s, an upper bound) also checks that the frames fit in memory.
+    """
     _check_frame(camera, width, height)
-    frame_times(0.0, fps, slowdown)
+    _check_fits(len(frame_times(duration, fps, slowdown)), width, height)
+
+
+def _check_fits(frames: int, width: int, height: int) -> None:
+    check_fits(
+        frames,
+        2 * width * height * 3,  # the frames, and the list handed to the encoder
+        "a video",
+        "fewer `periods`, a smaller `slowdown` or `fps`, or a smaller frame",
+        "frames",
+    )
 
 
 def _check_frame(camera: str, width: int, height: int) -> None:
@@ -202,6 +218,7 @@ def render_frames(
     _check_frame(camera, width, height)
     views = ["front", "side", "top", "perspective"] if camera == "quad" else [camera]
     w, h = (width // 2, height // 2) if camera == "quad" else (width, height)
+    _check_fits(len(times), width, height)
     if track_body is None:
         track_body = int(np.argmax(model.body_mass))
     renderer = make_renderer(model, w, h)

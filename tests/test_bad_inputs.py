@@ -57,8 +57,9 @@ def test_gait_params_take_numpy_numbers_and_refuse_what_is_not_a_number():
 
     ref = preset("authors").as_dict()
     for kind in (np.float32, np.float64, np.int64):
-        got = GaitParams.from_mapping({k: kind(round(v) if kind is np.int64 else v)
-                                       for k, v in ref.items()})  # fmt: skip
+        got = GaitParams.from_mapping(
+            {k: kind(round(v) if kind is np.int64 else v) for k, v in ref.items()}
+        )
         assert isinstance(got.waist_amplitude, float)
     assert GaitParams.from_mapping({k: np.float64(v) for k, v in ref.items()}).as_dict() == ref
     from lizard_mj.errors import LizardInputError
@@ -93,7 +94,9 @@ def test_the_environments_name_a_bad_argument():
     state = env.physics.get_state()
     with pytest.raises(ValueError, match="finite"):
         env.physics.set_state(np.full_like(state, np.nan))
-    for action, message in ((np.full(env.action_spec().shape, np.nan), "finite"),
-                            (np.zeros(99), "shape")):  # fmt: skip
+    for action, message in (
+        (np.full(env.action_spec().shape, np.nan), "finite"),
+        (np.zeros(99), "shape"),
+    ):
         with pytest.raises(ValueError, match=message):
             env.step(action)

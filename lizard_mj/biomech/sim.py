@@ -131,7 +131,8 @@ class GaitSim:
             )
         self.n_period = round(steps)
         self.nstep = self.n_period * self.cfg.periods
-        check_fits(self.nstep, BYTES_PER_STEP, "a gait run")
+        hint = "a larger `timestep` or fewer `periods`"
+        check_fits(self.nstep, BYTES_PER_STEP, "a gait run", hint)
         self.window = slice(self.nstep - self.n_period, self.nstep)
         self.t = self.dt * np.arange(self.nstep)
         # A gait with a period of its own (GaitParams.period_s) runs on the same number of

@@ -92,8 +92,9 @@ def cmd_render(args) -> int:
 
     if args.out.suffix.lower() != ".mp4":  # before any simulation
         raise LizardInputError(f"--out must name an .mp4 file, got {args.out}")
-    check_video(args.camera, args.fps, args.slowdown, args.width, args.height)
     params = gait_params(args)
+    shown_s = args.periods * (params.period_s or paper.GAIT_PERIOD)
+    check_video(args.camera, args.fps, args.slowdown, args.width, args.height, shown_s)
     info = gait_video(
         params,
         args.out,

@@ -183,7 +183,10 @@ def cmd_theory(args) -> int:
 
         if args.video.suffix.lower() != ".mp4":
             raise LizardInputError(f"--video must name an .mp4 file, got {args.video}")
-        check_video(args.camera, args.fps, args.slowdown, args.width, args.height)
+        runs = cfg.warmup_periods + cfg.measure_periods
+        check_video(
+            args.camera, args.fps, args.slowdown, args.width, args.height, runs * cfg.period
+        )
     from lizard_mj.three_link.sim import ThreeLinkSim
 
     # The integrator and the step are checked here, before the progress bar and any work.

@@ -89,7 +89,8 @@ class ThreeLinkSim:
             )
         self.n_period = round(steps)
         self.nstep = self.n_period * (c.warmup_periods + c.measure_periods)
-        check_fits(self.nstep, BYTES_PER_STEP, "a three-link run", "warmup_periods")
+        hint = "a larger `timestep` or fewer `warmup_periods`"
+        check_fits(self.nstep, BYTES_PER_STEP, "a three-link run", hint)
         self.window = slice(self.n_period * c.warmup_periods, self.nstep)
         self.t = self.dt * np.arange(self.nstep)
         self.omega = 2 * math.pi / c.period
