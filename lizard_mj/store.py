@@ -22,7 +22,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from lizard_mj.errors import LizardInputError
-from lizard_mj.outputs import atomic_path, remove_stale, write_atomic
+from lizard_mj.outputs import atomic_path, write_atomic
+from lizard_mj.ownership import remove_stale
 from lizard_mj.records import json_default, to_json
 
 META_KEY = b"lizard_mj"

@@ -11,7 +11,7 @@ import sys
 import time
 from pathlib import Path
 
-from lizard_mj import outputs
+from lizard_mj import ownership
 
 
 def cli(*argv, env=None, check=True):
@@ -62,7 +62,7 @@ def tree_bytes(folder: Path) -> dict[str, str]:
     return {
         str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
         for p in sorted(folder.rglob("*"))
-        if p.is_file() and p.name != outputs.LOCK_NAME
+        if p.is_file() and p.name != ownership.LOCK_NAME
     }
 
 

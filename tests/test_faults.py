@@ -19,7 +19,7 @@ from faults_helpers import hashes as _hashes
 from faults_helpers import interrupt_when as _interrupt_when
 from faults_helpers import tree_bytes as _bytes
 
-from lizard_mj import outputs
+from lizard_mj import outputs, ownership
 
 pytestmark = pytest.mark.slow
 
@@ -208,7 +208,7 @@ def test_two_runs_into_one_folder_one_refused_the_other_intact(tmp_path, gait_se
             "--quiet",
         ]
     )
-    lock = out / outputs.LOCK_NAME
+    lock = out / ownership.LOCK_NAME
     for _ in range(600):  # until the first run holds the folder
         if lock.exists() and lock.read_text().strip() == str(first.pid):
             break
@@ -228,7 +228,7 @@ def test_owning_a_folder_removes_only_our_stale_temporaries(tmp_path):
     for p in ours + theirs:
         p.parent.mkdir(parents=True, exist_ok=True)
         p.write_text("x")
-    with outputs.owned_folder(tmp_path):
+    with ownership.owned_folder(tmp_path):
         pass
     assert not any(p.exists() for p in ours) and all(p.exists() for p in theirs)
 

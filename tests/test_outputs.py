@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from lizard_mj import outputs
+from lizard_mj import outputs, ownership
 from lizard_mj.errors import LizardInputError
 
 
@@ -34,7 +34,7 @@ def _tree(folder: Path) -> dict[str, str]:
     return {
         str(p.relative_to(folder)): p.read_text()
         for p in sorted(folder.rglob("*"))
-        if p.is_file() and p.name != outputs.LOCK_NAME
+        if p.is_file() and p.name != ownership.LOCK_NAME
     }
 
 
@@ -55,7 +55,7 @@ def test_a_journal_rolls_forward_from_any_working_directory(tmp_path, monkeypatc
         GaitParams.from_json(work / "res" / "a.json")
     assert (work / "res" / "a.json").read_text() == "old a"
     monkeypatch.chdir(elsewhere)  # the next writer runs from another folder
-    with outputs.owned_folder(work / "res"):
+    with ownership.owned_folder(work / "res"):
         pass
     assert _tree(work / "res") == {"a.json": "new a", "sub/b.npz": "new b"}
 
@@ -102,15 +102,15 @@ def test_a_journal_naming_anything_else_is_refused_and_renames_nothing(tmp_path,
 def test_a_malformed_journal_is_one_clear_error(tmp_path, text):
     (tmp_path / outputs.JOURNAL_NAME).write_text(text)
     with pytest.raises(LizardInputError, match="not a commit journal of this package"):
-        with outputs.owned_folder(tmp_path):
+        with ownership.owned_folder(tmp_path):
             pass
-    assert not (tmp_path / outputs.LOCK_NAME).exists()
+    assert not (tmp_path / ownership.LOCK_NAME).exists()
 
 
 _HOLD = """
 import sys, time
-from lizard_mj import outputs
-with outputs.owned_folder(sys.argv[1]):
+from lizard_mj import ownership
+with ownership.owned_folder(sys.argv[1]):
     print("held", flush=True)
     time.sleep(60)
 """
@@ -142,10 +142,10 @@ def test_a_folder_inside_or_above_a_held_one_is_refused(tmp_path, holder):
     p = holder(top)
     staged.write_text("a running search's staged file")
     with pytest.raises(LizardInputError, match=f"pid {p.pid}"):
-        with outputs.owned_folder(top / "gait"):
+        with ownership.owned_folder(top / "gait"):
             pass
     with pytest.raises(LizardInputError, match=f"pid {p.pid}"):
-        with outputs.owned_file(top / "gait" / "run.mp4"):
+        with ownership.owned_file(top / "gait" / "run.mp4"):
             pass
     assert staged.exists()  # nothing of the holder's removed
     p.kill()
@@ -153,20 +153,23 @@ def test_a_folder_inside_or_above_a_held_one_is_refused(tmp_path, holder):
     other = tmp_path / "other"
     q = holder(other / "gait")  # now the inner folder is held: the outer one is refused
     with pytest.raises(LizardInputError, match=f"pid {q.pid}"):
-        with outputs.owned_folder(other):
+        with ownership.owned_folder(other):
             pass
 
 
 def test_one_run_may_nest_its_own_outputs_and_leaves_no_lock(tmp_path):
-    with outputs.owned_folder(tmp_path / "out"), outputs.owned_folder(tmp_path / "out" / "docs"):
-        with outputs.owned_file(tmp_path / "out" / "run.mp4"):
-            assert (tmp_path / "out" / outputs.LOCK_NAME).exists()
+    with (
+        ownership.owned_folder(tmp_path / "out"),
+        ownership.owned_folder(tmp_path / "out" / "docs"),
+    ):
+        with ownership.owned_file(tmp_path / "out" / "run.mp4"):
+            assert (tmp_path / "out" / ownership.LOCK_NAME).exists()
     assert not list(tmp_path.rglob("*.lock"))
 
 
 def test_a_failed_run_leaves_no_folder_it_made(tmp_path):
     out = tmp_path / "a" / "b"
-    with pytest.raises(RuntimeError), outputs.owned_folder(out):
+    with pytest.raises(RuntimeError), ownership.owned_folder(out):
         with outputs.OutputSet(out) as s:
             s.write_text("gait/gait.json", "x")
             raise RuntimeError("the disk filled")
@@ -178,7 +181,7 @@ def test_stale_temporaries_of_a_live_writer_stay(tmp_path):
     dead = tmp_path / f"{outputs.TMP_PREFIX}{2**22 + 12345}-gait.json"
     for p in (live, dead):
         p.write_text("x")
-    outputs.remove_stale(tmp_path)
+    ownership.remove_stale(tmp_path)
     assert live.exists() and not dead.exists()
 
 

@@ -86,7 +86,8 @@ def main(argv: list[str] | None = None) -> int:
     # MuJoCo prints its warnings (and appends them to MUJOCO_LOG.TXT in the working folder);
     # the simulators count them per run and stop with one clear line, so keep them quiet here.
     from lizard_mj.mjutil import quiet_mujoco
-    from lizard_mj.outputs import os_error, owned_file, owned_folder
+    from lizard_mj.outputs import os_error
+    from lizard_mj.ownership import owned_file, owned_folder
 
     quiet_mujoco()
     commands = {name: fn for mod in MODULES for name, fn in mod.COMMANDS.items()}
