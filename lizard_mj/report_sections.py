@@ -6,7 +6,7 @@ import json
 import math
 from pathlib import Path
 
-from lizard_mj import paper
+from lizard_mj import defaults, paper
 from lizard_mj.biomech.gait import PERIOD_BOUNDS_S as PERIOD_BOUNDS
 from lizard_mj.errors import LizardInputError
 from lizard_mj.jsonfile import read_json
@@ -158,6 +158,35 @@ def _yaw_line(ga: dict, og: dict | None) -> str:
     )
 
 
+def fig13_verdict(L: dict, settled: dict, budget) -> str:
+    """The answer to "does the stride lengthen with undulation?", or why this run cannot say.
+
+    ``L`` is the stride length's trend (``rho``, ``p``, ``first``, ``last``), ``settled``
+    :func:`~lizard_mj.biomech.sweep_summary.trend_settled`'s record, ``budget`` the
+    evaluations a search.
+    """
+    if settled.get("settled") is False:
+        by_pass = " and ".join(
+            f"{v:+.2f} in pass {k}" for k, v in settled.get("rho_by_pass", {}).items()
+        )
+        return (
+            f"Not settled by this run: each pass alone gives the stride's Spearman ρ {by_pass}, "
+            f"not the trend the kept points give ({settled.get('kept')}), so at {budget} "
+            "evaluations a search the answer is the searches' path, not the model's; a larger "
+            f"budget settles it (the full `reproduce` runs {defaults.FIG13_SETTLED_BUDGET})"
+        )
+    rises = L["rho"] > 0.5 and L["last"] > L["first"]
+    if rises and L["rho"] > 0.9:
+        return "Yes: it lengthens with the amplitude, as the paper's Fig 13 has it"
+    if rises:
+        return (
+            f"Weakly: it tends to lengthen with the amplitude (Spearman ρ "
+            f"{L['rho']:+.2f}, p = {L['p']:.2g}), but not steadily as the paper's "
+            "Fig 13 does"
+        )
+    return "No: it does not lengthen with the amplitude as the paper's Fig 13 does"
+
+
 def _fig13_section(out: Path, tag: str, ga: dict, f13: list[dict], trend: dict) -> list[str]:
     """Fig 13 with the period free: the answer, what bounds it, and Table 5 at 40 deg."""
     from lizard_mj.biomech.study import within_2sd
@@ -166,17 +195,11 @@ def _fig13_section(out: Path, tag: str, ga: dict, f13: list[dict], trend: dict) 
     P, C, duty, fl = (trend[k] for k in ("period_s", "cost_eq21", "duty_factor", "flight_share"))
     lo_b, hi_b = (1e3 * v for v in PERIOD_BOUNDS)
     amp0, amp1 = trend["amplitude_deg"]
-    rises = L["rho"] > 0.5 and L["last"] > L["first"]
-    if rises and L["rho"] > 0.9:
-        verdict = "Yes: it lengthens with the amplitude, as the paper's Fig 13 has it"
-    elif rises:
-        verdict = (
-            f"Weakly: it tends to lengthen with the amplitude (Spearman ρ "
-            f"{L['rho']:+.2f}, p = {L['p']:.2g}), but not steadily as the paper's "
-            "Fig 13 does"
-        )
-    else:
-        verdict = "No: it does not lengthen with the amplitude as the paper's Fig 13 does"
+    fr = _read_json(out / f"fig13{tag}" / "fig13_summary.json") or {}
+    settled = trend.get("stride_trend_settled") or fr.get("stride_trend_settled") or {}
+    verdict = fig13_verdict(
+        L, settled, (fr.get("settings") or {}).get("budget_per_amplitude", "n/a")
+    )
     real = {k: (m, sd) for k, _, _, _, m, sd in paper.TABLE5}
 
     def near_real(key: str) -> int:
@@ -198,7 +221,6 @@ def _fig13_section(out: Path, tag: str, ga: dict, f13: list[dict], trend: dict) 
     ]
     peak = max(f13, key=lambda r: r["stride_length_mm"])
     cheap = min(f13, key=lambda r: r["cost_eq21"])
-    fr = _read_json(out / f"fig13{tag}" / "fig13_summary.json") or {}
     gain = fr.get("pass_gain") or {}
     on = {k: v for k, v in (fr.get("on_bound") or {}).items() if v}
     bound_line = (

@@ -16,7 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from lizard_mj import paper
+from lizard_mj import defaults, paper
 from lizard_mj.interrupts import Interrupted
 from lizard_mj.outputs import write_atomic
 from lizard_mj.records import command_line, to_json, versions, writable_dir
@@ -36,10 +36,7 @@ FULL = {
     "fig10_amplitudes": (10.0, 20.0, 30.0, 40.0),
     "fig10_resolution": 40,
     "fig13_amplitudes": tuple(float(a) for a in range(2, 41, 2)),
-    # 400, not the sweep's default 200: with the period free, 200 evaluations a search leave
-    # the two passes' stride trends apart (Spearman rho +0.71 up, +0.41 down); at 400 they
-    # agree (+0.86, +0.90) and the kept points rise steadily (fig13_summary.json, pass_gain).
-    "fig13_budget": 400,
+    "fig13_budget": defaults.FIG13_SETTLED_BUDGET,  # not the sweep's default: see there
 }
 #: The real lizard's stride duration (s), Table 5: the held period of one search.
 REAL_PERIOD_S = paper.REAL_STRIDE_DURATION_S

@@ -140,3 +140,30 @@ def test_a_fresh_reproduce_sweeps_beside_a_finished_sweep_and_swaps_it_in(tmp_pa
     c.swap_in("fig10", nxt)
     assert (old / "fig10_summary.json").read_text() == "newer"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fig10-quick"]
+
+
+def test_a_fig13_trend_is_stated_only_where_each_pass_alone_agrees():
+    """The stride-trend verdict of the full study's numbers, of the default sweep's (200
+    evaluations: passes apart) and of one pass; fig13_verdict says "Not settled" only there."""
+    from lizard_mj.biomech.sweep_summary import trend_settled
+    from lizard_mj.report_sections import fig13_verdict
+
+    L = {"rho": 0.96, "p": 1e-9, "first": 319.8, "last": 386.4}
+    full = trend_settled(
+        {"stride_length_mm": L}, {"stride_length_rho_by_pass": {"1": 0.86, "2": 0.90}}
+    )
+    assert full["settled"] is True and full["kept"] == "rises"
+    assert fig13_verdict(L, full, 400).startswith("Yes: it lengthens")
+    apart = trend_settled(
+        {"stride_length_mm": L}, {"stride_length_rho_by_pass": {"1": 0.71, "2": 0.41}}
+    )
+    assert apart["settled"] is False
+    text = fig13_verdict(L, apart, 200)
+    assert text.startswith("Not settled") and "+0.41 in pass 2" in text and "200 evaluations" in text
+    falls = {"rho": -0.6, "p": 0.3, "first": 211.0, "last": 174.0}  # a quick run's kept trend
+    quick = trend_settled(
+        {"stride_length_mm": falls}, {"stride_length_rho_by_pass": {"1": -0.1, "2": 0.3}}
+    )
+    assert quick["settled"] is False and fig13_verdict(falls, quick, 60).startswith("Not settled")
+    one = trend_settled({"stride_length_mm": L}, {})
+    assert one["settled"] is None and fig13_verdict(L, one, 200).startswith("Yes")

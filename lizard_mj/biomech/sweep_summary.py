@@ -151,6 +151,39 @@ def pass_gain(rows: list[dict]) -> dict:
     }
 
 
+#: A stride trend "rises" (or "falls") where its Spearman rho is above +0.5 (below -0.5).
+TREND_RHO = 0.5
+
+
+def trend_direction(rho: float) -> str:
+    """``rises``, ``falls`` or ``flat`` for a Spearman rho (:data:`TREND_RHO`)."""
+    if rho > TREND_RHO:
+        return "rises"
+    if rho < -TREND_RHO:
+        return "falls"
+    return "flat"
+
+
+def trend_settled(trend: dict, gain: dict) -> dict:
+    """Whether the stride's trend with amplitude is the model's and not the search's.
+
+    The sweep's two passes come at each amplitude from opposite neighbours; where each pass
+    alone gives the trend the kept points give (:func:`trend_direction` of its rho), the
+    answer does not hang on the path the searches took. With one pass it cannot be checked
+    (``settled`` None).
+    """
+    kept = trend_direction(trend["stride_length_mm"].get("rho", math.nan))
+    by_pass = {k: float(v) for k, v in (gain.get("stride_length_rho_by_pass") or {}).items()}
+    if len(by_pass) < 2:
+        return {"settled": None, "kept": kept, "rho_by_pass": by_pass, "rule": "one pass"}
+    return {
+        "settled": all(trend_direction(v) == kept for v in by_pass.values()),
+        "kept": kept,
+        "rho_by_pass": by_pass,
+        "rule": f"each pass alone {kept} as the kept points do (|rho| > {TREND_RHO:g})",
+    }
+
+
 def fig13_trend(rows: list[dict], bounds: tuple | None = None) -> dict:
     """Spearman rank correlation of each Fig 13 quantity with the amplitude, and end points.
 

@@ -48,6 +48,7 @@ from lizard_mj.biomech.sweep_summary import (  # noqa: F401 (re-exported)
     fig10_summary,
     fig13_trend,
     pass_gain,
+    trend_settled,
 )
 from lizard_mj.errors import LizardInputError
 from lizard_mj.outputs import OutputSet
@@ -406,6 +407,7 @@ def run_fig13(
             "settings": settings,
             "versions": versions(),
         }
+        trend["stride_trend_settled"] = trend_settled(trend, trend["pass_gain"])
         with open(files.path("fig13.csv"), "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(cols)

@@ -122,7 +122,8 @@ def add_parsers(sub) -> None:
         type=integer("--budget", 1, 10**6),
         default=None,
         help=f"fig13: CMA-ES evaluations per amplitude and pass (default {_F13['budget']}; with "
-        "the period free 400 settles the trend, as reproduce runs it)",
+        f"the period free {defaults.FIG13_SETTLED_BUDGET} settles the trend, as reproduce runs "
+        "it; the summary says whether each pass alone agrees)",
     )
     s.add_argument(
         "--seed", type=seed(), default=None, help="fig13: random seed, 1 .. 2^32-1 (default 1)"
@@ -406,6 +407,11 @@ def print_trend(trend: dict) -> None:
             f"  {label}: Spearman rho {t['rho']:+.2f}, {t['first'] * scale:.1f} -> "
             f"{t['last'] * scale:.1f}{paper}"
         )
+    st = trend.get("stride_trend_settled") or {}
+    if st.get("settled") is not None:
+        rhos = ", ".join(f"{v:+.2f}" for v in st["rho_by_pass"].values())
+        word = "settled" if st["settled"] else "NOT settled (raise --budget)"
+        print(f"  stride trend {st['kept']}: {word}; each pass alone: rho {rhos}")
 
 
 def cmd_reproduce(args) -> int:
