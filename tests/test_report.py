@@ -159,10 +159,14 @@ def test_a_fig13_trend_is_stated_only_where_each_pass_alone_agrees():
     )
     assert apart["settled"] is False
     text = fig13_verdict(L, apart, 200)
-    assert text.startswith("Not settled") and "+0.41 in pass 2" in text and "200 evaluations" in text
-    falls = {"rho": -0.6, "p": 0.3, "first": 211.0, "last": 174.0}  # a quick run's kept trend
+    assert (
+        text.startswith("Not settled") and "+0.41 in pass 2" in text and "200 evaluations" in text
+    )
+    # the quick reproduce's sweep (fig13 --amplitudes 2 10 20 30 40 --budget 60): kept points
+    # fall, the passes alone rise and fall
+    falls = {"rho": -0.6, "p": 0.28, "first": 211.0, "last": 173.8}
     quick = trend_settled(
-        {"stride_length_mm": falls}, {"stride_length_rho_by_pass": {"1": -0.1, "2": 0.3}}
+        {"stride_length_mm": falls}, {"stride_length_rho_by_pass": {"1": 0.70, "2": -0.60}}
     )
     assert quick["settled"] is False and fig13_verdict(falls, quick, 60).startswith("Not settled")
     one = trend_settled({"stride_length_mm": L}, {})
