@@ -181,7 +181,8 @@ def recover(folder: Path) -> None:
         if tmp.is_file() and not tmp.is_symlink():
             os.replace(tmp, final)
     for d in {f.parent for _, f in renames}:
-        _fsync_dir(d)
+        if d.is_dir():  # a sub-folder removed since the kill has nothing to sync
+            _fsync_dir(d)
     (folder / JOURNAL_NAME).unlink(missing_ok=True)
     _fsync_dir(folder)
 

@@ -192,3 +192,11 @@ def test_a_new_commit_first_finishes_the_journal_a_killed_run_left(tmp_path):
     s.write_text("a.json", "new a")
     s.commit(last=["a.json"])
     assert _tree(tmp_path) == {"a.json": "new a", "b.npz": "killed run's b"}
+
+
+def test_a_journal_whose_sub_folder_went_away_is_finished_for_the_rest(tmp_path):
+    _staged(tmp_path, {"a.json": "new a", "gait/b.npz": "new b"})
+    shutil.rmtree(tmp_path / "gait")  # the user removed it after the kill
+    outputs.recover(tmp_path)
+    assert _tree(tmp_path) == {"a.json": "new a"}
+    assert not (tmp_path / outputs.JOURNAL_NAME).exists()
