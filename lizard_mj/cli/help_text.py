@@ -42,7 +42,9 @@ Writes OUT/optimum.json (params by name in rad and period_s in s, cost_eq21,
 authors_cost_eq21, evaluations, wall_s, seed, history, speed reached, polish outcome, table5:
 ours beside the paper's model and the real lizard with whether each is within 2 SD of it,
 timestep_check: the optimum at half the step), OUT/convergence.png, and the optimum's full
-evaluation (4 periods, mj_inverse, Table 5, Fig 12) in OUT/gait/.
+evaluation (4 periods, mj_inverse, Table 5, Fig 12) in OUT/gait/. Ctrl-C stops the search
+after the batch in progress and writes its best so far to OUT/interrupted/ (exit 130); a
+finished result in OUT stays as it was.
 
 examples:
   lizard-mj optimize --out results/opt
@@ -54,7 +56,8 @@ examples:
 
 HELP_SWEEP = f"""\
 The paper's sweeps on the 33-DOF model, written incrementally (Parquet parts renamed into
-place) so that a killed sweep rerun with --resume computes only what is missing.
+place) so that a killed sweep rerun with --resume computes only what is missing. Ctrl-C
+keeps every finished point (fig13: every finished search), says where, and exits 130.
 
   fig10: Eq 21 cost over waist and tail motion, A sin(2 pi t/T + b) for each: one panel per
          (waist amplitude, tail amplitude) pair, each a waist-phase x tail-phase grid of
