@@ -54,16 +54,17 @@ def read_json(path: str | Path, what: str) -> object:
         raise LizardInputError(f"{what} {p} is a folder, not a JSON file")
     if not stat.S_ISREG(st.st_mode):
         raise LizardInputError(f"{what} {p} is not a plain file (a device or a pipe?)")
+    too_big = f"{what} {p} is over {MAX_BYTES >> 20} MiB: not a JSON file of ours"
     if st.st_size > MAX_BYTES:
-        raise LizardInputError(f"{what} {p} is over {MAX_BYTES >> 20} MiB: not a JSON file of ours")
+        raise LizardInputError(too_big)
     try:
         fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK)
         with os.fdopen(fd, "rb") as f:
             data = f.read(MAX_BYTES + 1)
     except OSError as exc:
         raise LizardInputError(f"cannot read {what} {p}: {exc.strerror}") from None
-    if len(data) > MAX_BYTES:
-        raise LizardInputError(f"{what} {p} is over {MAX_BYTES >> 20} MiB: not a JSON file of ours")
+    if len(data) > MAX_BYTES:  # it grew while we read
+        raise LizardInputError(too_big)
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError:

@@ -93,17 +93,23 @@ class _Lock:
             os.close(self.fd)
 
 
-def _others_around(out: Path) -> tuple[Path, str] | None:
-    """A folder above ``out``, or inside it, that another run holds: (folder, pid)."""
-    real = out.resolve()
-    for d in real.parents:
-        lock = d / LOCK_NAME
+def _refuse_others(what: Path, above: list[Path], below: Path | None = None) -> None:
+    """Refuse ``what`` while another run holds a folder of ``above`` or one inside ``below``.
+
+    Inside means up to :data:`NEST_DEPTH` levels down; this run's own locks do not count.
+
+    Raises:
+        LizardInputError: naming the holder's pid and the folder it writes.
+    """
+    locks = [d / LOCK_NAME for d in above]
+    if below is not None:
+        locks += [q.resolve() for q in _locks_below(below, NEST_DEPTH)]
+    for lock in locks:
         if lock not in _HELD and (pid := _holder(lock)) is not None:
-            return d, pid
-    for lock in _locks_below(real, NEST_DEPTH):
-        if lock.resolve() not in _HELD and (pid := _holder(lock)) is not None:
-            return lock.parent, pid
-    return None
+            raise LizardInputError(
+                f"{what} is in use by another lizard-mj run (pid {pid}) that writes "
+                f"{lock.parent}: wait for it to finish or choose another output"
+            )
 
 
 #: How deep the folders a run writes go below its output (``reproduce``'s
@@ -185,12 +191,8 @@ def owned_folder(out: Path) -> Iterator[Path]:
         _remove_empty(made)
         raise
     try:
-        if (other := _others_around(out)) is not None:
-            d, pid = other
-            raise LizardInputError(
-                f"{out} is in use by another lizard-mj run (pid {pid}) that writes {d}: wait "
-                "for it to finish or choose another output"
-            )
+        real = out.resolve()
+        _refuse_others(out, list(real.parents), below=real)
         recover(out)
         remove_stale(out)
         yield out
@@ -224,13 +226,8 @@ def owned_file(path: Path) -> Iterator[Path]:
         raise LizardInputError(f"cannot write {path}: its folder {parent} does not exist")
     lock = _Lock(parent / f".{path.name}.lock", str(path))
     try:
-        for d in (parent.resolve(), *parent.resolve().parents):
-            held = d / LOCK_NAME
-            if held not in _HELD and (pid := _holder(held)) is not None:
-                raise LizardInputError(
-                    f"{path} is in use by another lizard-mj run (pid {pid}) that writes {d}: "
-                    "wait for it to finish or choose another output"
-                )
+        real = parent.resolve()
+        _refuse_others(path, [real, *real.parents])
         for stale in parent.glob(f"{TMP_PREFIX}*-{path.name}"):  # of killed runs
             if _stale(stale):
                 stale.unlink(missing_ok=True)

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lizard_mj import defaults
+from lizard_mj import defaults, paper
 from lizard_mj.errors import LizardInputError
 from lizard_mj.mjutil import check_fits
 from lizard_mj.outputs import atomic_path
@@ -102,12 +102,22 @@ def read_mp4(path: Path) -> np.ndarray:
 
 
 def check_video(
-    camera: str, fps: float, slowdown: float, width: int, height: int, duration: float = 0.0
+    path: Path,
+    camera: str,
+    fps: float,
+    slowdown: float,
+    width: int,
+    height: int,
+    duration: float = 0.0,
+    name: str = "out",
 ) -> None:
-    """Raise :class:`LizardInputError` on a video setting that cannot be rendered.
+    """Raise :class:`LizardInputError` on a video that cannot be rendered, before any work.
 
-    ``duration`` (simulated s, an upper bound) also checks that the frames fit in memory.
+    ``path`` must name an .mp4 file (``name`` is its parameter in the message); ``duration``
+    (simulated s, an upper bound) also checks that the frames fit in memory.
     """
+    if Path(path).suffix.lower() != ".mp4":
+        raise LizardInputError(f"`{name}` must name an .mp4 file, got {path}")
     _check_frame(camera, width, height)
     _check_fits(len(frame_times(duration, fps, slowdown)), width, height)
 
@@ -270,17 +280,14 @@ def gait_video(
 
     Returns ``{"path", "frames", "width", "height", "fps", "sim_seconds"}``.
     """
-    from tqdm import tqdm
-
     from lizard_mj.biomech.gait import GaitConfig
     from lizard_mj.biomech.model import MORPHOLOGIES, SIDES
     from lizard_mj.biomech.sim import GaitSim
 
     if not (isinstance(periods, int) and 1 <= periods <= 50):
         raise LizardInputError(f"`periods` must be an integer in [1, 50], got {periods}")
-    if not str(out).lower().endswith(".mp4"):
-        raise LizardInputError(f"`out` must name an .mp4 file, got {out}")
-    check_video(camera, fps, slowdown, width, height)
+    shown_s = periods * (params.period_s or paper.GAIT_PERIOD)
+    check_video(out, camera, fps, slowdown, width, height, shown_s)
     sim = GaitSim(morph or MORPHOLOGIES["paper"], GaitConfig(periods=periods + 1))
     run = sim.run(params, inverse=True, inverse_window="all")
     m = sim.model
@@ -302,35 +309,10 @@ def gait_video(
             if stance[k, i]:
                 _add_arrow(scene, toe[k, i], grf[k, i], arrow_m_per_N)
 
-    times = frame_times(float(t[-1]), fps, slowdown)
-    bar = tqdm(total=len(times), desc="render", unit="frame", disable=not progress)
     try:
-        frames = render_frames(
-            m,
-            qpos,
-            t,
-            times,
-            camera=camera,
-            width=width,
-            height=height,
-            track_body=m.body("posterior").id,
-            decorate=decorate,
-            progress=bar.update,
-        )
+        return _render_to(out, m, qpos, t, camera, fps, slowdown, width, height, progress, decorate)
     finally:
-        bar.close()
         m.geom_rgba[foot_geoms] = base_rgba
-    write_mp4(Path(out), frames, fps)
-    h, w = frames[0].shape[:2]
-    return {
-        "path": str(out),
-        "frames": len(frames),
-        "width": w,
-        "height": h,
-        "fps": fps,
-        "sim_seconds": float(t[-1]),
-        "slowdown": slowdown,
-    }
 
 
 def theory_video(
@@ -350,19 +332,32 @@ def theory_video(
     The three-link scene has ``top`` and ``side`` cameras; ``track`` and the quad view's
     front and perspective tiles are free cameras that follow the posterior body.
     """
-    from tqdm import tqdm
-
-    if not str(out).lower().endswith(".mp4"):
-        raise LizardInputError(f"`video` must name an .mp4 file, got {out}")
-    check_video(camera, fps, slowdown, width, height)
+    check_video(out, camera, fps, slowdown, width, height, sim.nstep * sim.dt, "video")
     x = np.asarray(x, dtype=float)
     state, _, _ = sim.rollout(x[None])
     qpos, _ = sim.trajectory(x, state[0])
     t = sim.dt * np.arange(len(qpos))
-    m = sim.model
+    return _render_to(out, sim.model, qpos, t, camera, fps, slowdown, width, height, progress)
+
+
+def _render_to(
+    out: Path,
+    m,
+    qpos: np.ndarray,
+    t: np.ndarray,
+    camera: str,
+    fps: float,
+    slowdown: float,
+    width: int,
+    height: int,
+    progress: bool,
+    decorate: Callable | None = None,
+) -> dict:
+    """Render poses ``qpos`` at times ``t`` (s), following the posterior body, to ``out``."""
+    from tqdm import tqdm
+
     times = frame_times(float(t[-1]), fps, slowdown)
-    bar = tqdm(total=len(times), desc="render", unit="frame", disable=not progress)
-    try:
+    with tqdm(total=len(times), desc="render", unit="frame", disable=not progress) as bar:
         frames = render_frames(
             m,
             qpos,
@@ -372,10 +367,9 @@ def theory_video(
             width=width,
             height=height,
             track_body=m.body("posterior").id,
+            decorate=decorate,
             progress=bar.update,
         )
-    finally:
-        bar.close()
     write_mp4(Path(out), frames, fps)
     h, w = frames[0].shape[:2]
     return {

@@ -196,7 +196,7 @@ def _fig13_section(out: Path, tag: str, ga: dict, f13: list[dict], trend: dict) 
     lo_b, hi_b = (1e3 * v for v in PERIOD_BOUNDS)
     amp0, amp1 = trend["amplitude_deg"]
     fr = _read_json(out / f"fig13{tag}" / "fig13_summary.json") or {}
-    settled = trend.get("stride_trend_settled") or fr.get("stride_trend_settled") or {}
+    settled = fr.get("stride_trend_settled") or {}  # the sweep's; the trend here is re-read
     verdict = fig13_verdict(
         L, settled, (fr.get("settings") or {}).get("budget_per_amplitude", "n/a")
     )

@@ -135,7 +135,7 @@ class ResultStore:
                     f"cannot resume {self.folder}: part {part.name} was made with other settings "
                     f"than {self.meta_path.name} describes; rerun into another `out`"
                 )
-        read_parts(self.folder, self.name)  # a grid index in two parts: one clear error
+        read_parts(self.folder, self.name, ["index"])  # an index in two parts: one error
 
     def _schema_meta(self) -> dict[bytes, bytes]:
         return {META_KEY: to_json(self.meta, indent=None).encode()}
@@ -213,8 +213,10 @@ def part_files(parts: Path) -> dict[Path, tuple[int, int]]:
     return found
 
 
-def read_parts(folder: Path, name: str) -> list[dict]:
+def read_parts(folder: Path, name: str, columns: list[str] | None = None) -> list[dict]:
     """The finished rows of a table in progress (or killed), read without touching it.
+
+    ``columns`` reads only those (``index`` is always among them).
 
     Raises:
         LizardInputError: one grid index is in two parts (a part copied under a part's
@@ -223,7 +225,8 @@ def read_parts(folder: Path, name: str) -> list[dict]:
     rows: list[dict] = []
     seen: dict[int, str] = {}
     for p in part_files(Path(folder) / f"{name}.parts"):
-        for r in pq.read_table(p).to_pylist():
+        cols = None if columns is None else sorted({"index", *columns})
+        for r in pq.read_table(p, columns=cols).to_pylist():
             i = int(r["index"])
             if i in seen:
                 raise LizardInputError(

@@ -66,16 +66,28 @@ def tree_bytes(folder: Path) -> dict[str, str]:
     }
 
 
+def start(*argv, **popen) -> subprocess.Popen:
+    """Start ``lizard-mj argv`` in a child process (``popen``: Popen's keywords)."""
+    return subprocess.Popen([sys.executable, "-m", "lizard_mj.cli", *map(str, argv)], **popen)
+
+
+def start_until(marker: bytes, *argv) -> subprocess.Popen:
+    """Start ``lizard-mj argv`` and return once its stderr has shown ``marker``."""
+    proc = start(*argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    err = b""
+    while marker not in err:  # os.read returns what is there: tqdm writes without newlines
+        chunk = os.read(proc.stderr.fileno(), 4096)
+        assert chunk, err.decode()
+        err += chunk
+    return proc
+
+
 def interrupt_when(out: Path, pattern: str, *argv, timeout: float = 120.0):
     """Start ``lizard-mj`` and send it SIGINT once its stderr matches ``pattern``."""
     import re
     import threading
 
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "lizard_mj.cli", *map(str, argv)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-    )
+    proc = start(*argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     err: list[str] = []
     fd = proc.stderr.fileno()  # os.read returns what is there: tqdm writes without newlines
     chunks = iter(lambda: os.read(fd, 4096), b"")

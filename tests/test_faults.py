@@ -6,7 +6,6 @@ tests/test_sweep_faults.py)."""
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -17,6 +16,7 @@ import pytest
 from faults_helpers import cli as _cli
 from faults_helpers import hashes as _hashes
 from faults_helpers import interrupt_when as _interrupt_when
+from faults_helpers import start, start_until
 from faults_helpers import tree_bytes as _bytes
 
 from lizard_mj import outputs, ownership
@@ -68,7 +68,7 @@ def test_gait_killed_at_each_step_of_its_commit_leaves_old_or_new(tmp_path, gait
     _cli("gait", "--preset", "authors", "--out", out, "--quiet")
     rc = _killed_at(k, "gait", "--preset", "optimum", "--out", out, "--quiet")
     assert rc == -signal.SIGKILL
-    outputs.recover(out)  # what every reader and the next run do first
+    outputs.recover(out)  # what the next run into the folder does first
     now = _hashes(out, GAIT_SET)
     assert now in (gait_sets["authors"], gait_sets["optimum"]), (k, now)
     # k = 1 is the journal itself: the kill came before the commit, the old set stands
@@ -82,19 +82,7 @@ def test_gait_killed_from_outside_at_random_times(tmp_path, gait_sets):
     out = tmp_path / "run"
     _cli("gait", "--preset", "authors", "--out", out, "--quiet")
     for delay in (1.2, 2.6):
-        p = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "lizard_mj.cli",
-                "gait",
-                "--preset",
-                "optimum",
-                "--out",
-                str(out),
-                "--quiet",
-            ]
-        )
+        p = start("gait", "--preset", "optimum", "--out", out, "--quiet")
         time.sleep(delay)
         p.send_signal(signal.SIGKILL)
         p.wait()
@@ -195,19 +183,7 @@ def test_render_killed_before_its_rename_keeps_the_old_video(tmp_path):
 
 def test_two_runs_into_one_folder_one_refused_the_other_intact(tmp_path, gait_sets):
     out = tmp_path / "run"
-    first = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "lizard_mj.cli",
-            "gait",
-            "--preset",
-            "optimum",
-            "--out",
-            str(out),
-            "--quiet",
-        ]
-    )
+    first = start("gait", "--preset", "optimum", "--out", out, "--quiet")
     lock = out / ownership.LOCK_NAME
     for _ in range(600):  # until the first run holds the folder
         if lock.exists() and lock.read_text().strip() == str(first.pid):
@@ -223,7 +199,8 @@ def test_two_runs_into_one_folder_one_refused_the_other_intact(tmp_path, gait_se
 
 def test_owning_a_folder_removes_only_our_stale_temporaries(tmp_path):
     (tmp_path / "gait").mkdir()
-    ours = [tmp_path / ".tmp-123-gait.json", tmp_path / "gait" / ".tmp-9-series.npz"]
+    dead = 4194305  # past Linux's largest pid_max (2^22): no process has it
+    ours = [tmp_path / f".tmp-{dead}-gait.json", tmp_path / "gait" / f".tmp-{dead}-series.npz"]
     theirs = [tmp_path / ".tmp-notes", tmp_path / ".tmp-x-y", tmp_path / "a" / "b" / ".tmp-1-z"]
     for p in ours + theirs:
         p.parent.mkdir(parents=True, exist_ok=True)
@@ -261,16 +238,8 @@ def _gone(pids: set[int], timeout: float = 20.0) -> bool:
 def test_process_workers_die_with_their_parent(tmp_path, sig):
     out = tmp_path / "opt"
     argv = ["optimize", "--backend", "processes", "--workers", "2", "--restarts", "0"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "lizard_mj.cli", *argv, "--budget", "5000", "--out", str(out)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-    )
-    err = b""
-    while b"cma-es" not in err:  # the workers are up once the search's bar shows
-        chunk = os.read(proc.stderr.fileno(), 4096)
-        assert chunk, err.decode()
-        err += chunk
+    # the workers are up once the search's bar shows
+    proc = start_until(b"cma-es", *argv, "--budget", "5000", "--out", out)
     kids = _children(proc.pid)
     assert len(kids) >= 2
     proc.send_signal(sig)
@@ -286,29 +255,8 @@ def test_process_workers_die_with_their_parent(tmp_path, sig):
 
 def test_a_run_into_a_sub_folder_of_a_running_search_is_refused(tmp_path):
     out = tmp_path / "opt"
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "lizard_mj.cli",
-            "optimize",
-            "--backend",
-            "serial",
-            "--restarts",
-            "0",
-            "--budget",
-            "5000",
-            "--out",
-            str(out),
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-    )
-    err = b""
-    while b"cma-es" not in err:
-        chunk = os.read(proc.stderr.fileno(), 4096)
-        assert chunk, err.decode()
-        err += chunk
+    search = ("optimize", "--backend", "serial", "--restarts", "0", "--budget", "5000")
+    proc = start_until(b"cma-es", *search, "--out", out)
     for argv in (
         ["gait", "--preset", "authors", "--quiet", "--out", out / "gait"],
         ["gait", "--preset", "authors", "--quiet", "--out", out / "interrupted" / "gait"],

@@ -18,25 +18,26 @@ from lizard_mj import outputs
 pytestmark = pytest.mark.slow
 
 
-def _sweep(out, *extra, env=None, check=True):
-    return _cli(
+def _fig10_argv(out, resolution: int = 3) -> list:
+    """A small Fig 10 sweep: one 10 deg panel of resolution^2 points, every point flushed."""
+    return [
         "sweep",
         "fig10",
         "--resolution",
-        "3",
+        resolution,
         "--amplitudes",
-        "10",
+        10,
         "--backend",
         "serial",
-        "--quiet",
         "--flush-every",
-        "0",
+        0,
         "--out",
         out,
-        *extra,
-        env=env,
-        check=check,
-    )
+    ]
+
+
+def _sweep(out, *extra, env=None, check=True):
+    return _cli(*_fig10_argv(out), "--quiet", *extra, env=env, check=check)
 
 
 @pytest.fixture(scope="module")
@@ -60,21 +61,7 @@ def test_resume_without_meta_is_refused(tmp_path, clean_sweep):
 def test_a_part_of_other_settings_is_refused(tmp_path):
     out, other = tmp_path / "s", tmp_path / "o"
     _sweep(out)
-    _cli(
-        "sweep",
-        "fig10",
-        "--resolution",
-        "2",
-        "--amplitudes",
-        "10",
-        "--backend",
-        "serial",
-        "--quiet",
-        "--flush-every",
-        "0",
-        "--out",
-        other,
-    )
+    _cli(*_fig10_argv(other, resolution=2), "--quiet")
     stray = next((other / "fig10.parts").glob("part-*.parquet"))
     stray.rename(out / "fig10.parts" / "part-999999-1.parquet")
     r = _sweep(out, "--resume", check=False)
@@ -111,21 +98,7 @@ sys.exit(main(sys.argv[2:]))
 
 def test_a_full_disk_loses_no_finished_point(tmp_path, clean_sweep):
     out = tmp_path / "s"
-    argv = [
-        "sweep",
-        "fig10",
-        "--resolution",
-        "3",
-        "--amplitudes",
-        "10",
-        "--backend",
-        "serial",
-        "--quiet",
-        "--flush-every",
-        "0",
-        "--out",
-        str(out),
-    ]
+    argv = [*map(str, _fig10_argv(out)), "--quiet"]
     r = subprocess.run(
         [sys.executable, "-c", _FULL_DISK, "4", *argv], capture_output=True, text=True, timeout=600
     )
@@ -139,25 +112,22 @@ def test_a_full_disk_loses_no_finished_point(tmp_path, clean_sweep):
     assert pq.read_table(out / "fig10.parquet").to_pylist() == clean_sweep
 
 
-def _fig13(out, *extra, check=True):
-    return _cli(
+def _fig13_argv(out, amplitudes=(2, 4), budget: int = 10) -> list:
+    """A small Fig 13 sweep: one pass up ``amplitudes`` (deg), ``budget`` evaluations each."""
+    return [
         "sweep",
         "fig13",
         "--amplitudes",
-        "2",
-        "4",
+        *amplitudes,
         "--budget",
-        "10",
+        budget,
         "--passes",
-        "1",
+        1,
         "--backend",
         "serial",
-        "--quiet",
         "--out",
         out,
-        *extra,
-        check=check,
-    )
+    ]
 
 
 def test_ctrl_c_in_a_sweep_keeps_its_points_and_every_finished_result(tmp_path):
@@ -165,23 +135,12 @@ def test_ctrl_c_in_a_sweep_keeps_its_points_and_every_finished_result(tmp_path):
     into a folder that holds the other's finished result: exit 130 and one line naming where
     the finished points are; the finished files byte for byte; a resume finishes the table."""
     out = tmp_path / "s"
-    _fig13(out)
+    _cli(*_fig13_argv(out), "--quiet")
     fig13 = _bytes(out)
     rc, err = _interrupt_when(
         out,
         r"fig10: +\d+%.*\| +([3-9]|[1-2]\d)/36",
-        "sweep",
-        "fig10",
-        "--resolution",
-        "6",
-        "--amplitudes",
-        "10",
-        "--backend",
-        "serial",
-        "--flush-every",
-        "0",
-        "--out",
-        out,
+        *_fig10_argv(out, resolution=6),
     )
     assert rc == 130 and "Traceback" not in err, err
     last = err.strip().splitlines()[-1]
@@ -190,8 +149,7 @@ def test_ctrl_c_in_a_sweep_keeps_its_points_and_every_finished_result(tmp_path):
     after = _bytes(out)
     assert {k: after[k] for k in fig13} == fig13  # every finished fig13 file as it was
     assert not (out / "fig10.parquet").exists() and not (out / "fig10_summary.json").exists()
-    grid = ("--resolution", "6", "--amplitudes", "10", "--backend", "serial", "--quiet")
-    _cli("sweep", "fig10", *grid, "--resume", "--out", out)
+    _cli(*_fig10_argv(out, resolution=6), "--quiet", "--resume")
     rows = pq.read_table(out / "fig10.parquet").to_pylist()
     assert sorted(r["index"] for r in rows) == list(range(36))
     after = _bytes(out)
@@ -204,24 +162,8 @@ def test_ctrl_c_in_a_sweep_keeps_its_points_and_every_finished_result(tmp_path):
         for name in fig10:
             (other / name).parent.mkdir(parents=True, exist_ok=True)
             (other / name).write_bytes((out / name).read_bytes())
-        rc, err = _interrupt_when(
-            other,
-            pattern,
-            "sweep",
-            "fig13",
-            "--amplitudes",
-            "2",
-            "4",
-            "6",
-            "--budget",
-            "60",
-            "--passes",
-            "1",
-            "--backend",
-            "serial",
-            "--out",
-            other,
-        )
+        argv = _fig13_argv(other, amplitudes=(2, 4, 6), budget=60)
+        rc, err = _interrupt_when(other, pattern, *argv)
         assert rc == 130 and "Traceback" not in err and "budget too small" not in err, err
         last = err.strip().splitlines()[-1]
         assert last.startswith("lizard-mj: interrupted: ") and "amplitude searches" in last

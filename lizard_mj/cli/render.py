@@ -87,16 +87,10 @@ def add_parsers(sub) -> None:
 
 def cmd_render(args) -> int:
     """Run ``lizard-mj render``."""
-    from lizard_mj.errors import LizardInputError
-    from lizard_mj.render import check_video, gait_video
+    from lizard_mj.render import gait_video
 
-    if args.out.suffix.lower() != ".mp4":  # before any simulation
-        raise LizardInputError(f"--out must name an .mp4 file, got {args.out}")
-    params = gait_params(args)
-    shown_s = args.periods * (params.period_s or paper.GAIT_PERIOD)
-    check_video(args.camera, args.fps, args.slowdown, args.width, args.height, shown_s)
     info = gait_video(
-        params,
+        gait_params(args),
         args.out,
         camera=args.camera,
         periods=args.periods,

@@ -181,16 +181,14 @@ def cmd_theory(args) -> int:
     if args.video is not None:
         from lizard_mj.render import check_video
 
-        if args.video.suffix.lower() != ".mp4":
-            raise LizardInputError(f"--video must name an .mp4 file, got {args.video}")
         runs = cfg.warmup_periods + cfg.measure_periods
-        check_video(
-            args.camera, args.fps, args.slowdown, args.width, args.height, runs * cfg.period
-        )
+        video = (args.camera, args.fps, args.slowdown, args.width, args.height)
+        check_video(args.video, *video, runs * cfg.period, "video")  # before any work
     from lizard_mj.three_link.sim import ThreeLinkSim
 
-    # The integrator and the step are checked here, before the progress bar and any work.
-    ThreeLinkSim(
+    # The integrator and the step are checked here, before the progress bar and any work;
+    # the video renders on this simulator.
+    sim = ThreeLinkSim(
         morphs[names[0]], cfg, integrator=args.integrator, timestep=args.timestep, nthread=1
     )
     out = args.out
@@ -214,7 +212,7 @@ def cmd_theory(args) -> int:
         print(f"\nwrote {out}")
     if args.video is not None:
         from lizard_mj.render import theory_video
-        from lizard_mj.three_link.sim import ThreeLinkSim, Undulation
+        from lizard_mj.three_link.sim import Undulation
 
         rec = records[0]
         x = Undulation.from_degrees(
@@ -223,9 +221,6 @@ def cmd_theory(args) -> int:
             rec["tail_amplitude_deg"],
             rec["tail_phase_rad"],
         ).vector()
-        sim = ThreeLinkSim(
-            morphs[names[0]], cfg, integrator=args.integrator, timestep=args.timestep, nthread=1
-        )
         info = theory_video(
             sim,
             x,

@@ -30,6 +30,16 @@ from lizard_mj.biomech.gait import joint_motion
 from lizard_mj.biomech.model import SIDES
 from lizard_mj.biomech.sim import zxy_angles
 
+#: The stride measures compared side by side, each a number (the tiptoe extent is per axis).
+STRIDE_METRICS = (
+    "stride_length_mm",
+    "speed_m_s",
+    "stride_width_mm",
+    "duty_factor",
+    "both_feet_up",
+    "hip_height_mm",
+)
+
 HEADING = np.array([[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]])
 LEGS = (("fore", "left"), ("fore", "right"), ("hind", "left"), ("hind", "right"))
 #: Their q1..q33, by our joint names.

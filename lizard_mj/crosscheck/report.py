@@ -9,6 +9,7 @@ import numpy as np
 
 from lizard_mj.biomech.model import MORPHOLOGIES
 from lizard_mj.crosscheck import authors_run, compare
+from lizard_mj.crosscheck.compare import STRIDE_METRICS
 
 
 def _fmt(v, digits: int = 4) -> str:
@@ -54,14 +55,7 @@ def markdown(records: list[dict], repo_commit: str | None) -> str:
         "|---|---|---|---|---|---|---|",
     ]
     for r in records:
-        for key in (
-            "stride_length_mm",
-            "speed_m_s",
-            "stride_width_mm",
-            "duty_factor",
-            "both_feet_up",
-            "hip_height_mm",
-        ):
+        for key in STRIDE_METRICS:
             row = r["metrics"][key]
             lines.append(
                 f"| {r['gait']} | {key} | {_fmt(row['authors_code'])} | "

@@ -28,6 +28,7 @@ import numpy as np
 from lizard_mj.biomech.gait import GaitConfig, GaitParams, preset
 from lizard_mj.biomech.model import MORPHOLOGIES, compile_model
 from lizard_mj.crosscheck import authors_run, compare
+from lizard_mj.crosscheck.compare import STRIDE_METRICS
 from lizard_mj.crosscheck.report import figures, markdown
 from lizard_mj.errors import LizardInputError
 
@@ -110,14 +111,7 @@ def _max_diff(a: np.ndarray, b: np.ndarray, start: int) -> dict:
 
 def _metric_rows(theirs: dict, others: dict[str, dict]) -> dict:
     rows = {}
-    for key in (
-        "stride_length_mm",
-        "speed_m_s",
-        "stride_width_mm",
-        "duty_factor",
-        "both_feet_up",
-        "hip_height_mm",
-    ):
+    for key in STRIDE_METRICS:
         t = theirs[key]
         rows[key] = {"authors_code": t}
         for name, m in others.items():
