@@ -27,6 +27,11 @@ def _times(R: np.ndarray, A: np.ndarray) -> np.ndarray:
     return (R.reshape(-1, 3) @ A).reshape(R.shape)
 
 
+def apply_rotation(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R @ v for a stack R (n, 3, 3) and one vector v (3,), as one BLAS product (n, 3)."""
+    return (R.reshape(-1, 3) @ v).reshape(R.shape[:-1])
+
+
 def _turn(R: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """R @ Rot(axis, angle) for a stack of frames (Rodrigues: I + sin K + (1 - cos) K^2)."""
     s, c = np.sin(angle)[:, None], np.cos(angle)[:, None]
@@ -65,28 +70,29 @@ def batch_kinematics(
         while b > 0 and b not in needed:
             needed.add(b)
             b = int(model.body_parentid[b])
-    pos = np.zeros((model.nbody, n, 3))
-    mat = np.zeros((model.nbody, n, 3, 3))
-    mat[0] = np.eye(3)
+    # Only the needed bodies' frames are kept (a dense (nbody, n, 3, 3) array costs more to
+    # allocate than the recursion itself); the world body's frame is the identity.
+    pos = {0: np.zeros((n, 3))}
+    mat = {0: np.broadcast_to(np.eye(3), (n, 3, 3))}
     for b in sorted(needed):
-        parent = model.body_parentid[b]
+        parent = int(model.body_parentid[b])
         if model.body_mocapid[b] >= 0:  # mocap bodies: their own pose, not needed here
-            mat[b] = _quat_mat(model.body_quat[b])
-            pos[b] = model.body_pos[b]
+            mat[b] = np.broadcast_to(_quat_mat(model.body_quat[b]), (n, 3, 3))
+            pos[b] = np.broadcast_to(model.body_pos[b], (n, 3))
             continue
-        p = pos[parent] + mat[parent] @ model.body_pos[b]
+        p = pos[parent] + apply_rotation(mat[parent], model.body_pos[b])
         R = _times(mat[parent], _quat_mat(model.body_quat[b]))
         for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b]):
             q = qpos[:, model.jnt_qposadr[j]]
             axis = model.jnt_axis[j]
             if model.jnt_type[j] == _SLIDE:
-                p = p + (R @ axis) * q[:, None]
+                p = p + apply_rotation(R, axis) * q[:, None]
             else:
-                anchor = p + R @ model.jnt_pos[j]
+                anchor = p + apply_rotation(R, model.jnt_pos[j])
                 R = _turn(R, axis, q)
-                p = anchor - R @ model.jnt_pos[j]
+                p = anchor - apply_rotation(R, model.jnt_pos[j])
         pos[b], mat[b] = p, R
-    return pos[ids].transpose(1, 0, 2), mat[ids].transpose(1, 0, 2, 3)
+    return np.stack([pos[b] for b in ids], axis=1), np.stack([mat[b] for b in ids], axis=1)
 
 
 def batch_com(model: mujoco.MjModel, xpos: np.ndarray, xmat: np.ndarray) -> np.ndarray:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from lizard_mj.biomech.fk import batch_kinematics
+from lizard_mj.biomech.fk import apply_rotation, batch_kinematics
 from lizard_mj.biomech.gait import GaitConfig, GaitParams, joint_motion
 from lizard_mj.biomech.layout import LEGS, Layout
 from lizard_mj.biomech.model import SIDES
@@ -78,7 +78,10 @@ def leg_frames(m: mujoco.MjModel, layout: Layout, qpos: np.ndarray) -> tuple[dic
     """
     xpos, xmat = batch_kinematics(m, qpos, layout.tibia)
     tib = {leg: xmat[:, j] for j, leg in enumerate(LEGS)}
-    ankle = {leg: xpos[:, j] + xmat[:, j] @ layout.foot_off[j] for j, leg in enumerate(LEGS)}
+    ankle = {
+        leg: xpos[:, j] + apply_rotation(xmat[:, j], layout.foot_off[j])
+        for j, leg in enumerate(LEGS)
+    }
     return tib, ankle
 
 
