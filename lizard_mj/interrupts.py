@@ -5,6 +5,11 @@ Inside :func:`stop_requests` the first SIGINT only sets a flag (:func:`requested
 budget were spent, so nothing depends on where Python happens to raise KeyboardInterrupt
 (inside a MuJoCo call, a library's ``except:``). A second Ctrl-C raises KeyboardInterrupt as
 usual.
+
+SIGTERM (:func:`on_sigterm`, installed by the command line) raises :class:`Terminated` where
+Python runs next, and since a library's bare ``except:`` may swallow that raise (pycma has
+several), it also sets a flag that every stop check (:func:`requested`) turns into the same
+raise: a terminated run stops at the latest after the batch in progress.
 """
 
 from __future__ import annotations
@@ -15,10 +20,28 @@ import threading
 from collections.abc import Iterator
 
 _requested = threading.Event()
+_terminated = threading.Event()
+
+
+class Terminated(BaseException):
+    """SIGTERM: the run stops and cleans up as for a second Ctrl-C (exit status 143)."""
+
+
+def on_sigterm(signum, frame) -> None:
+    """SIGTERM's handler: remember it, and raise :class:`Terminated` here."""
+    _terminated.set()
+    raise Terminated
+
+
+def forget_termination() -> None:
+    """Clear a SIGTERM remembered by :func:`on_sigterm` (a new command starts)."""
+    _terminated.clear()
 
 
 def requested() -> bool:
-    """Whether Ctrl-C asked the running search to stop."""
+    """Whether Ctrl-C asked the running search to stop; raises :class:`Terminated` after SIGTERM."""
+    if _terminated.is_set():
+        raise Terminated
     return _requested.is_set()
 
 

@@ -200,3 +200,21 @@ def test_a_journal_whose_sub_folder_went_away_is_finished_for_the_rest(tmp_path)
     outputs.recover(tmp_path)
     assert _tree(tmp_path) == {"a.json": "new a"}
     assert not (tmp_path / outputs.JOURNAL_NAME).exists()
+
+
+def test_a_swallowed_sigterm_still_stops_at_the_next_stop_check():
+    """SIGTERM raised inside a library's bare ``except:`` (pycma has several) is not lost:
+    the next stop check between batches raises it again."""
+    from lizard_mj import interrupts
+
+    interrupts.forget_termination()
+    try:
+        try:
+            interrupts.on_sigterm(15, None)
+        except:  # noqa: E722 - what a library may do with it
+            pass
+        with pytest.raises(interrupts.Terminated):
+            interrupts.requested()
+    finally:
+        interrupts.forget_termination()
+    assert interrupts.requested() is False

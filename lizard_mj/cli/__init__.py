@@ -15,6 +15,7 @@ import sys
 import threading
 from pathlib import Path
 
+from lizard_mj import interrupts
 from lizard_mj.cli import crosscheck, gait, render, search, theory
 from lizard_mj.cli.common import Parser
 from lizard_mj.errors import LizardInputError, as_flags
@@ -61,14 +62,6 @@ def _outputs(args) -> list[tuple[str, object]]:
     return [(kind, path) for kind, path, _ in out]
 
 
-class _Terminated(BaseException):
-    """SIGTERM, raised where Python runs next so that a run cleans up as for Ctrl-C."""
-
-
-def _on_sigterm(signum, frame) -> None:
-    raise _Terminated
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lizard-mj`` console script."""
     parser = build_parser()
@@ -92,7 +85,8 @@ def main(argv: list[str] | None = None) -> int:
     quiet_mujoco()
     commands = {name: fn for mod in MODULES for name, fn in mod.COMMANDS.items()}
     main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _on_sigterm) if main_thread else None
+    interrupts.forget_termination()
+    previous = signal.signal(signal.SIGTERM, interrupts.on_sigterm) if main_thread else None
     try:
         with contextlib.ExitStack() as stack:
             # One run owns its outputs: a second run into them stops here, before any work.
@@ -102,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     except Interrupted as exc:
         print(f"lizard-mj: interrupted: {as_flags(str(exc))}", file=sys.stderr)
         return 130
-    except _Terminated:
+    except interrupts.Terminated:
         print(
             "lizard-mj: terminated (SIGTERM); finished results are kept, staged files removed",
             file=sys.stderr,
