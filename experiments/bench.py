@@ -30,8 +30,11 @@ and for the gait search and sweeps, in one run on the same points:
   threads) first comes within 1 % of the cost it ends with;
 * ``cmaes_free_period_to_1pct_s``: the same for ``lizard-mj optimize --free-period`` (ten
   parameters), on the fastest local backend of this run (target <= 2 min on 2 cores);
-* ``fig13_free_period_sweep_s``: the whole default ``lizard-mj sweep fig13`` (period free,
-  20 amplitudes, up and back down, 200 evaluations each) on that backend (target <= 10 min).
+* ``fig13_free_period_sweep_projected_s``: the whole default ``lizard-mj sweep fig13`` (period
+  free, 20 amplitudes, up and back down, 200 evaluations each) on that backend, projected from
+  its first three searches, and ``fig13_settled_sweep_projected_s`` the same at the settled
+  budget (400, ``defaults.FIG13_SETTLED_BUDGET``; target <= 10 min); with ``--full-fig13``
+  the default sweep is timed whole instead, as ``fig13_free_period_sweep_s``.
 
 and for the dm_control environments (``envs``), each task:
 
@@ -45,6 +48,7 @@ table of this run), and prints the ratios.
 
 Usage: python experiments/bench.py [--batch N] [--repeats N] [--threads N] [--out FILE]
        [--only-gait | --only-search | --only-envs] [--points N] [--skip-cmaes]
+       [--skip-fig13 | --full-fig13]
 """
 
 from __future__ import annotations
@@ -218,12 +222,19 @@ def write_performance(res: dict, path: Path) -> None:
         res.get("cmaes_free_period_to_1pct_s"),
         "s",
     )
-    add(
-        f"Fig 13 sweep, period free, 20 amplitudes x 2 passes x 200 evaluations "
-        f"({res.get('fig13_free_period_backend')})",
-        res.get("fig13_free_period_sweep_s"),
-        "s",
-    )
+    f13 = "Fig 13 sweep, period free, 20 amplitudes x 2 passes x {} evaluations"
+    f13 += f" ({res.get('fig13_free_period_backend')})"
+    timed = res.get("fig13_projection_searches_timed")
+    add(f13.format(res.get("fig13_default_budget", 200)), res.get("fig13_free_period_sweep_s"), "s")
+    for key, budget in (
+        ("fig13_free_period_sweep_projected_s", res.get("fig13_default_budget")),
+        ("fig13_settled_sweep_projected_s", res.get("fig13_settled_budget")),
+    ):
+        add(
+            f13.format(budget) + f", projected from its first {timed} searches (`{key}`)",
+            res.get(key),
+            "s",
+        )
     for task, r in (res.get("envs") or {}).items():
         add(f"env `{task}`: control steps (0.5 ms)", r["env_steps_per_s"], "per s")
         add(f"env `{task}`: Physics.step(50) / raw mj_step(50)", r["physics_ratio_vs_mj_step"], "x")
@@ -252,7 +263,9 @@ def write_performance(res: dict, path: Path) -> None:
     tmp.replace(path)
 
 
-def bench_search(points: int, skip_cmaes: bool, skip_fig13: bool = False) -> dict:
+def bench_search(
+    points: int, skip_cmaes: bool, skip_fig13: bool = False, full_fig13: bool = False
+) -> dict:
     """Evaluations per second per backend, raw rollout floor, Fig 10 and CMA-ES projections."""
     import importlib.util
 
@@ -280,10 +293,10 @@ def bench_search(points: int, skip_cmaes: bool, skip_fig13: bool = False) -> dic
         print(f"  {backend:10s} {rates[backend]:7.1f} evaluations/s")
     # The raw floor: the same steps per evaluation as one threaded rollout call.
     gs = spec.build()
-    n_steps = []  # an evaluation's steps follow from its plan: settle, then one period
+    n_steps = []  # an evaluation's steps: from its start until two windows agree
     for x in xs[:8]:
         try:
-            n_steps.append(gs.settle_step(gs.plan(bgait.GaitParams.from_vector(x))) + gs.n_period)
+            n_steps.append(gs.evaluate(bgait.GaitParams.from_vector(x))["steps"])
         except LizardInputError:  # a grid point that cannot run has no steps
             pass
     nstep = int(np.mean(n_steps))
@@ -363,25 +376,76 @@ def bench_search(points: int, skip_cmaes: bool, skip_fig13: bool = False) -> dic
             f"{res.wall_s:.1f} s"
         )
     if not skip_fig13:
-        import tempfile
+        out.update(bench_fig13(fast, full_fig13))
+    return out
 
-        with tempfile.TemporaryDirectory() as tmp, Evaluator(EvalSpec(), fast) as ev:
-            ev.map([bgait.preset("authors").vector()] * ev.workers)
-            t = time.perf_counter()
-            s13 = sweeps.run_fig13(
-                Path(tmp) / "fig13",
-                ev,
-                start=bgait.preset("authors"),
-                progress=False,
-                command=["bench"],
-            )
-            wall = time.perf_counter() - t
-        out.update(fig13_free_period_sweep_s=wall, fig13_free_period_backend=fast)
+
+#: Amplitudes (deg) of the timed part of a projected Fig 13 sweep: its first searches.
+FIG13_TIMED_AMPLITUDES = (2.0, 4.0, 6.0)
+
+
+def _fig13(backend: str, amplitudes, budget: int, passes: int | None) -> tuple[float, dict]:
+    """Wall time (s) and summary of a period-free Fig 13 sweep on ``backend``."""
+    import tempfile
+
+    from lizard_mj.biomech import sweeps
+    from lizard_mj.biomech.parallel import EvalSpec, Evaluator
+
+    with tempfile.TemporaryDirectory() as tmp, Evaluator(EvalSpec(), backend) as ev:
+        ev.map([bgait.preset("authors").vector()] * ev.workers)  # workers up before timing
+        t = time.perf_counter()
+        summary = sweeps.run_fig13(
+            Path(tmp) / "fig13",
+            ev,
+            start=bgait.preset("authors"),
+            amplitudes_deg=amplitudes,
+            budget=budget,
+            passes=passes,
+            progress=False,
+            command=["bench"],
+        )
+        return time.perf_counter() - t, summary
+
+
+def bench_fig13(backend: str, full: bool) -> dict:
+    """The period-free Fig 13 sweep: timed whole (``full``) or projected from its first searches.
+
+    A sweep is a chain of CMA-ES searches (20 amplitudes, up and back down), each warm-started
+    from the one before, so its time is the number of searches times the time of one. The
+    projection times the first :data:`FIG13_TIMED_AMPLITUDES` searches (one pass) at the
+    sweep's default budget and at the settled budget, and scales each to 20 x 2 searches.
+    """
+    from lizard_mj import defaults, paper
+
+    n_full = 2 * len(paper.FIG13_AMPLITUDES_DEG)
+    out: dict = {"fig13_free_period_backend": backend}
+    budgets = {"default": defaults.FIG13["budget"], "settled": defaults.FIG13_SETTLED_BUDGET}
+    if full:
+        wall, s13 = _fig13(backend, paper.FIG13_AMPLITUDES_DEG, budgets["default"], None)
+        out["fig13_free_period_sweep_s"] = wall
         rho = s13["trend"]["stride_length_mm"]["rho"]
         print(
-            f"  Fig 13 with the period free (20 amplitudes x 2 passes x 200, {fast}): "
-            f"{wall:.0f} s; stride vs amplitude Spearman rho {rho:+.2f}"
+            f"  Fig 13 with the period free (20 amplitudes x 2 passes x {budgets['default']}, "
+            f"{backend}): {wall:.0f} s; stride vs amplitude Spearman rho {rho:+.2f}"
         )
+    for which, budget in budgets.items():
+        if full and which == "default":
+            continue
+        wall, _ = _fig13(backend, FIG13_TIMED_AMPLITUDES, budget, 1)
+        per = wall / len(FIG13_TIMED_AMPLITUDES)
+        key = (
+            "fig13_free_period_sweep_projected_s"
+            if which == "default"
+            else ("fig13_settled_sweep_projected_s")
+        )
+        out[key] = per * n_full
+        out[f"fig13_{which}_budget"] = budget
+        print(
+            f"  Fig 13 with the period free, {budget} evaluations a search ({backend}): "
+            f"{per:.1f} s a search over the first {len(FIG13_TIMED_AMPLITUDES)}, "
+            f"{per * n_full:.0f} s projected for {n_full} searches"
+        )
+    out["fig13_projection_searches_timed"] = len(FIG13_TIMED_AMPLITUDES)
     return out
 
 
@@ -407,6 +471,11 @@ def main() -> None:
     p.add_argument(
         "--skip-fig13", action="store_true", help="skip the period-free Fig 13 sweep timing"
     )
+    p.add_argument(
+        "--full-fig13",
+        action="store_true",
+        help="time the whole default Fig 13 sweep (7-14 min on 2 cores) instead of projecting it",
+    )
     p.add_argument("--only-envs", action="store_true", help="time the dm_control tasks only")
     p.add_argument(
         "--doc",
@@ -426,7 +495,12 @@ def main() -> None:
         return
     if not args.only_gait:
         print("gait search engine (Fig 10 grid points)")
-        previous.update(bench_search(args.points, args.skip_cmaes, args.skip_fig13))
+        if not args.skip_fig13:  # an earlier run's Fig 13 keys never pass for this run's
+            for key in [k for k in previous if k.startswith("fig13_")]:
+                del previous[key]
+        previous.update(
+            bench_search(args.points, args.skip_cmaes, args.skip_fig13, args.full_fig13)
+        )
         args.out.write_text(json.dumps(previous, indent=2))
     if args.only_search:
         print(f"wrote {args.out}")

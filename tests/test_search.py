@@ -35,22 +35,72 @@ def gs():
     return sim.GaitSim()
 
 
-def test_evaluate_is_the_full_runs_cost(gs):
-    """One period after both feet have landed costs what the 4th period of a long run does."""
-    for x in [AUTHORS, *_points(2, seed=3)]:
+def _settled(gs, p: gait.GaitParams, periods: int = 6) -> tuple[float, float]:
+    """Eq 21 cost and mean speed of the last of ``periods`` periods of one long run."""
+    plan = gs.plan(p)
+    n = gs.n_period
+    fw = gs.forward(plan, periods * n)
+    a = (periods - 1) * n
+    acting = gs._acting(fw.start[a:], fw.after[a:], fw.sensor[a:], fw.stance[a:])[2]
+    vel = gs.layout.sensor(fw.sensor[a:], "com_vel")[:, :2].mean(axis=0)
+    return float((acting[:, gs.layout.cost_cols] ** 2).sum(axis=1).mean()), float(
+        np.linalg.norm(vel)
+    )
+
+
+def test_evaluate_is_the_settled_runs_cost(gs):
+    """The search's evaluation costs what the last of six periods does, to 0.1 %.
+
+    On a fixed set: the authors' and optimum presets, two perturbed gaits, one with a period
+    of its own, and a Fig 10 point at the sweep's step. Measured (experiments/
+    window_accuracy.py): within 5.7e-4 over 37 gaits, the rule it replaced 2.1e-3.
+    """
+    fig10 = sweeps.fig10_points(sweeps.FIG10_AMPLITUDES_DEG, sweeps.FIG10_RESOLUTION)[4321]
+    cases = [
+        (gs, AUTHORS),
+        (gs, gait.preset("optimum").vector()),
+        *((gs, x) for x in _points(2, seed=3)),
+        (gs, np.r_[_points(1, seed=4)[0], 0.045]),
+        (sim.GaitSim(timestep=2e-5), sweeps.fig10_vector(AUTHORS, fig10)),
+    ]
+    for s, x in cases:
         p = gait.GaitParams.from_vector(x)
-        fast = gs.evaluate(p)
-        run = gs.run(p)
-        full = study.measure(gs, run)
-        # Measured: cost within 2.6e-3, speed within 4.5e-4 (a welded gait settles more
-        # slowly than a pinned toe did: the stance leg's braced servos).
-        assert fast["cost_eq21"] == pytest.approx(full["cost_eq21"], rel=3e-3)
-        assert fast["speed_m_s"] == pytest.approx(full["speed_m_s"], rel=5e-4)
-        assert fast["stride_length_mm"] == pytest.approx(full["stride_length_mm"], rel=1e-3)
-        assert fast["duty_factor"] == pytest.approx(full["duty_factor"], abs=1e-12)
-        # The forward servo forces it uses are the inverse-dynamics torques (invdiscrete).
-        assert full["fwd_inv_max_rel_err"] < 1e-6
-        assert fast["steps"] < 1.5 * gs.n_period  # far fewer steps than the 4-period run
+        fast = s.evaluate(p)
+        cost, speed = _settled(s, p)
+        assert fast["cost_eq21"] == pytest.approx(cost, rel=1e-3)
+        assert fast["speed_m_s"] == pytest.approx(speed, rel=1e-3)
+        assert fast["steps"] < 2.5 * s.n_period  # the 4-period run's steps: 4 periods
+
+
+def test_evaluation_window_halves_a_mirror_symmetric_gait(gs):
+    """The window is half a period where the gait is mirrored (Table 3), a whole one where not.
+
+    The settled run's two half periods cost the same (the mirror symmetry the half window
+    rests on), and the run starts in the left foot's stance, one step before lift-off.
+    """
+    from lizard_mj.biomech import window
+
+    assert gs.symmetric
+    plan = gs.plan(gait.preset("authors"))
+    w = gs.eval_window(plan)
+    assert w.half and w.unit == gs.n_period // 2
+    assert plan.stance[w.start, 0] and not plan.stance[(w.start + 1) % gs.n_period, 0]
+    assert w.plan.stance[w.first].any() and not w.plan.stance[w.first - 1].any()
+    n = gs.n_period
+    fw = gs.forward(plan, 6 * n)
+    halves = []
+    for a in (5 * n, 5 * n + n // 2):
+        b = a + n // 2
+        acting = gs._acting(fw.start[a:b], fw.after[a:b], fw.sensor[a:b], fw.stance[a:b])[2]
+        halves.append(float((acting[:, gs.layout.cost_cols] ** 2).sum(axis=1).mean()))
+    assert halves[0] == pytest.approx(halves[1], rel=1e-5)  # measured 3e-6
+    lopsided = gs.model.body_mass.copy()
+    try:
+        gs.model.body_mass[gs.model.body("hind_left_foot").id] *= 1.01
+        assert not window.mirror_symmetric(gs.model)
+    finally:
+        gs.model.body_mass[:] = lopsided
+    assert not window.measure_window(plan, symmetric=False).half
 
 
 def test_evaluation_does_not_depend_on_what_ran_before(gs):
@@ -63,6 +113,22 @@ def test_evaluation_does_not_depend_on_what_ran_before(gs):
         except LizardInputError:
             pass
     assert other.evaluate(gait.GaitParams.from_vector(x)) == first
+
+
+def test_results_do_not_depend_on_the_thread_count():
+    """1 and 2 threads give the same bits: the inverse pass (blocks fed while the forward
+    run steps) and the threads backend's evaluations."""
+    p = gait.preset("authors")
+    one, two = sim.GaitSim(nthread=1).run(p), sim.GaitSim(nthread=2).run(p)
+    for name in ("qfrc_inverse", "tau", "grm", "grf", "foot_moment", "qpos", "qacc"):
+        assert np.array_equal(getattr(one, name), getattr(two, name)), name
+    xs = _points(3, seed=21)
+    spec = parallel.EvalSpec(timestep=2e-5)
+    with parallel.Evaluator(spec, "threads", workers=1) as e1:
+        r1 = e1.map(xs)
+    with parallel.Evaluator(spec, "threads", workers=2) as e2:
+        r2 = e2.map(xs)
+    assert repr(r1) == repr(r2)
 
 
 def test_backends_agree_bit_for_bit():

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
@@ -27,12 +28,24 @@ from lizard_mj.mjutil import warning_counts
 MAX_TRACKING_ERROR = math.radians(20.0)
 
 
-def forward_run(sim, plan: Plan, nstep: int) -> ForwardRun:
+def forward_run(
+    sim,
+    plan: Plan,
+    nstep: int,
+    marks: Sequence[int] = (),
+    until: Callable | None = None,
+    on_chunk: Callable | None = None,
+) -> ForwardRun:
     """The forward run of ``nstep`` steps on ``plan`` by ``sim`` (a :class:`GaitSim`).
 
     Chunked between contact switches: at each, the stance changes (a braced plastic impact at
     a touch-down) and the servos take the new phase's set-up; each chunk is one
-    :func:`mujoco.rollout.rollout`.
+    :func:`mujoco.rollout.rollout` (a chunk's last step continues where the one before left
+    off, so where the chunks are cut does not change a bit). At each of the steps ``marks``
+    the run so far is shown to ``until(k, start, after, sensor, stance)`` (arrays of its
+    first ``k`` steps), and it stops there when that returns True. ``on_chunk(k0, k1, start,
+    after, anchors, anchor_quat, stance)`` is told of each chunk ``[k0, k1)`` once its rows
+    are final (the inverse pass starts on them while the next chunk steps).
 
     Raises:
         LizardInputError: the run diverges or a joint cannot follow its plan.
@@ -53,9 +66,9 @@ def forward_run(sim, plan: Plan, nstep: int) -> ForwardRun:
     anchor_quat = np.zeros((nstep, 2, 4))
     control = np.zeros((nstep, lay.ncontrol))
     inputs = np.empty(lay.ncontrol)  # ctrl, eq_active, mocap_pos, mocap_quat
-    control[:, : m.nu] = np.tile(ctrl, (reps, 1))[:nstep]
     switch = np.flatnonzero(np.any(stance[1:] != stance[:-1], axis=1)) + 1
-    bounds = [0, *switch.tolist(), nstep]
+    checks = {int(k) for k in marks if 0 < k < nstep} if until is not None else set()
+    bounds = sorted({0, *switch.tolist(), *checks, nstep})
     active = [False, False]
     touchdowns: list[dict] = []
     rd = sim.rollout_data
@@ -89,6 +102,7 @@ def forward_run(sim, plan: Plan, nstep: int) -> ForwardRun:
         anchors[k0:k1] = d.mocap_pos[mocap]
         anchor_quat[k0:k1] = d.mocap_quat[mocap]
         mujoco.mj_getState(m, d, inputs, CONTROL_SPEC)
+        control[k0:k1, : m.nu] = ctrl[np.arange(k0, k1) % sim.n_period]
         control[k0:k1, m.nu :] = inputs[m.nu :]  # the chunk's stance and anchors
         mujoco.mj_getState(m, d, start[k0], STATE_SPEC)
         rollout.rollout(  # shapes are right by construction: skip the wrapper's checks
@@ -103,9 +117,17 @@ def forward_run(sim, plan: Plan, nstep: int) -> ForwardRun:
             skip_checks=True,
         )
         start[k0 + 1 : k1] = after[k0 : k1 - 1]
+        if on_chunk is not None:
+            on_chunk(k0, k1, start, after, anchors, anchor_quat, stance)
         mujoco.mj_setState(m, d, after[k1 - 1], STATE_SPEC)
         mujoco.mj_setState(m, d, control[k1 - 1], CONTROL_SPEC)
         if not np.all(np.isfinite(after[k1 - 1])):
+            break
+        if k1 in checks and until(k1, start[:k1], after[:k1], sensor[:k1], stance[:k1]):
+            nstep = k1
+            start, after, sensor = start[:k1], after[:k1], sensor[:k1]
+            anchors, anchor_quat = anchors[:k1], anchor_quat[:k1]
+            control, stance = control[:k1], stance[:k1]
             break
     mech.set_phase(m, (False, False))
     warnings = warning_counts([rd, d])

@@ -10,8 +10,11 @@ generalized forces into joint torques and the GRM.
 from __future__ import annotations
 
 import copy
+import itertools
 import os
+import queue
 from concurrent.futures import ThreadPoolExecutor
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -46,11 +49,29 @@ def joint_torques(
     return tau, grm
 
 
+class Rows(NamedTuple):
+    """What the inverse pass reads of a run, per step: its states and contacts.
+
+    ``qpos``, ``qvel`` (at step starts), ``qacc`` (the steps' accelerations), ``stance``
+    (n, 2), ``anchors`` (n, 2, 3) and ``anchor_quat`` (n, 2, 4); row ``first`` is the
+    window's first step.
+    """
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    qacc: np.ndarray
+    stance: np.ndarray
+    anchors: np.ndarray
+    anchor_quat: np.ndarray
+    first: int
+
+
 class InversePass:
     """``mj_inverse`` over a run's window on ``nthread`` threads, each with a model copy.
 
     Each call runs its blocks on a thread pool that it opens and shuts as a context manager,
-    so no thread outlives a call.
+    so no thread outlives a call. Every step's inverse depends on that step's row alone, so
+    the results do not depend on how the window is cut into blocks or on the thread count.
 
     Args:
         model: The simulator's model; its step, stance time constants and root height are
@@ -82,21 +103,18 @@ class InversePass:
         the solver's, not the ground's; it has no moment about the toe).
         """
         w = run.window
-        n = w.stop - w.start
-        tau = np.zeros((n, self.model.nv))
-        grf = np.zeros((n, 2, 3))
-        moment = np.zeros((n, 2, 3))
-        cuts = np.linspace(0, n, len(self._copies) + 1).astype(int)
-        blocks = [
-            (mm, d, a, b) for (mm, d), a, b in zip(self._copies, cuts[:-1], cuts[1:], strict=True)
-        ]
-        with ThreadPoolExecutor(len(blocks)) as pool:
-            list(pool.map(lambda blk: self._block(run, *blk, tau, grf, moment), blocks))
-        return tau, grf, moment
+        rows = Rows(run.qpos, run.qvel, run.qacc, run.stance, run.anchors, run.anchor_quat, w.start)
+        with self.pipeline(w.stop - w.start) as pipe:
+            pipe.submit(rows, 0, w.stop - w.start)
+        return pipe.result
+
+    def pipeline(self, n: int) -> Pipeline:
+        """A :class:`Pipeline` of ``n`` window steps that takes blocks as a run makes them."""
+        return Pipeline(self, n)
 
     def _block(
         self,
-        run: GaitRun,
+        run: Rows,
         m: mujoco.MjModel,
         d: mujoco.MjData,
         a: int,
@@ -110,7 +128,7 @@ class InversePass:
         m.opt.timestep = self.model.opt.timestep  # the gait's period (use_period)
         m.eq_solref[:] = self.model.eq_solref
         m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)  # not read here
-        k0 = run.window.start
+        k0 = run.first
         mujoco.mj_resetData(m, d)
         phase = None
         # Per step, the stance equalities' row forces in a fixed layout (three slots per
@@ -149,3 +167,50 @@ class InversePass:
             f_lat = efc[:, 3 * lay.eq_twist[i] : 3 * lay.eq_twist[i] + 3]
             grf[a:b, i] = f_toe + f_lat
             moment[a:b, i] = np.cross(where[:, 2 + i] - where[:, i], f_lat)
+
+
+class Pipeline:
+    """The inverse pass of one window, taking blocks of steps as the forward run makes them.
+
+    :meth:`submit` queues a block on the pass's thread pool (``mj_inverse`` of one block
+    runs while the forward run's next chunk steps: MuJoCo's rollout releases the GIL), each
+    block on a free model copy; leaving the ``with`` waits for every block and shuts the
+    pool. :attr:`result` is then the pass's ``(qfrc_inverse, grf, foot_moment)``.
+    """
+
+    def __init__(self, ipass: InversePass, n: int):
+        self._pass = ipass
+        nv = ipass.model.nv
+        self.result = (np.zeros((n, nv)), np.zeros((n, 2, 3)), np.zeros((n, 2, 3)))
+        self._free: queue.SimpleQueue = queue.SimpleQueue()
+        for c in ipass._copies:
+            self._free.put(c)
+        self._pool = ThreadPoolExecutor(len(ipass._copies))
+        self._jobs: list = []
+
+    def __enter__(self) -> Pipeline:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        try:
+            for job in self._jobs:
+                if exc[0] is None:
+                    job.result()
+                else:
+                    job.cancel()
+        finally:
+            self._pool.shutdown(wait=True)
+
+    def submit(self, rows: Rows, a: int, b: int) -> None:
+        """Queue window steps ``[a, b)`` (from ``rows.first``), one block a thread."""
+        cuts = np.linspace(a, b, len(self._pass._copies) + 1).astype(int)
+        for lo, hi in itertools.pairwise(cuts):
+            if hi > lo:
+                self._jobs.append(self._pool.submit(self._run, rows, int(lo), int(hi)))
+
+    def _run(self, rows: Rows, a: int, b: int) -> None:
+        m, d = self._free.get()
+        try:
+            self._pass._block(rows, m, d, a, b, *self.result)
+        finally:
+            self._free.put((m, d))

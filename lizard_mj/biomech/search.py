@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from lizard_mj import defaults, interrupts
-from lizard_mj.biomech import figures, gait, study
+from lizard_mj.biomech import figures, gait, study, window
 from lizard_mj.biomech import optimize as opt
 from lizard_mj.biomech.model import compile_model
 from lizard_mj.biomech.parallel import EvalSpec, Evaluator
@@ -218,6 +218,7 @@ def run_optimize(
             "table5_within_2sd": sum(r["within_2sd"] for r in table5),
             "timestep_check": check,
             "model": spec.as_dict(),
+            "evaluation": window.rule(),
             "backend": backend,
             "workers": n_workers,
             "history": res.history,

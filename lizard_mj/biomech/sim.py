@@ -36,7 +36,7 @@ import numpy as np
 
 from lizard_mj.biomech.forward import MAX_TRACKING_ERROR, forward_run
 from lizard_mj.biomech.gait import GaitConfig, GaitParams
-from lizard_mj.biomech.inverse import InversePass, joint_torques
+from lizard_mj.biomech.inverse import InversePass, Rows, joint_torques
 from lizard_mj.biomech.layout import CONTROL_SPEC, STATE_SPEC, Layout
 from lizard_mj.biomech.mechanics import Mechanics
 from lizard_mj.biomech.model import (
@@ -50,6 +50,7 @@ from lizard_mj.biomech.model import (
 )
 from lizard_mj.biomech.plan import Plan, leg_frames, make_plan, zxy_angles
 from lizard_mj.biomech.runs import ForwardRun, GaitRun
+from lizard_mj.biomech.window import SETTLE_TOL, Window, measure_window, mirror_symmetric
 from lizard_mj.errors import LizardInputError
 from lizard_mj.mjutil import check_fits
 
@@ -142,6 +143,8 @@ class GaitSim:
         self.data = mujoco.MjData(m)
         self.rollout_data = mujoco.MjData(m)
         self.layout = Layout.from_model(m)
+        #: Whether the model is left/right mirror-symmetric (:func:`.window.mirror_symmetric`).
+        self.symmetric = mirror_symmetric(m)
         self.hind_foot_len = self.morph.link("hind_foot")[0]
         self.mech = Mechanics(
             m,
@@ -216,13 +219,16 @@ class GaitSim:
         self.mech.initial_state(self.model, self.data, plan, self.cfg.speed)
 
     # --------------------------------------------------------------- running
-    def forward(self, plan: Plan, nstep: int) -> ForwardRun:
+    def forward(self, plan: Plan, nstep: int, marks=(), until=None, on_chunk=None) -> ForwardRun:
         """The forward run of ``nstep`` steps on ``plan`` (:func:`.forward.forward_run`).
+
+        It stops early at the first of the steps ``marks`` where ``until`` says so;
+        ``on_chunk`` is told of each chunk of finished steps.
 
         Raises:
             LizardInputError: the run diverges or a joint cannot follow its plan.
         """
-        return forward_run(self, plan, nstep)
+        return forward_run(self, plan, nstep, marks, until, on_chunk)
 
     def run(
         self, params: GaitParams, *, inverse: bool = True, inverse_window: str = "last"
@@ -244,14 +250,17 @@ class GaitSim:
         m, lay = self.model, self.layout
         params.validate()
         plan = self.plan(params)
-        fw = self.forward(plan, self.nstep)
+        w = self.window if inverse_window == "last" else slice(0, self.nstep)
+        with self._inverse.pipeline(w.stop - w.start) as pipe:
+            fw = self.forward(
+                plan, self.nstep, on_chunk=self._pipe_feed(pipe, w) if inverse else None
+            )
         ctrl = fw.control[:, : m.nu]
         #: Initial state and the open-loop control sequence of the last run (for benchmarks).
         self.last_inputs = (fw.start[0].copy(), fw.control.copy())
         nq, nv = m.nq, m.nv
         qpos = fw.start[:, 1 : 1 + nq]
         qvel = fw.start[:, 1 + nq : 1 + nq + nv]
-        w = self.window if inverse_window == "last" else slice(0, self.nstep)
         qacc, share, act_force = self._acting(fw.start, fw.after, fw.sensor, fw.stance)
         toe = np.stack([lay.sensor(fw.sensor, f"hind_{s}_toe") for s in SIDES], axis=1)
         out = GaitRun(
@@ -280,54 +289,60 @@ class GaitSim:
             warnings=fw.warnings,
         )
         if inverse:
-            out.qfrc_inverse, out.grf, out.foot_moment = self._inverse(out)
+            out.qfrc_inverse, out.grf, out.foot_moment = pipe.result
             out.tau, out.grm = joint_torques(lay, out.qfrc_inverse, share[w])
         out.wall_s = time.perf_counter() - t0
         return out
 
-    @staticmethod
-    def settle_step(plan: Plan) -> int:
-        """First step by which both hind feet have landed once, counting a stance at step 0.
-
-        Each landing is a plastic impact that leaves the root's velocity set by the leg's
-        rates (:meth:`.Mechanics.impact`), so from the second foot's first landing on the run
-        repeats with the period to within the servos' tracking transient: one period measured
-        from there costs what the last of a 4-period run does to 2.6e-3 at worst over random
-        gaits (a test holds it to 3e-3).
-        """
-        st = plan.stance
-        # A foot's first stance step is its first landing (step 0 when it starts in stance).
-        return max(int(np.argmax(st[:, i])) if st[:, i].any() else 0 for i in range(2))
+    def eval_window(self, plan: Plan) -> Window:
+        """The run and the windows of an evaluation of ``plan`` (:mod:`.window`)."""
+        return measure_window(plan, self.symmetric)
 
     def evaluate(self, params: GaitParams) -> dict[str, float]:
-        """Cost (Eq 21) and gait metrics from the shortest run that measures them.
+        """Cost (Eq 21) and gait metrics from the shortest run that measures them settled.
 
-        The run stops one period after :meth:`settle_step`, and there is no inverse pass:
-        on every cost joint the inverse-dynamics torque equals the forward servo force
+        The run starts in the left foot's stance, measures window by window (half a period
+        on a mirror-symmetric model) from its first touch-down and stops when two windows'
+        costs agree to :data:`~.window.SETTLE_TOL` (:mod:`.window`). There is no inverse
+        pass: on every cost joint the inverse-dynamics torque equals the forward servo force
         (``mjENBL_INVDISCRETE``; ``measure`` reports their agreement, 1e-7, and a test holds
-        this cost to :meth:`run`'s). This is the evaluation that optimisation and sweeps use.
+        this cost to the last period of a long run's). This is the evaluation that
+        optimisation and sweeps use.
 
         Returns:
-            ``cost_eq21`` (mean over the period of the summed squared torques of q4..q33,
-            N^2 m^2), ``cost_waist``, ``cost_tail``, ``cost_legs`` (its split),
-            ``speed_m_s`` (mean horizontal centre-of-mass speed), ``stride_length_mm``
-            (speed x period: the distance covered in one stride), ``stride_duration_ms``
-            (the period: one touch-down of each foot per period), ``stride_frequency_hz``,
-            ``duty_factor`` (one hind foot's stance share of its stride), ``flight_share``
-            (share of the period with both hind feet up), ``hip_height_mm``, ``steps``.
+            ``cost_eq21`` (mean over the last window of the summed squared torques of
+            q4..q33, N^2 m^2), ``cost_waist``, ``cost_tail``, ``cost_legs`` (its split),
+            ``speed_m_s`` (mean horizontal centre-of-mass speed over the last period),
+            ``stride_length_mm`` (speed x period: the distance covered in one stride),
+            ``stride_duration_ms`` (the period: one touch-down of each foot per period),
+            ``stride_frequency_hz``, ``duty_factor`` (one hind foot's stance share of its
+            stride), ``flight_share`` (share of the period with both hind feet up),
+            ``hip_height_mm``, ``steps`` (the run's).
 
         Raises:
             LizardInputError: as :meth:`run`.
         """
         params.validate()
         plan = self.plan(params)
-        n = self.n_period
-        k0 = self.settle_step(plan)
-        fw = self.forward(plan, k0 + n)
-        _, _, acting = self._acting(fw.start[k0:], fw.after[k0:], fw.sensor[k0:], fw.stance[k0:])
-        sensor = fw.sensor[k0:]
-        sq = acting[:, self.layout.cost_cols] ** 2
-        speed = float(np.linalg.norm(self.layout.sensor(sensor, "com_vel")[:, :2].mean(axis=0)))
+        win = self.eval_window(plan)
+        unit, costs = win.unit, {}
+
+        def window_sq(k, start, after, sensor, stance):  # squared torques of [k - unit, k)
+            a = k - unit
+            acting = self._acting(start[a:k], after[a:k], sensor[a:k], stance[a:k])[2]
+            return acting[:, self.layout.cost_cols] ** 2
+
+        def settled(k, *arrays) -> bool:
+            for end in (k - unit, k):
+                if end not in costs:
+                    costs[end] = float(window_sq(end, *arrays).sum(axis=1).mean())
+            return abs(costs[k] - costs[k - unit]) <= SETTLE_TOL * abs(costs[k])
+
+        fw = self.forward(win.plan, win.longest, win.marks(), settled)
+        stop = len(fw.start)
+        sq = window_sq(stop, fw.start, fw.after, fw.sensor, fw.stance)
+        vel = self.layout.sensor(fw.sensor[stop - self.n_period : stop], "com_vel")
+        speed = float(np.linalg.norm(vel[:, :2].mean(axis=0)))
         per = dict(zip(COST_JOINTS, sq.mean(axis=0).tolist(), strict=True))
         return {
             "cost_eq21": float(sq.sum(axis=1).mean()),
@@ -341,8 +356,26 @@ class GaitSim:
             "duty_factor": float(plan.stance[:, 0].mean()),
             "flight_share": float((~plan.stance.any(axis=1)).mean()),
             "hip_height_mm": plan.hip_height * 1e3,
-            "steps": k0 + n,
+            "steps": stop,
         }
+
+    def _pipe_feed(self, pipe, w: slice):
+        """An ``on_chunk`` that hands each chunk's rows in the window ``w`` to ``pipe``."""
+        nq, nv, dt = self.model.nq, self.model.nv, self.dt
+        qacc = np.zeros((self.nstep, nv))
+
+        def feed(k0, k1, start, after, anchors, anchor_quat, stance) -> None:
+            a, b = max(k0, w.start), min(k1, w.stop)
+            if a >= b:
+                return
+            vel = slice(1 + nq, 1 + nq + nv)
+            qacc[a:b] = (after[a:b, vel] - start[a:b, vel]) / dt  # as _acting has it
+            rows = Rows(
+                start[:, 1 : 1 + nq], start[:, vel], qacc, stance, anchors, anchor_quat, w.start
+            )
+            pipe.submit(rows, a - w.start, b - w.start)
+
+        return feed
 
     def _acting(
         self, start: np.ndarray, after: np.ndarray, sensor: np.ndarray, stance: np.ndarray

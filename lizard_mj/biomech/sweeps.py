@@ -33,6 +33,7 @@ from tqdm import tqdm
 
 from lizard_mj import defaults, interrupts
 from lizard_mj.biomech import optimize as opt
+from lizard_mj.biomech import window
 from lizard_mj.biomech.gait import (
     FREE_PERIOD_NAMES,
     PARAM_NAMES,
@@ -105,6 +106,7 @@ def _meta(kind: str, evaluator: Evaluator, settings: dict, command: list[str] | 
         "sweep": kind,
         "settings": settings,
         "model": evaluator.spec.as_dict(),
+        "evaluation": window.rule(),
         "versions": versions(),
         "command": command if command is not None else sys.argv,
         "backend": evaluator.backend,
@@ -145,7 +147,7 @@ def run_fig10(
         out,
         "fig10",
         _meta("fig10", evaluator, settings, command),
-        match=("sweep", "settings", "model"),
+        match=("sweep", "settings", "model", "evaluation"),
         resume=resume,
     )
     done = store.done_indices()
@@ -312,7 +314,7 @@ def run_fig13(
         out,
         "fig13",
         _meta("fig13", evaluator, settings, command),
-        match=("sweep", "settings", "model"),
+        match=("sweep", "settings", "model", "evaluation"),
         resume=resume,
     )
     done = {int(r["index"]): r for r in store.done()}

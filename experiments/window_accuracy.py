@@ -1,0 +1,184 @@
+"""How far the search's evaluation is from a settled run, and how many steps it takes.
+
+For a fixed spread of gaits (Fig 10 grid points at the sweep's step, the authors' gait
+perturbed near and far, the optimum preset, gaits with a period of their own; the weld
+stance with the yaw held, and the ``stance`` yaw hold and ``connect`` stance), it compares
+``GaitSim.evaluate`` (:mod:`lizard_mj.biomech.window`) and the rule it replaced (one whole
+period from the step by which both hind feet have landed once, the plan started at its step 0)
+with the last of six periods of one long run: the relative cost and speed error, and the
+run's steps in periods.
+
+Writes ``docs/evaluation_window.md`` (``--doc``) and prints each gait's row.
+
+Usage: python experiments/window_accuracy.py [--doc FILE] [--periods N]
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from lizard_mj.biomech import gait as bgait
+from lizard_mj.biomech import sweeps
+from lizard_mj.biomech.parallel import EvalSpec
+from lizard_mj.biomech.window import SETTLE_TOL
+from lizard_mj.errors import LizardInputError
+from lizard_mj.records import versions
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def gait_sets(seed: int = 1) -> dict[str, tuple[float | None, list[np.ndarray]]]:
+    """Named sets of Table 4 vectors (rad; a tenth value is the period, s) and their step."""
+    a = bgait.preset("authors").vector()
+    rng = np.random.default_rng(seed)
+    grid = sweeps.fig10_points(sweeps.FIG10_AMPLITUDES_DEG, sweeps.FIG10_RESOLUTION)
+    pick = rng.choice(len(grid), 8, replace=False)
+    return {
+        "Fig 10 grid (2e-5 s)": (2e-5, [sweeps.fig10_vector(a, grid[i]) for i in pick]),
+        "authors + N(0, 0.05 rad)": (None, [a + rng.normal(0, 0.05, 9) for _ in range(6)]),
+        "authors + N(0, 0.15 rad)": (None, [a + rng.normal(0, 0.15, 9) for _ in range(8)]),
+        "optimum preset": (None, [bgait.preset("optimum").vector()]),
+        "period free (22-60 ms)": (
+            None,
+            [np.r_[a + rng.normal(0, 0.05, 9), rng.uniform(0.022, 0.06)] for _ in range(5)],
+        ),
+    }
+
+
+def previous_rule(gs, plan) -> tuple[int, int]:
+    """The window of the rule replaced: one period from both feet's first landing."""
+    st = plan.stance
+    k0 = max(int(np.argmax(st[:, i])) if st[:, i].any() else 0 for i in range(2))
+    return k0, k0 + gs.n_period
+
+
+def window_metrics(gs, fw, a: int, b: int) -> tuple[float, float]:
+    """Eq 21 cost (N^2 m^2) and mean horizontal speed (m/s) of steps [a, b) of a run."""
+    acting = gs._acting(fw.start[a:b], fw.after[a:b], fw.sensor[a:b], fw.stance[a:b])[2]
+    cost = float((acting[:, gs.layout.cost_cols] ** 2).sum(axis=1).mean())
+    vel = gs.layout.sensor(fw.sensor[a:b], "com_vel")[:, :2].mean(axis=0)
+    return cost, float(np.linalg.norm(vel))
+
+
+def measure(periods: int) -> list[dict]:
+    """One row per gait and model setting."""
+    settings = {
+        "weld, yaw held": {},
+        "weld, yaw held in stance only": {"yaw_hold": "stance"},
+        "connect": {"stance": "connect"},
+    }
+    rows = []
+    for setting, kw in settings.items():
+        sims = {}
+        for name, (step, xs) in gait_sets().items():
+            if kw and not name.startswith("authors + N(0, 0.05"):
+                continue
+            gs = sims.setdefault(step, EvalSpec(timestep=step, **kw).build())
+            n = gs.n_period
+            for x in xs:
+                p = bgait.GaitParams.from_vector(x)
+                try:
+                    ev = gs.evaluate(p)
+                    plan = gs.plan(p)
+                    fw = gs.forward(plan, periods * n)
+                except LizardInputError:
+                    continue
+                ref = window_metrics(gs, fw, (periods - 1) * n, periods * n)
+                a, b = previous_rule(gs, plan)
+                old = window_metrics(gs, fw, a, b)
+                row = {
+                    "setting": setting,
+                    "set": name,
+                    "cost_err": ev["cost_eq21"] / ref[0] - 1,
+                    "speed_err": ev["speed_m_s"] / ref[1] - 1,
+                    "steps_periods": ev["steps"] / n,
+                    "previous_cost_err": old[0] / ref[0] - 1,
+                    "previous_speed_err": old[1] / ref[1] - 1,
+                    "previous_steps_periods": b / n,
+                }
+                rows.append(row)
+                print(
+                    f"{setting:30s} {name:26s} cost {row['cost_err']:+.1e} (previous "
+                    f"{row['previous_cost_err']:+.1e}), steps {row['steps_periods']:.2f} "
+                    f"({row['previous_steps_periods']:.2f}) periods",
+                    flush=True,
+                )
+    return rows
+
+
+def write_doc(rows: list[dict], periods: int, path: Path) -> None:
+    """The table of this run, by setting and gait set."""
+    lines = [
+        "# The search's evaluation against a settled run",
+        "",
+        "Written by `python experiments/window_accuracy.py`; every number is from one run "
+        f"({', '.join(f'{k} {v}' for k, v in versions().items())}).",
+        "",
+        "`GaitSim.evaluate` (`lizard_mj/biomech/window.py`) starts at the left foot's last "
+        "stance step, measures half a period a window from its first touch-down on a "
+        f"mirror-symmetric model and stops when two windows' costs agree to {SETTLE_TOL:g}. "
+        "The previous rule measured one whole period from the step by which both hind feet "
+        f"had landed once. Both against the last of {periods} periods of one run of the same "
+        "gait: the worst relative error over the set, and the mean steps in periods.",
+        "",
+        "| setting | gaits | worst cost error | worst speed error | steps (periods) | "
+        "previous: worst cost error | worst speed error | steps (periods) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["setting"], r["set"]), []).append(r)
+    for (setting, name), rs in groups.items():
+
+        def worst(key: str, rs=rs) -> str:
+            return f"{max(abs(r[key]) for r in rs):.1e}"
+
+        def mean(key: str, rs=rs) -> str:
+            return f"{np.mean([r[key] for r in rs]):.2f}"
+
+        lines.append(
+            f"| {setting} | {name} ({len(rs)}) | {worst('cost_err')} | {worst('speed_err')} | "
+            f"{mean('steps_periods')} | {worst('previous_cost_err')} | "
+            f"{worst('previous_speed_err')} | {mean('previous_steps_periods')} |"
+        )
+    allw = max(abs(r["cost_err"]) for r in rows)
+    allp = max(abs(r["previous_cost_err"]) for r in rows)
+    lines += [
+        "",
+        f"Over all {len(rows)} gaits the worst cost error is {allw:.1e} (previous rule "
+        f"{allp:.1e}); the mean run is {np.mean([r['steps_periods'] for r in rows]):.2f} "
+        f"periods (previous {np.mean([r['previous_steps_periods'] for r in rows]):.2f}).",
+        "",
+    ]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".md.tmp")
+    tmp.write_text("\n".join(lines))
+    tmp.replace(path)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument(
+        "--doc",
+        type=Path,
+        default=ROOT / "docs" / "evaluation_window.md",
+        help="table to write (default docs/evaluation_window.md)",
+    )
+    p.add_argument(
+        "--periods", type=int, default=6, help="periods of the settled reference run (default 6)"
+    )
+    args = p.parse_args()
+    if args.periods < 3:
+        p.error("--periods must be at least 3")
+    rows = measure(args.periods)
+    write_doc(rows, args.periods, args.doc)
+    print(f"wrote {args.doc}")
+
+
+if __name__ == "__main__":
+    main()
