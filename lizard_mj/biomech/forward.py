@@ -40,12 +40,13 @@ def forward_run(
 
     Chunked between contact switches: at each, the stance changes (a braced plastic impact at
     a touch-down) and the servos take the new phase's set-up; each chunk is one
-    :func:`mujoco.rollout.rollout` (a chunk's last step continues where the one before left
-    off, so where the chunks are cut does not change a bit). At each of the steps ``marks``
+    :func:`mujoco.rollout.rollout`; the steps ``marks`` cut them too, a cut that changes no
+    bit (the solver's warm start goes on across it). At each mark
     the run so far is shown to ``until(k, start, after, sensor, stance)`` (arrays of its
-    first ``k`` steps), and it stops there when that returns True. ``on_chunk(k0, k1, start,
-    after, anchors, anchor_quat, stance)`` is told of each chunk ``[k0, k1)`` once its rows
-    are final (the inverse pass starts on them while the next chunk steps).
+    first ``k`` steps), if given, and it stops there when that returns True.
+    ``on_chunk(k0, k1, start, after, sensor, anchors, anchor_quat, stance)`` is told of each chunk
+    ``[k0, k1)`` once its rows are final (the inverse pass starts on them while the next
+    chunk steps).
 
     Raises:
         LizardInputError: the run diverges or a joint cannot follow its plan.
@@ -67,8 +68,9 @@ def forward_run(
     control = np.zeros((nstep, lay.ncontrol))
     inputs = np.empty(lay.ncontrol)  # ctrl, eq_active, mocap_pos, mocap_quat
     switch = np.flatnonzero(np.any(stance[1:] != stance[:-1], axis=1)) + 1
-    checks = {int(k) for k in marks if 0 < k < nstep} if until is not None else set()
+    checks = {int(k) for k in marks if 0 < k < nstep}
     bounds = sorted({0, *switch.tolist(), *checks, nstep})
+    carry = checks - set(switch.tolist())
     active = [False, False]
     touchdowns: list[dict] = []
     rd = sim.rollout_data
@@ -114,16 +116,23 @@ def forward_run(
             nstep=k1 - k0,
             state=after[None, k0:k1],
             sensordata=sensor[None, k0:k1],
+            # a rollout starts its constraint solver cold; at a mark that is no contact switch
+            # it goes on warm, as one rollout across the mark would, so marks change no bit
+            initial_warmstart=rd.qacc_warmstart[None].copy() if k0 in carry else None,
             skip_checks=True,
         )
         start[k0 + 1 : k1] = after[k0 : k1 - 1]
         if on_chunk is not None:
-            on_chunk(k0, k1, start, after, anchors, anchor_quat, stance)
+            on_chunk(k0, k1, start, after, sensor, anchors, anchor_quat, stance)
         mujoco.mj_setState(m, d, after[k1 - 1], STATE_SPEC)
         mujoco.mj_setState(m, d, control[k1 - 1], CONTROL_SPEC)
         if not np.all(np.isfinite(after[k1 - 1])):
             break
-        if k1 in checks and until(k1, start[:k1], after[:k1], sensor[:k1], stance[:k1]):
+        if (
+            until is not None
+            and k1 in checks
+            and until(k1, start[:k1], after[:k1], sensor[:k1], stance[:k1])
+        ):
             nstep = k1
             start, after, sensor = start[:k1], after[:k1], sensor[:k1]
             anchors, anchor_quat = anchors[:k1], anchor_quat[:k1]

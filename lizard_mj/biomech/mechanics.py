@@ -134,13 +134,13 @@ class Mechanics:
         lv = qvel[:, lay.hinge_dof] @ lay.act_map.T
         la = qacc[:, lay.hinge_dof] @ lay.act_map.T
         codes = np.asarray(stance, dtype=int) @ np.array([1, 2])
-        for code in np.unique(codes):
-            rows = codes == code
-            gain, bias = self.phase_gains((bool(code & 1), bool(code & 2)))
-            kp, kv = gain[:, 0], -bias[:, 2]
-            share[rows] = kv * h * la[rows]
-            if integ == "discrete":
-                share[rows] += kp * h * (lv[rows] + h * la[rows])
+        # each step's gains by its contact phase (code: left 1, right 2), gathered per row
+        phases = [self.phase_gains((bool(c & 1), bool(c & 2))) for c in range(4)]
+        kp = np.stack([g[:, 0] for g, _ in phases])[codes]
+        kv = np.stack([-b[:, 2] for _, b in phases])[codes]
+        share[:] = kv * h * la
+        if integ == "discrete":
+            share += kp * h * (lv + h * la)
         return share
 
     # -------------------------------------------------------------- contacts

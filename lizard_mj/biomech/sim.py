@@ -252,16 +252,18 @@ class GaitSim:
         plan = self.plan(params)
         w = self.window if inverse_window == "last" else slice(0, self.nstep)
         with self._inverse.pipeline(w.stop - w.start) as pipe:
-            fw = self.forward(
-                plan, self.nstep, on_chunk=self._pipe_feed(pipe, w) if inverse else None
-            )
+            # the window in eighths: little of the inverse pass is left when the run ends
+            cuts = np.linspace(w.start, w.stop, 9).astype(int)[1:-1] if inverse else ()
+            feed = self._pipe_feed(pipe, w) if inverse else None
+            fw = self.forward(plan, self.nstep, cuts, on_chunk=feed)
+            # while the pass finishes the window's last rows
+            qacc, share, act_force = self._acting(fw.start, fw.after, fw.sensor, fw.stance)
         ctrl = fw.control[:, : m.nu]
         #: Initial state and the open-loop control sequence of the last run (for benchmarks).
         self.last_inputs = (fw.start[0].copy(), fw.control.copy())
         nq, nv = m.nq, m.nv
         qpos = fw.start[:, 1 : 1 + nq]
         qvel = fw.start[:, 1 + nq : 1 + nq + nv]
-        qacc, share, act_force = self._acting(fw.start, fw.after, fw.sensor, fw.stance)
         toe = np.stack([lay.sensor(fw.sensor, f"hind_{s}_toe") for s in SIDES], axis=1)
         out = GaitRun(
             params=params,
@@ -360,15 +362,18 @@ class GaitSim:
         }
 
     def _pipe_feed(self, pipe, w: slice):
-        """An ``on_chunk`` that hands each chunk's rows in the window ``w`` to ``pipe``."""
+        """An ``on_chunk`` that hands each chunk's rows in the window ``w`` to ``pipe``.
+
+        ``pipe``'s inverse pass works on them on its threads while the forward run steps on.
+        """
         nq, nv, dt = self.model.nq, self.model.nv, self.dt
+        vel = slice(1 + nq, 1 + nq + nv)
         qacc = np.zeros((self.nstep, nv))
 
-        def feed(k0, k1, start, after, anchors, anchor_quat, stance) -> None:
+        def feed(k0, k1, start, after, sensor, anchors, anchor_quat, stance) -> None:
             a, b = max(k0, w.start), min(k1, w.stop)
             if a >= b:
                 return
-            vel = slice(1 + nq, 1 + nq + nv)
             qacc[a:b] = (after[a:b, vel] - start[a:b, vel]) / dt  # as _acting has it
             rows = Rows(
                 start[:, 1 : 1 + nq], start[:, vel], qacc, stance, anchors, anchor_quat, w.start
