@@ -48,7 +48,7 @@ table of this run), and prints the ratios.
 
 Usage: python experiments/bench.py [--batch N] [--repeats N] [--threads N] [--out FILE]
        [--only-gait | --only-search | --only-envs] [--points N] [--skip-cmaes]
-       [--skip-fig13 | --full-fig13]
+       [--skip-fig13 | --full-fig13] [--doc FILE] [--doc-only]
 """
 
 from __future__ import annotations
@@ -214,6 +214,13 @@ def write_performance(res: dict, path: Path) -> None:
         add(f"gait evaluations, backend {b}", v, "per s")
     add("gait evaluations: raw rollout / best backend", res.get("search_ratio_vs_rollout"), "x")
     add("Fig 10 full grid, projected", res.get("fig10_projected_s"), "s")
+    raw_rate = res.get("raw_rollout_evals_per_s")
+    add(
+        "Fig 10 full grid at raw rollout speed (the floor: MuJoCo's stepping alone)",
+        res["fig10_points"] / raw_rate if raw_rate and res.get("fig10_points") else None,
+        "s",
+    )
+    add("steps per Fig 10 evaluation (mean)", res.get("search_steps_per_evaluation"), "steps")
     add("Fig 10 full grid at 1e-5 s, projected", res.get("fig10_projected_s_at_1e-5"), "s")
     add("CMA-ES (budget 3000) to within 1 %", res.get("cmaes_to_1pct_s"), "s")
     add(
@@ -483,8 +490,17 @@ def main() -> None:
         default=ROOT / "docs" / "performance.md",
         help="performance table to write (default docs/performance.md)",
     )
+    p.add_argument(
+        "--doc-only",
+        action="store_true",
+        help="rewrite the performance table from the JSON file (--out) without timing anything",
+    )
     args = p.parse_args()
     previous = json.loads(args.out.read_text()) if args.out.is_file() else {}
+    if args.doc_only:
+        write_performance(previous, args.doc)
+        print(f"wrote {args.doc} from {args.out}")
+        return
     if not (args.only_gait or args.only_search):
         print("dm_control environments")
         previous.update(bench_envs(max(3, args.repeats // 3)))
