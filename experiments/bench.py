@@ -262,12 +262,32 @@ def write_performance(res: dict, path: Path) -> None:
             "|---|---|---|",
             *rows,
             "",
+            *_floor_note(res),
         ]
     )
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".md.tmp")
     tmp.write_text(text)
     tmp.replace(path)
+
+
+def _floor_note(res: dict) -> list[str]:
+    """What bounds the Fig 10 grid at this accuracy, in this run's numbers."""
+    raw, pts = res.get("raw_rollout_evals_per_s"), res.get("fig10_points")
+    if not (raw and pts and res.get("fig10_projected_s")):
+        return []
+    floor = pts / raw
+    return [
+        f"The Fig 10 grid's floor at its step ({res.get('search_timestep_s', 0):g} s) is "
+        f"{floor:.0f} s: {pts} evaluations of {res.get('search_steps_per_evaluation')} steps "
+        "each at raw `mujoco.rollout` speed on every core, with nothing of ours around them; "
+        f"the pipeline's {res['fig10_projected_s']:.0f} s is "
+        f"{res['fig10_projected_s'] / floor:.2f} times it. The steps are what an evaluation "
+        "needs to be settled to 0.1 % ([evaluation_window.md](evaluation_window.md)); a "
+        "shorter grid needs a coarser step (`sweep fig10 --timestep`, whose cost bias "
+        "`fig10_summary.json` reports as `timestep_check`).",
+        "",
+    ]
 
 
 def bench_search(
