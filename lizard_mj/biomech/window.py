@@ -3,9 +3,8 @@
 A run from rest carries a transient that every touch-down shrinks: the plastic impact of a
 landing leaves the root's velocity set by the leg's rates, and what is left is the servos'
 tracking error. Measured in half periods from a run's first touch-down, the cost is off the
-settled one by a geometric sequence of alternating sign (ratios -0.1 to -0.25 measured: e.g.
-+2e-2, -2.2e-3, +5.7e-4, -1.4e-4 for a slow one, 1e-3 then 1e-5 for the Fig 10 gaits). So an
-evaluation
+settled one by a geometric sequence of alternating sign, of ratio about -0.01 (the Fig 10
+gaits) to -0.25 (the slowest measured). So an evaluation
 
 1. starts on the plan at the last stance step of the left foot (a stance start: that foot's
    impact at step 0 sets the root's velocity, and the first touch-down comes soonest);
@@ -18,8 +17,8 @@ evaluation
    settled motion's second half is its first mirrored, with the same cost (the halves of a
    settled period agree to 3e-6). The speed is the mean over the last whole period.
 
-``docs/performance.md`` gives its agreement with the last period of a long run and its steps
-(``experiments/window_accuracy.py``).
+``docs/evaluation_window.md`` gives its agreement with the last period of a long run and its
+steps (``experiments/window_accuracy.py``).
 """
 
 from __future__ import annotations
