@@ -43,7 +43,7 @@ FIG10_FLUSH_S = 5.0
 #: Fig 13 sweep: CMA-ES evaluations per amplitude and pass, initial step, seed, whether the
 #: stride period is searched, and the passes (None: 2 with the period free, 1 without).
 FIG13 = {"budget": 200, "sigma0": 0.08, "seed": 1, "free_period": True, "passes": None}
-#: Fig 13 evaluations a search at which the two passes' stride trends agree (the full
-#: ``reproduce``): at 200 they stay apart (Spearman rho +0.71 up, +0.41 down), at 400 they
-#: agree (+0.86, +0.90) and the kept points rise steadily (fig13_summary.json, pass_gain).
+#: Fig 13 evaluations a search of the full ``reproduce``, twice the sweep's default: each pass
+#: alone gives the stride trend the kept points give at both budgets on the settled
+#: evaluation (docs/models.md gives the passes' rho), and 400 leaves more margin.
 FIG13_SETTLED_BUDGET = 400

@@ -121,9 +121,9 @@ def add_parsers(sub) -> None:
         "--budget",
         type=integer("--budget", 1, 10**6),
         default=None,
-        help=f"fig13: CMA-ES evaluations per amplitude and pass (default {_F13['budget']}; with "
-        f"the period free {defaults.FIG13_SETTLED_BUDGET} settles the trend, as reproduce runs "
-        "it; the summary says whether each pass alone agrees)",
+        help=f"fig13: CMA-ES evaluations per amplitude and pass (default {_F13['budget']}; "
+        f"reproduce runs {defaults.FIG13_SETTLED_BUDGET}; the summary says whether each pass "
+        "alone gives the trend, stride_trend_settled)",
     )
     s.add_argument(
         "--seed", type=seed(), default=None, help="fig13: random seed, 1 .. 2^32-1 (default 1)"
