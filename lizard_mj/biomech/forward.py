@@ -133,7 +133,6 @@ def forward_run(
             and k1 in checks
             and until(k1, start[:k1], after[:k1], sensor[:k1], stance[:k1])
         ):
-            nstep = k1
             start, after, sensor = start[:k1], after[:k1], sensor[:k1]
             anchors, anchor_quat = anchors[:k1], anchor_quat[:k1]
             control, stance = control[:k1], stance[:k1]

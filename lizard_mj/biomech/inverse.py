@@ -1,7 +1,8 @@
 """Inverse dynamics of a recorded gait (Eqs 10-20) with ``mj_inverse``, on a thread pool.
 
-:class:`InversePass` splits the measured window into contiguous blocks, one per thread
-(``mj_inverse`` releases the GIL), each with its own copy of the model: the discrete-time
+:class:`InversePass` runs the measured window in blocks on a thread pool (its
+:class:`Pipeline` takes them as the forward run makes them), each thread with its own copy of
+the model: the discrete-time
 inverse of the implicit integrators depends on the servos' damping, so each block switches the
 servo set-up with the contact phase as the forward run did. :func:`joint_torques` splits the
 generalized forces into joint torques and the GRM.
@@ -21,7 +22,6 @@ import numpy as np
 
 from lizard_mj.biomech.layout import Layout
 from lizard_mj.biomech.mechanics import Mechanics
-from lizard_mj.biomech.runs import GaitRun
 
 
 def joint_torques(
@@ -69,9 +69,10 @@ class Rows(NamedTuple):
 class InversePass:
     """``mj_inverse`` over a run's window on ``nthread`` threads, each with a model copy.
 
-    Each call runs its blocks on a thread pool that it opens and shuts as a context manager,
-    so no thread outlives a call. Every step's inverse depends on that step's row alone, so
-    the results do not depend on how the window is cut into blocks or on the thread count.
+    Each :meth:`pipeline` runs its blocks on a thread pool that it opens and shuts as a
+    context manager, so no thread outlives a run. Every step's inverse depends on that step's
+    row alone, so the results do not depend on how the window is cut into blocks or on the
+    thread count.
 
     Args:
         model: The simulator's model; its step, stance time constants and root height are
@@ -86,27 +87,6 @@ class InversePass:
         self.mech = mech
         n = max(1, min(nthread or os.cpu_count() or 1, 8))
         self._copies = [(mm, mujoco.MjData(mm)) for mm in (copy.copy(model) for _ in range(n))]
-
-    def __call__(self, run: GaitRun) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Inverse dynamics over ``run.window``.
-
-        Returns:
-            ``qfrc_inverse`` (nwindow, nv): generalized forces that must act (N m; N for the
-            slides, ideally zero), ``grf`` (nwindow, 2, 3): the reaction force on each hind
-            foot (N, world frame; zero in swing) and ``foot_moment`` (nwindow, 2, 3): the
-            ground's moment on each hind foot about its toe (N m, world frame; zero in swing
-            and in a ``connect`` stance). :func:`joint_torques` splits the first.
-
-        Each stance equality's three constraint rows are the force on its foot site: the toe's
-        and the lateral point's add up to the GRF, and the lateral point's force about the toe
-        is the moment (along the line between the two points the pair has a component that is
-        the solver's, not the ground's; it has no moment about the toe).
-        """
-        w = run.window
-        rows = Rows(run.qpos, run.qvel, run.qacc, run.stance, run.anchors, run.anchor_quat, w.start)
-        with self.pipeline(w.stop - w.start) as pipe:
-            pipe.submit(rows, 0, w.stop - w.start)
-        return pipe.result
 
     def pipeline(self, n: int) -> Pipeline:
         """A :class:`Pipeline` of ``n`` window steps that takes blocks as a run makes them."""
@@ -175,7 +155,19 @@ class Pipeline:
     :meth:`submit` queues a block on the pass's thread pool (``mj_inverse`` of one block
     runs while the forward run's next chunk steps: MuJoCo's rollout releases the GIL), each
     block on a free model copy; leaving the ``with`` waits for every block and shuts the
-    pool. :attr:`result` is then the pass's ``(qfrc_inverse, grf, foot_moment)``.
+    pool. :attr:`result` is then the pass's ``(qfrc_inverse, grf, foot_moment)``:
+
+    * ``qfrc_inverse`` (nwindow, nv): generalized forces that must act (N m; N for the slides,
+      ideally zero); :func:`joint_torques` splits it;
+    * ``grf`` (nwindow, 2, 3): the reaction force on each hind foot (N, world frame; zero in
+      swing);
+    * ``foot_moment`` (nwindow, 2, 3): the ground's moment on each hind foot about its toe
+      (N m, world frame; zero in swing and in a ``connect`` stance).
+
+    Each stance equality's three constraint rows are the force on its foot site: the toe's and
+    the lateral point's add up to the GRF, and the lateral point's force about the toe is the
+    moment (along the line between the two points the pair has a component that is the
+    solver's, not the ground's; it has no moment about the toe).
     """
 
     def __init__(self, ipass: InversePass, n: int):

@@ -65,6 +65,7 @@ class Mechanics:
         self._weld_kp = np.maximum(kp0, servo_bandwidth**2 * i_weld)
         self._weld_kv = np.maximum(kv0, 2 * SERVO_DAMPING * servo_bandwidth * i_weld)
         self._phase_cache: dict[Stance, tuple[np.ndarray, np.ndarray]] = {}
+        self._servo_table: tuple[np.ndarray, np.ndarray] | None = None  # kp, kv by phase code
 
     # ---------------------------------------------------------------- servos
     def head_holds_yaw(self, stance: Stance | np.ndarray) -> bool:
@@ -135,9 +136,13 @@ class Mechanics:
         la = qacc[:, lay.hinge_dof] @ lay.act_map.T
         codes = np.asarray(stance, dtype=int) @ np.array([1, 2])
         # each step's gains by its contact phase (code: left 1, right 2), gathered per row
-        phases = [self.phase_gains((bool(c & 1), bool(c & 2))) for c in range(4)]
-        kp = np.stack([g[:, 0] for g, _ in phases])[codes]
-        kv = np.stack([-b[:, 2] for _, b in phases])[codes]
+        if self._servo_table is None:
+            phases = [self.phase_gains((bool(c & 1), bool(c & 2))) for c in range(4)]
+            self._servo_table = (
+                np.stack([g[:, 0] for g, _ in phases]),
+                np.stack([-b[:, 2] for _, b in phases]),
+            )
+        kp, kv = (t[codes] for t in self._servo_table)
         share[:] = kv * h * la
         if integ == "discrete":
             share += kp * h * (lv + h * la)

@@ -27,6 +27,7 @@ a step (:meth:`.Mechanics.implicit_share`), which does not depend on the integra
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from dataclasses import replace
@@ -251,7 +252,8 @@ class GaitSim:
         params.validate()
         plan = self.plan(params)
         w = self.window if inverse_window == "last" else slice(0, self.nstep)
-        with self._inverse.pipeline(w.stop - w.start) as pipe:
+        pass_ = self._inverse.pipeline(w.stop - w.start) if inverse else contextlib.nullcontext()
+        with pass_ as pipe:
             # the window in eighths: little of the inverse pass is left when the run ends
             cuts = np.linspace(w.start, w.stop, 9).astype(int)[1:-1] if inverse else ()
             feed = self._pipe_feed(pipe, w) if inverse else None
@@ -366,7 +368,7 @@ class GaitSim:
 
         ``pipe``'s inverse pass works on them on its threads while the forward run steps on.
         """
-        nq, nv, dt = self.model.nq, self.model.nv, self.dt
+        nq, nv = self.model.nq, self.model.nv
         vel = slice(1 + nq, 1 + nq + nv)
         qacc = np.zeros((self.nstep, nv))
 
@@ -374,13 +376,18 @@ class GaitSim:
             a, b = max(k0, w.start), min(k1, w.stop)
             if a >= b:
                 return
-            qacc[a:b] = (after[a:b, vel] - start[a:b, vel]) / dt  # as _acting has it
+            qacc[a:b] = self._qacc(start[a:b], after[a:b])
             rows = Rows(
                 start[:, 1 : 1 + nq], start[:, vel], qacc, stance, anchors, anchor_quat, w.start
             )
             pipe.submit(rows, a - w.start, b - w.start)
 
         return feed
+
+    def _qacc(self, start: np.ndarray, after: np.ndarray) -> np.ndarray:
+        """Each step's acceleration, (v' - v) / h, from its start and end states (n, nv)."""
+        nq, nv = self.model.nq, self.model.nv
+        return (after[:, 1 + nq : 1 + nq + nv] - start[:, 1 + nq : 1 + nq + nv]) / self.dt
 
     def _acting(
         self, start: np.ndarray, after: np.ndarray, sensor: np.ndarray, stance: np.ndarray
@@ -394,6 +401,6 @@ class GaitSim:
         """
         nq, nv = self.model.nq, self.model.nv
         qvel = start[:, 1 + nq : 1 + nq + nv]
-        qacc = (after[:, 1 + nq : 1 + nq + nv] - qvel) / self.dt
+        qacc = self._qacc(start, after)
         share = self.mech.implicit_share(stance, qvel, qacc, self.dt)
         return qacc, share, sensor[:, self.layout.act_sensor] - share

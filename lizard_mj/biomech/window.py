@@ -92,6 +92,7 @@ def mirror_symmetric(model: mujoco.MjModel) -> bool:
 
     Same mass and principal inertia, position and centre of mass with y negated.
     """
+    flip = np.array([1.0, -1.0, 1.0])
     for b in range(model.nbody):
         name = model.body(b).name
         if "_left_" not in name:
@@ -100,7 +101,6 @@ def mirror_symmetric(model: mujoco.MjModel) -> bool:
             t = model.body(name.replace("_left_", "_right_")).id
         except KeyError:
             return False
-        flip = np.array([1.0, -1.0, 1.0])
         pairs = (
             (model.body_mass[b], model.body_mass[t]),
             (model.body_inertia[b], model.body_inertia[t]),
