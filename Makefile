@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= results
 
-.PHONY: setup lock run test test-fast bench results lint format clean
+.PHONY: setup lock run test test-fast bench results learn lint format clean
 
 ## setup installs exactly requirements.lock (versions and hashes), then this package on top
 ## without resolving anything again; the lock is made from pyproject.toml by `make lock`.
@@ -20,11 +20,14 @@ setup: $(STAMP)
 
 ## Re-solve requirements.lock from pyproject.toml (the pins it holds are kept where they still
 ## fit; `make lock UPGRADE=1` takes the newest releases). Needs pip-tools, installed here.
+## A constraints file of pip's configuration (releases a machine caps) binds the lock too; a
+## folder of local wheels (PIP_FIND_LINKS) does not feed it: the lock is the registry's.
 UPGRADE ?=
 lock: setup
 	$(BIN)/python -m pip install --quiet 'pip-tools>=7.4'
-	CUSTOM_COMPILE_COMMAND="make lock" $(BIN)/pip-compile --quiet --extra test \
+	PIP_FIND_LINKS= CUSTOM_COMPILE_COMMAND="make lock" $(BIN)/pip-compile --quiet --extra test \
 	  --generate-hashes --allow-unsafe --strip-extras --no-emit-index-url --no-emit-find-links \
+	  $(foreach c,$(shell $(BIN)/pip config get global.constraint 2>/dev/null),--constraint $(c)) \
 	  $(if $(UPGRADE),--upgrade) -o requirements.lock pyproject.toml
 
 ## The main job: every study of the paper and $(OUT)/report.md beside the paper's numbers:
@@ -52,6 +55,11 @@ bench: setup
 results: setup
 	$(BIN)/lizard-mj reproduce --out $(OUT)/full --docs docs \
 	  $(if $(wildcard docs/crosscheck/crosscheck.json),--crosscheck docs/crosscheck/crosscheck.json)
+
+## The learning study (3 seeds of PPO on `undulate`, ~40 min on 2 cores): its section of
+## docs/results.md, which `make results` keeps.
+learn: setup
+	$(BIN)/python experiments/learning_study.py --out $(OUT)/learn --docs docs
 
 lint: setup
 	$(BIN)/ruff check lizard_mj tests experiments

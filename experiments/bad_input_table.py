@@ -291,6 +291,16 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
             ["render", "--params", str(f["dir"]), "--out", str(tmp / "p.mp4")],
             {},
         ),
+        ("train task unknown", ["train", "--task", "fly", "--out", o], {}),
+        ("train steps 0", ["train", "--steps", "0", "--out", o], {}),
+        ("train seed negative", ["train", "--seed", "-1", "--out", o], {}),
+        ("evaluate a folder that is no policy", ["evaluate", "--policy", str(f["dir"])], {}),
+        ("evaluate episodes 0", ["evaluate", "--policy", str(f["dir"]), "--episodes", "0"], {}),
+        (
+            "render a folder that is no policy",
+            ["render", "--policy", str(f["dir"]), "--out", str(tmp / "pol.mp4")],
+            {},
+        ),
         ("reproduce seed 0", ["reproduce", "--seed", "0", "--out", o], {}),
         (
             "cross-check file missing",

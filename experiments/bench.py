@@ -187,6 +187,65 @@ def bench_envs(repeats: int, steps: int = 200) -> dict:
     return {"envs": out}
 
 
+def bench_training(repeats: int = 2, steps: int = 4096) -> dict:
+    """Environment steps per second inside the PPO trainer against the bare Gymnasium env.
+
+    Both step ``undulate`` with the same start; the trainer's steps include its policy
+    inference, rollout buffer and gradient updates (``steps`` is two PPO rollouts).
+    """
+    try:
+        import torch
+        from stable_baselines3.common.monitor import Monitor
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+        from lizard_mj.envs.gym_face import make_env
+        from lizard_mj.learn import algorithms
+    except ImportError as exc:
+        print(f"  skipped: the rl extra is not installed ({exc})")
+        return {}
+    torch.set_num_threads(1)
+    env = make_env("undulate")
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+
+    def bare() -> None:
+        env.reset(seed=0)
+        for _ in range(steps):
+            if any(env.step(zero)[2:4]):
+                env.reset(seed=0)
+
+    venv = VecNormalize(DummyVecEnv([lambda: Monitor(make_env("undulate"))]), norm_reward=False)
+    model = algorithms.make("ppo", venv, seed=0)
+
+    def trainer() -> None:
+        model.learn(steps, reset_num_timesteps=False)
+
+    sac = algorithms.make("sac", VecNormalize(DummyVecEnv([lambda: make_env("undulate")])), 0)
+    sac_steps = 1200
+    sac.learn(algorithms.HYPERPARAMETERS["sac"]["learning_starts"])  # past its random start
+
+    def sac_trainer() -> None:
+        sac.learn(sac_steps, reset_num_timesteps=False)
+
+    env_s = train_s = sac_s = float("inf")
+    for _ in range(repeats):  # interleaved, best of each
+        env_s = min(env_s, best_of(bare, 1))
+        train_s = min(train_s, best_of(trainer, 1))
+    sac_s = best_of(sac_trainer, 1) * steps / sac_steps
+    r = {
+        "env_steps_per_s": steps / env_s,
+        "ppo_steps_per_s": steps / train_s,
+        "ppo_ratio_vs_env": env_s / train_s,
+        "sac_steps_per_s": steps / sac_s,
+        "sac_ratio_vs_env": env_s / sac_s,
+    }
+    print(
+        f"  undulate: bare env {r['env_steps_per_s']:.0f} steps/s, inside PPO "
+        f"{r['ppo_steps_per_s']:.0f} steps/s ({r['ppo_ratio_vs_env']:.2f} of the bare rate), "
+        f"inside SAC {r['sac_steps_per_s']:.0f} steps/s ({r['sac_ratio_vs_env']:.2f})"
+    )
+    return {"training": {"undulate": r}}
+
+
 def write_performance(res: dict, path: Path) -> None:
     """docs/performance.md: the table of this run's numbers (never typed by hand)."""
     rows = []
@@ -245,6 +304,16 @@ def write_performance(res: dict, path: Path) -> None:
     for task, r in (res.get("envs") or {}).items():
         add(f"env `{task}`: control steps (0.5 ms)", r["env_steps_per_s"], "per s")
         add(f"env `{task}`: Physics.step(50) / raw mj_step(50)", r["physics_ratio_vs_mj_step"], "x")
+    for task, r in (res.get("training") or {}).items():
+        add(f"`{task}` (Gymnasium): bare env steps", r["env_steps_per_s"], "per s")
+        add(f"`{task}`: env steps inside the PPO trainer", r["ppo_steps_per_s"], "per s")
+        add(f"`{task}`: PPO trainer / bare env step rate", r["ppo_ratio_vs_env"], "x")
+        add(
+            f"`{task}`: env steps inside the SAC trainer (1 update a step)",
+            r.get("sac_steps_per_s"),
+            "per s",
+        )
+        add(f"`{task}`: SAC trainer / bare env step rate", r.get("sac_ratio_vs_env"), "x")
     v = res.get("three_link", {}).get("versions") or versions()
     text = "\n".join(
         [
@@ -503,7 +572,11 @@ def main() -> None:
         action="store_true",
         help="time the whole default Fig 13 sweep (7-14 min on 2 cores) instead of projecting it",
     )
-    p.add_argument("--only-envs", action="store_true", help="time the dm_control tasks only")
+    p.add_argument(
+        "--only-envs",
+        action="store_true",
+        help="time the dm_control tasks and the trainer's throughput only",
+    )
     p.add_argument(
         "--doc",
         type=Path,
@@ -524,6 +597,9 @@ def main() -> None:
     if not (args.only_gait or args.only_search):
         print("dm_control environments")
         previous.update(bench_envs(max(3, args.repeats // 3)))
+        print("training throughput (PPO, one environment, one PyTorch thread)")
+        previous.pop("training", None)  # an earlier run's never passes for this run's
+        previous.update(bench_training())
         args.out.write_text(json.dumps(previous, indent=2))
     if args.only_envs:
         write_performance(previous, args.doc)

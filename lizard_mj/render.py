@@ -315,6 +315,53 @@ def gait_video(
         m.geom_rgba[foot_geoms] = base_rgba
 
 
+def policy_video(
+    folder: Path,
+    out: Path,
+    *,
+    seed: int = 0,
+    camera: str = defaults.GAIT_VIDEO["camera"],
+    fps: float = defaults.VIDEO["fps"],
+    slowdown: float = defaults.GAIT_VIDEO["slowdown"],
+    width: int = defaults.VIDEO["width"],
+    height: int = defaults.VIDEO["height"],
+    progress: bool = True,
+) -> dict:
+    """One episode of a trained policy (``lizard-mj train``'s folder) rendered to ``out``.
+
+    The first stride (the start transient) is not shown; stance feet are drawn red.
+    Returns what :func:`gait_video` does, with the episode's ``return``.
+    """
+    from lizard_mj.biomech.model import SIDES
+    from lizard_mj.envs.gym_face import make_env
+    from lizard_mj.learn.policy import episode, load
+
+    pol = load(folder)
+    shown_s = paper.GAIT_PERIOD * 9  # 600 steps of 0.5 ms less the first stride
+    check_video(out, camera, fps, slowdown, width, height, shown_s)
+    ep = episode(lambda obs, t: pol.act(obs), pol.task, seed, record=True)
+    s, k0 = ep["series"], ep["skip"]
+    env = make_env(pol.task)
+    m = env.unwrapped._env.physics.model.ptr
+    stance = s["stance"][k0:]
+    foot_geoms = [m.geom(f"hind_{side}_foot").id for side in SIDES]
+    base_rgba = m.geom_rgba[foot_geoms].copy()
+
+    def decorate(k: int, model, data, scene) -> None:
+        if scene is None:
+            for i, g in enumerate(foot_geoms):
+                model.geom_rgba[g] = STANCE_RGBA if stance[k, i] else base_rgba[i]
+
+    try:
+        t = s["t"][k0:] - s["t"][k0]
+        info = _render_to(
+            out, m, s["qpos"][k0:], t, camera, fps, slowdown, width, height, progress, decorate
+        )
+    finally:
+        env.close()
+    return {**info, "return": ep["return"], "task": pol.task}
+
+
 def theory_video(
     sim,
     x: np.ndarray,

@@ -13,6 +13,7 @@ import shutil
 from pathlib import Path
 
 from lizard_mj import paper
+from lizard_mj.learn import section
 from lizard_mj.outputs import write_atomic
 from lizard_mj.records import versions
 from lizard_mj.report_sections import (  # noqa: F401
@@ -309,7 +310,8 @@ def write_report(
 def publish(out: Path, docs: Path) -> Path:
     """Copy ``out/report.md`` to ``docs/results.md``, its figures to ``docs/results/``.
 
-    Image links are rewritten to the copies; the markdown is written last, whole.
+    Image links are rewritten to the copies; the markdown is written last, whole, with the
+    learning section of the page it replaces (:mod:`lizard_mj.learn.section`).
     """
     text = (out / "report.md").read_text()
     figs = docs / "results"
@@ -323,5 +325,6 @@ def publish(out: Path, docs: Path) -> Path:
 
     text = re.sub(r"!\[([^\]]*)\]\(([^)]+)\)", move, text)
     path = docs / "results.md"
-    write_atomic(path, text)
+    old = path.read_text() if path.is_file() else None
+    write_atomic(path, section.carry(old, text))  # keeps the learning section (make learn)
     return path

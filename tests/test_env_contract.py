@@ -18,13 +18,15 @@ TASKS = envs.TASKS
 BANG_BANG_SEEDS = tuple(range(12))
 
 
-def _random_episode(env, seed, steps=None):
+def _random_episode(env, seed, steps=None, spread=1.0):
+    """Uniform random targets over ``spread`` of each action's range, around its middle."""
     spec = env.action_spec()
+    mid, half = (spec.minimum + spec.maximum) / 2, spread * (spec.maximum - spec.minimum) / 2
     rng = np.random.default_rng(seed)
     ts = env.reset()
     out = [ts]
     while not ts.last() and (steps is None or len(out) <= steps):
-        ts = env.step(rng.uniform(spec.minimum, spec.maximum))
+        ts = env.step(rng.uniform(mid - half, mid + half))
         out.append(ts)
     return out
 
@@ -75,7 +77,9 @@ def test_observation_arrays_dont_share_memory(task):
 @pytest.mark.parametrize("task", TASKS)
 def test_observations_dont_contain_constant_elements(task):
     env = envs.load(task, task_kwargs={"random": 0})
-    steps = _random_episode(env, 0) + _random_episode(env, 1)
+    # Targets over half their range: whole episodes in which both feet land (the full range
+    # fails `run` within a few steps, before the right foot lands).
+    steps = _random_episode(env, 0, spread=0.5) + _random_episode(env, 1, spread=0.5)
     for name in env.observation_spec():
         arr = np.array([ts.observation[name] for ts in steps])
         constant = np.all(arr == arr[0], axis=0)

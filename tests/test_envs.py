@@ -36,6 +36,9 @@ def test_specs_match_and_rewards_in_range(env):
         ts = env.step(a)
         _check_obs(spec, ts.observation)
         assert 0.0 <= ts.reward <= 1.0
+        if ts.last():  # random targets fail the run task within a few steps
+            assert ts.discount == 0.0
+            break
 
 
 def test_seeds(env):

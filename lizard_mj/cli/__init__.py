@@ -1,9 +1,9 @@
 """``lizard-mj``: a thin command line over the library.
 
 One module per group of commands (:mod:`.theory`, :mod:`.gait`, :mod:`.search`,
-:mod:`.render`), each adding its parsers and mapping its commands to functions that parse,
-check and call the library. Every error in the input comes out as one line on stderr and exit
-status 2.
+:mod:`.render`, :mod:`.crosscheck`, :mod:`.learn`), each adding its parsers and mapping its
+commands to functions that parse, check and call the library. Every error in the input comes
+out as one line on stderr and exit status 2.
 """
 
 from __future__ import annotations
@@ -16,13 +16,13 @@ import threading
 from pathlib import Path
 
 from lizard_mj import interrupts
-from lizard_mj.cli import crosscheck, gait, render, search, theory
+from lizard_mj.cli import crosscheck, gait, learn, render, search, theory
 from lizard_mj.cli.common import Parser
 from lizard_mj.errors import LizardInputError, as_flags
 from lizard_mj.interrupts import Interrupted
 
 #: Command modules, in the order ``--help`` lists their commands.
-MODULES = (theory, gait, search, render, crosscheck)
+MODULES = (theory, gait, search, render, crosscheck, learn)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -46,6 +46,8 @@ def _outputs(args) -> list[tuple[str, object]]:
     """
     if args.command == "render":
         return [("file", args.out)]
+    if args.command == "evaluate":
+        return [] if args.json is None else [("file", args.json)]
     out = [("folder", args.out, "--out")]
     if getattr(args, "video", None) is not None:
         out.append(("file", args.video, "--video"))

@@ -21,11 +21,15 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"lizard-mj: error: {message} (see {self.prog} --help)\n")
 
 
-def add_gait_source(p: argparse.ArgumentParser, params_help: str) -> None:
-    """The gait a command runs: ``--preset NAME`` or ``--params FILE.json`` (one of them)."""
+def add_gait_source(p: argparse.ArgumentParser, params_help: str):
+    """The gait a command runs: ``--preset NAME`` or ``--params FILE.json`` (one of them).
+
+    Returns the group, where a command may add another source.
+    """
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--preset", help=PRESET_HELP)
     src.add_argument("--params", type=Path, metavar="FILE.json", help=params_help)
+    return src
 
 
 def gait_params(args):

@@ -21,7 +21,8 @@ seconds of video per simulated second.
 examples:
   lizard-mj render --preset authors --out run.mp4
   lizard-mj render --preset optimum --out quad.mp4 --camera quad --width 1280 --height 720
-  lizard-mj render --params results/optimize/optimum.json --out opt.mp4 --camera side"""
+  lizard-mj render --params results/optimize/optimum.json --out opt.mp4 --camera side
+  lizard-mj render --policy results/ppo-0 --out ppo.mp4       (a policy of lizard-mj train)"""
 
 
 def add_video_options(p: argparse.ArgumentParser, slowdown: float, camera: str) -> None:
@@ -67,10 +68,17 @@ def add_parsers(sub) -> None:
         description=HELP_RENDER,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    add_gait_source(
+    src = add_gait_source(
         r,
         "JSON with the nine Table 4 parameters by name (rad), flat or under "
         "'params' (gait.json and optimum.json work)",
+    )
+    src.add_argument(
+        "--policy",
+        type=Path,
+        metavar="DIR",
+        help="a trained policy (the --out folder of lizard-mj train): one episode of its "
+        "task (seed --seed), the first stride not shown",
     )
     r.add_argument("--out", type=Path, required=True, help="output .mp4 file")
     r.add_argument(
@@ -82,13 +90,37 @@ def add_parsers(sub) -> None:
     add_video_options(
         r, slowdown=defaults.GAIT_VIDEO["slowdown"], camera=defaults.GAIT_VIDEO["camera"]
     )
+    r.add_argument(
+        "--seed",
+        type=integer("--seed", 0, 2**31 - 1),
+        default=0,
+        help="episode seed of --policy (default %(default)s)",
+    )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def cmd_render(args) -> int:
     """Run ``lizard-mj render``."""
-    from lizard_mj.render import gait_video
+    from lizard_mj.render import gait_video, policy_video
 
+    if args.policy is not None:
+        info = policy_video(
+            args.policy,
+            args.out,
+            seed=args.seed,
+            camera=args.camera,
+            fps=args.fps,
+            slowdown=args.slowdown,
+            width=args.width,
+            height=args.height,
+            progress=not args.quiet,
+        )
+        if not args.quiet:
+            print(
+                f"wrote {info['path']}: {info['frames']} frames of the {info['task']} policy "
+                f"(episode return {info['return']:.1f}), {info['width']}x{info['height']}"
+            )
+        return 0
     info = gait_video(
         gait_params(args),
         args.out,

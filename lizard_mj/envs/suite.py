@@ -21,6 +21,7 @@ the [-1, 1] of dm_control's ``benchmarking`` tasks).
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
@@ -31,6 +32,7 @@ from lizard_mj.biomech.gait import GaitParams, preset
 from lizard_mj.biomech.model import COST_JOINTS
 from lizard_mj.envs.physics import CONTROL_TIMESTEP, Physics, Setup
 from lizard_mj.envs.tasks import Lizard
+from lizard_mj.errors import LizardInputError, lookup
 
 DEFAULT_TIME_LIMIT = 0.3  # s: 10 strides
 #: The legs' gait when none is given.
@@ -113,3 +115,33 @@ def undulate(
 ) -> control.Environment:
     """Waist and tail targets are actions, the legs follow ``gait``; same reward as ``run``."""
     return _make("undulate", undulate_setup, random, gait, time_limit, environment_kwargs)
+
+
+def load(task_name: str, task_kwargs: dict | None = None, environment_kwargs: dict | None = None):
+    """A :class:`dm_control.rl.control.Environment` for ``task_name`` (``run``, ``undulate``).
+
+    Args:
+        task_name: Task name.
+        task_kwargs: Keyword arguments of the task factory: ``random`` (seed or
+            ``numpy.random.RandomState``), ``time_limit`` (s), ``gait``
+            (:class:`~lizard_mj.biomech.gait.GaitParams` the legs follow).
+        environment_kwargs: Keyword arguments of ``control.Environment``.
+
+    Raises:
+        LizardInputError: an unknown task name, or a ``task_kwargs`` key the task does not
+            take.
+    """
+    factory = lookup(SUITE, task_name, "task")
+    if task_kwargs is not None and not isinstance(task_kwargs, dict):
+        raise LizardInputError(f"task_kwargs must be a dict, got {type(task_kwargs).__name__}")
+    kw = dict(task_kwargs or {})
+    allowed = [p for p in inspect.signature(factory).parameters if p != "environment_kwargs"]
+    unknown = sorted(set(kw) - set(allowed))
+    if unknown:
+        raise LizardInputError(
+            f"task_kwargs has unknown key(s) {', '.join(map(repr, unknown))}: the "
+            f"{task_name!r} task takes {', '.join(allowed)}"
+        )
+    if environment_kwargs is not None:
+        kw["environment_kwargs"] = environment_kwargs
+    return factory(**kw)

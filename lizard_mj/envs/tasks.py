@@ -26,6 +26,8 @@ SPEED_MARGIN = 2.0
 TORQUE_SCALE = 0.4
 #: Initial joint angle noise (rad, uniform) that makes episodes differ by seed.
 INIT_NOISE = 0.02
+#: The lizard has failed when its centre of mass runs slower than this (m/s): backwards.
+STALL_SPEED = 0.0
 
 
 class Lizard(base.Task):
@@ -94,6 +96,14 @@ class Lizard(base.Task):
         obs["gait_phase"] = physics.gait_phase()
         obs["joint_torques"] = physics.joint_torques()
         return obs
+
+    def get_termination(self, physics: Physics) -> float | None:
+        """0 (a failed episode: discount 0) once the centre of mass moves backwards, else None.
+
+        On the ``optimum`` legs the reference sines of :mod:`.policies` stay above 1 m/s;
+        uniformly random targets fall below 0 within a stride.
+        """
+        return 0.0 if physics.forward_speed() < STALL_SPEED else None
 
     def get_reward(self, physics: Physics) -> float:
         """Speed near 4 m/s (tolerance, 1 within +-0.2 m/s) x exp(-sum tau^2 / 0.4 N^2 m^2)."""
