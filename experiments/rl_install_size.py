@@ -5,11 +5,13 @@ fetched and unpacked), timed; its size is the environment's site-packages, split
 largest packages. The ``rl`` candidate installs the versions requirements.lock pins.
 
 Usage: python experiments/rl_install_size.py [--doc docs/learning.md] [--keep DIR]
+       [--cpu-wheel torch-X+cpu-....whl]   (also measure the rl extra over a CPU-only PyTorch)
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import subprocess
 import sys
@@ -44,8 +46,10 @@ def measure(label: str, reqs: list[str], where: Path) -> dict:
     venv = where / label
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet", "--no-cache-dir"]
+    # The registry's wheels only, unless a wheel is named: not a folder of local ones.
+    env = {**os.environ, "PIP_FIND_LINKS": ""}
     t = time.perf_counter()
-    subprocess.run([*pip, *reqs], check=True)
+    subprocess.run([*pip, *reqs], check=True, env=env)
     wall = time.perf_counter() - t
     site = next((venv / "lib").glob("python3*/site-packages"))
     sizes = {p.name: du(p) for p in site.iterdir() if p.is_dir()}
@@ -60,10 +64,8 @@ def table(rows: list[dict]) -> str:
     ]
     for r in rows:
         parts = ", ".join(f"{n} {b / 2**30:.2f} GiB" for n, b in r["largest"])
-        lines.append(
-            f"| `{' '.join(r['reqs'])}` | {r['wall_s']:.0f} s | {r['bytes'] / 2**30:.2f} GiB "
-            f"| {parts} |"
-        )
+        reqs = " ".join(Path(q).name if q.endswith(".whl") else q for q in r["reqs"])
+        lines.append(f"| `{reqs}` | {r['wall_s']:.0f} s | {r['bytes'] / 2**30:.2f} GiB | {parts} |")
     return "\n".join(lines)
 
 
@@ -73,11 +75,16 @@ def main() -> None:
     )
     p.add_argument("--doc", type=Path, default=ROOT / "docs" / "learning.md", help="page to update")
     p.add_argument("--keep", type=Path, help="make the venvs here and keep them")
+    p.add_argument(
+        "--cpu-wheel", type=Path, help="a CPU-only PyTorch wheel to measure the extra on"
+    )
     args = p.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         where = args.keep or Path(tmp)
         where.mkdir(parents=True, exist_ok=True)
-        rows = [measure("rl", pinned(RL), where), measure("jax", list(JAX), where)]
+        rows = [measure("rl", pinned((*RL, "torch")), where), measure("jax", list(JAX), where)]
+        if args.cpu_wheel is not None:
+            rows.append(measure("cpu", [str(args.cpu_wheel), *RL], where))
     text = table(rows)
     print(text)
     page = args.doc.read_text() if args.doc.is_file() else ""

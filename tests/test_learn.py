@@ -243,3 +243,60 @@ def test_the_learning_section_survives_a_results_rewrite():
     rewritten = section.carry(again, "# Results\n\nnew\n\n## Figures\n\nfig2\n")
     assert "second" in rewritten and "new" in rewritten and "old" not in rewritten
     assert section.carry(None, page) == page
+
+
+def test_pytorch_trains_after_an_egl_frame_in_one_process():
+    """Mesa's EGL loads its own LLVM; a Triton imported after it crashed the process."""
+    import subprocess
+    import sys
+
+    code = (
+        "from lizard_mj import envs\n"
+        "e = envs.load('undulate')\n"
+        "assert e.physics.render(height=24, width=32).std() > 0\n"
+        "import torch\n"
+        "x = torch.zeros(3, requires_grad=True)\n"
+        "opt = torch.optim.Adam([x])\n"
+        "(x - 1).pow(2).sum().backward()\n"
+        "opt.step()\n"
+        "import triton\n"
+        "print('ok')\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", (r.returncode, r.stderr[-500:])
+
+
+def test_the_study_writes_its_section_and_keeps_a_finished_seed(tmp_path):
+    from lizard_mj.learn.study import _trained, run_study
+    from lizard_mj.learn.trainer import TrainSettings
+
+    theory = tmp_path / "theory.json"  # a three-link record's motion keys (variant a's numbers)
+    theory.write_text(
+        json.dumps(
+            {
+                "waist_amplitude_deg": 39.7,
+                "waist_phase_rad": 3.081,
+                "tail_amplitude_deg": 20.2,
+                "tail_phase_rad": -3.008,
+                "s_shape_fraction": 0.93,
+            }
+        )
+    )
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    (docs / "results.md").write_text("# Results\n\nbody\n\n## Figures\n\nfig\n")
+    settings = TrainSettings(steps=64, eval_every=64)
+    out = tmp_path / "study"
+    res = run_study(out, docs, (0,), settings, 1, theory, progress=False, noise_stds=(0.01,))
+    page = (docs / "results.md").read_text()
+    assert section.block_of(page) is not None and page.index("## Learning") < page.index(
+        "## Figures"
+    )
+    assert (docs / "results" / "learning_curves.png").is_file()
+    rec = json.loads((out / "learning.json").read_text())
+    assert rec["settings"]["steps"] == 64 and len(rec["runs"]) == 1
+    assert rec["three_link"]["waist_phase_rad"] == pytest.approx(3.081 + math.pi - 2 * math.pi)
+    assert len(res["verdict"]["torque_share"]) == 1
+    # A finished seed of the same settings and trainer is kept; another budget is retrained.
+    assert _trained(out / "seed-0", settings)
+    assert not _trained(out / "seed-0", TrainSettings(steps=128, eval_every=64))

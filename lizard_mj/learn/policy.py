@@ -100,6 +100,33 @@ def load(folder: Path) -> Policy:
     return Policy(folder, rec, model, norm)
 
 
+#: The reference policies of ``undulate`` (JSON key -> what a table calls it).
+REFERENCES = {
+    "optimum_sines": "the optimum's own sines",
+    "straight_body": "straight body (0, 0)",
+    "authors_sines": "the authors' body sines",
+}
+
+
+def reference_acts() -> dict[str, Callable[[np.ndarray, float], np.ndarray]]:
+    """:data:`REFERENCES` as ``act(obs, t)`` (:mod:`lizard_mj.envs.policies`' sines).
+
+    The ``optimum`` legs' own waist and tail sines, a straight body, the authors' body sines.
+    """
+    from lizard_mj.biomech.gait import GaitParams, preset
+    from lizard_mj.envs.policies import sine_policy
+
+    opt, authors = preset("optimum"), preset("authors")
+    straight = GaitParams.from_mapping(
+        {**opt.as_dict(), "waist_amplitude": 0.0, "tail_amplitude": 0.0}
+    )
+    acts = {}
+    for key, p in zip(REFERENCES, (opt, straight, authors), strict=True):
+        sines = sine_policy(p)
+        acts[key] = lambda obs, t, sines=sines: sines(t)
+    return acts
+
+
 def episode(
     act: Callable[[np.ndarray, float], np.ndarray],
     task: str = "undulate",

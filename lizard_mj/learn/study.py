@@ -98,25 +98,6 @@ def _period() -> float:
     return paper.GAIT_PERIOD
 
 
-def _reference_acts() -> dict:
-    from lizard_mj.biomech.gait import GaitParams, preset
-    from lizard_mj.envs.policies import sine_policy
-
-    opt, authors = preset("optimum"), preset("authors")
-    straight = GaitParams.from_mapping(
-        {**opt.as_dict(), "waist_amplitude": 0.0, "tail_amplitude": 0.0}
-    )
-    acts = {}
-    for name, p in (
-        ("the optimum's own sines", opt),
-        ("straight body (0, 0)", straight),
-        ("the authors' body sines", authors),
-    ):
-        pol = sine_policy(p)
-        acts[name] = lambda obs, t, pol=pol: pol(t)
-    return acts
-
-
 #: Standard deviations (rad) of the white target noise :func:`exploration_noise` measures.
 NOISE_STDS = (0.0, 0.003, 0.01, 0.03, 0.1)
 
@@ -160,6 +141,7 @@ def run_study(
     episodes: int = 3,
     theory_json: Path | None = None,
     progress: bool = True,
+    noise_stds: tuple[float, ...] = NOISE_STDS,
 ) -> dict:
     """Train (or keep) one policy a seed into ``out/seed-K``, compare, write the section."""
     from lizard_mj.learn.trainer import train
@@ -194,9 +176,9 @@ def run_study(
             }
         )
     refs = {}
-    for name, act in _reference_acts().items():
+    for key, act in policy_mod.reference_acts().items():
         rows, fit = _episodes(act, "undulate", episodes, EVAL_SEED0)
-        refs[name] = {"episodes": rows, "summary": _summary(rows), "motion": fit}
+        refs[key] = {"episodes": rows, "summary": _summary(rows), "motion": fit}
     res = {
         "settings": asdict(base),
         "hyperparameters": pol.record["hyperparameters"],
@@ -206,14 +188,17 @@ def run_study(
         "learned": _summary([{k: r["summary"][f"{k}_mean"] for k in _MEASURES} for r in runs]),
         "references": refs,
         "three_link": _three_link(theory_json),
-        "exploration_noise": exploration_noise(),
+        "exploration_noise": exploration_noise(stds=noise_stds),
         "versions": versions(),
     }
     res["verdict"] = verdict(res)
     with OutputSet(out) as files:
         plot_curves(
             {f"seed {r['seed']}": r["curve"] for r in runs},
-            {n: {"return": r["summary"]["return_mean"]} for n, r in refs.items()},
+            {
+                policy_mod.REFERENCES[k]: {"return": r["summary"]["return_mean"]}
+                for k, r in refs.items()
+            },
             files.path("learning_curves.png"),
             f"undulate, {base.algo.upper()}: deterministic evaluation",
         )
@@ -246,8 +231,8 @@ def verdict(res: dict) -> dict:
     half the time.
     """
     refs = res["references"]
-    straight = refs["straight body (0, 0)"]["summary"]["mean_sq_torque_mean"]
-    best = refs["the optimum's own sines"]["summary"]["mean_sq_torque_mean"]
+    straight = refs["straight_body"]["summary"]["mean_sq_torque_mean"]
+    best = refs["optimum_sines"]["summary"]["mean_sq_torque_mean"]
     learned = [r["summary"]["mean_sq_torque_mean"] for r in res["runs"]]
     shares = [(straight - x) / (straight - best) for x in learned]
     return {
@@ -290,10 +275,10 @@ def section_markdown(res: dict, figure: str) -> str:
         f"| {_pm(ls['speed_m_s_mean'], ls['speed_m_s_sd'], '.3f')} "
         f"| {_pm(ls['mean_sq_torque_mean'], ls['mean_sq_torque_sd'], '.4g')} |"
     )
-    for name, r in refs.items():
+    for key, r in refs.items():
         s = r["summary"]
         lines.append(
-            f"| {name} | {s['return_mean']:.1f} | {s['speed_m_s_mean']:.3f} "
+            f"| {policy_mod.REFERENCES[key]} | {s['return_mean']:.1f} | {s['speed_m_s_mean']:.3f} "
             f"| {s['mean_sq_torque_mean']:.4g} |"
         )
     lines += [
@@ -323,9 +308,7 @@ def section_markdown(res: dict, figure: str) -> str:
 
     for r in runs:
         lines.append(row(f"learned, seed {r['seed']}", r["motion"]))
-    lines.append(
-        row("CMA-ES optimum's sines (`optimum`)", refs["the optimum's own sines"]["motion"])
-    )
+    lines.append(row("CMA-ES optimum's sines (`optimum`)", refs["optimum_sines"]["motion"]))
     if res.get("three_link"):
         lines.append(row("three-link optimum, variant (a)", res["three_link"]))
     shares = v["torque_share"]

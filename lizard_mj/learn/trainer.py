@@ -24,7 +24,14 @@ import numpy as np
 
 from lizard_mj.errors import LizardInputError
 from lizard_mj.learn import algorithms
-from lizard_mj.learn.policy import KIND, NORMALIZER_FILE, POLICY_FILE, RECORD_FILE, Normalizer
+from lizard_mj.learn.policy import (
+    KIND,
+    NORMALIZER_FILE,
+    POLICY_FILE,
+    RECORD_FILE,
+    Normalizer,
+    reference_acts,
+)
 from lizard_mj.learn.policy import episode as run_episode
 from lizard_mj.outputs import OutputSet
 from lizard_mj.records import command_line, versions
@@ -77,23 +84,8 @@ class TrainSettings:
 
 
 def reference_rows(seed: int) -> dict[str, dict]:
-    """The ``undulate`` reference policies (:mod:`lizard_mj.envs.policies`) on seed ``seed``."""
-    from lizard_mj.biomech.gait import GaitParams, preset
-    from lizard_mj.envs.policies import sine_policy
-
-    opt, authors = preset("optimum"), preset("authors")
-    straight = GaitParams.from_mapping(
-        {**opt.as_dict(), "waist_amplitude": 0.0, "tail_amplitude": 0.0}
-    )
-    rows = {}
-    for name, p in (
-        ("optimum_sines", opt),
-        ("straight_body", straight),
-        ("authors_sines", authors),
-    ):
-        pol = sine_policy(p)
-        rows[name] = run_episode(lambda obs, t, pol=pol: pol(t), "undulate", seed)
-    return rows
+    """The ``undulate`` reference policies (:data:`~lizard_mj.learn.policy.REFERENCES`)."""
+    return {k: run_episode(act, "undulate", seed) for k, act in reference_acts().items()}
 
 
 def _normalizer(venv) -> Normalizer:
