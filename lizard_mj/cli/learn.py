@@ -161,7 +161,8 @@ def cmd_evaluate(args) -> int:
             f"{label:>14s}: waist {m['waist_amplitude_deg']:.1f} deg at "
             f"{m['waist_phase_rad']:+.3f} "
             f"rad, tail {m['tail_amplitude_deg']:.1f} deg at {m['tail_phase_rad']:+.3f} rad "
-            f"(against the pelvis sine); S-shaped {100 * m['s_shape_fraction']:.0f} % of the time"
+            f"(against the pelvis sine); S-shaped {100 * m['s_shape_fraction']:.0f} % of the time: "
+            f"{'an S' if m['s_shape_fraction'] > 0.5 else 'not an S'}"
         )
     if args.json is not None:
         write_atomic(args.json, to_json(res))

@@ -137,7 +137,8 @@ def episode(
 
     Returns:
         ``return``, ``steps``, ``terminated``, and after the first stride: ``speed_m_s`` (mean
-        forward centre-of-mass speed) and ``mean_sq_torque`` (mean Σ τ² over q4..q33, N² m²).
+        forward centre-of-mass speed) and ``mean_sq_torque`` (mean Σ τ² over q4..q33, N² m²);
+        ``first_stride_sq_torque``: the mean Σ τ² of the first stride (the start transient).
         With ``record``: ``series`` with ``t`` (s), ``waist``, ``tail`` (rad), ``qpos`` and
         ``stance`` at each control step's end.
     """
@@ -171,6 +172,7 @@ def episode(
         "terminated": bool(terminated),
         "speed_m_s": float(np.mean(speeds[skip:])),
         "mean_sq_torque": float(np.mean(sq[skip:])),
+        "first_stride_sq_torque": float(np.mean(sq[:skip])),
     }
     if record:
         out["series"] = {k: np.asarray(v) for k, v in series.items()}

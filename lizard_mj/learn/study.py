@@ -35,7 +35,7 @@ def _stats(xs: list[float]) -> tuple[float, float]:
     return float(a.mean()), float(a.std(ddof=1)) if len(a) > 1 else math.nan
 
 
-_MEASURES = ("return", "speed_m_s", "mean_sq_torque")
+_MEASURES = ("return", "speed_m_s", "mean_sq_torque", "first_stride_sq_torque")
 
 
 def _summary(rows: list[dict]) -> dict:
@@ -196,7 +196,10 @@ def run_study(
         plot_curves(
             {f"seed {r['seed']}": r["curve"] for r in runs},
             {
-                policy_mod.REFERENCES[k]: {"return": r["summary"]["return_mean"]}
+                policy_mod.REFERENCES[k]: {
+                    "return": r["summary"]["return_mean"],
+                    "mean_sq_torque": r["summary"]["mean_sq_torque_mean"],
+                }
                 for k, r in refs.items()
             },
             files.path("learning_curves.png"),
@@ -239,6 +242,10 @@ def verdict(res: dict) -> dict:
         "torque_share": [float(s) for s in shares],
         "s_shaped": all(r["motion"]["s_shape_fraction"] > 0.5 for r in res["runs"]),
         "s_shape_fraction": [r["motion"]["s_shape_fraction"] for r in res["runs"]],
+        "return_above_straight": [
+            r["summary"]["return_mean"] - refs["straight_body"]["summary"]["return_mean"]
+            for r in res["runs"]
+        ],
     }
 
 
@@ -265,21 +272,23 @@ def section_markdown(res: dict, figure: str) -> str:
         "action; speed and Σ τ² after the first stride. Learned rows: mean ± SD over the "
         "seeds of each seed's episode mean.",
         "",
-        "| waist and tail policy | return | speed (m/s) | mean Σ τ² (N² m²) |",
-        "|---|---|---|---|",
+        "| waist and tail policy | return | speed (m/s) | mean Σ τ² (N² m²) "
+        "| mean Σ τ² of the first stride (N² m²) |",
+        "|---|---|---|---|---|",
     ]
     ls = res["learned"]
     lines.append(
         f"| learned ({st['algo'].upper()}, {n} seeds) "
         f"| {_pm(ls['return_mean'], ls['return_sd'], '.1f')} "
         f"| {_pm(ls['speed_m_s_mean'], ls['speed_m_s_sd'], '.3f')} "
-        f"| {_pm(ls['mean_sq_torque_mean'], ls['mean_sq_torque_sd'], '.4g')} |"
+        f"| {_pm(ls['mean_sq_torque_mean'], ls['mean_sq_torque_sd'], '.4g')} "
+        f"| {_pm(ls['first_stride_sq_torque_mean'], ls['first_stride_sq_torque_sd'], '.4g')} |"
     )
     for key, r in refs.items():
         s = r["summary"]
         lines.append(
             f"| {policy_mod.REFERENCES[key]} | {s['return_mean']:.1f} | {s['speed_m_s_mean']:.3f} "
-            f"| {s['mean_sq_torque_mean']:.4g} |"
+            f"| {s['mean_sq_torque_mean']:.4g} | {s['first_stride_sq_torque_mean']:.4g} |"
         )
     lines += [
         "",
@@ -312,7 +321,8 @@ def section_markdown(res: dict, figure: str) -> str:
     if res.get("three_link"):
         lines.append(row("three-link optimum, variant (a)", res["three_link"]))
     shares = v["torque_share"]
-    lines += ["", _verdict_text(v, shares), "", f"![Learning curves, undulate]({figure})", ""]
+    lines += ["", _verdict_text(v, shares), "", _return_text(res), ""]
+    lines += [f"![Learning curves, undulate]({figure})", ""]
     lines += [
         "**What exploration costs here.** A straight body's targets plus white Gaussian noise, "
         "one episode each (the servos follow the rate of the target path, so step-to-step "
@@ -344,6 +354,24 @@ def _verdict_text(v: dict, shares: list[float]) -> str:
         f"policies save {got} (seed by seed); their bodies are S-shaped {fr} of the time "
         "(the optimum's sines: see the table). Where a share is below 100 % the policy stopped "
         "short of the torque-minimising sines; a negative share costs more than a straight body."
+    )
+
+
+def _return_text(res: dict) -> str:
+    """Where the learned return comes from: the first stride against the rest."""
+    ls = res["learned"]
+    st = res["references"]["straight_body"]["summary"]
+    gains = ", ".join(f"{g:+.1f}" for g in res["verdict"]["return_above_straight"])
+    first = (
+        "less" if ls["first_stride_sq_torque_mean"] < st["first_stride_sq_torque_mean"] else "more"
+    )
+    rest = "less" if ls["mean_sq_torque_mean"] < st["mean_sq_torque_mean"] else "more"
+    return (
+        f"Against the straight body the learned returns differ by {gains} (seed by seed). The "
+        "reward counts every step, the start transient too: the learned policies' first stride "
+        f"costs {first} torque than the straight body's ({ls['first_stride_sq_torque_mean']:.4g} "
+        f"against {st['first_stride_sq_torque_mean']:.4g} N² m²) and the strides after it "
+        f"{rest} ({ls['mean_sq_torque_mean']:.4g} against {st['mean_sq_torque_mean']:.4g})."
     )
 
 

@@ -117,21 +117,27 @@ def _curve_csv(rows: list[dict]) -> str:
 
 
 def plot_curves(curves: dict[str, list[dict]], references: dict, path: Path, title: str) -> None:
-    """Return against environment steps, one line a run, the references dashed."""
+    """Return and mean Σ τ² against environment steps, one line a run, the references grey."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for label, rows in curves.items():
-        ax.plot([r["steps"] for r in rows], [r["return"] for r in rows], marker=".", label=label)
-    for (name, r), style in zip(references.items(), (":", "--", "-."), strict=False):
-        ax.axhline(r["return"], color="grey", linestyle=style, label=name.replace("_", " "))
-    ax.set_xlabel("environment steps (0.5 ms each)")
-    ax.set_ylabel("evaluation return (600 steps, max 600)")
-    ax.set_title(title)
-    ax.legend(fontsize=8)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, key, label in (
+        (axes[0], "return", "evaluation return (600 steps, max 600)"),
+        (axes[1], "mean_sq_torque", "mean Σ τ² after the first stride (N² m²)"),
+    ):
+        for name, rows in curves.items():
+            ax.plot([r["steps"] for r in rows], [r[key] for r in rows], marker=".", label=name)
+        for (name, r), style in zip(references.items(), (":", "--", "-."), strict=False):
+            if key in r:
+                ax.axhline(r[key], color="grey", linestyle=style, label=name.replace("_", " "))
+        ax.set_xlabel("environment steps (0.5 ms each)")
+        ax.set_ylabel(label)
+    axes[1].set_yscale("log")
+    axes[0].legend(fontsize=7)
+    fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
