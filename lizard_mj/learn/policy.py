@@ -138,7 +138,8 @@ def episode(
     Returns:
         ``return``, ``steps``, ``terminated``, and after the first stride: ``speed_m_s`` (mean
         forward centre-of-mass speed) and ``mean_sq_torque`` (mean Σ τ² over q4..q33, N² m²);
-        ``first_stride_sq_torque``: the mean Σ τ² of the first stride (the start transient).
+        ``median_sq_torque`` (the typical step's Σ τ²); ``first_stride_sq_torque``: the mean
+        Σ τ² of the first stride (the start transient).
         With ``record``: ``series`` with ``t`` (s), ``waist``, ``tail`` (rad), ``qpos`` and
         ``stance`` at each control step's end.
     """
@@ -172,6 +173,7 @@ def episode(
         "terminated": bool(terminated),
         "speed_m_s": float(np.mean(speeds[skip:])),
         "mean_sq_torque": float(np.mean(sq[skip:])),
+        "median_sq_torque": float(np.median(sq[skip:])),
         "first_stride_sq_torque": float(np.mean(sq[:skip])),
     }
     if record:

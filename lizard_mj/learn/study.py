@@ -35,7 +35,7 @@ def _stats(xs: list[float]) -> tuple[float, float]:
     return float(a.mean()), float(a.std(ddof=1)) if len(a) > 1 else math.nan
 
 
-_MEASURES = ("return", "speed_m_s", "mean_sq_torque", "first_stride_sq_torque")
+_MEASURES = ("return", "speed_m_s", "mean_sq_torque", "median_sq_torque", "first_stride_sq_torque")
 
 
 def _summary(rows: list[dict]) -> dict:
@@ -272,9 +272,9 @@ def section_markdown(res: dict, figure: str) -> str:
         "action; speed and Σ τ² after the first stride. Learned rows: mean ± SD over the "
         "seeds of each seed's episode mean.",
         "",
-        "| waist and tail policy | return | speed (m/s) | mean Σ τ² (N² m²) "
-        "| mean Σ τ² of the first stride (N² m²) |",
-        "|---|---|---|---|---|",
+        "| waist and tail policy | return | speed (m/s) | mean Σ τ² (N² m²) | median Σ τ² "
+        "(N² m²) | mean Σ τ² of the first stride (N² m²) |",
+        "|---|---|---|---|---|---|",
     ]
     ls = res["learned"]
     lines.append(
@@ -282,13 +282,15 @@ def section_markdown(res: dict, figure: str) -> str:
         f"| {_pm(ls['return_mean'], ls['return_sd'], '.1f')} "
         f"| {_pm(ls['speed_m_s_mean'], ls['speed_m_s_sd'], '.3f')} "
         f"| {_pm(ls['mean_sq_torque_mean'], ls['mean_sq_torque_sd'], '.4g')} "
+        f"| {_pm(ls['median_sq_torque_mean'], ls['median_sq_torque_sd'], '.4g')} "
         f"| {_pm(ls['first_stride_sq_torque_mean'], ls['first_stride_sq_torque_sd'], '.4g')} |"
     )
     for key, r in refs.items():
         s = r["summary"]
         lines.append(
             f"| {policy_mod.REFERENCES[key]} | {s['return_mean']:.1f} | {s['speed_m_s_mean']:.3f} "
-            f"| {s['mean_sq_torque_mean']:.4g} | {s['first_stride_sq_torque_mean']:.4g} |"
+            f"| {s['mean_sq_torque_mean']:.4g} | {s['median_sq_torque_mean']:.4g} "
+            f"| {s['first_stride_sq_torque_mean']:.4g} |"
         )
     lines += [
         "",
@@ -358,20 +360,25 @@ def _verdict_text(v: dict, shares: list[float]) -> str:
 
 
 def _return_text(res: dict) -> str:
-    """Where the learned return comes from: the first stride against the rest."""
-    ls = res["learned"]
+    """Where the learned return comes from: the reward's shape against Eq 21's integrand."""
     st = res["references"]["straight_body"]["summary"]
     gains = ", ".join(f"{g:+.1f}" for g in res["verdict"]["return_above_straight"])
-    first = (
-        "less" if ls["first_stride_sq_torque_mean"] < st["first_stride_sq_torque_mean"] else "more"
-    )
-    rest = "less" if ls["mean_sq_torque_mean"] < st["mean_sq_torque_mean"] else "more"
+    rows = []
+    for r in res["runs"]:
+        s = r["summary"]
+        rows.append(
+            f"seed {r['seed']}: median {s['median_sq_torque_mean']:.3g}, mean "
+            f"{s['mean_sq_torque_mean']:.3g}"
+        )
     return (
-        f"Against the straight body the learned returns differ by {gains} (seed by seed). The "
-        "reward counts every step, the start transient too: the learned policies' first stride "
-        f"costs {first} torque than the straight body's ({ls['first_stride_sq_torque_mean']:.4g} "
-        f"against {st['first_stride_sq_torque_mean']:.4g} N² m²) and the strides after it "
-        f"{rest} ({ls['mean_sq_torque_mean']:.4g} against {st['mean_sq_torque_mean']:.4g})."
+        f"Against the straight body the learned returns differ by {gains} (seed by seed). A "
+        "step's reward is exp(−Σ τ² / 0.4 N² m²) times the speed term, which saturates on a "
+        "torque spike: a policy that lowers the typical step's torque at the price of rare "
+        "spikes earns return while the mean Σ τ², Eq 21's integrand, grows. Straight body: "
+        f"median {st['median_sq_torque_mean']:.3g}, mean {st['mean_sq_torque_mean']:.3g} N² m²; "
+        + "; ".join(rows)
+        + ". The first stride (the start transient, counted by the reward, not by the means "
+        "above) is in the last column."
     )
 
 
