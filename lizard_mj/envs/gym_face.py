@@ -17,10 +17,10 @@ import gymnasium
 import numpy as np
 
 from lizard_mj.errors import LizardInputError
+from lizard_mj.learn import RL_EXTRA_HINT
 
 #: Gymnasium id -> task name of :data:`lizard_mj.envs.SUITE`.
 GYM_IDS = {"lizard_mj/Undulate-v0": "undulate", "lizard_mj/Run-v0": "run"}
-RL_EXTRA_HINT = "install the learning extra: pip install 'lizard-mj[rl]'"
 
 
 def _shimmy_wrapper():

@@ -5,3 +5,6 @@ Modules: :mod:`.algorithms` (the trainers and their settings), :mod:`.trainer`
 :mod:`.motion` (the learned waist and tail motion as sines), :mod:`.study` (three seeds on
 ``undulate`` beside the reference policies: ``make learn``).
 """
+
+#: What to install for the learning commands and the Gymnasium ids.
+RL_EXTRA_HINT = "install the learning extra: pip install 'lizard-mj[rl]'"

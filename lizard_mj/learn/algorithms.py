@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from lizard_mj.envs.gym_face import RL_EXTRA_HINT
 from lizard_mj.errors import LizardInputError
+from lizard_mj.learn import RL_EXTRA_HINT
 
 #: Algorithm -> its keyword arguments in Stable-Baselines3 (networks: two layers of 64).
 HYPERPARAMETERS = {
