@@ -54,6 +54,9 @@ def make_renderer(model, width: int, height: int):
     """
     import mujoco
 
+    import lizard_mj
+
+    lizard_mj.triton_before_egl()  # a renderer opens EGL
     model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), width)
     model.vis.global_.offheight = max(int(model.vis.global_.offheight), height)
     try:

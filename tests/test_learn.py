@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import warnings
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -266,7 +267,9 @@ def test_pytorch_trains_after_an_egl_frame_in_one_process():
     assert r.returncode == 0 and r.stdout.strip() == "ok", (r.returncode, r.stderr[-500:])
 
 
-def test_the_study_writes_its_section_and_keeps_a_finished_seed(tmp_path):
+def test_the_study_writes_its_section_and_keeps_a_finished_seed(trained, tmp_path):
+    import shutil
+
     from lizard_mj.learn.study import _trained, run_study
     from lizard_mj.learn.trainer import TrainSettings
 
@@ -285,18 +288,20 @@ def test_the_study_writes_its_section_and_keeps_a_finished_seed(tmp_path):
     docs = tmp_path / "docs"
     docs.mkdir()
     (docs / "results.md").write_text("# Results\n\nbody\n\n## Figures\n\nfig\n")
-    settings = TrainSettings(steps=64, eval_every=64)
+    settings = TrainSettings(steps=2048, eval_every=1024)  # the trained fixture's, seed 1
     out = tmp_path / "study"
-    res = run_study(out, docs, (0,), settings, 1, theory, progress=False, noise_stds=(0.01,))
+    shutil.copytree(trained, out / "seed-1")
+    stamp = (out / "seed-1" / "policy.zip").stat().st_mtime_ns
+    res = run_study(out, docs, (1,), settings, 1, theory, progress=False, noise_stds=(0.01,))
     page = (docs / "results.md").read_text()
     assert section.block_of(page) is not None and page.index("## Learning") < page.index(
         "## Figures"
     )
     assert (docs / "results" / "learning_curves.png").is_file()
     rec = json.loads((out / "learning.json").read_text())
-    assert rec["settings"]["steps"] == 64 and len(rec["runs"]) == 1
+    assert rec["settings"]["steps"] == 2048 and len(rec["runs"]) == 1
     assert rec["three_link"]["waist_phase_rad"] == pytest.approx(3.081 + math.pi - 2 * math.pi)
     assert len(res["verdict"]["torque_share"]) == 1
     # A finished seed of the same settings and trainer is kept; another budget is retrained.
-    assert _trained(out / "seed-0", settings)
-    assert not _trained(out / "seed-0", TrainSettings(steps=128, eval_every=64))
+    assert (out / "seed-1" / "policy.zip").stat().st_mtime_ns == stamp
+    assert not _trained(out / "seed-1", replace(settings, steps=4096))

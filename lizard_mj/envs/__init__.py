@@ -17,9 +17,13 @@ tasks observe), :mod:`.tasks` (the task), :mod:`.suite` (factories and tags),
 
 from __future__ import annotations
 
-from lizard_mj.envs.physics import Physics, Setup
-from lizard_mj.envs.suite import SUITE, load
-from lizard_mj.envs.tasks import Lizard
+import lizard_mj
+
+lizard_mj.triton_before_egl()  # before dm_control opens its EGL display
+
+from lizard_mj.envs.physics import Physics, Setup  # noqa: E402
+from lizard_mj.envs.suite import SUITE, load  # noqa: E402
+from lizard_mj.envs.tasks import Lizard  # noqa: E402
 
 TASKS = tuple(SUITE)
 
