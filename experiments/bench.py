@@ -195,11 +195,10 @@ def bench_training(repeats: int = 2, steps: int = 4096) -> dict:
     """
     try:
         import torch
-        from stable_baselines3.common.monitor import Monitor
-        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
         from lizard_mj.envs.gym_face import make_env
         from lizard_mj.learn import algorithms
+        from lizard_mj.learn.trainer import make_venv
     except ImportError as exc:
         print(f"  skipped: the rl extra is not installed ({exc})")
         return {}
@@ -213,30 +212,29 @@ def bench_training(repeats: int = 2, steps: int = 4096) -> dict:
             if any(env.step(zero)[2:4]):
                 env.reset(seed=0)
 
-    venv = VecNormalize(DummyVecEnv([lambda: Monitor(make_env("undulate"))]), norm_reward=False)
-    model = algorithms.make("ppo", venv, seed=0)
+    model = algorithms.make("ppo", make_venv("undulate"), seed=0)
 
     def trainer() -> None:
         model.learn(steps, reset_num_timesteps=False)
 
-    sac = algorithms.make("sac", VecNormalize(DummyVecEnv([lambda: make_env("undulate")])), 0)
+    sac = algorithms.make("sac", make_venv("undulate"), 0)
     sac_steps = 1200
     sac.learn(algorithms.HYPERPARAMETERS["sac"]["learning_starts"])  # past its random start
 
     def sac_trainer() -> None:
         sac.learn(sac_steps, reset_num_timesteps=False)
 
-    env_s = train_s = sac_s = float("inf")
+    env_s = train_s = float("inf")
     for _ in range(repeats):  # interleaved, best of each
         env_s = min(env_s, best_of(bare, 1))
         train_s = min(train_s, best_of(trainer, 1))
-    sac_s = best_of(sac_trainer, 1) * steps / sac_steps
+    sac_rate = sac_steps / best_of(sac_trainer, 1)
     r = {
         "env_steps_per_s": steps / env_s,
         "ppo_steps_per_s": steps / train_s,
         "ppo_ratio_vs_env": env_s / train_s,
-        "sac_steps_per_s": steps / sac_s,
-        "sac_ratio_vs_env": env_s / sac_s,
+        "sac_steps_per_s": sac_rate,
+        "sac_ratio_vs_env": sac_rate * env_s / steps,
     }
     print(
         f"  undulate: bare env {r['env_steps_per_s']:.0f} steps/s, inside PPO "

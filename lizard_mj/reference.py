@@ -81,10 +81,18 @@ def sine_phase(phase_rad: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     Returns:
         Amplitude ``A`` (>= 0) and phase ``b`` wrapped to (-pi, pi] (rad).
     """
+    amp, b, _ = sine_fit(phase_rad, y)
+    return amp, b
+
+
+def sine_fit(phase_rad: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """:func:`sine_phase`'s fit with the root-mean-square of what it leaves (y's units)."""
     basis = np.column_stack([np.sin(phase_rad), np.cos(phase_rad), np.ones_like(phase_rad)])
-    (s, c, _), *_ = np.linalg.lstsq(basis, y, rcond=None)
+    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+    s, c, _ = coef
+    rms = float(np.sqrt(np.mean((basis @ coef - y) ** 2)))
     # A sin(p + b) = A cos b sin p + A sin b cos p
-    return float(math.hypot(s, c)), wrap(math.atan2(c, s))
+    return float(math.hypot(s, c)), wrap(math.atan2(c, s)), rms
 
 
 def wrap(angle: float) -> float:

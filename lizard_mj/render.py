@@ -265,6 +265,32 @@ def render_frames(
     return frames
 
 
+def _stance_feet(m, stance: np.ndarray, arrows=None) -> tuple[Callable, Callable[[], None]]:
+    """A ``decorate`` that draws the stance feet red, and the call that restores their colour.
+
+    ``arrows``: ``(toe, grf, m_per_N)`` to draw each stance foot's reaction force from its toe.
+    """
+    from lizard_mj.biomech.model import SIDES
+
+    feet = [m.geom(f"hind_{s}_foot").id for s in SIDES]
+    base = m.geom_rgba[feet].copy()
+
+    def decorate(k: int, model, data, scene) -> None:
+        if scene is None:  # before mj_forward: colours
+            for i, g in enumerate(feet):
+                model.geom_rgba[g] = STANCE_RGBA if stance[k, i] else base[i]
+        elif arrows is not None:
+            toe, grf, m_per_n = arrows
+            for i in range(len(feet)):
+                if stance[k, i]:
+                    _add_arrow(scene, toe[k, i], grf[k, i], m_per_n)
+
+    def restore() -> None:
+        m.geom_rgba[feet] = base
+
+    return decorate, restore
+
+
 def gait_video(
     params,
     out: Path,
@@ -284,7 +310,7 @@ def gait_video(
     Returns ``{"path", "frames", "width", "height", "fps", "sim_seconds"}``.
     """
     from lizard_mj.biomech.gait import GaitConfig
-    from lizard_mj.biomech.model import MORPHOLOGIES, SIDES
+    from lizard_mj.biomech.model import MORPHOLOGIES
     from lizard_mj.biomech.sim import GaitSim
 
     if not (isinstance(periods, int) and 1 <= periods <= 50):
@@ -297,25 +323,12 @@ def gait_video(
     k0 = sim.n_period  # skip the first period: the start transient
     t = run.t[k0:] - run.t[k0]
     qpos = run.qpos[k0:]
-    stance = run.stance[k0:]
-    grf = run.grf[k0:]
-    toe = run.toe[k0:]
-    foot_geoms = [m.geom(f"hind_{s}_foot").id for s in SIDES]
-    base_rgba = m.geom_rgba[foot_geoms].copy()
-
-    def decorate(k: int, model, data, scene) -> None:
-        if scene is None:  # before mj_forward: colours
-            for i, g in enumerate(foot_geoms):
-                model.geom_rgba[g] = STANCE_RGBA if stance[k, i] else base_rgba[i]
-            return
-        for i in range(2):
-            if stance[k, i]:
-                _add_arrow(scene, toe[k, i], grf[k, i], arrow_m_per_N)
-
+    arrows = (run.toe[k0:], run.grf[k0:], arrow_m_per_N)
+    decorate, restore = _stance_feet(m, run.stance[k0:], arrows)
     try:
         return _render_to(out, m, qpos, t, camera, fps, slowdown, width, height, progress, decorate)
     finally:
-        m.geom_rgba[foot_geoms] = base_rgba
+        restore()
 
 
 def policy_video(
@@ -335,7 +348,6 @@ def policy_video(
     The first stride (the start transient) is not shown; stance feet are drawn red.
     Returns what :func:`gait_video` does, with the episode's ``return``.
     """
-    from lizard_mj.biomech.model import SIDES
     from lizard_mj.envs.gym_face import make_env
     from lizard_mj.learn.policy import episode, load
 
@@ -346,15 +358,7 @@ def policy_video(
     s, k0 = ep["series"], ep["skip"]
     env = make_env(pol.task)
     m = env.unwrapped._env.physics.model.ptr
-    stance = s["stance"][k0:]
-    foot_geoms = [m.geom(f"hind_{side}_foot").id for side in SIDES]
-    base_rgba = m.geom_rgba[foot_geoms].copy()
-
-    def decorate(k: int, model, data, scene) -> None:
-        if scene is None:
-            for i, g in enumerate(foot_geoms):
-                model.geom_rgba[g] = STANCE_RGBA if stance[k, i] else base_rgba[i]
-
+    decorate, _ = _stance_feet(m, s["stance"][k0:])
     try:
         t = s["t"][k0:] - s["t"][k0]
         info = _render_to(

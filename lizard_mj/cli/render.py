@@ -103,35 +103,23 @@ def cmd_render(args) -> int:
     """Run ``lizard-mj render``."""
     from lizard_mj.render import gait_video, policy_video
 
+    video = {
+        "camera": args.camera,
+        "fps": args.fps,
+        "slowdown": args.slowdown,
+        "width": args.width,
+        "height": args.height,
+        "progress": not args.quiet,
+    }
     if args.policy is not None:
-        info = policy_video(
-            args.policy,
-            args.out,
-            seed=args.seed,
-            camera=args.camera,
-            fps=args.fps,
-            slowdown=args.slowdown,
-            width=args.width,
-            height=args.height,
-            progress=not args.quiet,
-        )
+        info = policy_video(args.policy, args.out, seed=args.seed, **video)
         if not args.quiet:
             print(
                 f"wrote {info['path']}: {info['frames']} frames of the {info['task']} policy "
                 f"(episode return {info['return']:.1f}), {info['width']}x{info['height']}"
             )
         return 0
-    info = gait_video(
-        gait_params(args),
-        args.out,
-        camera=args.camera,
-        periods=args.periods,
-        fps=args.fps,
-        slowdown=args.slowdown,
-        width=args.width,
-        height=args.height,
-        progress=not args.quiet,
-    )
+    info = gait_video(gait_params(args), args.out, periods=args.periods, **video)
     if not args.quiet:
         print(
             f"wrote {info['path']}: {info['frames']} frames, {info['width']}x"

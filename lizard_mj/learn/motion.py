@@ -35,12 +35,10 @@ def fit(t: np.ndarray, angles: dict[str, np.ndarray], period: float) -> dict:
     out: dict[str, float] = {}
     for j in JOINTS:
         y = np.asarray(angles[j], dtype=float)
-        amp, b = reference.sine_phase(phase, y)
-        basis = np.column_stack([np.sin(phase), np.cos(phase), np.ones_like(phase)])
-        coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+        amp, b, rms = reference.sine_fit(phase, y)
         out[f"{j}_amplitude_deg"] = math.degrees(amp)
         out[f"{j}_phase_rad"] = b
-        out[f"{j}_fit_rms_deg"] = math.degrees(float(np.sqrt(np.mean((basis @ coef - y) ** 2))))
+        out[f"{j}_fit_rms_deg"] = math.degrees(rms)
     w, tl = np.asarray(angles["waist"]), np.asarray(angles["tail"])
     out["s_shape_fraction"] = float(np.mean(w * tl < 0))
     return out

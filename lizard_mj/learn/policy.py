@@ -50,6 +50,12 @@ class Normalizer:
             return cls(z["mean"], z["var"], float(z["clip"]), float(z["eps"]))
 
 
+def deterministic_act(model, normalizer: Normalizer, obs: np.ndarray) -> np.ndarray:
+    """``model``'s mean action (rad) for a flat observation scaled by ``normalizer``."""
+    a, _ = model.predict(normalizer(obs), deterministic=True)
+    return np.asarray(a, dtype=np.float64)
+
+
 @dataclass
 class Policy:
     """A loaded policy folder: ``act(obs)`` gives the deterministic action (rad)."""
@@ -66,8 +72,7 @@ class Policy:
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """The policy's mean action for a flat observation."""
-        a, _ = self.model.predict(self.normalizer(obs), deterministic=True)
-        return np.asarray(a, dtype=np.float64)
+        return deterministic_act(self.model, self.normalizer, obs)
 
 
 def load(folder: Path) -> Policy:

@@ -23,19 +23,20 @@ def block_of(text: str) -> str | None:
 
 def splice(text: str, body: str) -> str:
     """``text`` with its marked block replaced by ``body`` (or ``body`` put before Figures)."""
-    block = f"{BEGIN}\n{body.rstrip()}\n{END}\n"
+    return _put(text, f"{BEGIN}\n{body.rstrip()}\n{END}\n")
+
+
+def carry(old: str | None, new: str) -> str:
+    """``new`` with the marked block of ``old`` (if it had one)."""
+    block = block_of(old or "")
+    return new if block is None else _put(new, block if block.endswith("\n") else block + "\n")
+
+
+def _put(text: str, block: str) -> str:
+    """``text`` with ``block`` (markers included) in place of its own, or before Figures."""
     if _BLOCK.search(text):
         return _BLOCK.sub(lambda _: block, text, count=1)
     if ANCHOR in text:
         head, tail = text.split(ANCHOR, 1)
         return f"{head.rstrip()}\n\n{block}{ANCHOR}{tail}"
     return f"{text.rstrip()}\n\n{block}"
-
-
-def carry(old: str | None, new: str) -> str:
-    """``new`` with the marked block of ``old`` (if it had one)."""
-    block = block_of(old or "")
-    if block is None:
-        return new
-    body = block[len(BEGIN) : -len(END) - (1 if block.endswith("\n") else 0)]
-    return splice(new, body.strip("\n"))

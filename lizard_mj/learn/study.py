@@ -11,7 +11,6 @@ it with the CMA-ES optimum's sines and the three-link model's S-shape; it writes
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from dataclasses import asdict, replace
@@ -19,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lizard_mj import paper
 from lizard_mj.errors import LizardInputError
 from lizard_mj.learn import motion, section
 from lizard_mj.learn import policy as policy_mod
@@ -55,8 +55,6 @@ def _episodes(act, task: str, episodes: int, seed: int) -> tuple[list[dict], dic
         w.append(s["waist"][skip:])
         tl.append(s["tail"][skip:])
         rows.append({"seed": seed + k, **r})
-    from lizard_mj import paper
-
     fit = motion.fit(
         np.concatenate(t),
         {"waist": np.concatenate(w), "tail": np.concatenate(tl)},
@@ -88,14 +86,8 @@ def evaluate_policy(folder: Path, episodes: int = 3, seed: int = 0) -> dict:
         "versions": versions(),
     }
     if pol.task == "undulate":
-        res["optimum_motion"] = motion.of_gait(preset("optimum"), _period())
+        res["optimum_motion"] = motion.of_gait(preset("optimum"), paper.GAIT_PERIOD)
     return res
-
-
-def _period() -> float:
-    from lizard_mj import paper
-
-    return paper.GAIT_PERIOD
 
 
 #: Standard deviations (rad) of the white target noise :func:`exploration_noise` measures.
@@ -118,19 +110,19 @@ def exploration_noise(seed: int = EVAL_SEED0, stds: tuple[float, ...] = NOISE_ST
     return rows
 
 
-def _trained(folder: Path, settings: TrainSettings) -> bool:
-    """Whether ``folder`` holds a finished policy made with ``settings`` and today's trainer."""
+def _trained(folder: Path, settings: TrainSettings) -> policy_mod.Policy | None:
+    """The finished policy in ``folder`` if ``settings`` and today's trainer made it, else None."""
     from lizard_mj.learn.algorithms import HYPERPARAMETERS
-    from lizard_mj.records import to_json
 
     try:
         pol = policy_mod.load(folder)
     except LizardInputError:
-        return False
-    same_hp = pol.record.get("hyperparameters") == json.loads(
-        to_json(HYPERPARAMETERS[settings.algo])
+        return None
+    same = (
+        pol.record.get("settings") == asdict(settings)
+        and pol.record.get("hyperparameters") == HYPERPARAMETERS[settings.algo]
     )
-    return pol.record.get("settings") == asdict(settings) and same_hp
+    return pol if same else None
 
 
 def run_study(
@@ -155,11 +147,12 @@ def run_study(
     for s in seeds:
         st = replace(base, seed=s)
         folder = out / f"seed-{s}"
-        if not _trained(folder, st):
+        pol = _trained(folder, st)
+        if pol is None:
             if progress:
                 print(f"training seed {s} ({st.steps} steps) into {folder}", file=sys.stderr)
             train(st, folder, progress=progress)
-        pol = policy_mod.load(folder)
+            pol = policy_mod.load(folder)
         rows, fit = _episodes(
             lambda obs, t, pol=pol: pol.act(obs), "undulate", episodes, EVAL_SEED0
         )

@@ -20,8 +20,6 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import numpy as np
-
 from lizard_mj.errors import LizardInputError
 from lizard_mj.learn import algorithms
 from lizard_mj.learn.policy import (
@@ -30,6 +28,7 @@ from lizard_mj.learn.policy import (
     POLICY_FILE,
     RECORD_FILE,
     Normalizer,
+    deterministic_act,
     reference_acts,
 )
 from lizard_mj.learn.policy import episode as run_episode
@@ -95,12 +94,20 @@ def _normalizer(venv) -> Normalizer:
 
 def _evaluate(model, venv, settings: TrainSettings) -> dict:
     norm = _normalizer(venv)
-
-    def act(obs, t):
-        a, _ = model.predict(norm(obs), deterministic=True)
-        return np.asarray(a, dtype=np.float64)
-
+    act = lambda obs, t: deterministic_act(model, norm, obs)  # noqa: E731
     return run_episode(act, settings.task, settings.eval_seed)
+
+
+def make_venv(task: str):
+    """The trainer's environment: one Gymnasium ``task`` in a Monitor, observations scaled."""
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from lizard_mj.envs.gym_face import make_env
+
+    return VecNormalize(
+        DummyVecEnv([lambda: Monitor(make_env(task))]), norm_obs=True, norm_reward=False
+    )
 
 
 def _curve_csv(rows: list[dict]) -> str:
@@ -160,16 +167,10 @@ def train(
     sb3 = algorithms.sb3()
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.monitor import Monitor
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
     from tqdm import tqdm
 
-    from lizard_mj.envs.gym_face import make_env
-
     torch.set_num_threads(settings.threads)
-    venv = VecNormalize(
-        DummyVecEnv([lambda: Monitor(make_env(settings.task))]), norm_obs=True, norm_reward=False
-    )
+    venv = make_venv(settings.task)
     venv.seed(settings.seed)
     model = algorithms.make(settings.algo, venv, settings.seed)
     start = time.perf_counter()
