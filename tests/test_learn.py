@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 import math
+import tempfile
 import warnings
+from pathlib import Path
 from dataclasses import replace
 
 import numpy as np
@@ -118,7 +120,10 @@ def trained(tmp_path_factory):
         "1",
         "--quiet",
     ]
+    sb3_logs = set(Path(tempfile.gettempdir()).glob("SB3-*"))
     assert main(argv) == 0
+    # Nothing of the trainer's is left outside its folder (Stable-Baselines3's default logger).
+    assert set(Path(tempfile.gettempdir()).glob("SB3-*")) == sb3_logs
     return out
 
 

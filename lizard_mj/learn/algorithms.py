@@ -59,10 +59,18 @@ def algo_class(algo: str):
 
 
 def make(algo: str, env, seed: int):
-    """A new model of ``algo`` on ``env`` (CPU, seeded)."""
-    return algo_class(algo)(
+    """A new model of ``algo`` on ``env`` (CPU, seeded), logging nowhere.
+
+    Stable-Baselines3's own logger would make a folder ``SB3-<date>`` in the system's temporary
+    directory on every ``learn``; the trainer keeps its own curve instead.
+    """
+    from stable_baselines3.common.logger import Logger
+
+    model = algo_class(algo)(
         "MlpPolicy", env, seed=seed, device="cpu", verbose=0, **HYPERPARAMETERS[algo]
     )
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 def load(algo: str, path: Path):
