@@ -6,8 +6,8 @@ import json
 import math
 import tempfile
 import warnings
-from pathlib import Path
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
