@@ -1,4 +1,4 @@
-"""Figures of the biomechanical model: Fig 12 tiptoe trajectory and joint torques."""
+"""Figures of the biomechanical model: Fig 12 tiptoe trajectory, joint torques, stance GRF."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+import numpy as np
 
 from lizard_mj.biomech.sim import GaitRun, GaitSim
 
@@ -72,6 +73,45 @@ def torques(sim: GaitSim, run: GaitRun, path: Path) -> None:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=4)
     axes[-1].set_xlabel("time in the measured period (ms)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def stance_grf(sim: GaitSim, run: GaitRun, path: Path, title: str = "") -> None:
+    """Each hind foot's ground force over its stance: vertical, fore-aft, lateral (BW).
+
+    Fore-aft is along the run's mean horizontal centre-of-mass velocity, lateral to its left;
+    body weight BW = m g. A stance that wraps the measured period's end is joined across it.
+    """
+    w = run.window
+    st = run.stance[w]
+    bw = sim.morph.total_mass * float(-sim.model.opt.gravity[2])
+    v = run.com_vel[w, :2].mean(axis=0)
+    fwd = np.array([*v / np.linalg.norm(v), 0.0])
+    axes_xyz = {"vertical": np.array([0.0, 0.0, 1.0]), "fore-aft": fwd}
+    axes_xyz["lateral (+ = left)"] = np.cross(axes_xyz["vertical"], fwd)
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharex=True)
+    for i, side in enumerate(("left", "right")):
+        s = st[:, i]
+        if not s.any():
+            continue
+        shift = -int(np.flatnonzero(~s)[0]) if (~s).any() else 0  # begin in swing
+        idx = np.flatnonzero(np.roll(s, shift))
+        f = np.roll(run.grf[:, i], shift, axis=0)[idx] / bw
+        pct = np.linspace(0.0, 100.0, len(idx))
+        for ax, axis in zip(axes, axes_xyz.values(), strict=True):
+            ax.plot(pct, f @ axis, lw=1.2, ls="-" if side == "left" else "--", label=side)
+    for ax, name in zip(axes, axes_xyz, strict=True):
+        ax.axhline(0.0, color="0.3", lw=0.6)
+        ax.set_title(f"{name} GRF")
+        ax.set_xlabel("% of stance")
+        ax.set_ylabel("force (body weights)")
+        ax.grid(alpha=0.3)
+    axes[0].axhline(1.0, color="tab:green", lw=0.8, ls=":", label="1 BW")
+    axes[0].legend(loc="best", fontsize=8)
+    if title:
+        fig.suptitle(f"stance ground reaction force: {title}")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

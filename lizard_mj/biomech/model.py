@@ -63,6 +63,14 @@ PAPER_JOINTS: tuple[str, ...] = (
     *leg_joints("hind", "left"),
     *leg_joints("hind", "right"),
 )
+#: The trunk's DOFs that the paper's virtual slides hold (section 3: height, roll, pitch), in
+#: the order :func:`make_spec` adds them to the root for ``trunk="free"``: a vertical slide,
+#: then hinges about the heading's forward axis (roll, positive right side down) and its
+#: left axis (pitch, positive nose down), all through the head (the root body's origin).
+TRUNK_HELD: tuple[str, ...] = ("root_z", "root_roll", "root_pitch")
+#: The trunk models: ``rail``, the paper's (x, y and yaw free; height, roll and pitch held),
+#: and ``free``, every one of the six DOFs free (:data:`TRUNK_HELD` added).
+TRUNKS = ("rail", "free")
 #: Joints whose torques enter Eq (21): q4 .. q33.
 COST_JOINTS: tuple[str, ...] = PAPER_JOINTS[3:]
 #: Actuated joints: every joint but the root slides (root_yaw's servo is the GRM).
@@ -277,6 +285,7 @@ def make_spec(
     servo_damping: float = SERVO_DAMPING,
     grm_at: str = "root",
     activation_filter: tuple[tuple[str, float], ...] = (),
+    trunk: str = "rail",
 ) -> mujoco.MjSpec:
     """Build the model spec of a morphology by editing ``mjcf/scene.xml`` (pure).
 
@@ -295,11 +304,16 @@ def make_spec(
         activation_filter: ``(actuator, tau)`` pairs: these servos act on a first-order
             filtered target (``dyntype="filterexact"``, time constant tau in s; the filter
             state is the actuator's activation in ``MjData.act``), a muscle's activation time.
+        trunk: One of :data:`TRUNKS`; ``free`` adds the unactuated :data:`TRUNK_HELD` joints
+            to the root after ``root_yaw`` (nq = nv = 36), so that every DOF of the trunk is
+            free.
 
     Returns:
         An uncompiled :class:`mujoco.MjSpec` (angles in radians).
     """
     morph.validate()
+    if trunk not in TRUNKS:
+        raise LizardInputError(f"trunk must be one of {', '.join(TRUNKS)}, got {trunk!r}")
     if grm_at not in GRM_PLACES:
         raise LizardInputError(f"grm_at must be one of {', '.join(GRM_PLACES)}, got {grm_at!r}")
     if not (math.isfinite(servo_bandwidth) and servo_bandwidth > 0):
@@ -350,6 +364,17 @@ def make_spec(
                 element(spec, "site", f"{n}_toe_lateral").pos = [d * lp, lp, 0]
                 element(spec, "site", f"{n}_anchor_lateral").pos = [0, lp, 0]
 
+    if trunk == "free":
+        root = element(spec, "body", "anterior")
+        for name, axis in zip(TRUNK_HELD, ((0, 0, 1), (-1, 0, 0), (0, -1, 0)), strict=True):
+            kind = mujoco.mjtJoint.mjJNT_SLIDE if name == "root_z" else mujoco.mjtJoint.mjJNT_HINGE
+            root.add_joint(name=name, type=kind, axis=list(axis))
+        for key in spec.keys:  # the held DOFs at their rail values, after root_yaw's qpos
+            q = list(key.qpos)
+            key.qpos = [*q[:3], 0.0, 0.0, 0.0, *q[3:]]
+            if len(key.qvel):
+                v = list(key.qvel)
+                key.qvel = [*v[:3], 0.0, 0.0, 0.0, *v[3:]]
     compiled = compile_spec(spec)
     inertia = servo_inertia(compiled) + stance_inertia(compiled)
     model_names = [a.name for a in spec.actuators]

@@ -208,6 +208,9 @@ def run_optimize(
                     "touchdown_toe_speed_m_s",
                     "touchdown_joint_impulse_max_Nms",
                     "cost_share_1ms_after_touchdown",
+                    "trunk",
+                    "residuals",
+                    "ground",
                 )
             },
             "bounds_rad": {

@@ -15,6 +15,7 @@ import numpy as np
 from lizard_mj.biomech.fk import batch_kinematics
 from lizard_mj.biomech.gait import FREE_PERIOD_NAMES, PARAM_NAMES, GaitConfig, GaitParams
 from lizard_mj.biomech.kinematic_stance import kinematic_stride
+from lizard_mj.biomech.loads import ground, rail_wrench, residuals, touchdown_impulses
 from lizard_mj.biomech.model import COST_JOINTS, INTEGRATORS, PAPER_JOINTS, SIDES, Morphology
 from lizard_mj.biomech.momentum import yaw_budget
 from lizard_mj.biomech.sim import GaitRun, GaitSim
@@ -321,8 +322,12 @@ def run_gait(
     run = sim.run(params)
     budget = yaw_budget(sim, run)
     metrics = measure(sim, run, budget)
+    wrench, impacts = rail_wrench(sim, run), touchdown_impulses(sim, run)
     rec = {
         **metrics,
+        "trunk": "rail",
+        "residuals": residuals(sim, run, wrench, impacts),
+        "ground": ground(sim, run, impacts),
         "preset": preset,
         "params": params.as_dict(),
         "params_order": list(PARAM_NAMES if params.period_s is None else FREE_PERIOD_NAMES),
@@ -344,25 +349,37 @@ def run_gait(
         "command": command if command is not None else sys.argv,
     }
     if isinstance(out_dir, OutputSet):  # part of the caller's set: it commits
-        _stage_gait(out_dir, sim, run, rec, figures, budget)
+        _stage_gait(out_dir, sim, run, rec, figures, budget, wrench)
     elif out_dir is not None:
         Path(out_dir).mkdir(parents=True, exist_ok=True)
         with OutputSet(out_dir) as out:
-            _stage_gait(out, sim, run, rec, figures, budget)
+            _stage_gait(out, sim, run, rec, figures, budget, wrench)
             out.commit(last=["gait.json"])
     return rec
 
 
 def _stage_gait(
-    out: OutputSet, sim: GaitSim, run: GaitRun, rec: dict, figures: bool, budget: dict
+    out: OutputSet,
+    sim: GaitSim,
+    run: GaitRun,
+    rec: dict,
+    figures: bool,
+    budget: dict,
+    wrench: dict,
 ) -> None:
     """``series.npz``, the figures and ``gait.json`` (which describes them) into ``out``."""
-    np.savez_compressed(out.path("series.npz"), **series(sim, run))
+    arrays = series(sim, run)
+    # What the virtual slides apply to the trunk (loads.rail_wrench): force, world frame;
+    # moment about the centre of mass, heading frame (roll, pitch, yaw).
+    arrays["residual_force_N"] = wrench["force_N"]
+    arrays["residual_moment_com_Nm"] = wrench["moment_com_Nm"]
+    np.savez_compressed(out.path("series.npz"), **arrays)
     if figures:
         from lizard_mj.biomech import figures as fig
 
         fig.tiptoe(sim, run, out.path("fig12_tiptoe.png"))
         fig.torques(sim, run, out.path("torques.png"))
+        fig.stance_grf(sim, run, out.path("stance_grf.png"), title=rec.get("preset") or "")
         fig.yaw_budget(
             budget,
             run.stance[run.window][budget["steps"]],
