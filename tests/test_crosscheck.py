@@ -252,3 +252,110 @@ def test_leg_inertia_difference_is_traced():
     own = mass * (length**2 + width**2) / 12
     for n in ("fore_left_shoulder_y", "fore_left_knee"):
         assert femur[n] + own == pytest.approx(theirs[n], rel=1e-6)
+
+
+def _xlsx(path, a):
+    """A minimal spreadsheet: one sheet of numbers (what their Fig 10 files are)."""
+    import zipfile
+
+    def ref(r, c):
+        s = ""
+        c += 1
+        while c:
+            c, rem = divmod(c - 1, 26)
+            s = chr(65 + rem) + s
+        return f"{s}{r + 1}"
+
+    rows = "".join(
+        f'<row r="{r + 1}">'
+        + "".join(f'<c r="{ref(r, c)}"><v>{v!r}</v></c>' for c, v in enumerate(row))
+        + "</row>"
+        for r, row in enumerate(a.tolist())
+    )
+    xml = (
+        '<worksheet xmlns="http://schemas.openxmlformats.org/spreadsheetml/2006/main">'
+        f"<sheetData>{rows}</sheetData></worksheet>"
+    )
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("xl/worksheets/sheet1.xml", xml)
+
+
+def test_fig10_comparison_recovers_a_known_phase_convention(tmp_path):
+    """Their panels made from one landscape under a convention: the comparison names it.
+
+    The landscape is f = 3 + A_w^2 cos(b_w - 1) + A_t^2 cos(b_t + 0.5) on their phases;
+    ours is the same landscape at our phases read as their b = pi - ours (both joints).
+    """
+    import json
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from lizard_mj.cli import main
+    from lizard_mj.crosscheck import fig10
+
+    amps = (0.0, 10.0, 20.0, 30.0)
+    repo = tmp_path / "repo"
+    repo.mkdir()
+    for f in authors_run.REQUIRED_FILES:
+        (repo / f).write_text("% not theirs\n")
+
+    def land(aw, at, bw, bt):
+        return 3.0 + (aw / 30) ** 2 * np.cos(bw - 1.0) + (at / 30) ** 2 * np.cos(bt + 0.5)
+
+    b = 2 * np.pi * np.arange(40) / 40
+    for i, j in fig10.PLACES:
+        _xlsx(
+            repo / f"Fig.10 {i}_{j}.xlsx",
+            land(amps[i - 1], amps[j - 1], *np.meshgrid(b, b, indexing="ij")),
+        )
+    rows = []
+    for aw in amps:
+        for at in amps:
+            for pw in 2 * np.pi * np.arange(8) / 8:
+                for pt in 2 * np.pi * np.arange(8) / 8:
+                    rows.append(
+                        {
+                            "index": len(rows),
+                            "waist_amplitude_deg": aw,
+                            "tail_amplitude_deg": at,
+                            "waist_phase_rad": pw,
+                            "tail_phase_rad": pt,
+                            "cost_eq21": land(aw, at, np.pi - pw, np.pi - pt),
+                            "ok": True,
+                        }
+                    )
+    table = pa.Table.from_pylist(rows).replace_schema_metadata(
+        {b"lizard_mj": json.dumps({"sweep": "fig10"}).encode()}
+    )
+    pq.write_table(table, tmp_path / "fig10.parquet")
+    res = fig10.compare(
+        fig10.read_our_table(tmp_path / "fig10.parquet"), fig10.read_authors_fig10(repo)
+    )
+    assert res["best_convention"] == "waist -b + 180 deg, tail -b + 180 deg"
+    assert res["conventions"][res["best_convention"]]["mean_rho"] == pytest.approx(1.0)
+    assert res["waist_dominance"]["ours"] == pytest.approx(res["waist_dominance"]["theirs"])
+    ev = res["axes_evidence"]
+    assert ev["1_2"]["down_columns"] == 0.0 and ev["2_1"]["along_rows"] == 0.0
+    # the command, with no Octave: the comparison alone
+    out = tmp_path / "out"
+    argv = ["crosscheck", "--authors-repo", str(repo), "--out", str(out), "--quiet"]
+    assert main([*argv, "--no-gaits", "--fig10", str(tmp_path / "fig10.parquet")]) == 0
+    doc = json.loads((out / "crosscheck.json").read_text())
+    assert doc["gaits"] == [] and doc["fig10"]["best_convention"] == res["best_convention"]
+    assert (out / "fig10_vs_authors.png").is_file()
+    # bad input: one line, exit 2, nothing written
+    bad = tmp_path / "bad"
+    assert main([*argv[:3], "--out", str(bad), "--no-gaits"]) == 2
+    assert (
+        main([*argv[:3], "--out", str(bad), "--no-gaits", "--fig10", str(repo / "RunLizard.m")])
+        == 2
+    )
+    (repo / "Fig.10 4_4.xlsx").write_text("not a zip")
+    assert (
+        main(
+            [*argv[:3], "--out", str(bad), "--no-gaits", "--fig10", str(tmp_path / "fig10.parquet")]
+        )
+        == 2
+    )
+    assert not bad.exists()

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from lizard_mj.cli.common import command_line
+from lizard_mj.errors import LizardInputError
 
 HELP = """\
 Run the authors' public MATLAB code (imationzzz/LizardSimulation, RunLizard.m) under GNU
@@ -73,7 +74,21 @@ def add_parsers(sub) -> None:
         "--docs",
         type=Path,
         metavar="DIR",
-        help="also write DIR/crosscheck.md and its figures (DIR/crosscheck/)",
+        help="also write DIR/crosscheck.md and its figures (DIR/crosscheck/); with "
+        "--no-gaits DIR/crosscheck_fig10.md",
+    )
+    c.add_argument(
+        "--fig10",
+        type=Path,
+        metavar="FIG10.parquet",
+        help="also compare this `sweep fig10` table with their Fig 10 spreadsheets (per "
+        "panel Spearman rho under 16 phase conventions, waist dominance, spread; no Octave "
+        "needed); best at a resolution dividing 40, e.g. --resolution 8",
+    )
+    c.add_argument(
+        "--no-gaits",
+        action="store_true",
+        help="run no gait under Octave (with --fig10: the Fig 10 comparison alone)",
     )
     c.add_argument("--quiet", action="store_true", help="no progress bars")
 
@@ -86,30 +101,49 @@ def cmd_crosscheck(args) -> int:
     from lizard_mj.records import writable_dir
 
     authors_run.check_repo(args.authors_repo)
-    authors_run.find_octave()
+    if args.no_gaits and (args.preset or args.params):
+        raise LizardInputError("--no-gaits runs no gait: drop --preset and --params")
+    if args.no_gaits and args.fig10 is None:
+        raise LizardInputError("--no-gaits leaves nothing to compare: give --fig10 TABLE")
+    if args.fig10 is not None:
+        from lizard_mj.crosscheck import fig10
+
+        fig10.read_authors_fig10(args.authors_repo)
+        fig10.read_our_table(args.fig10)
+    if not args.no_gaits:
+        authors_run.find_octave()
     window = study.parse_window(args.torque_window)
     gaits = [(n, preset(n)) for n in args.preset]
     gaits += [(p.stem, GaitParams.from_json(p)) for p in args.params]
-    if not gaits:
+    if not gaits and not args.no_gaits:
         gaits = study.default_gaits()
     writable_dir(args.out)
     with OutputSet(args.out) as out:
         doc = study.run_crosscheck(
-            args.authors_repo, gaits, out, window, command_line(), progress=not args.quiet
+            args.authors_repo,
+            gaits,
+            out,
+            window,
+            command_line(),
+            progress=not args.quiet,
+            fig10_table=args.fig10,
         )
         out.commit(last=["crosscheck.json"])
     if args.docs is not None:
         import shutil
 
         writable_dir(args.docs)
+        # the Fig 10 comparison alone goes beside the gaits' cross-check, not over it
+        stem = "crosscheck_fig10" if args.no_gaits else "crosscheck"
         with OutputSet(args.docs) as docs:
             pngs = sorted(p.name for p in args.out.glob("*.png"))
-            for name in [*pngs, "crosscheck.json"]:
+            for name in pngs:
                 shutil.copyfile(args.out / name, docs.path(f"crosscheck/{name}"))
+            shutil.copyfile(args.out / "crosscheck.json", docs.path(f"crosscheck/{stem}.json"))
             md = (args.out / "crosscheck.md").read_text(encoding="utf-8")
             md += "\n" + "\n".join(f"![{n}](crosscheck/{n})" for n in pngs) + "\n"
-            docs.write_text("crosscheck.md", md)
-            docs.commit(last=["crosscheck.md"])
+            docs.write_text(f"{stem}.md", md)
+            docs.commit(last=[f"{stem}.md"])
     for r in doc["gaits"]:
         k, m = r["kinematics"], r["metrics"]["stride_length_mm"]
         print(
@@ -117,6 +151,14 @@ def cmd_crosscheck(args) -> int:
             f"{m['our_sliding_replica']:.2f}, our forward {m['our_forward_model']:.2f}; "
             f"J points {k['points_J1_J20_m']['max_abs']:.2g} m, flags differing "
             f"{k['stance_flag_mismatches']}"
+        )
+    if doc["fig10"] is not None:
+        f = doc["fig10"]
+        best = f["best_convention"]
+        print(
+            f"Fig 10: mean per-panel rho {f['conventions'][best]['mean_rho']:+.3f} with their "
+            f"phases read as {best}; waist dominance ours {f['waist_dominance']['ours']:.2f}, "
+            f"theirs {f['waist_dominance']['theirs']:.2f}"
         )
     print(f"wrote {args.out / 'crosscheck.json'} and crosscheck.md")
     return 0

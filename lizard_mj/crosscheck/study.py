@@ -359,10 +359,13 @@ def run_crosscheck(
     window: tuple[int, int] | None,
     command: list[str],
     progress: bool = True,
+    fig10_table: Path | None = None,
 ) -> dict:
     """Cross-check every gait into the output set ``out`` (:class:`~lizard_mj.outputs.OutputSet`).
 
     Stages ``crosscheck.md``, the figures and ``crosscheck.json`` (the owner commits it last).
+    ``fig10_table``: a ``sweep fig10`` table compared with their Fig 10 spreadsheets
+    (:mod:`.fig10`, no Octave needed): ``fig10`` in the record, ``fig10_vs_authors.png``.
     """
     from tqdm import tqdm
 
@@ -385,8 +388,18 @@ def run_crosscheck(
         rec.pop("_figures")
         records.append(rec)
     commit = repo_commit(repo)
+    extra_md, fig10_rec = "", None
+    if fig10_table is not None:
+        from lizard_mj.crosscheck import fig10
+
+        rows = fig10.read_our_table(fig10_table)
+        panels = fig10.read_authors_fig10(repo)
+        fig10_rec = {"table": str(fig10_table), **fig10.compare(rows, panels)}
+        fig10.figure(rows, panels, fig10_rec, out.path("fig10_vs_authors.png"))
+        extra_md = "\n" + fig10.markdown(fig10_rec, fig10_table.name)
     doc = {
         "gaits": records,
+        "fig10": fig10_rec,
         "authors_repo": str(repo),
         "authors_commit": commit,
         "morphology": MORPHOLOGIES["authors-code"].as_dict(),
@@ -395,6 +408,16 @@ def run_crosscheck(
         "versions": versions(),
         "command": command,
     }
-    out.write_text("crosscheck.md", markdown(records, commit))
+    if records:
+        md = markdown(records, commit)
+    else:  # the Fig 10 comparison alone
+        md = (
+            "# Fig 10: ours against the authors' data\n\nWritten by `lizard-mj crosscheck "
+            f"--no-gaits --fig10 TABLE` (their repository at {commit or 'an unknown commit'}); "
+            "the table made by `lizard-mj sweep fig10 --resolution 8 --amplitudes 0 10 20 30 "
+            "--out DIR` (their grid: a zero first amplitude, see below) or any even resolution "
+            "dividing 40.\n"
+        )
+    out.write_text("crosscheck.md", md + extra_md)
     out.write_json("crosscheck.json", doc)
     return doc
