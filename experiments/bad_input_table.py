@@ -32,6 +32,12 @@ def _files(tmp: Path) -> dict[str, Path]:
     f["latin1"].write_bytes(b'{"waist_phase": "\xff\xfe"}')
     f["bigint"] = tmp / "bigint.json"
     f["bigint"].write_text('{"waist_amplitude": ' + "9" * 5000 + "}")
+    f["fakerepo"] = tmp / "LizardSimulation"  # their file names, none of their code
+    f["fakerepo"].mkdir()
+    from lizard_mj.crosscheck.authors_run import REQUIRED_FILES
+
+    for name in REQUIRED_FILES:
+        (f["fakerepo"] / name).write_text("% not theirs\n")
     f["badjson"] = tmp / "bad.json"
     f["badjson"].write_text("{waist_amplitude: 1")
     import json
@@ -179,6 +185,38 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
             {},
         ),
         ("unknown preset", ["gait", "--preset", "fastest", "--out", o], {}),
+        ("trunk of another kind", ["gait", "--trunk", "hover", "--out", o], {}),
+        ("free trunk, mu 0", ["gait", "--trunk", "free", "--mu", "0", "--out", o], {}),
+        ("free trunk, mu NaN", ["gait", "--trunk", "free", "--mu", "nan", "--out", o], {}),
+        (
+            "free trunk, residuals 2",
+            ["gait", "--trunk", "free", "--residuals", "2", "--out", o],
+            {},
+        ),
+        (
+            "free trunk, a gait that falls over",
+            ["gait", "--preset", "optimum", "--trunk", "free", "--residuals", "0", "--out", o],
+            {},
+        ),
+        (
+            "crosscheck --no-gaits without --fig10",
+            ["crosscheck", "--authors-repo", str(f["fakerepo"]), "--no-gaits", "--out", o],
+            {},
+        ),
+        (
+            "crosscheck --fig10 not a table",
+            [
+                "crosscheck",
+                "--authors-repo",
+                str(f["fakerepo"]),
+                "--no-gaits",
+                "--fig10",
+                str(f["badjson"]),
+                "--out",
+                o,
+            ],
+            {},
+        ),
         ("params file missing", ["gait", "--params", str(tmp / "none.json"), "--out", o], {}),
         ("params file is a folder", ["gait", "--params", str(f["dir"]), "--out", o], {}),
         ("params file not UTF-8", ["gait", "--params", str(f["latin1"]), "--out", o], {}),

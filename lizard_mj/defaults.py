@@ -47,3 +47,20 @@ FIG13 = {"budget": 200, "sigma0": 0.08, "seed": 1, "free_period": True, "passes"
 #: alone gives the stride trend the kept points give at both budgets on the settled
 #: evaluation (docs/models.md gives the passes' rho), and 400 leaves more margin.
 FIG13_SETTLED_BUDGET = 400
+
+#: The free trunk's ground (``--trunk free``): MuJoCo's frictional contacts, elliptic cone.
+#: ``mu``: Coulomb friction of foot on ground, MuJoCo's own default (1.0), high-friction
+#: ground (rough sand and rock, where the zebra-tailed lizard runs, are not slippery; the
+#: paper's welded foot is the limit mu -> inf); an option, ``--mu``. Torsional friction: mu
+#: times the toe's contact radius (half the foot's width), the twist a toe patch resists.
+#: ``timeconst_s``: the contact's time constant (soft-constraint solref), 20 steps of the
+#: 1e-5 s step: stiff enough that a foot sinks about 0.1 mm under its peak force
+#: (docs/free_trunk.md measures the results' change with it); ``dampratio``: critical.
+FREE_GROUND = {"mu": 1.0, "timeconst_s": 2e-4, "dampratio": 1.0}
+#: The free trunk's residual actuators (OpenSim's residual reduction): PD servos on root_z,
+#: root_roll and root_pitch toward the rail's values (and the GRM servo on root_yaw), at the
+#: other servos' bandwidth times ``--residuals`` (1: nearly the rail; 0: none, the trunk free).
+FREE_RESIDUAL_SCALE = 1.0
+#: A free-trunk gait falls over when the trunk's roll or pitch passes this (deg) or a trunk
+#: segment's end goes below the ground.
+FREE_FALL_TILT_DEG = 60.0

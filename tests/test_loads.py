@@ -24,7 +24,7 @@ def test_free_trunk_spec_adds_the_held_dofs_and_changes_nothing_else():
     rail = compile_spec(model.make_spec())
     free = compile_spec(model.make_spec(trunk="free"))
     assert (rail.nq, rail.nv, rail.nu) == (33, 33, 31)
-    assert (free.nq, free.nv, free.nu) == (36, 36, 31)
+    assert (free.nq, free.nv, free.nu) == (36, 36, 34)
     assert [free.joint(i).name for i in range(6)] == [
         "root_x",
         "root_y",
@@ -32,8 +32,9 @@ def test_free_trunk_spec_adds_the_held_dofs_and_changes_nothing_else():
         *model.TRUNK_HELD,
     ]
     np.testing.assert_array_equal(free.body_mass, rail.body_mass)
-    np.testing.assert_array_equal(free.actuator_gainprm, rail.actuator_gainprm)
-    np.testing.assert_array_equal(free.actuator_biasprm, rail.actuator_biasprm)
+    np.testing.assert_array_equal(free.actuator_gainprm[:31], rail.actuator_gainprm)
+    np.testing.assert_array_equal(free.actuator_biasprm[:31], rail.actuator_biasprm)
+    assert [free.actuator(a).name for a in range(31, 34)] == list(model.TRUNK_HELD)
     assert free.key("home").qpos.shape == (36,)
 
 

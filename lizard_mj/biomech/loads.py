@@ -35,8 +35,7 @@ def rail_model(sim) -> mujoco.MjModel:
     """The simulator's model with the held DOFs added (``trunk="free"``), set up as ``sim``'s.
 
     Same morphology, GRM place, step, integrator, flags, stance time constants, root height
-    and constraint weights (``body_invweight0``, so that the stance rows' forces are the same
-    as in ``sim``'s own inverse pass); contacts off.
+    and constraint weights (``body_invweight0``); contacts and residual servos off.
     """
     m = sim.model
     mr = compile_spec(make_spec(sim.morph, grm_at=sim.grm_at, trunk="free"))
@@ -49,6 +48,8 @@ def rail_model(sim) -> mujoco.MjModel:
     mr.eq_solimp[:] = m.eq_solimp
     mr.body_pos[:] = m.body_pos
     mr.body_invweight0[:] = m.body_invweight0
+    mr.actuator_gainprm[m.nu :] = 0.0  # no residual servo: the held DOFs are held still
+    mr.actuator_biasprm[m.nu :] = 0.0
     return mr
 
 
@@ -94,7 +95,9 @@ def rail_wrench(sim, run) -> dict[str, np.ndarray]:
         st = (bool(run.stance[k, 0]), bool(run.stance[k, 1]))
         if st != phase:  # the servos' set-up enters a discrete-time inverse (M + hD + h^2 K)
             phase = st
-            sim.mech.set_phase(mr, st)
+            gain, bias = sim.mech.phase_gains(st)
+            mr.actuator_gainprm[: m.nu] = gain
+            mr.actuator_biasprm[: m.nu] = bias
         d.qpos[qmap] = run.qpos[k]
         d.qvel[vmap] = run.qvel[k]
         d.qacc[vmap] = run.qacc[k]
@@ -105,17 +108,41 @@ def rail_wrench(sim, run) -> dict[str, np.ndarray]:
             mujoco.mj_jac(mr, d, jacp, jacr, run.toe[k, i], lay.foot_body[i])
             gen[r] -= jacp[:, dof].T @ run.grf[r, i] + jacr[:, dof].T @ run.foot_moment[r, i]
     yaw = run.qpos[w][:, lay.hinge_qpos[lay.hinge_names.index("root_yaw")]]
+    force, heading = com_wrench(gen, yaw, origin, run.com[w], run.grm)
+    return {"force_N": force, "moment_com_Nm": heading, "generalized": gen}
+
+
+def com_wrench(
+    gen: np.ndarray,
+    yaw: np.ndarray,
+    origin: np.ndarray,
+    com: np.ndarray,
+    grm: np.ndarray,
+    axes: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The trunk's six root forces as a force and a moment about the centre of mass.
+
+    ``gen`` (n, 6): the generalized forces on root_x, root_y, root_yaw, root_z, root_roll,
+    root_pitch (N, N m; the yaw column is not read: ``grm``, the GRM servo's couple, is the
+    yaw); ``yaw`` the root's yaw (rad), ``origin`` the root body's origin (the head) and
+    ``com`` the centre of mass (m); ``axes`` (n, 2, 3) the roll and pitch hinges' axes when
+    the trunk is tilted (servo torques act about them), the heading's forward and left axes
+    when None (the rail). Returns the force (n, 3, world frame) and the moment about the centre
+    of mass (n, 3) in the heading frame: forward (roll), left (pitch), up (yaw).
+    """
+    n = len(gen)
     fwd = np.stack([np.cos(yaw), np.sin(yaw), np.zeros(n)], axis=1)
     left = np.stack([-np.sin(yaw), np.cos(yaw), np.zeros(n)], axis=1)
     up = np.array([0.0, 0.0, 1.0])
     force = np.stack([gen[:, 0], gen[:, 1], gen[:, 3]], axis=1)
-    m_origin = gen[:, 4, None] * fwd + gen[:, 5, None] * left
-    m_com = m_origin + np.cross(origin - run.com[w], force) + run.grm[:, None] * up
+    roll_ax, pitch_ax = (fwd, left) if axes is None else (axes[:, 0], axes[:, 1])
+    m_origin = gen[:, 4, None] * roll_ax + gen[:, 5, None] * pitch_ax
+    m_com = m_origin + np.cross(origin - com, force) + grm[:, None] * up
     heading = np.stack(
         [np.einsum("ij,ij->i", m_com, fwd), np.einsum("ij,ij->i", m_com, left), m_com[:, 2]],
         axis=1,
     )
-    return {"force_N": force, "moment_com_Nm": heading, "generalized": gen}
+    return force, heading
 
 
 def _momentum(m: mujoco.MjModel, d: mujoco.MjData, root: int) -> np.ndarray:
@@ -164,7 +191,8 @@ def touchdown_impulses(sim, run) -> list[dict]:
     return out
 
 
-def _peak_rms(x: np.ndarray) -> dict[str, float]:
+def peak_rms(x: np.ndarray) -> dict[str, float]:
+    """Peak |x| and root mean square of a series."""
     return {"peak": float(np.abs(x).max()), "rms": float(np.sqrt(np.mean(x**2)))}
 
 
@@ -187,11 +215,11 @@ def residuals(sim, run, wrench: dict | None = None, impacts: list | None = None)
     out = {
         "body_weight_N": bw,
         "com_height_m": h_com,
-        "vertical_force_N": _peak_rms(f[:, 2]),
-        "horizontal_force_N": _peak_rms(np.linalg.norm(f[:, :2], axis=1)),
-        "roll_moment_Nm": _peak_rms(mo[:, 0]),
-        "pitch_moment_Nm": _peak_rms(mo[:, 1]),
-        "yaw_moment_Nm": _peak_rms(mo[:, 2]),
+        "vertical_force_N": peak_rms(f[:, 2]),
+        "horizontal_force_N": peak_rms(np.linalg.norm(f[:, :2], axis=1)),
+        "roll_moment_Nm": peak_rms(mo[:, 0]),
+        "pitch_moment_Nm": peak_rms(mo[:, 1]),
+        "yaw_moment_Nm": peak_rms(mo[:, 2]),
     }
     for key in ("vertical_force_N", "horizontal_force_N"):
         out[key.replace("_N", "_bw")] = {k: v / bw for k, v in out[key].items()}

@@ -239,7 +239,7 @@ def stance_inertia(model: mujoco.MjModel) -> np.ndarray:
     return out
 
 
-def weld_stance_inertia(model: mujoco.MjModel) -> np.ndarray:
+def weld_stance_inertia(model: mujoco.MjModel, ankle_y: bool = False) -> np.ndarray:
     """Inertia (kg m^2) a hind-leg servo drives with its foot welded, actuator order.
 
     With the foot held in heading and roll (the ``weld`` stance), a stance leg's joints turn
@@ -247,7 +247,8 @@ def weld_stance_inertia(model: mujoco.MjModel) -> np.ndarray:
     sum over bodies of ``a^T I_b a + m_b |(c_b - p) x a|^2``, at the ``home`` pose. These
     joints carry the ground's moment (the GRM) to the body; with their swing gains (the
     ankle's: a foot's inertia, 1e-9 kg m^2) they would give way by tens of degrees. Zero for
-    the ankle y (passive in stance) and every actuator off the hind legs.
+    the ankle y (passive in stance) unless ``ankle_y`` (the free trunk's driven stance
+    ankle), and every actuator off the hind legs.
     """
     d = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, d, model.key("home").id)
@@ -259,7 +260,7 @@ def weld_stance_inertia(model: mujoco.MjModel) -> np.ndarray:
             continue
         j = model.actuator_trnid[a, 0]
         name = model.joint(j).name
-        if not name.startswith("hind_") or name.endswith("ankle_y"):
+        if not name.startswith("hind_") or (name.endswith("ankle_y") and not ankle_y):
             continue
         axis, p = d.xaxis[j], d.xanchor[j]
         total = 0.0
@@ -286,6 +287,7 @@ def make_spec(
     grm_at: str = "root",
     activation_filter: tuple[tuple[str, float], ...] = (),
     trunk: str = "rail",
+    mu: float = defaults.FREE_GROUND["mu"],
 ) -> mujoco.MjSpec:
     """Build the model spec of a morphology by editing ``mjcf/scene.xml`` (pure).
 
@@ -304,9 +306,13 @@ def make_spec(
         activation_filter: ``(actuator, tau)`` pairs: these servos act on a first-order
             filtered target (``dyntype="filterexact"``, time constant tau in s; the filter
             state is the actuator's activation in ``MjData.act``), a muscle's activation time.
-        trunk: One of :data:`TRUNKS`; ``free`` adds the unactuated :data:`TRUNK_HELD` joints
-            to the root after ``root_yaw`` (nq = nv = 36), so that every DOF of the trunk is
-            free.
+        trunk: One of :data:`TRUNKS`; ``free`` adds the :data:`TRUNK_HELD` joints to the
+            root after ``root_yaw`` (nq = nv = 36), so that every DOF of the trunk is free,
+            turns MuJoCo's contacts on between the floor and a massless sole box on each hind
+            foot (elliptic cone, torsional friction; :data:`~lizard_mj.defaults.FREE_GROUND`)
+            and adds the residual servos ``root_z``, ``root_roll``, ``root_pitch`` (nu = 34;
+            :func:`set_residuals` scales them, to none).
+        mu: Friction coefficient of the free trunk's ground (> 0).
 
     Returns:
         An uncompiled :class:`mujoco.MjSpec` (angles in radians).
@@ -369,6 +375,7 @@ def make_spec(
         for name, axis in zip(TRUNK_HELD, ((0, 0, 1), (-1, 0, 0), (0, -1, 0)), strict=True):
             kind = mujoco.mjtJoint.mjJNT_SLIDE if name == "root_z" else mujoco.mjtJoint.mjJNT_HINGE
             root.add_joint(name=name, type=kind, axis=list(axis))
+        _ground(spec, morph, mu)
         for key in spec.keys:  # the held DOFs at their rail values, after root_yaw's qpos
             q = list(key.qpos)
             key.qpos = [*q[:3], 0.0, 0.0, 0.0, *q[3:]]
@@ -376,6 +383,22 @@ def make_spec(
                 v = list(key.qvel)
                 key.qvel = [*v[:3], 0.0, 0.0, 0.0, *v[3:]]
     compiled = compile_spec(spec)
+    if trunk == "free":  # the residual servos, on the trunk's inertia about each DOF
+        for name in TRUNK_HELD:
+            spec.add_actuator(
+                name=name,
+                target=name,
+                trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+                biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+            )
+            spec.add_sensor(
+                name=f"{name}_force",
+                type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+                objtype=mujoco.mjtObj.mjOBJ_ACTUATOR,
+                objname=name,
+            )
+        compiled = compile_spec(spec)
     inertia = servo_inertia(compiled) + stance_inertia(compiled)
     model_names = [a.name for a in spec.actuators]
     for name, i_eff in zip(model_names, inertia, strict=True):
@@ -412,6 +435,45 @@ def make_spec(
         a.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
         a.dynprm[0] = tau
     return spec
+
+
+def _ground(spec: mujoco.MjSpec, morph: Morphology, mu: float) -> None:
+    """The free trunk's ground: contacts on, the floor and a sole box on each hind foot.
+
+    The trunk's three segments touch the floor too (frictionless), so that a fall is seen.
+    The sole spans the foot from ankle to toe, as wide and as thick as the foot, with its
+    ground face through the foot's axis, so that the toe is on it.
+    """
+    if not (math.isfinite(mu) and mu > 0):
+        raise LizardInputError(f"friction coefficient mu must be > 0, got {mu}")
+    g = defaults.FREE_GROUND
+    spec.option.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    lp, wp, _ = morph.link("hind_foot")
+    torsion = mu * wp / 2  # the toe's contact radius (m)
+    solref = [g["timeconst_s"], g["dampratio"]]
+    floor = element(spec, "geom", "floor")
+    floor.contype, floor.conaffinity, floor.condim = 1, 1, 4
+    floor.friction = [mu, torsion, 0.0]
+    floor.solref = solref
+    for name in TRUNK:  # the trunk on the floor is a fall (lizard_mj.biomech.free)
+        g = element(spec, "geom", name)
+        g.contype, g.conaffinity, g.condim = 1, 1, 1
+    for side in SIDES:
+        foot = element(spec, "body", f"hind_{side}_foot")
+        # the sole's face through the foot's axis (the toe on it): the plan's toe on the
+        # ground is the sole on the ground; the box lies above it (local -z is up when flat)
+        sole = foot.add_geom(
+            name=f"hind_{side}_sole",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            pos=[lp / 2, 0, -wp / 2],
+            size=[lp / 2, wp / 2, wp / 2],
+        )
+        sole.mass, sole.density = 0.0, 0.0
+        sole.contype, sole.conaffinity, sole.condim = 1, 1, 4
+        sole.friction = [mu, torsion, 0.0]
+        sole.solref = solref
+        sole.group = 3
 
 
 #: Integrators of the biomechanical model, the default first. ``discrete`` (MuJoCo >= 3.13)

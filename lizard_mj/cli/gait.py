@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from lizard_mj.cli.argtypes import integer
+from lizard_mj.cli.argtypes import integer, number
 from lizard_mj.cli.common import add_gait_source, command_line, gait_params
 from lizard_mj.cli.options import PERIOD_RANGE, T, add_model, add_period
-from lizard_mj.defaults import INTEGRATORS
+from lizard_mj.defaults import FREE_FALL_TILT_DEG, FREE_GROUND, FREE_RESIDUAL_SCALE, INTEGRATORS
 
 HELP_GAIT = f"""\
 Biomechanical model (paper sections 3-4, appendix A2): 15 bodies, 33 DOFs, run forward in
@@ -23,11 +23,22 @@ tail_phase, hip_z_amplitude, hip_z_offset, hip_x_amplitude, hip_y_amplitude, kne
 optionally period_s, the stride period in s ({PERIOD_RANGE}; without it T = {T:g} s). --period
 runs the same joint motion at another period (3000 steps a period whatever it is).
 
+--trunk free: the lizard carries its own weight. The trunk is free in all six DOFs, gravity
+acts, and the hind feet stand on the floor through MuJoCo's frictional contacts (elliptic
+cone, torsional friction, --mu), so the ground only pushes; every servo follows the same plan,
+the stance ankle driven, from the rail's periodic state. Residual servos on the trunk's height,
+roll and pitch (and the GRM servo on its yaw) act at --residuals times their gains: 1 is near
+the rail, 0 none. gait.json then says what they supply (residuals, beside the Hicks et al.
+2015 thresholds), what the ground does (ground), the trunk's excursions, the periodicity
+error and how many periods the lizard keeps going with no residuals at all. A gait that
+tips the trunk past {FREE_FALL_TILT_DEG:g} deg or puts it on the ground is an error.
+
 examples:
   lizard-mj gait --preset authors --out results/gait
   lizard-mj gait --preset authors --morphology authors-code --out results/gait-code
   lizard-mj gait --params my_gait.json --out results/mine
   lizard-mj gait --preset authors --period 0.08 --out results/gait-80ms
+  lizard-mj gait --preset authors --trunk free --out results/gait-free
   lizard-mj gait --params results/gait/gait.json --out results/again   (a gait.json is a
                                                                         parameter file)"""
 
@@ -60,6 +71,28 @@ def add_parsers(sub) -> None:
     )
     add_model(g, "1e-5 = T/3000")
     add_period(g, f"the parameters' period_s, or T = {T:g} s")
+    g.add_argument(
+        "--trunk",
+        choices=("rail", "free"),
+        default="rail",
+        help="'rail': the paper's virtual slides hold the trunk's height, roll and pitch and the "
+        "welded feet may pull (the default); 'free': six free DOFs on a floor that only pushes",
+    )
+    g.add_argument(
+        "--mu",
+        type=number("--mu"),
+        default=FREE_GROUND["mu"],
+        help="--trunk free: friction coefficient of the ground (> 0, dimensionless; default "
+        "%(default)s, MuJoCo's)",
+    )
+    g.add_argument(
+        "--residuals",
+        type=number("--residuals"),
+        default=FREE_RESIDUAL_SCALE,
+        metavar="SCALE",
+        help="--trunk free: the residual servos' gains, times the servos' own (0 to 1; "
+        "default %(default)s)",
+    )
     g.add_argument("--no-figures", action="store_true", help="write no figures")
     g.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
@@ -76,6 +109,8 @@ def cmd_gait(args) -> int:
         periods=args.periods, yaw_hold=args.yaw_hold, stance=args.stance
     ).validate()
     out = args.out
+    if args.trunk == "free":
+        return _free(args, params, morph, cfg)
     rec = study.run_gait(
         params,
         preset=(
@@ -107,6 +142,50 @@ def cmd_gait(args) -> int:
             f"fwd/inv {rec['fwd_inv_max_rel_err']:.1e}"
         )
         print(f"wrote {out / 'gait.json'}")
+    return 0
+
+
+def _free(args, params, morph, cfg) -> int:
+    """``lizard-mj gait --trunk free``."""
+    from lizard_mj.biomech import free, free_study
+    from lizard_mj.errors import LizardInputError
+
+    if not (0.0 <= args.residuals <= 1.0):
+        raise LizardInputError(f"--residuals must be in [0, 1], got {args.residuals:g}")
+    if args.grm_at != "root":
+        raise LizardInputError("--trunk free takes the GRM at the root (--grm-at root)")
+    sim = free.FreeSim(morph, cfg, integrator=args.integrator, timestep=args.timestep, mu=args.mu)
+    rec = free_study.run_free_gait(
+        params,
+        preset=args.preset,
+        sim=sim,
+        residual_scale=args.residuals,
+        out_dir=args.out,
+        figures=not args.no_figures,
+        command=command_line(),
+    )
+    if not args.quiet:
+        from lizard_mj.biomech import study
+
+        r, g, u = rec["residuals"], rec["ground"], rec["without_residuals"]
+        print(
+            f"gait: {args.preset or args.params} on the free trunk, residuals x{args.residuals:g}"
+        )
+        print(study.table5(rec))
+        print(
+            f"\nresidual peak vertical force {r['vertical_force_bw']['peak']:.3g} BW, feet's "
+            f"vertical impulse {g['vertical_impulse_over_mgT']:.3g} m g T; trunk excursion "
+            f"{rec['trunk_excursion']['height_mm']:.2f} mm, roll "
+            f"{rec['trunk_excursion']['roll_deg']:.2f} deg, pitch "
+            f"{rec['trunk_excursion']['pitch_deg']:.2f} deg; with no residuals it keeps "
+            f"{u['strides_kept']} strides of {u['periods_run']}"
+            + (
+                f", then falls after {u['periods_up']:.2f} periods ({u['fall_reason']})"
+                if u["fell"]
+                else ""
+            )
+        )
+        print(f"wrote {args.out / 'gait.json'}")
     return 0
 
 

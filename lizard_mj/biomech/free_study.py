@@ -1,0 +1,306 @@
+"""Measurements of the free-trunk lizard and its ``gait.json`` (``lizard-mj gait --trunk free``).
+
+The same keys as the rail's record where they mean the same (Table 5, Fig 12 extents, Eq 21,
+``residuals``, ``ground``) and what only a free trunk has: its height, roll and pitch
+excursions, the periodicity error of the last period, and how long the lizard keeps going
+once the residual servos are taken away.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from lizard_mj import defaults
+from lizard_mj.biomech.free import FreeRun, FreeSim
+from lizard_mj.biomech.gait import FREE_PERIOD_NAMES, PARAM_NAMES, GaitParams
+from lizard_mj.biomech.loads import (
+    HICKS_FORCE_SHARE,
+    HICKS_MOMENT_SHARE,
+    HICKS_SOURCE,
+    com_wrench,
+    peak_rms,
+)
+from lizard_mj.biomech.model import COST_JOINTS, SIDES
+from lizard_mj.biomech.study import table5_rows
+from lizard_mj.errors import LizardInputError
+from lizard_mj.outputs import OutputSet
+from lizard_mj.records import versions
+
+#: Periods the lizard is run for with the residual servos taken away.
+UNAIDED_PERIODS = 10
+
+
+def _bw(sim: FreeSim) -> float:
+    return sim.morph.total_mass * float(-sim.model.opt.gravity[2])
+
+
+def residuals(sim: FreeSim, run: FreeRun) -> dict:
+    """The residual servos' wrench about the centre of mass, as the rail's ``residuals``."""
+    w, lay = run.window, sim.rail.layout
+    f = run.act_force[w]
+    gen = np.zeros((len(f), 6))
+    gen[:, 3:] = f[:, sim.residual_act]
+    yaw = run.qpos[w][:, sim.model.jnt_qposadr[sim.model.joint("root_yaw").id]]
+    grm = f[:, lay.yaw_act]
+    force, moment = com_wrench(gen, yaw, run.origin[w], run.com[w], grm, run.axes[w])
+    bw = _bw(sim)
+    h_com = float(run.com[w][:, 2].mean())
+    net = float(np.linalg.norm(run.grf[w].sum(axis=1), axis=1).max())
+    duration = (w.stop - w.start) * sim.dt
+    out = {
+        "body_weight_N": bw,
+        "com_height_m": h_com,
+        "vertical_force_N": peak_rms(force[:, 2]),
+        "roll_moment_Nm": peak_rms(moment[:, 0]),
+        "pitch_moment_Nm": peak_rms(moment[:, 1]),
+        "yaw_moment_Nm": peak_rms(moment[:, 2]),
+        "vertical_impulse_over_mgT": float(force[:, 2].sum() * sim.dt / (bw * duration)),
+    }
+    out["vertical_force_bw"] = {k: v / bw for k, v in out["vertical_force_N"].items()}
+    for key in ("roll_moment_Nm", "pitch_moment_Nm", "yaw_moment_Nm"):
+        out[key.replace("_Nm", "_bw_com_height")] = {
+            k: v / (bw * h_com) for k, v in out[key].items()
+        }
+    force_limit = HICKS_FORCE_SHARE * net
+    moment_limit = HICKS_MOMENT_SHARE * h_com * net
+    out["thresholds"] = {
+        "source": HICKS_SOURCE,
+        "peak_net_external_force_N": net,
+        "peak_force_limit_N": force_limit,
+        "rms_moment_limit_Nm": moment_limit,
+        "vertical_force_peak_within": out["vertical_force_N"]["peak"] <= force_limit,
+        "roll_moment_rms_within": out["roll_moment_Nm"]["rms"] <= moment_limit,
+        "pitch_moment_rms_within": out["pitch_moment_Nm"]["rms"] <= moment_limit,
+        "yaw_moment_rms_within": out["yaw_moment_Nm"]["rms"] <= moment_limit,
+    }
+    return out
+
+
+def ground(sim: FreeSim, run: FreeRun) -> dict:
+    """Each foot's contact force over the last period: it pushes, within the friction cone."""
+    w = run.window
+    bw = _bw(sim)
+    feet = {}
+    for i, side in enumerate(SIDES):
+        s = run.stance[w][:, i]
+        g = run.grf[w][s, i]
+        if not len(g):
+            feet[side] = {"stance_steps": 0}
+            continue
+        tang = np.linalg.norm(g[:, :2], axis=1)
+        push = g[:, 2] > 0
+        feet[side] = {
+            "stance_steps": int(s.sum()),
+            "stance_share": float(s.mean()),
+            "stance_share_pulling": float((g[:, 2] < 0).mean()),
+            "fz_min_bw": float(g[:, 2].min() / bw),
+            "fz_max_bw": float(g[:, 2].max() / bw),
+            "mu_used_median": float(np.median(tang[push] / g[push, 2])) if push.any() else 0.0,
+            "mu_used_max": float((tang[push] / g[push, 2]).max()) if push.any() else 0.0,
+            "yaw_moment_peak_Nm": float(np.abs(run.foot_moment[w][s, i, 2]).max()),
+        }
+    duration = (w.stop - w.start) * sim.dt
+    impulse = float(run.grf[w][:, :, 2].sum() * sim.dt)
+    return {
+        "body_weight_N": bw,
+        "mu": sim.mu,
+        "feet": feet,
+        "vertical_impulse_N_s": impulse,
+        "vertical_impulse_over_mgT": impulse / (bw * duration),
+    }
+
+
+#: Contact gaps shorter than this share of the period join their bouts (a sole that chatters
+#: on the floor within one stance is one stance).
+BOUT_GAP = 0.02
+
+
+def stance_bouts(stance: np.ndarray, n_period: int) -> np.ndarray:
+    """Stance flags (n, 2) with the gaps shorter than ``BOUT_GAP`` of a period filled."""
+    gap = max(1, round(BOUT_GAP * n_period))
+    out = stance.copy()
+    for i in range(stance.shape[1]):
+        s = stance[:, i]
+        on = np.flatnonzero(s)
+        if not on.size:
+            continue
+        jumps = np.flatnonzero(np.diff(on) > 1)
+        for j in jumps:
+            a, b = on[j], on[j + 1]
+            if b - a - 1 < gap:
+                out[a:b, i] = True
+    return out
+
+
+def _touchdowns(run: FreeRun, n_period: int) -> list[dict]:
+    """Each stance bout's start: foot, step, toe position."""
+    out = []
+    st = stance_bouts(run.stance, n_period)
+    for i, side in enumerate(SIDES):
+        onset = np.flatnonzero(st[1:, i] & ~st[:-1, i]) + 1
+        out += [{"foot": side, "step": int(k), "toe": run.toe[k, i].tolist()} for k in onset]
+    return sorted(out, key=lambda r: r["step"])
+
+
+def measure(sim: FreeSim, run: FreeRun) -> dict:
+    """Every free-trunk gait metric of ``gait.json`` (the last period run)."""
+    w = run.window
+    m = sim.model
+    q = run.qpos[w]
+    z, roll, pitch = (q[:, a] for a in sim.held_q)
+    cost_act = [m.actuator(n).id for n in COST_JOINTS]
+    sq = (run.act_force[w][:, cost_act] ** 2).sum(axis=1)
+    n = sim.rail.n_period
+    prev = run.act_force[w.start - n : w.start][:, cost_act] if w.start >= n else None
+    tds = _touchdowns(run, n)
+    bouts = stance_bouts(run.stance, n)[w]
+    left = [t for t in tds if t["foot"] == "left"]
+    right = [t for t in tds if t["foot"] == "right"]
+    stride_len = stride_dur = width = math.nan
+    if len(left) >= 2:
+        a, b = np.array(left[-2]["toe"]), np.array(left[-1]["toe"])
+        stride_len = float(np.linalg.norm((b - a)[:2]) * 1e3)
+        stride_dur = (left[-1]["step"] - left[-2]["step"]) * sim.dt * 1e3
+    if left and right:
+        width = abs(left[-1]["toe"][1] - right[-1]["toe"][1]) * 1e3
+    rel = run.toe[w, 0] - run.pelvis[w]
+    head_z = run.origin[w][:, 2]
+    v = run.com_vel[w]
+    end = {"z_mm": 1e3 * (z[-1] - z[0]), "roll_deg": math.degrees(roll[-1] - roll[0])}
+    end["pitch_deg"] = math.degrees(pitch[-1] - pitch[0])
+    end["speed_m_s"] = float(np.linalg.norm(v[-1, :2]) - np.linalg.norm(v[0, :2]))
+    return {
+        "speed_m_s": float(np.linalg.norm(v[:, :2].mean(axis=0))),
+        "stride_length_mm": stride_len,
+        "stride_width_mm": width,
+        "stride_duration_ms": stride_dur,
+        "stride_frequency_hz": 1e3 / stride_dur if stride_dur > 0 else math.nan,
+        "duty_factor": float(bouts[:, 0].mean()),
+        "flight_share": float((~bouts.any(axis=1)).mean()),
+        "contact_share": float(run.stance[w][:, 0].mean()),
+        "hip_height_mm": float(head_z.mean() * 1e3),
+        "tiptoe_extent_mm": {ax: float(np.ptp(rel[:, i]) * 1e3) for i, ax in enumerate("xyz")},
+        "cost_eq21": float(sq.mean()),
+        "cost_previous_period": float((prev**2).sum(axis=1).mean()) if prev is not None else None,
+        "trunk_excursion": {
+            "height_mm": float(np.ptp(head_z) * 1e3),
+            "roll_deg": float(np.degrees(np.ptp(roll))),
+            "pitch_deg": float(np.degrees(np.ptp(pitch))),
+        },
+        "periodicity_error": end,
+        "touchdowns": tds[-4:],
+        "steps_run": len(run.t),
+        "fell": run.fell_at is not None,
+        "mujoco_warnings": run.warnings,
+        "timestep_s": sim.dt,
+        "wall_s": run.wall_s,
+    }
+
+
+def unaided(sim: FreeSim, params: GaitParams, periods: int = UNAIDED_PERIODS) -> dict:
+    """The same gait with the residual servos taken away: how many strides the lizard keeps.
+
+    A stride is kept while, period after period from the start, each hind foot has a stance
+    and the lizard has not fallen; ``periods_up`` is how long it ran before falling (it may
+    fly without a stride: a gait that launches the body keeps no stride).
+    """
+    run = sim.run(params, residual_scale=0.0, periods=periods)
+    n = sim.rail.n_period
+    bouts = stance_bouts(run.stance, n)
+    kept = 0
+    for k in range(len(run.t) // n):
+        if not bouts[k * n : (k + 1) * n].any(axis=0).all():
+            break
+        kept += 1
+    return {
+        "periods_run": periods,
+        "strides_kept": kept,
+        "periods_up": len(run.t) / n,
+        "fell": run.fell_at is not None,
+        "fall_reason": run.fall_reason,
+        "peak_height_mm": float(run.com[:, 2].max() * 1e3),
+    }
+
+
+def run_free_gait(
+    params: GaitParams,
+    *,
+    preset: str | None,
+    sim: FreeSim,
+    residual_scale: float = defaults.FREE_RESIDUAL_SCALE,
+    out_dir: Path | None = None,
+    figures: bool = True,
+    command: list[str] | None = None,
+) -> dict:
+    """Run one gait on the free trunk; write ``gait.json``, ``series.npz`` and figures.
+
+    Raises:
+        LizardInputError: the gait falls over (one line: when and why).
+    """
+    run = sim.run(params, residual_scale=residual_scale)
+    if run.fell_at is not None:
+        raise LizardInputError(
+            f"the gait falls over on the free trunk at t = {run.fell_at * sim.dt:.4f} s "
+            f"({run.fell_at / sim.rail.n_period:.2f} periods): {run.fall_reason} "
+            f"(fall bound {defaults.FREE_FALL_TILT_DEG:g} deg); more --residuals hold it"
+        )
+    metrics = measure(sim, run)
+    rec = {
+        **metrics,
+        "trunk": "free",
+        "preset": preset,
+        "residual_scale": residual_scale,
+        "residuals": residuals(sim, run),
+        "ground": ground(sim, run),
+        "without_residuals": unaided(sim, params),
+        "params": params.as_dict(),
+        "params_order": list(PARAM_NAMES if params.period_s is None else FREE_PERIOD_NAMES),
+        "morphology": sim.morph.as_dict(),
+        "config": {
+            "period_s": sim.rail.cfg.period,
+            "periods": sim.cfg.periods,
+            "start": "the rail model's periodic state of the same gait",
+            "ground": {**defaults.FREE_GROUND, "mu": sim.mu},
+            "fall_tilt_deg": defaults.FREE_FALL_TILT_DEG,
+        },
+        "versions": versions(),
+        "command": command if command is not None else sys.argv,
+    }
+    rows = table5_rows(metrics)
+    rec["table5"] = [{"label": r["quantity"], **r} for r in rows]
+    rec["table5_within_2sd"] = sum(r["within_2sd"] for r in rows)
+    if out_dir is not None:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        with OutputSet(out_dir) as out:
+            w = run.window
+            np.savez_compressed(
+                out.path("series.npz"),
+                t_s=run.t[w],
+                qpos=run.qpos[w],
+                grf_N=run.grf[w],
+                foot_moment_Nm=run.foot_moment[w],
+                stance=run.stance[w],
+                actuator_force=run.act_force[w],
+                com_m=run.com[w],
+                toe_m=run.toe[w],
+            )
+            if figures:
+                from lizard_mj.biomech import figures as fig
+
+                fig.stance_grf(sim, _Windowed(run), out.path("stance_grf.png"), title=preset or "")
+            out.write_json("gait.json", rec)
+            out.commit(last=["gait.json"])
+    return rec
+
+
+class _Windowed:
+    """A free run seen as :func:`~lizard_mj.biomech.figures.stance_grf` reads a rail run."""
+
+    def __init__(self, run: FreeRun):
+        w = run.window
+        self.window = slice(0, w.stop - w.start)
+        self.stance, self.com_vel, self.grf = run.stance[w], run.com_vel[w], run.grf[w]

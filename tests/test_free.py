@@ -1,0 +1,118 @@
+"""The free trunk (lizard_mj.biomech.free): weight on the feet, a ground that only pushes."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import mujoco
+import numpy as np
+import pytest
+
+from lizard_mj.biomech import gait
+from lizard_mj.biomech.free import FreeSim
+from lizard_mj.cli import main
+
+STEP = 3e-5  # T / 1000, the authors' step: a quick free run
+
+
+@pytest.fixture(scope="module")
+def free():
+    return FreeSim(timestep=STEP)
+
+
+@pytest.fixture(scope="module")
+def authors_run(free):
+    return free.run(gait.preset("authors"), residual_scale=1.0, periods=2)
+
+
+def test_a_standing_lizard_puts_its_weight_on_its_feet():
+    """Servos hold a standing posture; nothing else acts: the feet carry m g, the body is still."""
+    s = FreeSim()  # the model's own step
+    r = s.stand(0.2)
+    assert r["vertical_force_N"] == pytest.approx(r["body_weight_N"], rel=1e-4)
+    assert r["least_normal_force_N"] >= 0.0
+    assert r["tilt_max_rad"] < 1e-3
+    assert r["warnings"] == {}
+
+
+def test_the_ground_only_pushes_within_the_cone(free, authors_run):
+    r = authors_run
+    assert r.stance.any(), "the feet never touched"
+    fz = r.grf[..., 2]
+    assert fz.min() >= 0.0  # a flat floor: the vertical force is the normal force
+    horizontal = np.linalg.norm(r.grf[..., :2], axis=-1)
+    assert (horizontal <= free.mu * fz * (1 + 1e-9) + 1e-15).all()
+    assert r.warnings == {}
+    assert r.fell_at is None
+
+
+def test_inverse_dynamics_reproduce_the_forward_servo_forces(free, authors_run):
+    """mj_inverse (discrete-time) on the recorded motion gives the servos' forces, contacts on."""
+    r = authors_run
+    m = copy.copy(free.model)
+    m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
+    d = mujoco.MjData(m)
+    dof = np.array([m.jnt_dofadr[m.actuator_trnid[a, 0]] for a in range(m.nu)])
+    touching = np.flatnonzero(r.stance[:-1].any(axis=1))
+    steps = [*range(50, len(r.t) - 1, 211), *touching[:: max(1, len(touching) // 20)]]
+    peak = np.abs(r.act_force).max()
+    for k in steps:
+        d.qpos[:], d.qvel[:] = r.qpos[k], r.qvel[k]
+        d.qacc[:] = (r.qvel[k + 1] - r.qvel[k]) / free.dt
+        mujoco.mj_inverse(m, d)
+        fwd = np.zeros(m.nv)
+        np.add.at(fwd, dof, r.act_force[k])
+        assert np.abs(d.qfrc_inverse - fwd).max() < 1e-6 * peak, k
+
+
+def test_free_runs_are_bit_identical(free, authors_run):
+    again = free.run(gait.preset("authors"), residual_scale=1.0, periods=2)
+    for name in ("qpos", "qvel", "act_force", "grf"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(authors_run, name))
+
+
+def test_residuals_and_feet_carry_the_weight_over_a_period(free, authors_run):
+    """Vertical momentum: feet + residual servo - m g over the run = the change of m v_z."""
+    r = authors_run
+    z_act = free.residual_act[0]
+    mass = free.morph.total_mass
+    n = len(r.t) - 1
+    impulse = (r.grf[:n, :, 2].sum(axis=1) + r.act_force[:n, z_act]).sum() * free.dt
+    change = mass * (r.com_vel[n, 2] - r.com_vel[0, 2])
+    weight_impulse = mass * 9.81 * n * free.dt
+    assert impulse - weight_impulse == pytest.approx(change, abs=0.02 * weight_impulse)
+
+
+def test_gait_trunk_free_writes_the_rail_keys_and_its_own(tmp_path, capsys):
+    out = tmp_path / "free"
+    argv = ["gait", "--preset", "authors", "--trunk", "free", "--timestep", str(STEP)]
+    assert main([*argv, "--periods", "2", "--out", str(out), "--quiet"]) == 0
+    rec = json.loads((out / "gait.json").read_text())
+    assert rec["trunk"] == "free"
+    for key in ("periodicity_error", "residuals", "ground", "table5", "tiptoe_extent_mm"):
+        assert key in rec, key
+    assert rec["residuals"]["thresholds"]["peak_force_limit_N"] > 0
+    assert rec["ground"]["feet"]["left"]["stance_share_pulling"] == 0.0
+    assert rec["without_residuals"]["periods_run"] > 0
+    assert {p.name for p in out.iterdir()} == {"gait.json", "series.npz", "stance_grf.png"}
+
+
+@pytest.mark.parametrize(
+    ("extra", "says"),
+    [
+        (["--trunk", "hover"], "--trunk"),
+        (["--trunk", "free", "--mu", "0"], "mu"),
+        (["--trunk", "free", "--mu", "nan"], "--mu"),
+        (["--trunk", "free", "--residuals", "2"], "--residuals"),
+        (["--trunk", "free", "--residuals", "0"], "falls over"),
+    ],
+)
+def test_bad_free_trunk_input_is_one_line(extra, says, tmp_path, capsys):
+    out = tmp_path / "o"
+    argv = ["gait", "--preset", "optimum", "--timestep", str(STEP), "--periods", "3"]
+    assert main([*argv, *extra, "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("lizard-mj: error:"), err
+    assert says in err[-1]
+    assert not out.exists()
