@@ -186,11 +186,15 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
         ),
         ("unknown preset", ["gait", "--preset", "fastest", "--out", o], {}),
         ("trunk of another kind", ["gait", "--trunk", "hover", "--out", o], {}),
-        ("free trunk, mu 0", ["gait", "--trunk", "free", "--mu", "0", "--out", o], {}),
+        (
+            "free trunk, mu 0",
+            ["gait", "--preset", "authors", "--trunk", "free", "--mu", "0", "--out", o],
+            {},
+        ),
         ("free trunk, mu NaN", ["gait", "--trunk", "free", "--mu", "nan", "--out", o], {}),
         (
             "free trunk, residuals 2",
-            ["gait", "--trunk", "free", "--residuals", "2", "--out", o],
+            ["gait", "--preset", "authors", "--trunk", "free", "--residuals", "2", "--out", o],
             {},
         ),
         (

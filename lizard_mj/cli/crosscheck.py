@@ -108,8 +108,8 @@ def cmd_crosscheck(args) -> int:
     if args.fig10 is not None:
         from lizard_mj.crosscheck import fig10
 
-        fig10.read_authors_fig10(args.authors_repo)
         fig10.read_our_table(args.fig10)
+        fig10.read_authors_fig10(args.authors_repo)
     if not args.no_gaits:
         authors_run.find_octave()
     window = study.parse_window(args.torque_window)
