@@ -96,6 +96,8 @@ class FreeSim:
         integrator: MuJoCo integrator (:data:`~lizard_mj.biomech.model.INTEGRATORS`).
         timestep: Step (s); the model's 1e-5 s when None.
         mu: Friction coefficient of the ground (> 0).
+        contact_timeconst: The contact's time constant (s, at least two steps); the
+            default's (:data:`~lizard_mj.defaults.FREE_GROUND`) when None.
     """
 
     def __init__(
@@ -106,12 +108,23 @@ class FreeSim:
         integrator: str = INTEGRATORS[0],
         timestep: float | None = None,
         mu: float = defaults.FREE_GROUND["mu"],
+        contact_timeconst: float | None = None,
     ) -> None:
         self.rail = GaitSim(morph, cfg, integrator=integrator, timestep=timestep)
         self.morph, self.cfg, self.mu = self.rail.morph, self.rail.cfg, float(mu)
         spec = make_spec(morph, trunk="free", mu=mu)
         set_integration(spec, integrator, timestep, INTEGRATORS)
         self.model = m = compile_spec(spec)
+        self.sole = np.array([m.geom(f"hind_{s}_sole").id for s in SIDES])
+        self.floor = m.geom("floor").id
+        if contact_timeconst is not None:
+            if not (math.isfinite(contact_timeconst) and contact_timeconst >= 2 * m.opt.timestep):
+                raise LizardInputError(
+                    f"contact time constant must be >= 2 steps ({2 * m.opt.timestep:g} s), "
+                    f"got {contact_timeconst:g}"
+                )
+            m.geom_solref[[*self.sole, self.floor], 0] = contact_timeconst
+        self.contact_timeconst = float(m.geom_solref[self.floor, 0])
         self.data = mujoco.MjData(m)
         rm = self.rail.model
         self.qmap = np.zeros(rm.nq, dtype=int)
@@ -135,8 +148,6 @@ class FreeSim:
         self._leg_kp = SERVO_BANDWIDTH**2 * i_leg
         self._leg_kv = 2 * SERVO_DAMPING * SERVO_BANDWIDTH * i_leg
         lay = self.rail.layout
-        self.sole = np.array([m.geom(f"hind_{s}_sole").id for s in SIDES])
-        self.floor = m.geom("floor").id
         self.trunk_bodies = np.array([m.body(b).id for b in _TRUNK_ENDS])
         self.trunk_geoms = {m.geom(b).id for b in _TRUNK_ENDS}
         self.tail_len = morph.link("body3")[0]
