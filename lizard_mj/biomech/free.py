@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
+from mujoco import rollout
 
 from lizard_mj import defaults
 from lizard_mj.biomech.gait import GaitConfig, GaitParams
@@ -46,8 +47,9 @@ from lizard_mj.biomech.sim import GaitSim
 from lizard_mj.errors import LizardInputError
 from lizard_mj.mjutil import compile_spec, set_integration, warning_counts
 
-#: Trunk body ends checked against the ground for a fall: body name, point in its frame.
-_TRUNK_ENDS = ("anterior", "posterior", "tail")
+#: What a free run's rollout carries: the full physics state, and the servo inputs.
+STATE = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+CTRL = int(mujoco.mjtState.mjSTATE_CTRL)
 
 
 @dataclass
@@ -148,11 +150,21 @@ class FreeSim:
         self._leg_kp = SERVO_BANDWIDTH**2 * i_leg
         self._leg_kv = 2 * SERVO_DAMPING * SERVO_BANDWIDTH * i_leg
         lay = self.rail.layout
-        self.trunk_bodies = np.array([m.body(b).id for b in _TRUNK_ENDS])
-        self.trunk_geoms = {m.geom(b).id for b in _TRUNK_ENDS}
-        self.tail_len = morph.link("body3")[0]
-        self.toe_site, self.pelvis_site = lay.toe_site, m.site("pelvis").id
         self.root = lay.root
+        self.origin_q = np.array(
+            [m.jnt_qposadr[m.joint(n).id] for n in ("root_x", "root_y", TRUNK_HELD[0])]
+        )
+        self.yaw_q = int(m.jnt_qposadr[m.joint("root_yaw").id])
+        self._trunk_found = np.array(
+            [m.sensor_adr[m.sensor(f"{b}_ground").id] for b in ("anterior", "posterior", "tail")]
+        )
+        names = [m.actuator(a).name for a in range(m.nu)]
+        self._act_sensor = np.array(
+            [
+                m.sensor_adr[m.sensor(f"{a}_torque" if a not in TRUNK_HELD else f"{a}_force").id]
+                for a in names
+            ]
+        )
 
     @property
     def dt(self) -> float:
@@ -195,7 +207,11 @@ class FreeSim:
     def run(
         self, params: GaitParams, *, residual_scale: float = 1.0, periods: int | None = None
     ) -> FreeRun:
-        """Run ``params`` for ``periods`` (the config's when None) from the rail's state."""
+        """Run ``params`` for ``periods`` (the config's when None) from the rail's state.
+
+        One :func:`mujoco.rollout.rollout` a period; the run stops after the period in which
+        it fell, at the step it fell.
+        """
         t0 = time.perf_counter()
         rail, k0, qpos0, qvel0 = self.start_state(params)
         rm, m, d, lay = self.rail.model, self.model, self.data, self.rail.layout
@@ -205,94 +221,105 @@ class FreeSim:
         plan = rail.plan
         n_period = self.rail.n_period
         nstep = n_period * (periods or self.cfg.periods)
-        ctrl = plan.q @ lay.act_map.T + lay.servo_lead * (plan.qd @ lay.act_map.T)
+        ctrl = np.zeros((nstep, m.nu))
+        one = plan.q @ lay.act_map.T + lay.servo_lead * (plan.qd @ lay.act_map.T)
+        ctrl[:, : rm.nu] = one[(k0 + np.arange(nstep)) % n_period]  # residual targets: 0
         mujoco.mj_resetData(m, d)
         d.qpos[:], d.qvel[:] = qpos0, qvel0
-        nu_rail = rm.nu
-        rec = {
-            "qpos": np.zeros((nstep, m.nq)),
-            "qvel": np.zeros((nstep, m.nv)),
-            "act": np.zeros((nstep, m.nu)),
-            "grf": np.zeros((nstep, 2, 3)),
-            "moment": np.zeros((nstep, 2, 3)),
-            "toe": np.zeros((nstep, 2, 3)),
-            "pelvis": np.zeros((nstep, 3)),
-            "com": np.zeros((nstep, 3)),
-            "com_vel": np.zeros((nstep, 3)),
-            "origin": np.zeros((nstep, 3)),
-            "axes": np.zeros((nstep, 2, 3)),
-        }
-        jac = np.zeros((3, m.nv))
-        tilt = math.radians(defaults.FREE_FALL_TILT_DEG)
-        fell, reason = None, ""
-        f6 = np.zeros(6)
-        k = 0
-        for k in range(nstep):
-            d.ctrl[:nu_rail] = ctrl[(k0 + k) % n_period]
-            d.ctrl[nu_rail:] = 0.0
-            rec["qpos"][k], rec["qvel"][k] = d.qpos, d.qvel
-            mujoco.mj_step1(m, d)
-            rec["toe"][k] = d.site_xpos[self.toe_site]
-            rec["pelvis"][k] = d.site_xpos[self.pelvis_site]
-            rec["com"][k] = d.subtree_com[self.root]
-            rec["origin"][k] = d.xpos[self.root]
-            rec["axes"][k] = d.xaxis[self.tilt_joints]
-            mujoco.mj_jacSubtreeCom(m, d, jac, self.root)
-            rec["com_vel"][k] = jac @ d.qvel
-            mujoco.mj_step2(m, d)
-            rec["act"][k] = d.actuator_force
-            for c in range(d.ncon):
-                con = d.contact[c]
-                pair = (int(con.geom1), int(con.geom2))
-                if self.trunk_geoms.intersection(pair):
-                    fell, reason = k, "the trunk touched the ground"
-                for i in range(2):
-                    if self.sole[i] in pair and self.floor in pair:
-                        mujoco.mj_contactForce(m, d, c, f6)
-                        frame = con.frame.reshape(3, 3)
-                        sign = 1.0 if pair[1] == self.sole[i] else -1.0
-                        f = sign * frame.T @ f6[:3]
-                        rec["grf"][k, i] += f
-                        rec["moment"][k, i] += np.cross(con.pos - rec["toe"][k, i], f)
-                        rec["moment"][k, i] += sign * frame.T @ f6[3:]
-            q = d.qpos[self.held_q]
+        state0 = np.empty(mujoco.mj_stateSize(m, STATE))
+        mujoco.mj_getState(m, d, state0, STATE)
+        states = np.empty((nstep, len(state0)))
+        sensor = np.empty((nstep, m.nsensordata))
+        fell, reason, n = None, "", nstep
+        for c0 in range(0, nstep, n_period):
+            c1 = min(c0 + n_period, nstep)
+            start = state0 if c0 == 0 else states[c0 - 1]
+            rollout.rollout(
+                [m],
+                [d],
+                start[None],
+                ctrl[None, c0:c1],
+                control_spec=CTRL,
+                nstep=c1 - c0,
+                state=states[None, c0:c1],
+                sensordata=sensor[None, c0:c1],
+            )
+            fell, reason = self._fall(states[c0:c1], sensor[c0:c1])
             if fell is not None:
-                pass
-            elif abs(q[1]) > tilt or abs(q[2]) > tilt:
-                fell, reason = k, "the trunk tipped past the fall bound"
-            elif self._trunk_low(d):
-                fell, reason = k, "a trunk segment went below the ground"
-            elif not np.isfinite(d.qpos).all():
-                fell, reason = k, "the simulation diverged"
-            if fell is not None:
+                fell += c0
+                n = fell + 1
                 break
-        n = k + 1 if fell is not None else nstep
-        for key in rec:
-            rec[key] = rec[key][:n]
-        stance = np.linalg.norm(rec["grf"], axis=-1) > 0
-        w0 = max(0, n - n_period)
+        return self._record(
+            params, residual_scale, state0, states[:n], sensor[:n], fell, reason, t0
+        )
+
+    def _fall(self, states: np.ndarray, sensor: np.ndarray) -> tuple[int | None, str]:
+        """The first step of a chunk that ends in a fall, and why (None: none)."""
+        q = states[:, 1 : 1 + self.model.nq]
+        tilt = math.radians(defaults.FREE_FALL_TILT_DEG)
+        checks = (
+            (~np.isfinite(states).all(axis=1), "the simulation diverged"),
+            (sensor[:, self._trunk_found].any(axis=1), "the trunk touched the ground"),
+            (
+                (np.abs(q[:, self.held_q[1:]]) > tilt).any(axis=1),
+                "the trunk tipped past the fall bound",
+            ),
+        )
+        first = [(int(np.argmax(hit)), why) for hit, why in checks if hit.any()]
+        return min(first) if first else (None, "")
+
+    def _record(self, params, scale, state0, states, sensor, fell, reason, t0) -> FreeRun:
+        """A :class:`FreeRun` from a rollout's states (after each step) and sensors."""
+        m = self.model
+        n = len(states)
+        start = np.concatenate([state0[None], states[:-1]])
+        qpos = start[:, 1 : 1 + m.nq]
+        qvel = start[:, 1 + m.nq : 1 + m.nq + m.nv]
+        act = sensor[:, self._act_sensor]
+        toe = np.stack([self._sensor(sensor, f"hind_{s}_toe") for s in SIDES], axis=1)
+        grf = np.zeros((n, 2, 3))
+        moment = np.zeros((n, 2, 3))
+        for i, side in enumerate(SIDES):
+            a = m.sensor_adr[m.sensor(f"hind_{side}_ground").id]
+            found = sensor[:, a] > 0
+            # the sensor gives the sole's force on the floor: the floor's on the sole is minus it
+            f, tq = -sensor[:, a + 1 : a + 4], -sensor[:, a + 4 : a + 7]
+            pos = sensor[:, a + 7 : a + 10]
+            grf[found, i] = f[found]
+            moment[found, i] = np.cross(pos[found] - toe[found, i], f[found]) + tq[found]
+        origin = m.body_pos[self.root] + qpos[:, self.origin_q]
+        yaw, roll = qpos[:, self.yaw_q], qpos[:, self.held_q[1]]
+        fwd = np.stack([np.cos(yaw), np.sin(yaw), np.zeros(n)], axis=1)
+        left = np.stack([-np.sin(yaw), np.cos(yaw), np.zeros(n)], axis=1)
+        up = np.array([0.0, 0.0, 1.0])
+        pitch_axis = np.cos(roll)[:, None] * left + np.sin(roll)[:, None] * up
         return FreeRun(
             params=params,
-            residual_scale=residual_scale,
+            residual_scale=scale,
             t=self.dt * np.arange(n),
-            qpos=rec["qpos"],
-            qvel=rec["qvel"],
-            act_force=rec["act"],
-            grf=rec["grf"],
-            foot_moment=rec["moment"],
-            stance=stance,
-            toe=rec["toe"],
-            pelvis=rec["pelvis"],
-            com=rec["com"],
-            com_vel=rec["com_vel"],
-            origin=rec["origin"],
-            axes=rec["axes"],
-            window=slice(w0, n),
+            qpos=qpos,
+            qvel=qvel,
+            act_force=act,
+            grf=grf,
+            foot_moment=moment,
+            stance=np.linalg.norm(grf, axis=-1) > 0,
+            toe=toe,
+            pelvis=self._sensor(sensor, "pelvis"),
+            com=self._sensor(sensor, "com"),
+            com_vel=self._sensor(sensor, "com_vel"),
+            origin=origin,
+            axes=np.stack([fwd, pitch_axis], axis=1),
+            window=slice(max(0, n - self.rail.n_period), n),
             fell_at=fell,
             fall_reason=reason,
-            warnings=warning_counts([d]),
+            warnings=warning_counts([self.data]),
             wall_s=time.perf_counter() - t0,
         )
+
+    def _sensor(self, sensor: np.ndarray, name: str) -> np.ndarray:
+        i = self.model.sensor(name).id
+        a, dim = self.model.sensor_adr[i], self.model.sensor_dim[i]
+        return sensor[:, a : a + dim].copy()
 
     def standing_qpos(self) -> np.ndarray:
         """A posture standing on both hind feet, soles flat on the floor (qpos, 36).
@@ -348,11 +375,3 @@ class FreeSim:
             "warnings": warning_counts([d]),
             "qpos": d.qpos.copy(),
         }
-
-    def _trunk_low(self, d: mujoco.MjData) -> bool:
-        """Whether a trunk segment's end (its origin, or the tail's tip) is below the ground."""
-        z = d.xpos[self.trunk_bodies, 2]
-        tip = (
-            d.xpos[self.trunk_bodies[-1]] + self.tail_len * d.xmat[self.trunk_bodies[-1]][[0, 3, 6]]
-        )
-        return bool((z < 0).any() or tip[2] < 0)

@@ -437,6 +437,10 @@ def make_spec(
     return spec
 
 
+#: A contact sensor's reduction to one net contact (MuJoCo's ``reduce="netforce"``).
+CONTACT_NETFORCE = 3
+
+
 def _ground(spec: mujoco.MjSpec, morph: Morphology, mu: float) -> None:
     """The free trunk's ground: contacts on, the floor and a sole box on each hind foot.
 
@@ -474,6 +478,23 @@ def _ground(spec: mujoco.MjSpec, morph: Morphology, mu: float) -> None:
         sole.friction = [mu, torsion, 0.0]
         sole.solref = solref
         sole.group = 3
+    # What the floor does to each sole, as one net contact (world frame), and whether a trunk
+    # segment touches it: sensors, so that a run is one rollout.
+    field = mujoco.mjtConDataField
+    net = sum(1 << int(f) for f in (field.mjCONDATA_FOUND, field.mjCONDATA_FORCE,
+                                    field.mjCONDATA_TORQUE, field.mjCONDATA_POS))  # fmt: skip
+    pairs = [(f"hind_{side}_ground", f"hind_{side}_sole", net) for side in SIDES]
+    pairs += [(f"{name}_ground", name, 1 << int(field.mjCONDATA_FOUND)) for name in TRUNK]
+    for sensor, geom, bits in pairs:
+        spec.add_sensor(
+            name=sensor,
+            type=mujoco.mjtSensor.mjSENS_CONTACT,
+            objtype=mujoco.mjtObj.mjOBJ_GEOM,
+            objname=geom,
+            reftype=mujoco.mjtObj.mjOBJ_GEOM,
+            refname="floor",
+            intprm=[bits, CONTACT_NETFORCE, 1],
+        )
 
 
 #: Integrators of the biomechanical model, the default first. ``discrete`` (MuJoCo >= 3.13)
