@@ -244,6 +244,48 @@ def bench_training(repeats: int = 2, steps: int = 4096) -> dict:
     return {"training": {"undulate": r}}
 
 
+def bench_free(repeats: int) -> dict:
+    """Time the free-trunk gait run against a raw rollout of the same model and steps."""
+    from lizard_mj.biomech.free import FreeSim
+
+    sim = FreeSim()
+    params = bgait.preset("authors")
+    rail, k0, qpos0, qvel0 = sim.start_state(params)
+    sim.run_from(rail.plan, k0, qpos0, qvel0, params)  # warm up, record the inputs
+    init, control = sim.last_inputs
+    m, d = sim.model, mujoco.MjData(sim.model)
+    spec = int(mujoco.mjtState.mjSTATE_CTRL)
+
+    def raw() -> None:
+        rollout.rollout(m, d, init[None], control[None], control_spec=spec)
+
+    def free_part() -> None:
+        sim.run_from(rail.plan, k0, qpos0, qvel0, params)
+
+    def whole() -> None:
+        sim.run(params)
+
+    raw()
+    raw_s = part_s = whole_s = float("inf")
+    for _ in range(repeats):  # interleaved, best of each
+        raw_s = min(raw_s, best_of(raw, 1))
+        part_s = min(part_s, best_of(free_part, 1))
+        whole_s = min(whole_s, best_of(whole, 1))
+    n = len(control)
+    print(f"free-trunk gait run ({n} steps, 4 periods, contacts)")
+    print(f"  ours            {1e3 * part_s:8.2f} ms   ratio {part_s / raw_s:.2f}x")
+    print(f"  with its start  {1e3 * whole_s:8.2f} ms   ratio {whole_s / raw_s:.2f}x")
+    print(f"  raw rollout     {1e3 * raw_s:8.2f} ms")
+    return {
+        "free_gait_wall_s": part_s,
+        "free_gait_with_start_wall_s": whole_s,
+        "free_rollout_wall_s": raw_s,
+        "free_gait_ratio_vs_rollout": part_s / raw_s,
+        "free_gait_with_start_ratio_vs_rollout": whole_s / raw_s,
+        "free_steps": n,
+    }
+
+
 def write_performance(res: dict, path: Path) -> None:
     """docs/performance.md: the table of this run's numbers (never typed by hand)."""
     rows = []
@@ -267,6 +309,21 @@ def write_performance(res: dict, path: Path) -> None:
         "ms",
     )
     add("33-DOF gait: ours / raw mujoco.rollout", res.get("gait_ratio_vs_rollout"), "x")
+    add(
+        "free-trunk gait run (4 periods, contacts)",
+        (res.get("free_gait_wall_s") or 0) * 1e3 or None,
+        "ms",
+    )
+    add(
+        "free-trunk gait: ours / raw mujoco.rollout (`free_gait_ratio_vs_rollout`)",
+        res.get("free_gait_ratio_vs_rollout"),
+        "x",
+    )
+    add(
+        "free-trunk gait with its start (the rail's run of the gait) / raw rollout",
+        res.get("free_gait_with_start_ratio_vs_rollout"),
+        "x",
+    )
     for b, v in (res.get("evals_per_s") or {}).items():
         add(f"gait evaluations, backend {b}", v, "per s")
     add("gait evaluations: raw rollout / best backend", res.get("search_ratio_vs_rollout"), "x")
@@ -616,6 +673,7 @@ def main() -> None:
         print(f"wrote {args.out}")
         return
     previous.update(bench_gait(args.repeats))
+    previous.update(bench_free(max(3, args.repeats // 3)))
     args.out.write_text(json.dumps(previous, indent=2))
     if args.only_gait:
         print(f"wrote {args.out}")

@@ -214,11 +214,30 @@ class FreeSim:
         """
         t0 = time.perf_counter()
         rail, k0, qpos0, qvel0 = self.start_state(params)
+        return self.run_from(rail.plan, k0, qpos0, qvel0, params, residual_scale, periods, t0)
+
+    def run_from(
+        self,
+        plan,
+        k0: int,
+        qpos0: np.ndarray,
+        qvel0: np.ndarray,
+        params: GaitParams,
+        residual_scale: float = 1.0,
+        periods: int | None = None,
+        t0: float | None = None,
+    ) -> FreeRun:
+        """Run a plan from a state (qpos, qvel of the free model) at the plan's step ``k0``.
+
+        :meth:`run` starts it on the rail's periodic state; the rail simulator's period and
+        hip height must be the plan's (its last run's). :attr:`last_inputs` keeps the start
+        state and the servo inputs (for benchmarks).
+        """
+        t0 = time.perf_counter() if t0 is None else t0
         rm, m, d, lay = self.rail.model, self.model, self.data, self.rail.layout
         m.opt.timestep = rm.opt.timestep  # the gait's own period, if it has one
         m.body_pos[:] = rm.body_pos  # the body plane at the plan's hip height
         self.set_residuals(residual_scale)
-        plan = rail.plan
         n_period = self.rail.n_period
         nstep = n_period * (periods or self.cfg.periods)
         ctrl = np.zeros((nstep, m.nu))
@@ -228,6 +247,7 @@ class FreeSim:
         d.qpos[:], d.qvel[:] = qpos0, qvel0
         state0 = np.empty(mujoco.mj_stateSize(m, STATE))
         mujoco.mj_getState(m, d, state0, STATE)
+        self.last_inputs = (state0, ctrl)
         states = np.empty((nstep, len(state0)))
         sensor = np.empty((nstep, m.nsensordata))
         fell, reason, n = None, "", nstep
