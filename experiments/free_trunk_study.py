@@ -11,9 +11,13 @@ For the authors' gait and the `optimum` preset it measures, side by side:
   constant (1e-4, 2e-4, 4e-4 s) and the friction coefficient (0.5, 1, 2);
 * a standing lizard: its feet's vertical force against its weight.
 
+With ``--optimum DIR`` (repeatable) it adds the free-trunk searches made by
+``lizard-mj optimize --trunk free --out DIR [--free-period]``: their optimum beside the
+authors' gait, its residuals, ground, Table 5 and Fig 12 extents against the real lizard.
+
 Writes ``docs/free_trunk.md`` (``--doc``) and prints each row.
 
-Usage: python experiments/free_trunk_study.py [--doc FILE]
+Usage: python experiments/free_trunk_study.py [--doc FILE] [--optimum DIR ...]
 """
 
 from __future__ import annotations
@@ -87,6 +91,94 @@ def free_row(sim: FreeSim, name: str, scale: float) -> dict:
     return row
 
 
+def searches(folders: list[Path]) -> list[str]:
+    """The section on the free-trunk searches, from their ``optimum.json`` files."""
+    import json
+
+    from lizard_mj.paper import FIG12_REAL_MM
+
+    lines = [
+        "",
+        "## The search on the free trunk",
+        "",
+        "`lizard-mj optimize --trunk free` (CMA-ES, f = Eq 21 + w R + speed penalty, R the "
+        "residual effort; lizard_mj/biomech/free_search.py), from the authors' gait:",
+        "",
+        "| search | evaluations (wall) | f: optimum / authors' | Eq 21 (N^2 m^2) | residual "
+        "effort R (N^2 m^2) | speed (m/s) | residual vertical peak / Hicks limit (BW) | pitch "
+        "RMS / limit (N m) | feet's impulse / m g T | duty | strides kept unaided | Table 5 "
+        "within 2 SD | Fig 12 x / y / z (mm) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for folder in folders:
+        r = json.loads((folder / "optimum.json").read_text())
+        res, gr, un = r["residuals"], r["ground"], r["without_residuals"]
+        bw = res["body_weight_N"]
+        e = r["tiptoe_extent_mm"]
+        label = (
+            f"budget {r['budget']}, w {r['residual_weight']:g}, period "
+            + ("searched" if r["free_period"] else "held")
+            + f" ({1e3 * r['period_s']:.1f} ms)"
+        )
+        lines.append(
+            f"| {label} | {r['evaluations']} ({r['wall_s']:.0f} s) | {_f(r['objective'])} / "
+            f"{_f(r['authors']['f'])} | {_f(r['cost_eq21'])} | {_f(r['residual_effort_N2m2'])} "
+            f"| {_f(r['speed_m_s'])} | {_f(res['vertical_force_bw']['peak'])} / "
+            f"{_f(res['thresholds']['peak_force_limit_N'] / bw)} | "
+            f"{_f(res['pitch_moment_Nm']['rms'])} / {_f(res['thresholds']['rms_moment_limit_Nm'])}"
+            f" | {_f(gr['vertical_impulse_over_mgT'])} | {r['duty_factor']:.1%} | "
+            f"{un['strides_kept']} | {r['table5_within_2sd']} of {len(r['table5'])} | "
+            f"{e['x']:.0f} / {e['y']:.0f} / {e['z']:.0f} |"
+        )
+    lines += [
+        "",
+        f"The real lizard's Fig 12 extents: {FIG12_REAL_MM['x']:g} / {FIG12_REAL_MM['y']:g} / "
+        f"{FIG12_REAL_MM['z']:g} mm. The searches, as each `optimum.json` records its command:",
+        "",
+    ]
+    for folder in folders:
+        cmd = json.loads((folder / "optimum.json").read_text())["command"]
+        cmd = ["DIR" if c == str(folder) else c for c in cmd]
+        lines.append(f"* `{' '.join(cmd)}`")
+    return lines
+
+
+def verdict(folders: list[Path]) -> list[str]:
+    """What the searches say (or that none was given)."""
+    import json
+
+    if not folders:
+        return [
+            "* No free-trunk search is in this document (`--optimum DIR` adds one made by "
+            "`lizard-mj optimize --trunk free --out DIR`)."
+        ]
+    out = []
+    for folder in folders:
+        r = json.loads((folder / "optimum.json").read_text())
+        res, gr, un = r["residuals"], r["ground"], r["without_residuals"]
+        th = res["thresholds"]
+        within = [k.split("_")[0] for k in ("vertical_force_peak_within", "roll_moment_rms_within",
+                  "pitch_moment_rms_within", "yaw_moment_rms_within") if th.get(k)]  # fmt: skip
+        period = "searched" if r["free_period"] else "held"
+        out.append(
+            f"* The search with the period {period} lowers the residual effort "
+            f"{r['authors']['residual_effort'] / r['residual_effort_N2m2']:.0f} times below the "
+            f"authors' gait's at {r['speed_m_s']:.2f} m/s; the feet then carry "
+            f"{gr['vertical_impulse_over_mgT']:.2f} of m g T; within the Hicks thresholds: "
+            f"{', '.join(within) or 'none'} of vertical, roll, pitch and yaw; without its "
+            f"residuals it keeps {un['strides_kept']} "
+            f"stride{'' if un['strides_kept'] == 1 else 's'}."
+        )
+    out.append(
+        "* So the search moves toward a lizard that carries itself, and has not reached one: a "
+        "gait that keeps its stride with no residual at all (a periodic orbit, or a balance "
+        "feedback whose torque counts in Eq 21) is still to find, and the paper's questions "
+        "(does undulation lower Eq 21, does the stride lengthen with it) are not yet asked "
+        "on it."
+    )
+    return out
+
+
 def _f(v, digits=3) -> str:
     if isinstance(v, bool):
         return "yes" if v else "no"
@@ -98,6 +190,13 @@ def _f(v, digits=3) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--doc", type=Path, default=None, help="write this markdown file")
+    ap.add_argument(
+        "--optimum",
+        type=Path,
+        action="append",
+        default=[],
+        help="a finished `lizard-mj optimize --trunk free --out DIR` folder (repeatable)",
+    )
     args = ap.parse_args()
     lines = [
         "# The lizard carrying its own weight",
@@ -212,6 +311,8 @@ def main() -> None:
             f"| {label} | {r['contact']:.1%} | {_f(r['impulse'])} | {_f(r['vertical_bw_peak'])} | "
             f"{_f(r['cost'])} |"
         )
+    if args.optimum:
+        lines += searches(args.optimum)
     lines += [
         "",
         "## What this says",
@@ -226,9 +327,7 @@ def main() -> None:
         "friction coefficient changes the regime (see the table above). A gait that is a "
         "steady stride on this ground would show whether the model, not the gait, is the "
         "sensitive part.",
-        "* The free-trunk search of a gait that needs no residuals (the Eq 21 optimum with the "
-        "residuals driven to zero, then the periodic orbit without them) is the next step; it "
-        "is not done yet.",
+        *verdict(args.optimum),
         "",
         "Versions: "
         + ", ".join(f"{k} {v}" for k, v in versions().items() if k in ("lizard_mj", "mujoco"))

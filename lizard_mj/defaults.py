@@ -64,3 +64,7 @@ FREE_RESIDUAL_SCALE = 1.0
 #: A free-trunk gait falls over when the trunk's roll or pitch passes this (deg) or a trunk
 #: segment's end goes below the ground.
 FREE_FALL_TILT_DEG = 60.0
+#: ``lizard-mj optimize --trunk free``: CMA-ES evaluations, and the residual weight w of
+#: f = Eq 21 + w R (R the residual effort, N^2 m^2; lizard_mj.biomech.free_search): a residual
+#: costs this many times a joint torque of the same size.
+FREE_SEARCH = {"budget": 400, "residual_weight": 100.0}

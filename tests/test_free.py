@@ -116,3 +116,19 @@ def test_bad_free_trunk_input_is_one_line(extra, says, tmp_path, capsys):
     assert len(err) == 1 and err[0].startswith("lizard-mj: error:"), err
     assert says in err[-1]
     assert not out.exists()
+
+
+def test_optimize_trunk_free_writes_the_optimum_and_its_gait(tmp_path):
+    """A short free-trunk search: optimum.json with the rail's keys and the free trunk's."""
+    out = tmp_path / "opt"
+    argv = ["optimize", "--trunk", "free", "--budget", "12", "--timestep", str(STEP)]
+    assert main([*argv, "--workers", "2", "--out", str(out), "--quiet"]) == 0
+    rec = json.loads((out / "optimum.json").read_text())
+    assert rec["trunk"] == "free" and rec["evaluations"] >= 12
+    for key in ("periodicity_error", "residuals", "ground", "table5_within_2sd", "params"):
+        assert key in rec, key
+    assert rec["objective"] <= rec["authors"]["f"]  # the start is the authors' gait
+    assert rec["residual_effort_N2m2"] >= 0
+    assert (out / "gait" / "gait.json").is_file()
+    assert main([*argv, "--polish", "--out", str(tmp_path / "bad"), "--quiet"]) == 2
+    assert not (tmp_path / "bad").exists()

@@ -232,11 +232,14 @@ def run_free_gait(
     preset: str | None,
     sim: FreeSim,
     residual_scale: float = defaults.FREE_RESIDUAL_SCALE,
-    out_dir: Path | None = None,
+    out_dir: Path | OutputSet | None = None,
     figures: bool = True,
     command: list[str] | None = None,
 ) -> dict:
     """Run one gait on the free trunk; write ``gait.json``, ``series.npz`` and figures.
+
+    A folder gets them as one committed set (``gait.json`` last); an
+    :class:`~lizard_mj.outputs.OutputSet` gets them staged, for its owner to commit.
 
     Raises:
         LizardInputError: the gait falls over (one line: when and why).
@@ -273,28 +276,35 @@ def run_free_gait(
     rows = table5_rows(metrics)
     rec["table5"] = [{"label": r["quantity"], **r} for r in rows]
     rec["table5_within_2sd"] = sum(r["within_2sd"] for r in rows)
-    if out_dir is not None:
+    if isinstance(out_dir, OutputSet):  # part of the caller's set: it commits
+        _stage(out_dir, sim, run, rec, preset, figures)
+    elif out_dir is not None:
         Path(out_dir).mkdir(parents=True, exist_ok=True)
         with OutputSet(out_dir) as out:
-            w = run.window
-            np.savez_compressed(
-                out.path("series.npz"),
-                t_s=run.t[w],
-                qpos=run.qpos[w],
-                grf_N=run.grf[w],
-                foot_moment_Nm=run.foot_moment[w],
-                stance=run.stance[w],
-                actuator_force=run.act_force[w],
-                com_m=run.com[w],
-                toe_m=run.toe[w],
-            )
-            if figures:
-                from lizard_mj.biomech import figures as fig
-
-                fig.stance_grf(sim, _Windowed(run), out.path("stance_grf.png"), title=preset or "")
-            out.write_json("gait.json", rec)
+            _stage(out, sim, run, rec, preset, figures)
             out.commit(last=["gait.json"])
     return rec
+
+
+def _stage(out: OutputSet, sim: FreeSim, run: FreeRun, rec: dict, preset, figures: bool) -> None:
+    """``series.npz``, ``stance_grf.png`` and ``gait.json`` (which describes them) into ``out``."""
+    w = run.window
+    np.savez_compressed(
+        out.path("series.npz"),
+        t_s=run.t[w],
+        qpos=run.qpos[w],
+        grf_N=run.grf[w],
+        foot_moment_Nm=run.foot_moment[w],
+        stance=run.stance[w],
+        actuator_force=run.act_force[w],
+        com_m=run.com[w],
+        toe_m=run.toe[w],
+    )
+    if figures:
+        from lizard_mj.biomech import figures as fig
+
+        fig.stance_grf(sim, _Windowed(run), out.path("stance_grf.png"), title=preset or "")
+    out.write_json("gait.json", rec)
 
 
 class _Windowed:

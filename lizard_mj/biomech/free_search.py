@@ -1,0 +1,207 @@
+"""Eq 21 on the free trunk with its residuals driven toward zero (``optimize --trunk free``).
+
+OpenSim's residual reduction, as a search: CMA-ES over the Table 4 parameters (and the
+stride period with ``free_period``) minimises
+
+    f = Eq 21 + w R + speed penalty,
+
+with R the residual effort over the measured period, the mean of (F_z h)^2 + M_roll^2 +
+M_pitch^2 + M_yaw^2 (N^2 m^2: the residual servos' vertical force times the centre of mass
+height, and their moments about the centre of mass, the yaw the GRM servo's), and w
+(``residual_weight``, :data:`~lizard_mj.defaults.FREE_SEARCH`) how much more a residual
+costs than a joint torque. A gait that falls, or that the plan refuses, scores
+:data:`~lizard_mj.biomech.optimize.FAIL_COST`. The optimum is then run again, and without
+its residuals (:func:`~lizard_mj.biomech.free_study.unaided`).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import os
+import sys
+import time
+from pathlib import Path
+
+import cma
+import numpy as np
+from tqdm import tqdm
+
+from lizard_mj import defaults
+from lizard_mj.biomech import free_study
+from lizard_mj.biomech.free import FreeSim
+from lizard_mj.biomech.gait import GaitParams, preset
+from lizard_mj.biomech.model import morphology
+from lizard_mj.biomech.optimize import FAIL_COST, SpeedHold, param_bounds, time_to_within
+from lizard_mj.errors import LizardInputError
+from lizard_mj.outputs import OutputSet
+from lizard_mj.records import versions
+
+
+def evaluate(sim: FreeSim, x, hold: SpeedHold, residual_weight: float) -> dict:
+    """One free-trunk evaluation of a Table 4 vector (rad; a tenth value is the period, s)."""
+    try:
+        params = GaitParams.from_vector(x)
+        run = sim.run(params, residual_scale=1.0)
+    except LizardInputError as exc:
+        return {"ok": False, "error": str(exc), "f": FAIL_COST}
+    if run.fell_at is not None:
+        return {"ok": False, "error": run.fall_reason, "f": FAIL_COST}
+    met = free_study.measure(sim, run)
+    res = free_study.residuals(sim, run)
+    effort = residual_effort(sim, run)
+    f = met["cost_eq21"] + residual_weight * effort + hold.penalty(met["speed_m_s"])
+    return {
+        "ok": True,
+        "f": float(f),
+        "cost_eq21": met["cost_eq21"],
+        "residual_effort": effort,
+        "speed_m_s": met["speed_m_s"],
+        "contact_share": met["contact_share"],
+        "residual_vertical_peak_bw": res["vertical_force_bw"]["peak"],
+    }
+
+
+def residual_effort(sim: FreeSim, run) -> float:
+    """R (N^2 m^2): the period's mean of (F_z h)^2 + M_roll^2 + M_pitch^2 + M_yaw^2."""
+    from lizard_mj.biomech.loads import com_wrench
+
+    w, lay = run.window, sim.rail.layout
+    f = run.act_force[w]
+    gen = np.zeros((len(f), 6))
+    gen[:, 3:] = f[:, sim.residual_act]
+    yaw = run.qpos[w][:, sim.yaw_q]
+    force, moment = com_wrench(gen, yaw, run.origin[w], run.com[w], f[:, lay.yaw_act], run.axes[w])
+    h = float(run.com[w][:, 2].mean())
+    return float(np.mean((force[:, 2] * h) ** 2 + (moment**2).sum(axis=1)))
+
+
+_WORKER: dict = {}
+
+
+def _init(morph: str, timestep: float | None, mu: float) -> None:
+    _WORKER["sim"] = FreeSim(morphology(morph), timestep=timestep, mu=mu)
+
+
+def _work(args) -> dict:
+    x, hold, weight = args
+    return evaluate(_WORKER["sim"], x, hold, weight)
+
+
+def optimize_free(
+    out: Path,
+    *,
+    budget: int = defaults.FREE_SEARCH["budget"],
+    seed: int = 1,
+    sigma0: float = defaults.OPTIMIZE["sigma0"],
+    free_period: bool = False,
+    hold: SpeedHold | None = None,
+    residual_weight: float = defaults.FREE_SEARCH["residual_weight"],
+    morph: str = "paper",
+    timestep: float | None = None,
+    mu: float = defaults.FREE_GROUND["mu"],
+    workers: int | None = None,
+    quiet: bool = False,
+    command: list[str] | None = None,
+) -> dict:
+    """CMA-ES for the free-trunk optimum; ``optimum.json`` and its ``gait/`` into ``out``."""
+    if not (math.isfinite(residual_weight) and residual_weight >= 0):
+        raise LizardInputError(f"residual weight must be >= 0, got {residual_weight}")
+    hold = (hold or SpeedHold()).validate()
+    t0 = time.perf_counter()
+    sim = FreeSim(morphology(morph), timestep=timestep, mu=mu)
+    lo, hi = param_bounds(sim.rail.model, period=free_period)
+    start = preset("authors")
+    x0 = start.vector() if not free_period else np.append(start.vector(), sim.cfg.period)
+    x0 = np.clip(x0, lo, hi)
+    authors = evaluate(sim, x0, hold, residual_weight)
+    opts = {
+        "bounds": [lo.tolist(), hi.tolist()],
+        "CMA_stds": (hi - lo).tolist(),
+        "seed": seed,
+        "maxfevals": budget,
+        "verbose": -9,
+    }
+    es = cma.CMAEvolutionStrategy(x0.tolist(), sigma0, opts)
+    n = max(1, min(workers or os.cpu_count() or 1, 8))
+    history, best = [], (authors["f"], x0, authors)
+    evaluations = 0
+    ctx = mp.get_context("fork")
+    bar = tqdm(total=budget, desc="free-trunk CMA-ES", unit="eval", disable=quiet)
+    with ctx.Pool(n, initializer=_init, initargs=(morph, timestep, mu)) as pool:
+        while not es.stop() and evaluations < budget:
+            xs = es.ask()
+            results = pool.map(_work, [(np.asarray(x), hold, residual_weight) for x in xs])
+            es.tell(xs, [r["f"] for r in results])
+            evaluations += len(xs)
+            bar.update(len(xs))
+            for x, r in zip(xs, results, strict=True):
+                if r["f"] < best[0]:
+                    best = (r["f"], np.asarray(x), r)
+            history.append(
+                {"evaluations": evaluations, "wall_s": time.perf_counter() - t0, "best_f": best[0]}
+            )
+    bar.close()
+    wall = time.perf_counter() - t0
+    params = GaitParams.from_vector(best[1])
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with OutputSet(out) as files:
+        gait_rec = free_study.run_free_gait(
+            params, preset=None, sim=sim, out_dir=files.sub("gait"), command=command
+        )
+        rec = {
+            "trunk": "free",
+            "params": params.as_dict(),
+            "params_deg": {
+                k: math.degrees(v) for k, v in params.as_dict().items() if k != "period_s"
+            },
+            "free_period": free_period,
+            "period_s": params.period_s if params.period_s is not None else sim.cfg.period,
+            "objective": best[0],
+            "cost_eq21": best[2].get("cost_eq21"),
+            "residual_effort_N2m2": best[2].get("residual_effort"),
+            "residual_weight": residual_weight,
+            "speed_m_s": best[2].get("speed_m_s"),
+            "authors": authors,
+            "beats_authors": best[0] <= authors["f"],
+            "evaluations": evaluations,
+            "wall_s": wall,
+            "cmaes_time_to_1pct_s": time_to_within(history, best[0]),
+            "seed": seed,
+            "budget": budget,
+            "sigma0_box_widths": sigma0,
+            "stop": {k: str(v) for k, v in es.stop().items()},
+            "speed_hold": hold.as_dict(),
+            "bounds": {"lo": lo.tolist(), "hi": hi.tolist()},
+            "backend": "processes (fork)",
+            "workers": n,
+            "morphology": sim.morph.as_dict(),
+            "timestep_s": sim.dt,
+            "ground_model": {
+                **defaults.FREE_GROUND,
+                "mu": sim.mu,
+                "timeconst_s": sim.contact_timeconst,
+            },
+            **{
+                k: gait_rec[k]
+                for k in (
+                    "residuals",
+                    "ground",
+                    "periodicity_error",
+                    "trunk_excursion",
+                    "without_residuals",
+                    "table5",
+                    "table5_within_2sd",
+                    "tiptoe_extent_mm",
+                    "duty_factor",
+                    "contact_share",
+                )
+            },
+            "history": history,
+            "versions": versions(),
+            "command": command if command is not None else sys.argv,
+        }
+        files.write_json("optimum.json", rec)
+        files.commit(last=["optimum.json"])
+    return rec
