@@ -203,6 +203,16 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
             {},
         ),
         (
+            "free-trunk search, negative residual weight",
+            ["optimize", "--trunk", "free", "--residual-weight", "-1", "--out", o],
+            {},
+        ),
+        (
+            "free-trunk search with --polish",
+            ["optimize", "--trunk", "free", "--polish", "--out", o],
+            {},
+        ),
+        (
             "crosscheck --no-gaits without --fig10",
             ["crosscheck", "--authors-repo", str(f["fakerepo"]), "--no-gaits", "--out", o],
             {},

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import copy
 import json
+import signal
+import time
+from pathlib import Path
 
+import faults_helpers
 import mujoco
 import numpy as np
 import pytest
@@ -132,3 +136,37 @@ def test_optimize_trunk_free_writes_the_optimum_and_its_gait(tmp_path):
     assert (out / "gait" / "gait.json").is_file()
     assert main([*argv, "--polish", "--out", str(tmp_path / "bad"), "--quiet"]) == 2
     assert not (tmp_path / "bad").exists()
+
+
+@pytest.mark.parametrize(("sig", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_stopped_free_search_writes_nothing_and_leaves_no_worker(tmp_path, sig, code):
+    """Ctrl-C or SIGTERM mid-search: its exit status, no folder, no process of its pool left."""
+    out = tmp_path / "opt"
+    argv = ["optimize", "--trunk", "free", "--budget", "400", "--timestep", str(STEP)]
+    proc = faults_helpers.start_until(b"eval", *argv, "--workers", "2", "--out", out)
+    deadline = time.monotonic() + 30
+    while len(kids := _children(proc.pid)) < 2 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert len(kids) >= 2, "the search runs no pool"
+    time.sleep(0.5)  # into the first generation
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err.decode()
+    assert not out.exists()
+    deadline = time.monotonic() + 10
+    while any(Path(f"/proc/{k}").exists() for k in kids) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not [k for k in kids if Path(f"/proc/{k}").exists()]
+
+
+def _children(pid: int) -> list[int]:
+    """The process ids whose parent is ``pid`` (Linux /proc)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out

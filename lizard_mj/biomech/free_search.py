@@ -33,6 +33,7 @@ from lizard_mj.biomech.free import FreeSim
 from lizard_mj.biomech.gait import GaitParams, preset
 from lizard_mj.biomech.model import morphology
 from lizard_mj.biomech.optimize import FAIL_COST, SpeedHold, param_bounds, time_to_within
+from lizard_mj.biomech.parallel import worker_init
 from lizard_mj.errors import LizardInputError
 from lizard_mj.outputs import OutputSet
 from lizard_mj.records import versions
@@ -79,7 +80,8 @@ def residual_effort(sim: FreeSim, run) -> float:
 _WORKER: dict = {}
 
 
-def _init(morph: str, timestep: float | None, mu: float) -> None:
+def _init(parent: int, morph: str, timestep: float | None, mu: float) -> None:
+    worker_init(parent)  # dies with the parent; Ctrl-C is the parent's
     _WORKER["sim"] = FreeSim(morphology(morph), timestep=timestep, mu=mu)
 
 
@@ -128,7 +130,7 @@ def optimize_free(
     evaluations = 0
     ctx = mp.get_context("fork")
     bar = tqdm(total=budget, desc="free-trunk CMA-ES", unit="eval", disable=quiet)
-    with ctx.Pool(n, initializer=_init, initargs=(morph, timestep, mu)) as pool:
+    with ctx.Pool(n, initializer=_init, initargs=(os.getpid(), morph, timestep, mu)) as pool:
         while not es.stop() and evaluations < budget:
             xs = es.ask()
             results = pool.map(_work, [(np.asarray(x), hold, residual_weight) for x in xs])

@@ -142,7 +142,7 @@ def _sim_for(spec: EvalSpec):
     return cache[spec]
 
 
-def _worker_init(parent: int) -> None:
+def worker_init(parent: int) -> None:
     """A process worker dies with the process that started it and leaves Ctrl-C to it.
 
     Linux delivers SIGKILL to the worker when its parent ends, however it ends (SIGTERM,
@@ -256,7 +256,7 @@ class Evaluator:
 
             ctx = multiprocessing.get_context("spawn")  # MuJoCo and threads: no fork
             self._pool = ProcessPoolExecutor(
-                self.workers, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),)
+                self.workers, mp_context=ctx, initializer=worker_init, initargs=(os.getpid(),)
             )
         elif backend == "ray":
             try:
