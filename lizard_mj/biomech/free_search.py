@@ -65,15 +65,8 @@ def evaluate(sim: FreeSim, x, hold: SpeedHold, residual_weight: float) -> dict:
 
 def residual_effort(sim: FreeSim, run) -> float:
     """R (N^2 m^2): the period's mean of (F_z h)^2 + M_roll^2 + M_pitch^2 + M_yaw^2."""
-    from lizard_mj.biomech.loads import com_wrench
-
-    w, lay = run.window, sim.rail.layout
-    f = run.act_force[w]
-    gen = np.zeros((len(f), 6))
-    gen[:, 3:] = f[:, sim.residual_act]
-    yaw = run.qpos[w][:, sim.yaw_q]
-    force, moment = com_wrench(gen, yaw, run.origin[w], run.com[w], f[:, lay.yaw_act], run.axes[w])
-    h = float(run.com[w][:, 2].mean())
+    force, moment = free_study.residual_wrench(sim, run)
+    h = float(run.com[run.window][:, 2].mean())
     return float(np.mean((force[:, 2] * h) ** 2 + (moment**2).sum(axis=1)))
 
 

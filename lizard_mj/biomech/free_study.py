@@ -17,13 +17,7 @@ import numpy as np
 from lizard_mj import defaults
 from lizard_mj.biomech.free import FreeRun, FreeSim
 from lizard_mj.biomech.gait import FREE_PERIOD_NAMES, PARAM_NAMES, GaitParams
-from lizard_mj.biomech.loads import (
-    HICKS_FORCE_SHARE,
-    HICKS_MOMENT_SHARE,
-    HICKS_SOURCE,
-    com_wrench,
-    peak_rms,
-)
+from lizard_mj.biomech.loads import com_wrench, wrench_record
 from lizard_mj.biomech.model import COST_JOINTS, SIDES
 from lizard_mj.biomech.study import table5_rows
 from lizard_mj.errors import LizardInputError
@@ -38,45 +32,30 @@ def _bw(sim: FreeSim) -> float:
     return sim.morph.total_mass * float(-sim.model.opt.gravity[2])
 
 
-def residuals(sim: FreeSim, run: FreeRun) -> dict:
-    """The residual servos' wrench about the centre of mass, as the rail's ``residuals``."""
-    w, lay = run.window, sim.rail.layout
+def residual_wrench(sim: FreeSim, run: FreeRun) -> tuple[np.ndarray, np.ndarray]:
+    """The residual servos' force (world) and moment about the centre of mass (heading frame).
+
+    Over the measured period; the yaw is the GRM servo's couple
+    (:func:`~lizard_mj.biomech.loads.com_wrench`).
+    """
+    w = run.window
     f = run.act_force[w]
     gen = np.zeros((len(f), 6))
     gen[:, 3:] = f[:, sim.residual_act]
-    yaw = run.qpos[w][:, sim.model.jnt_qposadr[sim.model.joint("root_yaw").id]]
-    grm = f[:, lay.yaw_act]
-    force, moment = com_wrench(gen, yaw, run.origin[w], run.com[w], grm, run.axes[w])
+    grm = f[:, sim.rail.layout.yaw_act]
+    return com_wrench(gen, run.qpos[w][:, sim.yaw_q], run.origin[w], run.com[w], grm, run.axes[w])
+
+
+def residuals(sim: FreeSim, run: FreeRun) -> dict:
+    """The residual servos' wrench about the centre of mass, as the rail's ``residuals``."""
+    w = run.window
+    force, moment = residual_wrench(sim, run)
     bw = _bw(sim)
     h_com = float(run.com[w][:, 2].mean())
     net = float(np.linalg.norm(run.grf[w].sum(axis=1), axis=1).max())
     duration = (w.stop - w.start) * sim.dt
-    out = {
-        "body_weight_N": bw,
-        "com_height_m": h_com,
-        "vertical_force_N": peak_rms(force[:, 2]),
-        "roll_moment_Nm": peak_rms(moment[:, 0]),
-        "pitch_moment_Nm": peak_rms(moment[:, 1]),
-        "yaw_moment_Nm": peak_rms(moment[:, 2]),
-        "vertical_impulse_over_mgT": float(force[:, 2].sum() * sim.dt / (bw * duration)),
-    }
-    out["vertical_force_bw"] = {k: v / bw for k, v in out["vertical_force_N"].items()}
-    for key in ("roll_moment_Nm", "pitch_moment_Nm", "yaw_moment_Nm"):
-        out[key.replace("_Nm", "_bw_com_height")] = {
-            k: v / (bw * h_com) for k, v in out[key].items()
-        }
-    force_limit = HICKS_FORCE_SHARE * net
-    moment_limit = HICKS_MOMENT_SHARE * h_com * net
-    out["thresholds"] = {
-        "source": HICKS_SOURCE,
-        "peak_net_external_force_N": net,
-        "peak_force_limit_N": force_limit,
-        "rms_moment_limit_Nm": moment_limit,
-        "vertical_force_peak_within": out["vertical_force_N"]["peak"] <= force_limit,
-        "roll_moment_rms_within": out["roll_moment_Nm"]["rms"] <= moment_limit,
-        "pitch_moment_rms_within": out["pitch_moment_Nm"]["rms"] <= moment_limit,
-        "yaw_moment_rms_within": out["yaw_moment_Nm"]["rms"] <= moment_limit,
-    }
+    out = wrench_record(force, moment, bw, h_com, net)
+    out["vertical_impulse_over_mgT"] = float(force[:, 2].sum() * sim.dt / (bw * duration))
     return out
 
 

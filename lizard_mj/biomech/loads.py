@@ -196,30 +196,23 @@ def peak_rms(x: np.ndarray) -> dict[str, float]:
     return {"peak": float(np.abs(x).max()), "rms": float(np.sqrt(np.mean(x**2)))}
 
 
-def residuals(sim, run, wrench: dict | None = None, impacts: list | None = None) -> dict:
-    """``gait.json``'s ``residuals``: the slides' and the GRM's wrench, peak and RMS.
+def wrench_record(
+    force: np.ndarray, moment: np.ndarray, bw: float, h_com: float, net: float
+) -> dict:
+    """A residual wrench's record: peak and RMS in SI, BW and BW x h_com, Hicks thresholds.
 
-    Forces in N and body weights (BW = m g), moments about the centre of mass in N m and in
-    BW times the centre of mass's mean height above the ground; beside them the Hicks
-    thresholds, on the peak of the feet's summed ground force (the net external force but
-    for gravity and the residuals themselves). ``touchdown_vertical_impulse_N_s``: what the
-    rail takes of each touch-down's impact (:func:`touchdown_impulses`), beside m g T.
+    ``force`` (n, 3, world) and ``moment`` (n, 3, about the centre of mass: roll, pitch,
+    yaw) over the measured period; ``bw`` the body weight (N), ``h_com`` the centre of mass's
+    mean height (m), ``net`` the peak net external force (N) the thresholds are taken on.
     """
-    wr = wrench if wrench is not None else rail_wrench(sim, run)
-    impacts = impacts if impacts is not None else touchdown_impulses(sim, run)
-    mass = sim.morph.total_mass
-    bw = mass * float(-sim.model.opt.gravity[2])
-    h_com = float(run.com[run.window][:, 2].mean())
-    f, mo = wr["force_N"], wr["moment_com_Nm"]
-    net = float(np.linalg.norm(run.grf.sum(axis=1), axis=1).max())
     out = {
         "body_weight_N": bw,
         "com_height_m": h_com,
-        "vertical_force_N": peak_rms(f[:, 2]),
-        "horizontal_force_N": peak_rms(np.linalg.norm(f[:, :2], axis=1)),
-        "roll_moment_Nm": peak_rms(mo[:, 0]),
-        "pitch_moment_Nm": peak_rms(mo[:, 1]),
-        "yaw_moment_Nm": peak_rms(mo[:, 2]),
+        "vertical_force_N": peak_rms(force[:, 2]),
+        "horizontal_force_N": peak_rms(np.linalg.norm(force[:, :2], axis=1)),
+        "roll_moment_Nm": peak_rms(moment[:, 0]),
+        "pitch_moment_Nm": peak_rms(moment[:, 1]),
+        "yaw_moment_Nm": peak_rms(moment[:, 2]),
     }
     for key in ("vertical_force_N", "horizontal_force_N"):
         out[key.replace("_N", "_bw")] = {k: v / bw for k, v in out[key].items()}
@@ -227,13 +220,6 @@ def residuals(sim, run, wrench: dict | None = None, impacts: list | None = None)
         out[key.replace("_Nm", "_bw_com_height")] = {
             k: v / (bw * h_com) for k, v in out[key].items()
         }
-    duration = (run.window.stop - run.window.start) * sim.dt
-    kicks = [i["rail_impulse_N_s"][2] for i in impacts]
-    out["touchdown_vertical_impulse_N_s"] = kicks
-    out["touchdown_vertical_impulse_over_mgT"] = [k / (bw * duration) for k in kicks]
-    out["vertical_impulse_over_mgT"] = (float(f[:, 2].sum() * sim.dt) + sum(kicks)) / (
-        bw * duration
-    )
     force_limit = HICKS_FORCE_SHARE * net
     moment_limit = HICKS_MOMENT_SHARE * h_com * net
     out["thresholds"] = {
@@ -242,9 +228,36 @@ def residuals(sim, run, wrench: dict | None = None, impacts: list | None = None)
         "peak_force_limit_N": force_limit,
         "rms_moment_limit_Nm": moment_limit,
         "vertical_force_peak_within": out["vertical_force_N"]["peak"] <= force_limit,
-        "roll_moment_rms_within": out["roll_moment_Nm"]["rms"] <= moment_limit,
-        "pitch_moment_rms_within": out["pitch_moment_Nm"]["rms"] <= moment_limit,
+        **{
+            f"{axis}_moment_rms_within": out[f"{axis}_moment_Nm"]["rms"] <= moment_limit
+            for axis in ("roll", "pitch", "yaw")
+        },
     }
+    return out
+
+
+def residuals(sim, run, wrench: dict | None = None, impacts: list | None = None) -> dict:
+    """``gait.json``'s ``residuals``: the slides' and the GRM's wrench (:func:`wrench_record`).
+
+    The thresholds are taken on the peak of the feet's summed ground force (the net external
+    force but for gravity and the residuals themselves). ``touchdown_vertical_impulse_N_s``:
+    what the rail takes of each touch-down's impact (:func:`touchdown_impulses`), beside
+    m g T.
+    """
+    wr = wrench if wrench is not None else rail_wrench(sim, run)
+    impacts = impacts if impacts is not None else touchdown_impulses(sim, run)
+    bw = sim.morph.total_mass * float(-sim.model.opt.gravity[2])
+    h_com = float(run.com[run.window][:, 2].mean())
+    f = wr["force_N"]
+    net = float(np.linalg.norm(run.grf.sum(axis=1), axis=1).max())
+    out = wrench_record(f, wr["moment_com_Nm"], bw, h_com, net)
+    duration = (run.window.stop - run.window.start) * sim.dt
+    kicks = [i["rail_impulse_N_s"][2] for i in impacts]
+    out["touchdown_vertical_impulse_N_s"] = kicks
+    out["touchdown_vertical_impulse_over_mgT"] = [k / (bw * duration) for k in kicks]
+    out["vertical_impulse_over_mgT"] = (float(f[:, 2].sum() * sim.dt) + sum(kicks)) / (
+        bw * duration
+    )
     return out
 
 
