@@ -116,7 +116,8 @@ def searches(folders: list[Path]) -> list[str]:
         bw = res["body_weight_N"]
         e = r["tiptoe_extent_mm"]
         label = (
-            f"budget {r['budget']}, w {r['residual_weight']:g}, period "
+            f"body {r.get('body', 'free')}, budget {r['budget']}, w {r['residual_weight']:g}, "
+            "period "
             + ("searched" if r["free_period"] else "held")
             + f" ({1e3 * r['period_s']:.1f} ms)"
         )
@@ -143,6 +144,46 @@ def searches(folders: list[Path]) -> list[str]:
     return lines
 
 
+#: How each ``--body`` reads in a sentence.
+BODY_WORDS = {"free": "searched", "straight": "held straight", "authors": "at the authors' sines"}
+
+
+def _change(a: float, b: float) -> str:
+    """``a`` against ``b`` in words: "N % lower" or "N % higher"."""
+    return f"{(1 - a / b) * 100:.0f} % lower" if a < b else f"{(a / b - 1) * 100:.0f} % higher"
+
+
+def undulation(folders: list[Path]) -> list[str]:
+    """The paper's question (i) on the free trunk: the searches with the body free, straight
+    and at the authors' sines, at the same period setting."""
+    import json
+
+    runs = [json.loads((f / "optimum.json").read_text()) for f in folders]
+    out = []
+    for free_period in (False, True):
+        by = {r.get("body", "free"): r for r in runs if r["free_period"] == free_period}
+        if "free" not in by or len(by) < 2:
+            continue
+        free = by["free"]
+        for other in ("straight", "authors"):
+            if other not in by:
+                continue
+            o = by[other]
+            f_change = _change(free["objective"], o["objective"])
+            c_change = _change(free["cost_eq21"], o["cost_eq21"])
+            r_change = _change(free["residual_effort_N2m2"], o["residual_effort_N2m2"])
+            out.append(
+                f"* Does undulation lower the cost on the free trunk (period "
+                f"{'searched' if free_period else 'held'})? With the body's motion searched, "
+                f"f = {free['objective']:.4g} and Eq 21 = {free['cost_eq21']:.4g} N^2 m^2; with "
+                f"the body {BODY_WORDS[other]}, f = {o['objective']:.4g} and Eq 21 = "
+                f"{o['cost_eq21']:.4g}. With the undulation the objective is {f_change}, Eq 21 "
+                f"alone {c_change}, the residual effort {r_change} (searches of the same budget "
+                "and seed, no restarts)."
+            )
+    return out
+
+
 def verdict(folders: list[Path]) -> list[str]:
     """What the searches say (or that none was given)."""
     import json
@@ -160,21 +201,25 @@ def verdict(folders: list[Path]) -> list[str]:
         within = [k.split("_")[0] for k in ("vertical_force_peak_within", "roll_moment_rms_within",
                   "pitch_moment_rms_within", "yaw_moment_rms_within") if th.get(k)]  # fmt: skip
         period = "searched" if r["free_period"] else "held"
+        body = r.get("body", "free")
+        start = "the authors' gait" if body == "free" else "its start"
         out.append(
-            f"* The search with the period {period} lowers the residual effort "
-            f"{r['authors']['residual_effort'] / r['residual_effort_N2m2']:.0f} times below the "
-            f"authors' gait's at {r['speed_m_s']:.2f} m/s; the feet then carry "
-            f"{gr['vertical_impulse_over_mgT']:.2f} of m g T; within the Hicks thresholds: "
-            f"{', '.join(within) or 'none'} of vertical, roll, pitch and yaw; without its "
-            f"residuals it keeps {un['strides_kept']} "
-            f"stride{'' if un['strides_kept'] == 1 else 's'}."
+            f"* The search with the body {BODY_WORDS[body]} and the period {period} takes the "
+            "residual "
+            f"effort from {r['authors']['residual_effort']:.3g} ({start}) to "
+            f"{r['residual_effort_N2m2']:.3g} N^2 m^2 at {r['speed_m_s']:.2f} m/s; the feet then "
+            f"carry {gr['vertical_impulse_over_mgT']:.2f} of m g T; of the Hicks thresholds "
+            "(vertical force, roll, pitch and yaw moments) it meets "
+            f"{', '.join(within) or 'none'}; without its residuals it keeps "
+            f"{un['strides_kept']} stride{'' if un['strides_kept'] == 1 else 's'}."
         )
+    out += undulation(folders)
     out.append(
         "* So the search moves toward a lizard that carries itself, and has not reached one: a "
         "gait that keeps its stride with no residual at all (a periodic orbit, or a balance "
-        "feedback whose torque counts in Eq 21) is still to find, and the paper's questions "
-        "(does undulation lower Eq 21, does the stride lengthen with it) are not yet asked "
-        "on it."
+        "feedback whose torque counts in Eq 21) is still to find. The paper's question (i) is "
+        "asked above of gaits that still lean on their residuals; (ii), whether the stride "
+        "lengthens with the undulation, and (iii), waist against tail, are not asked yet."
     )
     return out
 
@@ -213,12 +258,13 @@ def main() -> None:
         f"torsional friction mu x half the foot's width. mu = {defaults.FREE_GROUND['mu']:g} "
         "by default (MuJoCo's own default; rough sand and rock are not slippery, and the "
         "paper's welded foot is the limit of large mu); `--mu` changes it.",
-        f"* Contact time constant {defaults.FREE_GROUND['timeconst_s']:g} s (20 steps of the "
-        "1e-5 s step), critically damped; its effect is measured below.",
+        f"* Contact time constant {defaults.FREE_GROUND['timeconst_s']:g} s "
+        f"({defaults.FREE_GROUND['timeconst_s'] / FreeSim().dt:.0f} steps of the model's step), "
+        "critically damped; its effect is measured below.",
         "* The trunk's three segments touch the floor too (a fall); the legs do not.",
         "* Every servo follows the rail's plan with the swing set-up; the hind legs are braced "
-        "with the gains of the whole animal's inertia about each joint (they carry its weight; "
-        "with the swing gains the ankles give way by 5-10 deg standing still).",
+        "with the gains of the whole animal's inertia about each joint (they carry its weight: "
+        "with the swing gains, a foot's own inertia, the ankles give way under it).",
         f"* A fall: the trunk's roll or pitch past {defaults.FREE_FALL_TILT_DEG:g} deg, or the "
         "trunk on the ground.",
         "",
@@ -295,6 +341,7 @@ def main() -> None:
         "Eq 21 |",
         "|---|---|---|---|---|",
     ]
+    settings = {}
     for label, kw in (
         ("time constant 1e-4 s", {"contact_timeconst": 1e-4}),
         ("time constant 2e-4 s (default)", {}),
@@ -304,6 +351,7 @@ def main() -> None:
     ):
         r = free_row(FreeSim(**kw), "authors", 1.0)
         print(label, r)
+        settings[label] = r
         if r["fell"]:
             lines.append(f"| {label} | fell after {r['fell_after_periods']:.2f} periods |  |  |  |")
             continue
@@ -322,11 +370,14 @@ def main() -> None:
         "weight; on real ground the same joint motions touch it for a few per cent of the "
         "period, and with the residual servos taken away the lizard keeps no stride: the "
         "authors' gait launches it into the air, the optimum's tips it over.",
-        "* The outcome is not settled by the ground model at this step: the contact's time "
-        "constant moves the feet's impulse by about 10 % between 1e-4 and 4e-4 s, and the "
-        "friction coefficient changes the regime (see the table above). A gait that is a "
-        "steady stride on this ground would show whether the model, not the gait, is the "
-        "sensitive part.",
+        "* The outcome is not settled by the ground model at this step: between the contact "
+        "time constants 1e-4 and 4e-4 s the feet's impulse goes from "
+        f"{_f(settings['time constant 1e-4 s'].get('impulse'))} to "
+        f"{_f(settings['time constant 4e-4 s'].get('impulse'))} m g T, and the friction "
+        f"coefficient 0.5 or 2 gives {_f(settings['mu 0.5'].get('impulse'))} or "
+        f"{_f(settings['mu 2'].get('impulse'))} (the table above). A gait that is a steady "
+        "stride on this ground would show whether the model, not the gait, is the sensitive "
+        "part.",
         *verdict(args.optimum),
         "",
         "Versions: "

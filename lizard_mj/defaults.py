@@ -54,8 +54,8 @@ FIG13_SETTLED_BUDGET = 400
 #: paper's welded foot is the limit mu -> inf); an option, ``--mu``. Torsional friction: mu
 #: times the toe's contact radius (half the foot's width), the twist a toe patch resists.
 #: ``timeconst_s``: the contact's time constant (soft-constraint solref), 20 steps of the
-#: 1e-5 s step: stiff enough that a foot sinks about 0.1 mm under its peak force
-#: (docs/free_trunk.md measures the results' change with it); ``dampratio``: critical.
+#: model's 1e-5 s step (docs/free_trunk.md measures the results' change with it);
+#: ``dampratio``: critical.
 FREE_GROUND = {"mu": 1.0, "timeconst_s": 2e-4, "dampratio": 1.0}
 #: The free trunk's residual actuators (OpenSim's residual reduction): PD servos on root_z,
 #: root_roll and root_pitch toward the rail's values (and the GRM servo on root_yaw), at the

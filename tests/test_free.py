@@ -170,3 +170,13 @@ def _children(pid: int) -> list[int]:
         if int(fields[1]) == pid:
             out.append(int(stat.parent.name))
     return out
+
+
+def test_a_free_search_can_hold_the_body_straight(tmp_path):
+    out = tmp_path / "straight"
+    argv = ["optimize", "--trunk", "free", "--body", "straight", "--budget", "8"]
+    assert main([*argv, "--timestep", str(STEP), "--out", str(out), "--quiet"]) == 0
+    rec = json.loads((out / "optimum.json").read_text())
+    assert rec["body"] == "straight"
+    p = rec["params"]
+    assert p["waist_amplitude"] == p["tail_amplitude"] == 0.0

@@ -83,9 +83,16 @@ def _work(args) -> dict:
     return evaluate(_WORKER["sim"], x, hold, weight)
 
 
+#: The body motions a free-trunk search can hold (the paper's question (i): does undulation
+#: lower Eq 21?): ``free`` searches the four waist and tail parameters with the legs;
+#: ``straight`` holds waist and tail at zero amplitude; ``authors`` at the authors' sines.
+BODIES = ("free", "straight", "authors")
+
+
 def optimize_free(
     out: Path,
     *,
+    body: str = "free",
     budget: int = defaults.FREE_SEARCH["budget"],
     seed: int = 1,
     sigma0: float = defaults.OPTIMIZE["sigma0"],
@@ -102,6 +109,8 @@ def optimize_free(
     """CMA-ES for the free-trunk optimum; ``optimum.json`` and its ``gait/`` into ``out``."""
     if not (math.isfinite(residual_weight) and residual_weight >= 0):
         raise LizardInputError(f"residual weight must be >= 0, got {residual_weight}")
+    if body not in BODIES:
+        raise LizardInputError(f"body must be one of {', '.join(BODIES)}, got {body!r}")
     hold = (hold or SpeedHold()).validate()
     t0 = time.perf_counter()
     sim = FreeSim(morphology(morph), timestep=timestep, mu=mu)
@@ -109,6 +118,13 @@ def optimize_free(
     start = preset("authors")
     x0 = start.vector() if not free_period else np.append(start.vector(), sim.cfg.period)
     x0 = np.clip(x0, lo, hi)
+    fixed = {}
+    if body == "straight":  # the body held straight: no waist or tail motion
+        fixed = {0: 0.0, 1: 0.0, 2: 0.0, 3: 0.0}
+    elif body == "authors":
+        fixed = {i: float(x0[i]) for i in range(4)}
+    for i, v in fixed.items():
+        x0[i] = v
     authors = evaluate(sim, x0, hold, residual_weight)
     opts = {
         "bounds": [lo.tolist(), hi.tolist()],
@@ -117,6 +133,8 @@ def optimize_free(
         "maxfevals": budget,
         "verbose": -9,
     }
+    if fixed:
+        opts["fixed_variables"] = fixed
     es = cma.CMAEvolutionStrategy(x0.tolist(), sigma0, opts)
     n = max(1, min(workers or os.cpu_count() or 1, 8))
     history, best = [], (authors["f"], x0, authors)
@@ -147,6 +165,7 @@ def optimize_free(
         )
         rec = {
             "trunk": "free",
+            "body": body,
             "params": params.as_dict(),
             "params_deg": {
                 k: math.degrees(v) for k, v in params.as_dict().items() if k != "period_s"

@@ -103,6 +103,14 @@ def add_parsers(sub) -> None:
         "(>= 0; default %(default)s)",
     )
     o.add_argument(
+        "--body",
+        choices=("free", "straight", "authors"),
+        default="free",
+        help="--trunk free: search the waist and tail with the legs ('free', the default), or "
+        "hold them straight or at the authors' sines (the paper's question: does undulation "
+        "lower Eq 21?)",
+    )
+    o.add_argument(
         "--mu",
         type=number("--mu"),
         default=defaults.FREE_GROUND["mu"],
@@ -261,6 +269,7 @@ def _optimize_free(args) -> int:
         sigma0=args.sigma0,
         free_period=args.free_period,
         hold=_hold(args),
+        body=args.body,
         residual_weight=args.residual_weight,
         morph=args.morphology,
         timestep=args.timestep,
