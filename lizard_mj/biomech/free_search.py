@@ -126,16 +126,22 @@ def optimize_free(
     for i, v in fixed.items():
         x0[i] = v
     authors = evaluate(sim, x0, hold, residual_weight)
+    # CMA-ES searches the parameters not held; a candidate is x0 with those replaced
+    free_idx = np.array([i for i in range(len(x0)) if i not in fixed])
+
+    def full(xr) -> np.ndarray:
+        x = x0.copy()
+        x[free_idx] = xr
+        return x
+
     opts = {
-        "bounds": [lo.tolist(), hi.tolist()],
-        "CMA_stds": (hi - lo).tolist(),
+        "bounds": [lo[free_idx].tolist(), hi[free_idx].tolist()],
+        "CMA_stds": (hi - lo)[free_idx].tolist(),
         "seed": seed,
         "maxfevals": budget,
         "verbose": -9,
     }
-    if fixed:
-        opts["fixed_variables"] = fixed
-    es = cma.CMAEvolutionStrategy(x0.tolist(), sigma0, opts)
+    es = cma.CMAEvolutionStrategy(x0[free_idx].tolist(), sigma0, opts)
     n = max(1, min(workers or os.cpu_count() or 1, 8))
     history, best = [], (authors["f"], x0, authors)
     evaluations = 0
@@ -144,13 +150,13 @@ def optimize_free(
     with ctx.Pool(n, initializer=_init, initargs=(os.getpid(), morph, timestep, mu)) as pool:
         while not es.stop() and evaluations < budget:
             xs = es.ask()
-            results = pool.map(_work, [(np.asarray(x), hold, residual_weight) for x in xs])
+            results = pool.map(_work, [(full(x), hold, residual_weight) for x in xs])
             es.tell(xs, [r["f"] for r in results])
             evaluations += len(xs)
             bar.update(len(xs))
             for x, r in zip(xs, results, strict=True):
                 if r["f"] < best[0]:
-                    best = (r["f"], np.asarray(x), r)
+                    best = (r["f"], full(x), r)
             history.append(
                 {"evaluations": evaluations, "wall_s": time.perf_counter() - t0, "best_f": best[0]}
             )
