@@ -272,11 +272,25 @@ def bench_free(repeats: int) -> dict:
         part_s = min(part_s, best_of(free_part, 1))
         whole_s = min(whole_s, best_of(whole, 1))
     n = len(control)
+    import tempfile
+
+    from lizard_mj.biomech.free_search import optimize_free
+
+    with tempfile.TemporaryDirectory() as tmp:  # the default search: its time to within 1 %
+        search = optimize_free(Path(tmp) / "opt", quiet=True, command=["bench"])
     print(f"free-trunk gait run ({n} steps, 4 periods, contacts)")
     print(f"  ours            {1e3 * part_s:8.2f} ms   ratio {part_s / raw_s:.2f}x")
     print(f"  with its start  {1e3 * whole_s:8.2f} ms   ratio {whole_s / raw_s:.2f}x")
     print(f"  raw rollout     {1e3 * raw_s:8.2f} ms")
+    print(
+        f"free-trunk CMA-ES (budget {search['budget']}, {search['workers']} processes): within "
+        f"1 % of its final f {search['objective']:.4g} after {search['cmaes_time_to_1pct_s']:.1f}"
+        f" s of {search['wall_s']:.1f} s"
+    )
     return {
+        "free_cmaes_to_1pct_s": search["cmaes_time_to_1pct_s"],
+        "free_cmaes_wall_s": search["wall_s"],
+        "free_cmaes_budget": search["budget"],
         "free_gait_wall_s": part_s,
         "free_gait_with_start_wall_s": whole_s,
         "free_rollout_wall_s": raw_s,
@@ -323,6 +337,12 @@ def write_performance(res: dict, path: Path) -> None:
         "free-trunk gait with its start (the rail's run of the gait) / raw rollout",
         res.get("free_gait_with_start_ratio_vs_rollout"),
         "x",
+    )
+    add(
+        f"free-trunk CMA-ES (budget {res.get('free_cmaes_budget')}) to within 1 % "
+        "(`free_cmaes_to_1pct_s`)",
+        res.get("free_cmaes_to_1pct_s"),
+        "s",
     )
     for b, v in (res.get("evals_per_s") or {}).items():
         add(f"gait evaluations, backend {b}", v, "per s")
