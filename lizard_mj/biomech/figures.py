@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from lizard_mj.biomech.loads import body_weight
 from lizard_mj.biomech.sim import GaitRun, GaitSim
 
 
@@ -86,7 +87,7 @@ def stance_grf(sim: GaitSim, run: GaitRun, path: Path, title: str = "") -> None:
     """
     w = run.window
     st = run.stance[w]
-    bw = sim.morph.total_mass * float(-sim.model.opt.gravity[2])
+    bw = body_weight(sim)
     v = run.com_vel[w, :2].mean(axis=0)
     fwd = np.array([*v / np.linalg.norm(v), 0.0])
     axes_xyz = {"vertical": np.array([0.0, 0.0, 1.0]), "fore-aft": fwd}

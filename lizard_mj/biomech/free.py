@@ -32,6 +32,7 @@ from mujoco import rollout
 
 from lizard_mj import defaults
 from lizard_mj.biomech.gait import GaitConfig, GaitParams
+from lizard_mj.biomech.inertias import weld_stance_inertia
 from lizard_mj.biomech.model import (
     INTEGRATORS,
     MORPHOLOGIES,
@@ -41,7 +42,6 @@ from lizard_mj.biomech.model import (
     TRUNK_HELD,
     Morphology,
     make_spec,
-    weld_stance_inertia,
 )
 from lizard_mj.biomech.sim import GaitSim
 from lizard_mj.errors import LizardInputError

@@ -49,8 +49,9 @@ def evaluate(sim: FreeSim, x, hold: SpeedHold, residual_weight: float) -> dict:
     if run.fell_at is not None:
         return {"ok": False, "error": run.fall_reason, "f": FAIL_COST}
     met = free_study.measure(sim, run)
-    res = free_study.residuals(sim, run)
-    effort = residual_effort(sim, run)
+    wrench = free_study.residual_wrench(sim, run)
+    res = free_study.residuals(sim, run, wrench)
+    effort = residual_effort(sim, run, wrench)
     f = met["cost_eq21"] + residual_weight * effort + hold.penalty(met["speed_m_s"])
     return {
         "ok": True,
@@ -63,9 +64,13 @@ def evaluate(sim: FreeSim, x, hold: SpeedHold, residual_weight: float) -> dict:
     }
 
 
-def residual_effort(sim: FreeSim, run) -> float:
-    """R (N^2 m^2): the period's mean of (F_z h)^2 + M_roll^2 + M_pitch^2 + M_yaw^2."""
-    force, moment = free_study.residual_wrench(sim, run)
+def residual_effort(sim: FreeSim, run, wrench: tuple | None = None) -> float:
+    """R (N^2 m^2): the period's mean of (F_z h)^2 + M_roll^2 + M_pitch^2 + M_yaw^2.
+
+    ``wrench``: the run's :func:`~lizard_mj.biomech.free_study.residual_wrench`, computed
+    here when not given.
+    """
+    force, moment = wrench if wrench is not None else free_study.residual_wrench(sim, run)
     h = float(run.com[run.window][:, 2].mean())
     return float(np.mean((force[:, 2] * h) ** 2 + (moment**2).sum(axis=1)))
 

@@ -17,7 +17,7 @@ import numpy as np
 from lizard_mj import defaults
 from lizard_mj.biomech.free import FreeRun, FreeSim
 from lizard_mj.biomech.gait import FREE_PERIOD_NAMES, PARAM_NAMES, GaitParams
-from lizard_mj.biomech.loads import com_wrench, wrench_record
+from lizard_mj.biomech.loads import body_weight, com_wrench, wrench_record
 from lizard_mj.biomech.model import COST_JOINTS, SIDES
 from lizard_mj.biomech.study import table5_rows
 from lizard_mj.errors import LizardInputError
@@ -26,10 +26,6 @@ from lizard_mj.records import versions
 
 #: Periods the lizard is run for with the residual servos taken away.
 UNAIDED_PERIODS = 10
-
-
-def _bw(sim: FreeSim) -> float:
-    return sim.morph.total_mass * float(-sim.model.opt.gravity[2])
 
 
 def residual_wrench(sim: FreeSim, run: FreeRun) -> tuple[np.ndarray, np.ndarray]:
@@ -46,11 +42,14 @@ def residual_wrench(sim: FreeSim, run: FreeRun) -> tuple[np.ndarray, np.ndarray]
     return com_wrench(gen, run.qpos[w][:, sim.yaw_q], run.origin[w], run.com[w], grm, run.axes[w])
 
 
-def residuals(sim: FreeSim, run: FreeRun) -> dict:
-    """The residual servos' wrench about the centre of mass, as the rail's ``residuals``."""
+def residuals(sim: FreeSim, run: FreeRun, wrench: tuple | None = None) -> dict:
+    """The residual servos' wrench about the centre of mass, as the rail's ``residuals``.
+
+    ``wrench``: the run's :func:`residual_wrench`, computed here when not given.
+    """
     w = run.window
-    force, moment = residual_wrench(sim, run)
-    bw = _bw(sim)
+    force, moment = wrench if wrench is not None else residual_wrench(sim, run)
+    bw = body_weight(sim)
     h_com = float(run.com[w][:, 2].mean())
     net = float(np.linalg.norm(run.grf[w].sum(axis=1), axis=1).max())
     duration = (w.stop - w.start) * sim.dt
@@ -62,7 +61,7 @@ def residuals(sim: FreeSim, run: FreeRun) -> dict:
 def ground(sim: FreeSim, run: FreeRun) -> dict:
     """Each foot's contact force over the last period: it pushes, within the friction cone."""
     w = run.window
-    bw = _bw(sim)
+    bw = body_weight(sim)
     feet = {}
     for i, side in enumerate(SIDES):
         s = run.stance[w][:, i]

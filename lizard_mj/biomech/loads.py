@@ -31,6 +31,11 @@ HICKS_SOURCE = "Hicks, Uchida, Seth, Rajagopal & Delp 2015, J Biomech Eng 137:02
 PATCH_MU = 1.0
 
 
+def body_weight(sim) -> float:
+    """The animal's weight m g (N), BW: a simulator's morphology under its model's gravity."""
+    return sim.morph.total_mass * float(-sim.model.opt.gravity[2])
+
+
 def rail_model(sim) -> mujoco.MjModel:
     """The simulator's model with the held DOFs added (``trunk="free"``), set up as ``sim``'s.
 
@@ -246,7 +251,7 @@ def residuals(sim, run, wrench: dict | None = None, impacts: list | None = None)
     """
     wr = wrench if wrench is not None else rail_wrench(sim, run)
     impacts = impacts if impacts is not None else touchdown_impulses(sim, run)
-    bw = sim.morph.total_mass * float(-sim.model.opt.gravity[2])
+    bw = body_weight(sim)
     h_com = float(run.com[run.window][:, 2].mean())
     f = wr["force_N"]
     net = float(np.linalg.norm(run.grf.sum(axis=1), axis=1).max())
@@ -279,8 +284,7 @@ def ground(sim, run, impacts: list | None = None) -> dict:
     w = run.window
     st = run.stance[w]
     grf, fm = run.grf, run.foot_moment
-    mass = sim.morph.total_mass
-    bw = mass * float(-sim.model.opt.gravity[2])
+    bw = body_weight(sim)
     radius = sim.hind_foot_len
     feet = {}
     for i, side in enumerate(SIDES):

@@ -21,8 +21,9 @@ import mujoco
 import numpy as np
 
 from lizard_mj.biomech.gait import GaitConfig
+from lizard_mj.biomech.inertias import weld_stance_inertia
 from lizard_mj.biomech.layout import Layout
-from lizard_mj.biomech.model import SERVO_BANDWIDTH, SERVO_DAMPING, weld_stance_inertia
+from lizard_mj.biomech.model import SERVO_BANDWIDTH, SERVO_DAMPING
 from lizard_mj.biomech.plan import Plan
 from lizard_mj.errors import LizardInputError
 
@@ -59,7 +60,7 @@ class Mechanics:
         self._gains = (model.actuator_gainprm.copy(), model.actuator_biasprm.copy())
         # A welded leg carries the ground's moment to the body: its servos brace with the
         # gains of the whole animal's inertia about their axes where these are the larger
-        # (model.weld_stance_inertia); its ankle z is passive, as its ankle y is.
+        # (inertias.weld_stance_inertia); its ankle z is passive, as its ankle y is.
         i_weld = weld_stance_inertia(model)
         kp0, kv0 = model.actuator_gainprm[:, 0], -model.actuator_biasprm[:, 2]
         self._weld_kp = np.maximum(kp0, servo_bandwidth**2 * i_weld)

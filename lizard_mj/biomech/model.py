@@ -21,9 +21,9 @@ import math
 from dataclasses import asdict, dataclass
 
 import mujoco
-import numpy as np
 
 from lizard_mj import defaults, paper
+from lizard_mj.biomech.inertias import servo_inertia, stance_inertia
 from lizard_mj.errors import LizardInputError, lookup
 from lizard_mj.mjutil import compile_spec, element, set_integration, set_servo_gains
 from lizard_mj.paths import load_spec
@@ -193,86 +193,6 @@ SERVO_BANDWIDTH = 1500.0
 SERVO_DAMPING = 1.0
 
 
-def servo_inertia(model: mujoco.MjModel, qpos: np.ndarray | None = None) -> np.ndarray:
-    """Inertia (kg m^2) each actuated joint drives, in actuator order.
-
-    The diagonal M_ii of MuJoCo's joint-space inertia at ``qpos`` (the ``home`` keyframe by
-    default): the inertia joint i turns while the other servos hold their joints. (The
-    smallest inertia a joint can meet, 1 / (M^-1)_ii with every other joint free, gave servos
-    too soft to hold the light feet against the leg's swing: the swing ankles drifted 20 deg
-    within a stride.)
-    """
-    d = mujoco.MjData(model)
-    if qpos is None:
-        mujoco.mj_resetDataKeyframe(model, d, model.key("home").id)
-    else:
-        d.qpos[:] = qpos
-    mujoco.mj_forward(model, d)
-    M = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, d, M)
-    diag = np.diag(M)
-    return np.array([diag[model.jnt_dofadr[model.actuator_trnid[a, 0]]] for a in range(model.nu)])
-
-
-def stance_inertia(model: mujoco.MjModel) -> np.ndarray:
-    """Extra inertia (kg m^2) a hind-leg joint drives in stance, in actuator order.
-
-    With the toe pinned, a hind-leg joint turns the whole animal about the toe: the total mass
-    at the distance r of the toe from the joint's axis, m_total r^2, at the ``home`` pose.
-    Zero for the other joints (they never bear the body) and for the hind ankle y, which is
-    passive in stance.
-    """
-    d = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, d, model.key("home").id)
-    mujoco.mj_forward(model, d)
-    total = float(model.body_subtreemass[model.body("anterior").id])
-    out = np.zeros(model.nu)
-    for a in range(model.nu):
-        j = model.actuator_trnid[a, 0]
-        name = model.joint(j).name
-        if not name.startswith("hind_") or name.endswith("ankle_y"):
-            continue  # the stance ankle y is passive (lizard_mj.biomech.sim)
-        side = name.split("_")[1]
-        r = d.site_xpos[model.site(f"hind_{side}_toe").id] - d.xanchor[j]
-        axis = d.xaxis[j]
-        out[a] = total * float(np.sum(np.cross(axis, r) ** 2))
-    return out
-
-
-def weld_stance_inertia(model: mujoco.MjModel, ankle_y: bool = False) -> np.ndarray:
-    """Inertia (kg m^2) a hind-leg servo drives with its foot welded, actuator order.
-
-    With the foot held in heading and roll (the ``weld`` stance), a stance leg's joints turn
-    the whole animal about their axes: its inertia about the axis line through the joint,
-    sum over bodies of ``a^T I_b a + m_b |(c_b - p) x a|^2``, at the ``home`` pose. These
-    joints carry the ground's moment (the GRM) to the body; with their swing gains (the
-    ankle's: a foot's inertia, 1e-9 kg m^2) they would give way by tens of degrees. Zero for
-    the ankle y (passive in stance) unless ``ankle_y`` (the free trunk's driven stance
-    ankle), and every actuator off the hind legs.
-    """
-    d = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, d, model.key("home").id)
-    mujoco.mj_forward(model, d)
-    bodies = [b for b in range(1, model.nbody) if model.body_mocapid[b] < 0]
-    out = np.zeros(model.nu)
-    for a in range(model.nu):
-        if model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT:
-            continue
-        j = model.actuator_trnid[a, 0]
-        name = model.joint(j).name
-        if not name.startswith("hind_") or (name.endswith("ankle_y") and not ankle_y):
-            continue
-        axis, p = d.xaxis[j], d.xanchor[j]
-        total = 0.0
-        for b in bodies:
-            R = d.ximat[b].reshape(3, 3)
-            i_axis = float(axis @ R @ np.diag(model.body_inertia[b]) @ R.T @ axis)
-            arm = np.cross(d.xipos[b] - p, axis)
-            total += i_axis + float(model.body_mass[b]) * float(arm @ arm)
-        out[a] = total
-    return out
-
-
 #: Where the external yaw moment that holds the pelvis yaw (the GRM) acts: ``root``, on the
 #: paper's virtual yaw joint q3 at the head; ``pelvis``, on the pelvis (body2), through a
 #: fixed tendon root_yaw + waist (= the pelvis yaw), whose servo replaces root_yaw's.
@@ -382,9 +302,7 @@ def make_spec(
             if len(key.qvel):
                 v = list(key.qvel)
                 key.qvel = [*v[:3], 0.0, 0.0, 0.0, *v[3:]]
-    compiled = compile_spec(spec)
-    if trunk == "free":  # the residual servos, on the trunk's inertia about each DOF
-        for name in TRUNK_HELD:
+        for name in TRUNK_HELD:  # the residual servos; their gains are set with the others'
             spec.add_actuator(
                 name=name,
                 target=name,
@@ -398,7 +316,7 @@ def make_spec(
                 objtype=mujoco.mjtObj.mjOBJ_ACTUATOR,
                 objname=name,
             )
-        compiled = compile_spec(spec)
+    compiled = compile_spec(spec)
     inertia = servo_inertia(compiled) + stance_inertia(compiled)
     model_names = [a.name for a in spec.actuators]
     for name, i_eff in zip(model_names, inertia, strict=True):
@@ -450,19 +368,19 @@ def _ground(spec: mujoco.MjSpec, morph: Morphology, mu: float) -> None:
     """
     if not (math.isfinite(mu) and mu > 0):
         raise LizardInputError(f"friction coefficient mu must be > 0, got {mu}")
-    g = defaults.FREE_GROUND
+    ground = defaults.FREE_GROUND
     spec.option.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     lp, wp, _ = morph.link("hind_foot")
     torsion = mu * wp / 2  # the toe's contact radius (m)
-    solref = [g["timeconst_s"], g["dampratio"]]
+    solref = [ground["timeconst_s"], ground["dampratio"]]
     floor = element(spec, "geom", "floor")
     floor.contype, floor.conaffinity, floor.condim = 1, 1, 4
     floor.friction = [mu, torsion, 0.0]
     floor.solref = solref
     for name in TRUNK:  # the trunk on the floor is a fall (lizard_mj.biomech.free)
-        g = element(spec, "geom", name)
-        g.contype, g.conaffinity, g.condim = 1, 1, 1
+        geom = element(spec, "geom", name)
+        geom.contype, geom.conaffinity, geom.condim = 1, 1, 1
     for side in SIDES:
         foot = element(spec, "body", f"hind_{side}_foot")
         # the sole's face through the foot's axis (the toe on it): the plan's toe on the

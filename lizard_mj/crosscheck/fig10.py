@@ -147,6 +147,18 @@ def _ours_by_panel(rows: list[dict]) -> tuple[list[float], int, dict]:
     return amps, n, grid
 
 
+def _their_index(convention: str, n: int):
+    """Where our n x n phases sit in their 40 x 40 panel under a convention (an ``ix_``).
+
+    Our phase 2 pi k / n is their index (sign k 40 / n + shift 40) mod 40, each joint.
+    """
+    sw, hw, st, ht = CONVENTIONS[convention]
+    k = np.arange(n) * (RESOLUTION // n)
+    iw = (sw * k + round(hw * RESOLUTION)) % RESOLUTION
+    it = (st * k + round(ht * RESOLUTION)) % RESOLUTION
+    return np.ix_(iw, it)
+
+
 def _spread(a: np.ndarray) -> float:
     """A panel's spread: its largest over its least value, less one."""
     return float(np.nanmax(a) / np.nanmin(a) - 1.0)
@@ -165,18 +177,15 @@ def compare(rows: list[dict], panels: dict) -> dict:
     if n % 2:
         raise LizardInputError(f"the table's resolution must be even (half a cycle), got {n}")
     step = RESOLUTION // n
-    k = np.arange(n)
     conventions = {}
-    for name, (sw, hw, st, ht) in CONVENTIONS.items():
+    for name in CONVENTIONS:
         rhos = {}
+        index = _their_index(name, n)
         for place, theirs in panels.items():
             mine = ours.get(place)
             if mine is None:
                 continue
-            # our phase 2 pi k / n is their index (sign k step + shift 40) mod 40
-            iw = (sw * k * step + round(hw * RESOLUTION)) % RESOLUTION
-            it = (st * k * step + round(ht * RESOLUTION)) % RESOLUTION
-            t = theirs[np.ix_(iw, it)]
+            t = theirs[index]
             ok = np.isfinite(mine)
             rho = spearmanr(mine[ok], t[ok]).statistic if np.ptp(t[ok]) > 0 else math.nan
             rhos[f"{place[0]}_{place[1]}"] = float(rho)
@@ -273,17 +282,11 @@ def figure(rows: list[dict], panels: dict, result: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     _, n, ours = _ours_by_panel(rows)
-    sw, hw, st, ht = CONVENTIONS[result["best_convention"]]
-    step = RESOLUTION // n
-    k = np.arange(n)
-    iw = (sw * k * step + round(hw * RESOLUTION)) % RESOLUTION
-    it = (st * k * step + round(ht * RESOLUTION)) % RESOLUTION
+    index = _their_index(result["best_convention"], n)
     places = [(4, 1), (1, 4), (4, 4)]
     fig, axes = plt.subplots(2, 3, figsize=(10, 6.4))
     for c, place in enumerate(places):
-        for r, (who, a) in enumerate(
-            (("ours", ours[place]), ("theirs", panels[place][np.ix_(iw, it)]))
-        ):
+        for r, (who, a) in enumerate((("ours", ours[place]), ("theirs", panels[place][index]))):
             ax = axes[r, c]
             im = ax.imshow(a, origin="lower", extent=(0, 360, 0, 360), cmap="viridis")
             ax.set_title(f"{who}: panel {place[0]}_{place[1]}", fontsize=9)
