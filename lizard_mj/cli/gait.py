@@ -110,7 +110,9 @@ def cmd_gait(args) -> int:
     ).validate()
     out = args.out
     if args.trunk == "free":
-        return _free(args, params, morph, cfg)
+        from lizard_mj.cli.free_trunk import gait_free
+
+        return gait_free(args, params, morph, cfg)
     rec = study.run_gait(
         params,
         preset=(
@@ -142,50 +144,6 @@ def cmd_gait(args) -> int:
             f"fwd/inv {rec['fwd_inv_max_rel_err']:.1e}"
         )
         print(f"wrote {out / 'gait.json'}")
-    return 0
-
-
-def _free(args, params, morph, cfg) -> int:
-    """``lizard-mj gait --trunk free``."""
-    from lizard_mj.biomech import free, free_study
-    from lizard_mj.errors import LizardInputError
-
-    if not (0.0 <= args.residuals <= 1.0):
-        raise LizardInputError(f"--residuals must be in [0, 1], got {args.residuals:g}")
-    if args.grm_at != "root":
-        raise LizardInputError("--trunk free takes the GRM at the root (--grm-at root)")
-    sim = free.FreeSim(morph, cfg, integrator=args.integrator, timestep=args.timestep, mu=args.mu)
-    rec = free_study.run_free_gait(
-        params,
-        preset=args.preset,
-        sim=sim,
-        residual_scale=args.residuals,
-        out_dir=args.out,
-        figures=not args.no_figures,
-        command=command_line(),
-    )
-    if not args.quiet:
-        from lizard_mj.biomech import study
-
-        r, g, u = rec["residuals"], rec["ground"], rec["without_residuals"]
-        print(
-            f"gait: {args.preset or args.params} on the free trunk, residuals x{args.residuals:g}"
-        )
-        print(study.table5(rec))
-        print(
-            f"\nresidual peak vertical force {r['vertical_force_bw']['peak']:.3g} BW, feet's "
-            f"vertical impulse {g['vertical_impulse_over_mgT']:.3g} m g T; trunk excursion "
-            f"{rec['trunk_excursion']['height_mm']:.2f} mm, roll "
-            f"{rec['trunk_excursion']['roll_deg']:.2f} deg, pitch "
-            f"{rec['trunk_excursion']['pitch_deg']:.2f} deg; with no residuals it keeps "
-            f"{u['strides_kept']} strides of {u['periods_run']}"
-            + (
-                f", then falls after {u['periods_up']:.2f} periods ({u['fall_reason']})"
-                if u["fell"]
-                else ""
-            )
-        )
-        print(f"wrote {args.out / 'gait.json'}")
     return 0
 
 

@@ -247,61 +247,14 @@ def _check_timestep(spec) -> None:
     spec.build()
 
 
-def _optimize_free(args) -> int:
-    """``lizard-mj optimize --trunk free``."""
-    from lizard_mj.biomech.free_search import optimize_free
-
-    if args.polish or args.address or args.backend == "ray":
-        raise LizardInputError(
-            "--trunk free runs one CMA-ES on its own process pool (--workers): drop --polish, "
-            "--address and --backend ray"
-        )
-    if args.period is not None or args.stance != "weld" or args.grm_at != "root":
-        raise LizardInputError(
-            "--trunk free takes the period free (--free-period) or T, the weld rail's plan and "
-            "the GRM at the root: drop --period, --stance and --grm-at"
-        )
-    budget = args.budget if args.budget != _OPT["budget"] else defaults.FREE_SEARCH["budget"]
-    rec = optimize_free(
-        args.out,
-        budget=budget,
-        seed=args.seed,
-        sigma0=args.sigma0,
-        free_period=args.free_period,
-        hold=_hold(args),
-        body=args.body,
-        residual_weight=args.residual_weight,
-        morph=args.morphology,
-        timestep=args.timestep,
-        mu=args.mu,
-        workers=args.workers,
-        quiet=args.quiet,
-        command=command_line(),
-    )
-    if not args.quiet:
-        r, u = rec["residuals"], rec["without_residuals"]
-        print(
-            f"free-trunk optimum: f {rec['objective']:.4g} (authors' {rec['authors']['f']:.4g}), "
-            f"Eq 21 {rec['cost_eq21']:.4g} N^2 m^2, residual effort "
-            f"{rec['residual_effort_N2m2']:.4g} N^2 m^2 at {rec['speed_m_s']:.3f} m/s; "
-            f"{rec['evaluations']} evaluations in {rec['wall_s']:.1f} s"
-        )
-        print(
-            f"residual vertical peak {r['vertical_force_bw']['peak']:.3g} BW (Hicks limit "
-            f"{r['thresholds']['peak_force_limit_N'] / r['body_weight_N']:.3g} BW); without "
-            f"residuals it keeps {u['strides_kept']} strides; Table 5: "
-            f"{rec['table5_within_2sd']} of {len(rec['table5'])} rows within 2 SD"
-        )
-        print(f"wrote {args.out / 'optimum.json'}")
-    return 0
-
-
 def cmd_optimize(args) -> int:
     """Run ``lizard-mj optimize``."""
     from lizard_mj.biomech.search import run_optimize
 
     if args.trunk == "free":
-        return _optimize_free(args)
+        from lizard_mj.cli.free_trunk import optimize_free
+
+        return optimize_free(args, _hold(args))
 
     spec = _spec(args, None)
     hold = _hold(args)
