@@ -347,14 +347,38 @@ def write_performance(res: dict, path: Path) -> None:
     for b, v in (res.get("evals_per_s") or {}).items():
         add(f"gait evaluations, backend {b}", v, "per s")
     add("gait evaluations: raw rollout / best backend", res.get("search_ratio_vs_rollout"), "x")
-    add("Fig 10 full grid, projected", res.get("fig10_projected_s"), "s")
+    add(
+        "Fig 10 full grid as `sweep fig10` runs it (warm-started rows), projected "
+        f"from {res.get('fig10_rows_timed')} rows (`fig10_projected_s`)",
+        res.get("fig10_projected_s"),
+        "s",
+    )
+    add(
+        "Fig 10 full grid, warm-started, at raw rollout speed (the floor)",
+        res.get("fig10_floor_s"),
+        "s",
+    )
+    add(
+        "steps per warm-started Fig 10 point (mean over a row)",
+        res.get("fig10_steps_per_point"),
+        "steps",
+    )
+    add(
+        "Fig 10 full grid, every point from rest (`--no-warm-start`), projected",
+        res.get("fig10_cold_projected_s"),
+        "s",
+    )
     raw_rate = res.get("raw_rollout_evals_per_s")
     add(
-        "Fig 10 full grid at raw rollout speed (the floor: MuJoCo's stepping alone)",
+        "Fig 10 full grid from rest at raw rollout speed (its floor)",
         res["fig10_points"] / raw_rate if raw_rate and res.get("fig10_points") else None,
         "s",
     )
-    add("steps per Fig 10 evaluation (mean)", res.get("search_steps_per_evaluation"), "steps")
+    add(
+        "steps per Fig 10 evaluation from rest (mean)",
+        res.get("search_steps_per_evaluation"),
+        "steps",
+    )
     add("Fig 10 full grid at 1e-5 s, projected", res.get("fig10_projected_s_at_1e-5"), "s")
     add("CMA-ES (budget 3000) to within 1 %", res.get("cmaes_to_1pct_s"), "s")
     add(
@@ -418,18 +442,19 @@ def write_performance(res: dict, path: Path) -> None:
 def _floor_note(res: dict) -> list[str]:
     """What bounds the Fig 10 grid at this accuracy, in this run's numbers."""
     raw, pts = res.get("raw_rollout_evals_per_s"), res.get("fig10_points")
-    if not (raw and pts and res.get("fig10_projected_s")):
+    floor = res.get("fig10_floor_s")
+    if not (raw and pts and floor and res.get("fig10_projected_s")):
         return []
-    floor = pts / raw
     return [
         f"The Fig 10 grid's floor at its step ({res.get('search_timestep_s', 0):g} s) is "
-        f"{floor:.0f} s: {pts} evaluations of {res.get('search_steps_per_evaluation')} steps "
-        "each at raw `mujoco.rollout` speed on every core, with nothing of ours around them; "
-        f"the pipeline's {res['fig10_projected_s']:.0f} s is "
-        f"{res['fig10_projected_s'] / floor:.2f} times it. The steps are what an evaluation "
-        "needs to be settled to 0.1 % ([evaluation_window.md](evaluation_window.md)); a "
-        "shorter grid needs a coarser step (`sweep fig10 --timestep`, whose cost bias "
-        "`fig10_summary.json` reports as `timestep_check`).",
+        f"{floor:.0f} s: {pts} points of {res.get('fig10_steps_per_point'):.0f} steps each "
+        "(a row's first point runs from rest, its second two windows, the rest one window "
+        "from the state their neighbours predict; [evaluation_window.md]"
+        "(evaluation_window.md)) at raw `mujoco.rollout` speed on every core, with nothing of "
+        f"ours around them; the pipeline's {res['fig10_projected_s']:.0f} s is "
+        f"{res['fig10_projected_s'] / floor:.2f} times it. From rest every point needs "
+        f"{res.get('search_steps_per_evaluation')} steps ({pts / raw:.0f} s at raw speed, "
+        f"{res.get('fig10_cold_projected_s', 0):.0f} s through the pipeline).",
         "",
     ]
 
@@ -494,7 +519,7 @@ def bench_search(
         "raw_rollout_evals_per_s": raw_rate,
         "search_ratio_vs_rollout": raw_rate / rates[best],
         "fig10_points": n_fig10,
-        "fig10_projected_s": n_fig10 / rates[best],
+        "fig10_cold_projected_s": n_fig10 / rates[best],
     }
     print(
         f"  raw rollout {raw_rate:7.1f} evaluations/s ({nstep} steps each, {cores} threads): "
@@ -506,9 +531,12 @@ def bench_search(
         ev.map(xs)
         rate_1e5 = len(xs) / (time.perf_counter() - t)
     out["fig10_projected_s_at_1e-5"] = n_fig10 / rate_1e5
+    out.update(bench_fig10_chains(spec, best, base, grid, raw_rate * nstep))
     print(
         f"  Fig 10 ({n_fig10} gaits) projected: {out['fig10_projected_s']:.0f} s at "
-        f"{FIG10_TIMESTEP:g} s ({best}); {out['fig10_projected_s_at_1e-5']:.0f} s at 1e-5 s"
+        f"{FIG10_TIMESTEP:g} s ({best}, warm-started rows; from rest "
+        f"{out['fig10_cold_projected_s']:.0f} s); {out['fig10_projected_s_at_1e-5']:.0f} s at "
+        "1e-5 s from rest"
     )
     # The period-free search and sweep run on the fastest local backend of this run.
     fast = max((b for b in rates if b != "ray"), key=rates.get)
@@ -549,6 +577,43 @@ def bench_search(
     if not skip_fig13:
         out.update(bench_fig13(fast, full_fig13))
     return out
+
+
+#: Panel rows of the grid a projected Fig 10 sweep times (per core), spread over the grid.
+FIG10_TIMED_ROWS_PER_CORE = 4
+
+
+def bench_fig10_chains(spec, backend: str, base, grid: list, raw_steps_per_s: float) -> dict:
+    """The Fig 10 sweep as ``sweep fig10`` runs it (warm-started rows), projected from rows.
+
+    Rows spread over the grid, each a chain of its tail phases, on ``backend``; the steps a
+    point takes (one row in this process) and the floor: those steps at raw rollout speed.
+    """
+    from lizard_mj.biomech import sweeps
+    from lizard_mj.biomech.parallel import Evaluator
+    from lizard_mj.biomech.warm import Chain
+
+    res = sweeps.FIG10_RESOLUTION
+    cores = os.cpu_count() or 1
+    nrows = len(grid) // res
+    rows = np.linspace(0, nrows - 1, FIG10_TIMED_ROWS_PER_CORE * cores).astype(int)
+    xs = [sweeps.fig10_vector(base, grid[r * res + k]) for r in rows for k in range(res)]
+    chains = [(i * res, (i + 1) * res) for i in range(len(rows))]
+    with Evaluator(spec, backend) as ev:
+        ev.map(xs[: 2 * ev.workers])  # every worker builds its simulator
+        t = time.perf_counter()
+        got = list(ev.imap(xs, chains=chains))
+        rate = len(got) / (time.perf_counter() - t)
+    gs, chain, steps = spec.build(), Chain(), []
+    for x in xs[:res]:
+        steps.append(gs.evaluate(bgait.GaitParams.from_vector(x), chain)["steps"])
+    mean = float(np.mean(steps))
+    return {
+        "fig10_projected_s": len(grid) / rate,
+        "fig10_rows_timed": len(rows),
+        "fig10_steps_per_point": mean,
+        "fig10_floor_s": len(grid) * mean / raw_steps_per_s,
+    }
 
 
 #: Amplitudes (deg) of the timed part of a projected Fig 13 sweep: its first searches.

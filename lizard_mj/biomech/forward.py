@@ -35,6 +35,7 @@ def forward_run(
     marks: Sequence[int] = (),
     until: Callable | None = None,
     on_chunk: Callable | None = None,
+    state0: np.ndarray | None = None,
 ) -> ForwardRun:
     """The forward run of ``nstep`` steps on ``plan`` by ``sim`` (a :class:`GaitSim`).
 
@@ -46,7 +47,8 @@ def forward_run(
     first ``k`` steps), if given, and it stops there when that returns True.
     ``on_chunk(k0, k1, start, after, sensor, anchors, anchor_quat, stance)`` is told of each chunk
     ``[k0, k1)`` once its rows are final (the inverse pass starts on them while the next
-    chunk steps).
+    chunk steps). ``state0`` (a FULLPHYSICS state, no foot pinned) starts the run instead of
+    the plan's rest state (:meth:`GaitSim.initial_state`).
 
     Raises:
         LizardInputError: the run diverges or a joint cannot follow its plan.
@@ -58,14 +60,19 @@ def forward_run(
     # Servo inputs of one period, repeated: ctrl = target + (kv/kp) target rate.
     ctrl = plan.q @ lay.act_map.T + lay.servo_lead * (plan.qd @ lay.act_map.T)
 
-    sim.initial_state(plan)
+    if state0 is None:
+        sim.initial_state(plan)
+    else:
+        mujoco.mj_resetData(m, d)
+        mujoco.mj_setState(m, d, state0, STATE_SPEC)
     nstate = mujoco.mj_stateSize(m, STATE_SPEC)
     start = np.empty((nstep, nstate))
     after = np.empty((nstep, nstate))
     sensor = np.empty((nstep, m.nsensordata))
-    anchors = np.zeros((nstep, 2, 3))
-    anchor_quat = np.zeros((nstep, 2, 4))
-    control = np.zeros((nstep, lay.ncontrol))
+    # every chunk writes its rows of these three whole (a run cut short keeps only those)
+    anchors = np.empty((nstep, 2, 3))
+    anchor_quat = np.empty((nstep, 2, 4))
+    control = np.empty((nstep, lay.ncontrol))
     inputs = np.empty(lay.ncontrol)  # ctrl, eq_active, mocap_pos, mocap_quat
     switch = np.flatnonzero(np.any(stance[1:] != stance[:-1], axis=1)) + 1
     checks = {int(k) for k in marks if 0 < k < nstep}

@@ -41,6 +41,7 @@ from lizard_mj.biomech.gait import (
     GaitParams,
 )
 from lizard_mj.biomech.model import GRM_PLACES, INTEGRATORS, morphology
+from lizard_mj.biomech.warm import Chain
 from lizard_mj.errors import LizardInputError
 
 BACKENDS = defaults.BACKENDS
@@ -114,19 +115,28 @@ class EvalSpec:
         return asdict(self)
 
 
-def evaluate_point(sim, x: Sequence[float]) -> dict:
+def evaluate_point(sim, x: Sequence[float], chain=None) -> dict:
     """Evaluate the Table 4 vector ``x`` (rad; a tenth value is ``period_s``, s) on ``sim``.
 
-    A failed gait gives ``ok=False``.
+    With ``chain`` (:class:`~lizard_mj.biomech.warm.Chain`), the run starts warm where the
+    chain can predict its state. A failed gait gives ``ok=False`` (and restarts the chain).
     """
     try:
-        out = sim.evaluate(GaitParams.from_vector(x))
+        out = sim.evaluate(GaitParams.from_vector(x), chain)
         out = {k: float(out[k]) for k in RESULT_KEYS}
         out.update(ok=True, error="")
     except LizardInputError as e:
         out = dict.fromkeys(RESULT_KEYS, math.nan)
         out.update(ok=False, error=str(e))
+        if chain is not None:
+            chain.reset()
     return out
+
+
+def evaluate_chain(sim, xs: Sequence[Sequence[float]]) -> list[dict]:
+    """Evaluate ``xs`` in order as one chain of neighbouring gaits (:mod:`.warm`)."""
+    chain = Chain()
+    return [evaluate_point(sim, x, chain) for x in xs]
 
 
 # Worker-side state: one simulator per thread or process, per spec.
@@ -160,8 +170,10 @@ def worker_init(parent: int) -> None:
         os._exit(1)
 
 
-def _eval_chunk(spec: EvalSpec, xs: list[list[float]]) -> list[dict]:
+def _eval_chunk(spec: EvalSpec, xs: list[list[float]], chained: bool = False) -> list[dict]:
     sim = _sim_for(spec)
+    if chained:
+        return evaluate_chain(sim, xs)
     return [evaluate_point(sim, x) for x in xs]
 
 
@@ -300,9 +312,18 @@ class Evaluator:
         return out  # type: ignore[return-value]
 
     def imap(
-        self, xs: Sequence[Sequence[float]], chunk: int | None = None
+        self,
+        xs: Sequence[Sequence[float]],
+        chunk: int | None = None,
+        chains: Sequence[tuple[int, int]] | None = None,
     ) -> Iterator[tuple[int, dict]]:
-        """Evaluate ``xs``, yielding ``(index, result)`` as chunks finish (any order)."""
+        """Evaluate ``xs``, yielding ``(index, result)`` as chunks finish (any order).
+
+        ``chains``, ranges ``[a, b)`` of ``xs`` that together cover it, makes each range a
+        chunk evaluated in order as one chain of neighbouring gaits
+        (:func:`evaluate_chain`): results then depend on the ranges, never on the backend
+        or the workers.
+        """
         items = [[float(v) for v in x] for x in xs]
         for x in items:
             if len(x) not in (len(PARAM_NAMES), len(FREE_PERIOD_NAMES)):
@@ -314,16 +335,19 @@ class Evaluator:
         if n == 0:
             return
         size = chunk or max(1, min(16, math.ceil(n / (4 * self.workers))))
-        parts = _chunks(n, size)
+        chained = chains is not None
+        parts = [(int(a), int(b)) for a, b in chains] if chained else _chunks(n, size)
         if self.backend == "serial":
             sim = _sim_for(self.spec)
-            for i, x in enumerate(items):
-                yield i, evaluate_point(sim, x)
+            for a, b in parts:
+                chain = Chain() if chained else None
+                for i in range(a, b):
+                    yield i, evaluate_point(sim, items[i], chain)
             return
         if self.backend == "ray":
-            yield from self._imap_ray(items, parts)
+            yield from self._imap_ray(items, parts, chained)
             return
-        futs = {self._pool.submit(_eval_chunk, self.spec, items[a:b]): a for a, b in parts}
+        futs = {self._pool.submit(_eval_chunk, self.spec, items[a:b], chained): a for a, b in parts}
         try:
             for f in as_completed(futs):
                 a = futs[f]
@@ -333,7 +357,7 @@ class Evaluator:
             for f in futs:
                 f.cancel()
 
-    def _imap_ray(self, items, parts) -> Iterator[tuple[int, dict]]:
+    def _imap_ray(self, items, parts, chained: bool) -> Iterator[tuple[int, dict]]:
         import ray
 
         pending: dict = {}
@@ -344,7 +368,7 @@ class Evaluator:
                 while queue and idle:
                     a, b = queue.pop(0)
                     actor = idle.pop()
-                    pending[actor.run.remote(items[a:b])] = (a, actor)
+                    pending[actor.run.remote(items[a:b], chained)] = (a, actor)
                 done, _ = ray.wait(list(pending), num_returns=1)
                 a, actor = pending.pop(done[0])
                 idle.append(actor)
@@ -386,5 +410,5 @@ class _RayWorker:
         self.spec = spec
         _sim_for(spec)  # build it now, not on the first chunk
 
-    def run(self, xs: list[list[float]]) -> list[dict]:
-        return _eval_chunk(self.spec, xs)
+    def run(self, xs: list[list[float]], chained: bool = False) -> list[dict]:
+        return _eval_chunk(self.spec, xs, chained)

@@ -85,20 +85,36 @@ def leg_frames(m: mujoco.MjModel, layout: Layout, qpos: np.ndarray) -> tuple[dic
     return tib, ankle
 
 
+def leg_columns(m: mujoco.MjModel, layout: Layout) -> np.ndarray:
+    """The hinge columns the legs' frames depend on: joints of the tibias and their ancestors.
+
+    The rest (the tail's, the ankles') do not enter :func:`leg_frames`.
+    """
+    needed = set()
+    for b in layout.tibia.tolist():
+        while b > 0:
+            needed.add(b)
+            b = int(m.body_parentid[b])
+    return np.array(
+        [j for j, n in enumerate(layout.hinge_names) if m.jnt_bodyid[m.joint(n).id] in needed]
+    )
+
+
 def check_ranges(m: mujoco.MjModel, layout: Layout, q: np.ndarray) -> None:
     """Raise if a planned hinge angle (n, 31) leaves its joint's range."""
-    for a, name in enumerate(layout.hinge_names):
-        jid = m.joint(name).id
-        if not m.jnt_limited[jid]:
-            continue
-        lo, hi = m.jnt_range[jid]
-        qmin, qmax = float(q[:, a].min()), float(q[:, a].max())
-        if qmin < lo or qmax > hi:
-            raise LizardInputError(
-                f"the gait drives {name} to [{math.degrees(qmin):.1f}, "
-                f"{math.degrees(qmax):.1f}] deg, past its range [{math.degrees(lo):.1f}, "
-                f"{math.degrees(hi):.1f}] deg"
-            )
+    jid = np.array([m.joint(name).id for name in layout.hinge_names])
+    limited = np.flatnonzero(m.jnt_limited[jid])
+    lo, hi = m.jnt_range[jid[limited]].T
+    qmin, qmax = q[:, limited].min(axis=0), q[:, limited].max(axis=0)
+    bad = np.flatnonzero((qmin < lo) | (qmax > hi))
+    if bad.size:
+        i = int(bad[0])
+        name = layout.hinge_names[int(limited[i])]
+        raise LizardInputError(
+            f"the gait drives {name} to [{math.degrees(qmin[i]):.1f}, "
+            f"{math.degrees(qmax[i]):.1f}] deg, past its range [{math.degrees(lo[i]):.1f}, "
+            f"{math.degrees(hi[i]):.1f}] deg"
+        )
 
 
 def make_plan(
@@ -109,6 +125,7 @@ def make_plan(
     dt: float,
     n: int,
     hind_foot_len: float,
+    memo: dict | None = None,
 ) -> Plan:
     """Kinematic plan of one period of ``n`` steps; raises on a joint driven past its range.
 
@@ -121,6 +138,9 @@ def make_plan(
         dt: The step (s): ``cfg.period / n``, as the simulator holds it.
         n: Steps per period.
         hind_foot_len: Length of the hind foot (m), Table 2.
+        memo: A dict the caller keeps, holding the legs' part of the last plan: the next
+            plan whose :func:`leg_columns` motion is the same (a Fig 10 row: only the tail's
+            phase steps) reuses it, the same numbers as computing it again.
     """
     t = dt * np.arange(n)
     motion = joint_motion(params, cfg, t)
@@ -129,9 +149,23 @@ def make_plan(
     for j, name in enumerate(layout.hinge_names):
         if name in motion:
             q[:, j], qd[:, j] = motion[name]
+    m.body_pos[layout.root][2] = layout.root_z0
+    ankles = np.concatenate([layout.ankle_cols[leg] for leg in LEGS])
+    key = None
+    if memo is not None:
+        if "columns" not in memo:
+            memo["columns"] = leg_columns(m, layout)
+        key = (q[:, memo["columns"]].tobytes(), cfg.hind_ankle_angle, dt, n, hind_foot_len)
+        if memo.get("key") == key:
+            legs = memo["legs"]
+            q[:, ankles], qd[:, ankles] = legs["q"], legs["qd"]
+            check_ranges(m, layout, q)
+            rest = {
+                k: v.copy() if isinstance(v, np.ndarray) else v for k, v in legs["plan"].items()
+            }
+            return Plan(q=q, qd=qd, **rest)
     qpos = np.zeros((n, m.nq))
     qpos[:, layout.hinge_qpos] = q  # the ankle columns of q are still zero here
-    m.body_pos[layout.root][2] = layout.root_z0
     tib, ankle = leg_frames(m, layout, qpos)
     body_z = float(m.body_pos[layout.root][2])
     heading = _rz(math.pi)  # the authors' world frame in ours (x tailward -> headward)
@@ -161,5 +195,10 @@ def make_plan(
         cols = layout.ankle_cols[(limb, side)]
         q[:, cols] = ang
         qd[:, cols] = (np.roll(ang, -1, axis=0) - np.roll(ang, 1, axis=0)) / (2 * dt)
+    rest = {"stance": stance, "ground": ground, "hip_height": -ground, "swing_toe_z": toe_z}
+    if memo is not None:  # kept before the range check: the legs' part is valid either way
+        memo.update(
+            key=key, legs={"q": q[:, ankles].copy(), "qd": qd[:, ankles].copy(), "plan": rest}
+        )
     check_ranges(m, layout, q)
-    return Plan(q=q, qd=qd, stance=stance, ground=ground, hip_height=-ground, swing_toe_z=toe_z)
+    return Plan(q=q, qd=qd, **rest)

@@ -51,7 +51,15 @@ from lizard_mj.biomech.model import (
 )
 from lizard_mj.biomech.plan import Plan, leg_frames, make_plan, zxy_angles
 from lizard_mj.biomech.runs import ForwardRun, GaitRun
-from lizard_mj.biomech.window import SETTLE_TOL, Window, measure_window, mirror_symmetric
+from lizard_mj.biomech.warm import PERIODIC_TOL, Chain, Deviation
+from lizard_mj.biomech.window import (
+    MAX_WINDOWS,
+    SETTLE_TOL,
+    Window,
+    measure_window,
+    mirror_symmetric,
+    rolled,
+)
 from lizard_mj.errors import LizardInputError
 from lizard_mj.mjutil import check_fits
 
@@ -156,6 +164,9 @@ class GaitSim:
             servo_bandwidth=servo_bandwidth,
         )
         self._inverse = InversePass(m, self.mech, nthread)
+        slides = [int(m.jnt_qposadr[m.joint(j).id]) for j in ("root_x", "root_y")]
+        self._plan_memo: dict = {}  # the legs' part of the last plan (make_plan's memo)
+        self._dev = Deviation(m, self.layout.hinge_qpos, self.layout.hinge_dof, slides)
 
     @property
     def weld(self) -> bool:
@@ -205,6 +216,7 @@ class GaitSim:
             self.dt,
             self.n_period,
             self.hind_foot_len,
+            self._plan_memo,
         )
 
     def leg_frames(self, qpos: np.ndarray) -> tuple[dict, dict]:
@@ -220,16 +232,19 @@ class GaitSim:
         self.mech.initial_state(self.model, self.data, plan, self.cfg.speed)
 
     # --------------------------------------------------------------- running
-    def forward(self, plan: Plan, nstep: int, marks=(), until=None, on_chunk=None) -> ForwardRun:
+    def forward(
+        self, plan: Plan, nstep: int, marks=(), until=None, on_chunk=None, state0=None
+    ) -> ForwardRun:
         """The forward run of ``nstep`` steps on ``plan`` (:func:`.forward.forward_run`).
 
         It stops early at the first of the steps ``marks`` where ``until`` says so;
-        ``on_chunk`` is told of each chunk of finished steps.
+        ``on_chunk`` is told of each chunk of finished steps; ``state0`` starts it on a given
+        state.
 
         Raises:
             LizardInputError: the run diverges or a joint cannot follow its plan.
         """
-        return forward_run(self, plan, nstep, marks, until, on_chunk)
+        return forward_run(self, plan, nstep, marks, until, on_chunk, state0)
 
     def run(
         self, params: GaitParams, *, inverse: bool = True, inverse_window: str = "last"
@@ -302,12 +317,15 @@ class GaitSim:
         """The run and the windows of an evaluation of ``plan`` (:mod:`.window`)."""
         return measure_window(plan, self.symmetric)
 
-    def evaluate(self, params: GaitParams) -> dict[str, float]:
+    def evaluate(self, params: GaitParams, chain: Chain | None = None) -> dict[str, float]:
         """Cost (Eq 21) and gait metrics from the shortest run that measures them settled.
 
         The run starts in the left foot's stance, measures window by window (half a period
         on a mirror-symmetric model) from its first touch-down and stops when two windows'
-        costs agree to :data:`~.window.SETTLE_TOL` (:mod:`.window`). There is no inverse
+        costs agree to :data:`~.window.SETTLE_TOL` (:mod:`.window`). With ``chain``
+        (:class:`~.warm.Chain`) holding the settled deviations of neighbouring gaits, the run
+        starts at that touch-down on the state they predict and may stop after one window
+        (:mod:`.warm`); the gait's own settled deviation joins the chain. There is no inverse
         pass: on every cost joint the inverse-dynamics torque equals the forward servo force
         (``mjENBL_INVDISCRETE``; ``measure`` reports their agreement, 1e-7, and a test holds
         this cost to the last period of a long run's). This is the evaluation that
@@ -321,7 +339,8 @@ class GaitSim:
             ``stride_duration_ms`` (the period: one touch-down of each foot per period),
             ``stride_frequency_hz``, ``duty_factor`` (one hind foot's stance share of its
             stride), ``flight_share`` (share of the period with both hind feet up),
-            ``hip_height_mm``, ``steps`` (the run's).
+            ``hip_height_mm``, ``steps`` (the run's), ``warm`` (1.0 where the run started
+            on a chain's prediction).
 
         Raises:
             LizardInputError: as :meth:`run`.
@@ -329,24 +348,44 @@ class GaitSim:
         params.validate()
         plan = self.plan(params)
         win = self.eval_window(plan)
-        unit, costs = win.unit, {}
+        unit, n, costs = win.unit, self.n_period, {}
+        key = (win.first, unit, self.cfg.period, plan.hip_height, plan.stance.tobytes())
+        guess, linear = chain.guess(key) if chain is not None and self._warm_ok(win) else (None, 0)
+        if guess is not None:
+            run_plan, lead = rolled(win.plan, win.first), 0
+            state0 = self._dev.state(guess, run_plan.q[0], run_plan.qd[0])
+            marks = [j * unit for j in range(1, MAX_WINDOWS)]
+        else:
+            run_plan, lead, state0, marks = win.plan, win.first, None, win.marks()
+        omega = 2 * math.pi / self.cfg.period
 
         def window_sq(k, start, after, sensor, stance):  # squared torques of [k - unit, k)
             a = k - unit
             acting = self._acting(start[a:k], after[a:k], sensor[a:k], stance[a:k])[2]
             return acting[:, self.layout.cost_cols] ** 2
 
+        def end_dev(k, after):  # the deviation at step k, at the first window's foot
+            dev = self._dev.of(after[k - 1], run_plan.q[k % n], run_plan.qd[k % n])
+            return self._dev.mirrored(dev) if win.half and (k - lead) // unit % 2 else dev
+
         def settled(k, *arrays) -> bool:
+            if guess is not None and k == unit:  # one window: periodic from the guess?
+                gap = self._dev.mismatch(end_dev(k, arrays[1]), guess, omega)
+                return bool(linear and gap <= PERIODIC_TOL)
             for end in (k - unit, k):
                 if end not in costs:
                     costs[end] = float(window_sq(end, *arrays).sum(axis=1).mean())
             return abs(costs[k] - costs[k - unit]) <= SETTLE_TOL * abs(costs[k])
 
-        fw = self.forward(win.plan, win.longest, win.marks(), settled)
+        fw = self.forward(run_plan, lead + MAX_WINDOWS * unit, marks, settled, state0=state0)
         stop = len(fw.start)
+        if chain is not None:
+            chain.add(key, end_dev(stop, fw.after))
         sq = window_sq(stop, fw.start, fw.after, fw.sensor, fw.stance)
-        vel = self.layout.sensor(fw.sensor[stop - self.n_period : stop], "com_vel")
-        speed = float(np.linalg.norm(vel[:, :2].mean(axis=0)))
+        vel = self.layout.sensor(fw.sensor[max(0, stop - n) : stop], "com_vel")[:, :2].mean(axis=0)
+        if stop < n:  # one half window: the mirror takes the period's mean lateral speed to 0
+            vel[1] = 0.0
+        speed = float(np.linalg.norm(vel))
         per = dict(zip(COST_JOINTS, sq.mean(axis=0).tolist(), strict=True))
         return {
             "cost_eq21": float(sq.sum(axis=1).mean()),
@@ -361,7 +400,16 @@ class GaitSim:
             "flight_share": float((~plan.stance.any(axis=1)).mean()),
             "hip_height_mm": plan.hip_height * 1e3,
             "steps": stop,
+            "warm": float(guess is not None),
         }
+
+    def _warm_ok(self, win: Window) -> bool:
+        """Whether a run of ``win`` can start warm: no foot pinned before its first landing.
+
+        A state carries no pin; half windows need the model's mirror too.
+        """
+        before = win.plan.stance[win.first - 1] if win.first else win.plan.stance[-1]
+        return not before.any() and (not win.half or self._dev.mirror is not None)
 
     def _pipe_feed(self, pipe, w: slice):
         """An ``on_chunk`` that hands each chunk's rows in the window ``w`` to ``pipe``.

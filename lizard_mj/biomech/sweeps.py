@@ -33,7 +33,7 @@ from tqdm import tqdm
 
 from lizard_mj import defaults, interrupts
 from lizard_mj.biomech import optimize as opt
-from lizard_mj.biomech import window
+from lizard_mj.biomech import warm, window
 from lizard_mj.biomech.gait import (
     FREE_PERIOD_NAMES,
     PARAM_NAMES,
@@ -127,8 +127,12 @@ def run_fig10(
     command: list[str] | None = None,
     check_timestep: float | None = 1e-5,
     check_points: int = 24,
+    warm_start: bool = True,
 ) -> dict:
     """Fig 10 sweep into ``out``: ``fig10.parquet``, ``fig10.png``, ``fig10_summary.json``.
+
+    With ``warm_start`` each panel row (a waist phase, the tail phases in order) is one chain
+    of warm-started evaluations (:mod:`.warm`); without, every point runs from rest.
 
     ``check_points`` grid points spread over the sweep are run again at ``check_timestep``
     (the model's own 1e-5 s) and the summary says how far the sweep's costs are from those
@@ -142,6 +146,7 @@ def run_fig10(
         "resolution": resolution,
         "legs": {k: v for k, v in legs.as_dict().items() if k in LEG_PARAMS},
         "phase_grid": "2 pi k / resolution, k = 0 .. resolution - 1",
+        "warm_start": warm.rule() if warm_start else None,
     }
     store = ResultStore(
         out,
@@ -151,13 +156,14 @@ def run_fig10(
         resume=resume,
     )
     done = store.done_indices()
-    todo = [p for p in pts if p["index"] not in done]
+    todo, chains = _fig10_todo(pts, done, resolution, warm_start)
+    computing = sum(p["index"] not in done for p in todo)
     base = legs.vector()
     t0 = time.perf_counter()
     last = time.monotonic()
     bar = tqdm(
         total=len(pts),
-        initial=len(pts) - len(todo),
+        initial=len(pts) - computing,
         desc="fig10",
         unit="gait",
         disable=not progress,
@@ -166,7 +172,10 @@ def run_fig10(
     stopped = False
     with interrupts.stop_requests():  # Ctrl-C: the points so far are kept, then one line
         try:
-            for i, res in evaluator.imap([fig10_vector(base, p) for p in todo]):
+            xs = [fig10_vector(base, p) for p in todo]
+            for i, res in evaluator.imap(xs, chains=chains):
+                if todo[i]["index"] in done:  # a chain's point kept from before
+                    continue
                 store.add({**todo[i], **res})
                 bar.update(1)
                 if interrupts.requested():
@@ -186,11 +195,13 @@ def run_fig10(
     # The table, its description, the figure and the summary appear together: a resumed
     # sweep cut short leaves the finished set it found as it was.
     with OutputSet(out) as files:
-        rows = store.finish({"wall_s_last_run": wall, "computed_last_run": len(todo)}, files)
+        rows = store.finish({"wall_s_last_run": wall, "computed_last_run": computing}, files)
         summary = fig10_summary(rows)
-        summary.update(points=len(pts), computed=len(todo), wall_s=wall, table=store.final.name)
+        summary.update(points=len(pts), computed=computing, wall_s=wall, table=store.final.name)
         summary["timestep_s"] = evaluator.spec.timestep  # None: the model's own step
         summary["versions"] = versions()
+        if warm_start and check_points > 0:
+            summary["warm_start_check"] = warm_start_check(rows, evaluator, base, check_points)
         if check_timestep is not None and check_points > 0:
             summary["timestep_check"] = timestep_check(
                 rows, evaluator, base, check_timestep, check_points
@@ -201,12 +212,52 @@ def run_fig10(
     return summary
 
 
+def _fig10_todo(
+    pts: list[dict], done: set, resolution: int, warm_start: bool
+) -> tuple[list[dict], list[tuple[int, int]] | None]:
+    """The points to run and, warm-started, their chains (index ranges into them).
+
+    A chain is a panel row: one waist phase, the tail phases in order. A row with any point
+    missing runs whole, so its points are those of an uninterrupted sweep; the caller keeps
+    the points it has.
+    """
+    if not warm_start:
+        return [p for p in pts if p["index"] not in done], None
+    todo, chains = [], []
+    for a in range(0, len(pts), resolution):
+        row = pts[a : a + resolution]
+        if any(p["index"] not in done for p in row):
+            chains.append((len(todo), len(todo) + len(row)))
+            todo.extend(row)
+    return todo, chains
+
+
 def _stopped(store: ResultStore, kept: int, total: int, what: str) -> interrupts.Interrupted:
     """What a sweep that Ctrl-C stopped says: how much it kept, where, how to go on."""
     return interrupts.Interrupted(
         f"{kept} of {total} {what} are kept in {store.parts}; rerun with `resume` to finish "
         f"(a finished {store.final.name} already there is untouched)"
     )
+
+
+def warm_start_check(rows: list[dict], evaluator: Evaluator, base: np.ndarray, k: int) -> dict:
+    """Re-run ``k`` evenly spread runnable rows from rest; relative cost differences."""
+    ok = [r for r in rows if r["ok"]]
+    if not ok:
+        return {}
+    pick = [ok[i] for i in np.linspace(0, len(ok) - 1, min(k, len(ok))).astype(int)]
+    ref = evaluator.map([fig10_vector(base, r) for r in pick])
+    rel = np.array(
+        [r["cost_eq21"] / q["cost_eq21"] - 1.0 for r, q in zip(pick, ref, strict=True) if q["ok"]]
+    )
+    if not rel.size:
+        return {}
+    return {
+        "points": int(rel.size),
+        "rel_diff_max_abs": float(np.abs(rel).max()),
+        "rel_diff_mean": float(rel.mean()),
+        "tolerance": warm.COST_TOL,
+    }
 
 
 def timestep_check(

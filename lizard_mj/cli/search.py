@@ -183,6 +183,16 @@ def add_parsers(sub) -> None:
         f"{_F10['flush_every_s']:g}; "
         "0 writes every point)",
     )
+    s.add_argument(
+        "--no-warm-start",
+        dest="warm_start",
+        action="store_const",
+        const=False,
+        default=None,
+        help="fig10: run every grid point from rest (default: each panel row is a chain whose "
+        "points start on the state their neighbours predict, about half the steps; the "
+        "summary's warm_start_check gives the cost difference, within 0.1 %%)",
+    )
     add_speed(s, unset=True)
     _add_engine(s, "2e-5 for fig10 (T/1500; docs/models.md), 1e-5 for fig13")
 
@@ -329,7 +339,11 @@ def print_optimum(rec: dict) -> None:
 
 #: Flags each sweep uses, and their defaults; a flag of the other sweep is refused.
 SWEEP_FLAGS = {
-    "fig10": {"resolution": _F10["resolution"], "flush_every": _F10["flush_every_s"]},
+    "fig10": {
+        "resolution": _F10["resolution"],
+        "flush_every": _F10["flush_every_s"],
+        "warm_start": True,
+    },
     "fig13": {
         "budget": _F13["budget"],
         "seed": _F13["seed"],
@@ -380,6 +394,7 @@ def cmd_sweep(args) -> int:
                 progress=not args.quiet,
                 command=command,
                 flush_every_s=args.flush_every,
+                warm_start=args.warm_start,
             )
         if not args.quiet:
             print(
