@@ -106,6 +106,7 @@ def bench_gait(repeats: int) -> dict:
         rollout.rollout(m, d, init[None], control[None], control_spec=bsim.CONTROL_SPEC)
 
     def ours() -> None:
+        gs.forget_plans()  # a fresh gait's plan: the same gait again would reuse its legs'
         gs.run(params)
 
     raw()
@@ -263,6 +264,7 @@ def bench_free(repeats: int) -> dict:
         sim.run_from(rail.plan, k0, qpos0, qvel0, params)
 
     def whole() -> None:
+        sim.rail.forget_plans()  # a fresh gait's plan, as in bench_gait
         sim.run(params)
 
     raw()

@@ -8,6 +8,10 @@ period from the step by which both hind feet have landed once, the plan started 
 with the last of six periods of one long run: the relative cost and speed error, and the
 run's steps in periods.
 
+It then runs Fig 10 panel rows as ``sweep fig10`` does, each a chain of warm-started
+evaluations (:mod:`lizard_mj.biomech.warm`), at the paper's 40 phases a row and at a coarse 8,
+against the same points run from rest and, every fifth point, the long run's last period.
+
 Writes ``docs/evaluation_window.md`` (``--doc``) and prints each gait's row.
 
 Usage: python experiments/window_accuracy.py [--doc FILE] [--periods N]
@@ -23,6 +27,7 @@ import numpy as np
 from lizard_mj.biomech import gait as bgait
 from lizard_mj.biomech import sweeps
 from lizard_mj.biomech.parallel import EvalSpec
+from lizard_mj.biomech.warm import COST_TOL, PERIODIC_TOL, Chain
 from lizard_mj.biomech.window import SETTLE_TOL
 from lizard_mj.errors import LizardInputError
 from lizard_mj.records import versions
@@ -109,7 +114,87 @@ def measure(periods: int) -> list[dict]:
     return rows
 
 
-def write_doc(rows: list[dict], periods: int, path: Path) -> None:
+#: Panel rows of the warm-start check per resolution, spread over the grid.
+WARM_ROWS = {40: 8, 8: 4}
+
+
+def measure_warm(periods: int) -> list[dict]:
+    """One row per Fig 10 panel row run as a warm-started chain, at each resolution."""
+    a = bgait.preset("authors").vector()
+    gs = EvalSpec(timestep=2e-5).build()
+    n = gs.n_period
+    out = []
+    for res, k in WARM_ROWS.items():
+        grid = sweeps.fig10_points(sweeps.FIG10_AMPLITUDES_DEG, res)
+        for r in np.linspace(0, len(grid) // res - 1, k).astype(int):
+            pts = grid[r * res : (r + 1) * res]
+            chain, errs, settled_errs, steps, single = Chain(), [], [], [], 0
+            for j, p in enumerate(pts):
+                gp = bgait.GaitParams.from_vector(sweeps.fig10_vector(a, p))
+                w = gs.evaluate(gp, chain)
+                c = gs.evaluate(gp)
+                errs.append(w["cost_eq21"] / c["cost_eq21"] - 1)
+                steps.append(w["steps"])
+                single += w["steps"] == n // 2
+                if j % 5 == 0:
+                    fw = gs.forward(gs.plan(gp), periods * n)
+                    ref = window_metrics(gs, fw, (periods - 1) * n, periods * n)[0]
+                    settled_errs.append(w["cost_eq21"] / ref - 1)
+            p0 = pts[0]
+            row = {
+                "resolution": res,
+                "row": f"{p0['waist_amplitude_deg']:g}/{p0['tail_amplitude_deg']:g} deg, "
+                f"waist phase {np.degrees(p0['waist_phase_rad']):.0f} deg",
+                "worst_vs_cold": float(np.abs(errs).max()),
+                "worst_vs_settled": float(np.abs(settled_errs).max()),
+                "steps_periods": float(np.mean(steps)) / n,
+                "one_window": single / len(pts),
+            }
+            out.append(row)
+            print(
+                f"warm {res:3d} {row['row']:34s} vs cold {row['worst_vs_cold']:.1e}, vs "
+                f"settled {row['worst_vs_settled']:.1e}, {row['steps_periods']:.2f} periods, "
+                f"{100 * row['one_window']:.0f} % one window",
+                flush=True,
+            )
+    return out
+
+
+def warm_lines(rows: list[dict]) -> list[str]:
+    """The warm-start section of the doc."""
+    lines = [
+        "## Warm-started panel rows (`sweep fig10`)",
+        "",
+        "Each Fig 10 panel row (a waist phase, the tail phases in order) runs as one chain "
+        "(`lizard_mj/biomech/warm.py`): a point starts at its first touch-down on the deviation "
+        "from plan its neighbours predict and stops after one window when the mirrored end "
+        f"state is its start within {PERIODIC_TOL:g} rad, else goes on under the rule above. "
+        "Per row: the worst relative cost difference against the same points run from rest "
+        "and against the long run's last period (every fifth point), the mean steps in "
+        "periods, and the share of points measured in one window.",
+        "",
+        "| phases a row | row (amplitudes, waist phase) | worst vs from rest | worst vs settled | "
+        "steps (periods) | one window |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['resolution']} | {r['row']} | {r['worst_vs_cold']:.1e} | "
+            f"{r['worst_vs_settled']:.1e} | {r['steps_periods']:.2f} | "
+            f"{100 * r['one_window']:.0f} % |"
+        )
+    for res in WARM_ROWS:
+        rs = [r for r in rows if r["resolution"] == res]
+        lines += [
+            "",
+            f"At {res} phases a row, over {len(rs) * res} points: worst difference from rest "
+            f"{max(r['worst_vs_cold'] for r in rs):.1e} (the sweep's bound {COST_TOL:g}), "
+            f"mean {np.mean([r['steps_periods'] for r in rs]):.2f} periods a point.",
+        ]
+    return [*lines, ""]
+
+
+def write_doc(rows: list[dict], periods: int, path: Path, warm_rows: list[dict]) -> None:
     """The table of this run, by setting and gait set."""
     lines = [
         "# The search's evaluation against a settled run",
@@ -152,6 +237,7 @@ def write_doc(rows: list[dict], periods: int, path: Path) -> None:
         f"{allp:.1e}); the mean run is {np.mean([r['steps_periods'] for r in rows]):.2f} "
         f"periods (previous {np.mean([r['previous_steps_periods'] for r in rows]):.2f}).",
         "",
+        *warm_lines(warm_rows),
     ]
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".md.tmp")
@@ -176,7 +262,8 @@ def main() -> None:
     if args.periods < 3:
         p.error("--periods must be at least 3")
     rows = measure(args.periods)
-    write_doc(rows, args.periods, args.doc)
+    warm_rows = measure_warm(args.periods)
+    write_doc(rows, args.periods, args.doc, warm_rows)
     print(f"wrote {args.doc}")
 
 

@@ -219,6 +219,10 @@ class GaitSim:
             self._plan_memo,
         )
 
+    def forget_plans(self) -> None:
+        """Drop the legs' part of the last plan (the next plan is computed whole)."""
+        self._plan_memo.clear()
+
     def leg_frames(self, qpos: np.ndarray) -> tuple[dict, dict]:
         """Each leg's tibia orientation and ankle point (:func:`~.plan.leg_frames`)."""
         return leg_frames(self.model, self.layout, qpos)
