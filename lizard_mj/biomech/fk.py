@@ -14,6 +14,7 @@ import numpy as np
 
 _SLIDE = int(mujoco.mjtJoint.mjJNT_SLIDE)
 _HINGE = int(mujoco.mjtJoint.mjJNT_HINGE)
+_IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
 
 def _quat_mat(q: np.ndarray) -> np.ndarray:
@@ -81,12 +82,19 @@ def batch_kinematics(
             pos[b] = np.broadcast_to(model.body_pos[b], (n, 3))
             continue
         p = pos[parent] + apply_rotation(mat[parent], model.body_pos[b])
-        R = _times(mat[parent], _quat_mat(model.body_quat[b]))
+        # A product with the identity, a turn by zero and a joint at the body's origin change
+        # no value (x * 1 + y * 0 = x): they are skipped, the same numbers in less time.
+        quat = model.body_quat[b]
+        R = mat[parent] if np.array_equal(quat, _IDENTITY) else _times(mat[parent], _quat_mat(quat))
         for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b]):
             q = qpos[:, model.jnt_qposadr[j]]
             axis = model.jnt_axis[j]
             if model.jnt_type[j] == _SLIDE:
                 p = p + apply_rotation(R, axis) * q[:, None]
+            elif not q.any():
+                continue
+            elif not model.jnt_pos[j].any():
+                R = _turn(R, axis, q)
             else:
                 anchor = p + apply_rotation(R, model.jnt_pos[j])
                 R = _turn(R, axis, q)

@@ -39,6 +39,29 @@ def _ry(a) -> np.ndarray:
     return R
 
 
+def _tmul(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A^T B for stacks (n, 3, 3), summed in the order of ``einsum("nji,njk->nik")``."""
+    A, B = np.ascontiguousarray(A), np.ascontiguousarray(B)
+    return (
+        A[:, 0, :, None] * B[:, 0, None, :]
+        + A[:, 1, :, None] * B[:, 1, None, :]
+        + A[:, 2, :, None] * B[:, 2, None, :]
+    )
+
+
+def _unwrap(ang: np.ndarray) -> np.ndarray:
+    """``np.unwrap(ang, axis=0)``, the same bits, without its work where no step is >= pi.
+
+    There np.unwrap adds a correction of exactly +0.0 to every row but the first (which
+    turns a -0.0 into +0.0), and so does this.
+    """
+    if np.all(np.abs(np.diff(ang, axis=0)) < np.pi):
+        out = ang.copy()
+        out[1:] += 0.0
+        return out
+    return np.unwrap(ang, axis=0)
+
+
 def zxy_angles(R: np.ndarray) -> np.ndarray:
     """Angles (a, b, c) with R = Rz(a) Rx(b) Ry(c): the ankle's z, x, y hinges. R: (..., 3, 3)."""
     b = np.arcsin(np.clip(R[..., 2, 1], -1.0, 1.0))
@@ -190,8 +213,8 @@ def make_plan(
             theta = math.pi - np.arcsin(s)
             k = stance[:, i]
             R_abs[k] = heading @ _ry(theta[k])
-        rel = np.einsum("nji,njk->nik", tib[(limb, side)], R_abs)
-        ang = np.unwrap(zxy_angles(rel), axis=0)
+        rel = _tmul(tib[(limb, side)], R_abs)
+        ang = _unwrap(zxy_angles(rel))
         cols = layout.ankle_cols[(limb, side)]
         q[:, cols] = ang
         qd[:, cols] = (np.roll(ang, -1, axis=0) - np.roll(ang, 1, axis=0)) / (2 * dt)
