@@ -307,6 +307,7 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
         ("fig10 given --speed", ["sweep", "fig10", "--speed", "3", "--out", o], {}),
         ("fig10 given --budget", ["sweep", "fig10", "--budget", "1", "--out", o], {}),
         ("fig13 given --resolution", ["sweep", "fig13", "--resolution", "4", "--out", o], {}),
+        ("fig13 given --no-warm-start", ["sweep", "fig13", "--no-warm-start", "--out", o], {}),
         ("NaN --flush-every", ["sweep", "fig10", "--flush-every", "nan", "--out", o], {}),
         ("negative --flush-every", ["sweep", "fig10", "--flush-every", "-1", "--out", o], {}),
         ("amplitude 70 deg", ["sweep", "fig10", "--amplitudes", "70", "--out", o], {}),

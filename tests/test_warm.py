@@ -90,3 +90,13 @@ def test_chains_do_not_depend_on_the_backend(sim):
             threaded[i] = r
     assert serial[0] + serial[1] == threaded
     assert threaded[4] == evaluate_point(SPEC.build(), xs[4])  # a chain's first runs cold
+
+
+def test_a_failed_point_restarts_the_chain_cold(sim):
+    xs = _row(40, (20.0, 20.0), 3, 5)
+    bad = xs[2].copy()
+    bad[0] = 3.0  # a 172 deg waist amplitude: refused
+    got = evaluate_chain(sim, [xs[0], xs[1], bad, xs[3], xs[4]])
+    assert [r["ok"] for r in got] == [True, True, False, True, True]
+    assert "waist_amplitude" in got[2]["error"]
+    assert got[3] == evaluate_point(SPEC.build(), xs[3])  # after the failure: from rest

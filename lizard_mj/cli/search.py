@@ -185,9 +185,8 @@ def add_parsers(sub) -> None:
     )
     s.add_argument(
         "--no-warm-start",
-        dest="warm_start",
         action="store_const",
-        const=False,
+        const=True,
         default=None,
         help="fig10: run every grid point from rest (default: each panel row is a chain whose "
         "points start on the state their neighbours predict, about half the steps; the "
@@ -342,7 +341,7 @@ SWEEP_FLAGS = {
     "fig10": {
         "resolution": _F10["resolution"],
         "flush_every": _F10["flush_every_s"],
-        "warm_start": True,
+        "no_warm_start": False,
     },
     "fig13": {
         "budget": _F13["budget"],
@@ -394,7 +393,7 @@ def cmd_sweep(args) -> int:
                 progress=not args.quiet,
                 command=command,
                 flush_every_s=args.flush_every,
-                warm_start=args.warm_start,
+                warm_start=not args.no_warm_start,
             )
         if not args.quiet:
             print(
