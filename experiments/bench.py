@@ -24,8 +24,11 @@ and for the gait search and sweeps, in one run on the same points:
 * ``raw_rollout_evals_per_s``: the same steps per evaluation as one threaded raw
   ``mujoco.rollout`` call over a batch (every core), controls precomputed: the floor;
   ``search_ratio_vs_rollout`` = raw / best backend;
-* ``fig10_projected_s``: the full Fig 10 grid (4 x 4 panels x 40 x 40) at the best backend's
-  rate, and ``fig10_projected_s_at_1e-5`` at the model's own step (threads);
+* ``fig10_projected_s``: the full Fig 10 grid (4 x 4 panels x 40 x 40) as ``sweep fig10``
+  runs it (each panel row a chain of warm starts), projected from rows spread over the grid
+  on the best backend, with ``fig10_steps_per_point`` and ``fig10_floor_s`` (those steps at
+  raw rollout speed); ``fig10_cold_projected_s`` every point from rest at the best backend's
+  rate, and ``fig10_projected_s_at_1e-5`` from rest at the model's own step (threads);
 * ``cmaes_to_1pct_s``: wall time until a default ``lizard-mj optimize`` search (budget 3000,
   threads) first comes within 1 % of the cost it ends with;
 * ``cmaes_free_period_to_1pct_s``: the same for ``lizard-mj optimize --free-period`` (ten
