@@ -510,9 +510,12 @@ def bench_search(
     ctrl = np.repeat(control[None, :nstep], nb, axis=0)
     with rollout.Rollout(nthread=cores) as r:
         r.rollout(m, datas, inits, ctrl, control_spec=bsim.CONTROL_SPEC)
-        t = time.perf_counter()
-        r.rollout(m, datas, inits, ctrl, control_spec=bsim.CONTROL_SPEC)
-        raw_rate = nb / (time.perf_counter() - t)
+        raw_s = float("inf")
+        for _ in range(3):  # best of three: a busy neighbour slows one call, not the floor
+            t = time.perf_counter()
+            r.rollout(m, datas, inits, ctrl, control_spec=bsim.CONTROL_SPEC)
+            raw_s = min(raw_s, time.perf_counter() - t)
+        raw_rate = nb / raw_s
     gs.set_phase((False, False))
     best = max(rates, key=rates.get)
     n_fig10 = len(grid)
