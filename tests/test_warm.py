@@ -100,3 +100,11 @@ def test_a_failed_point_restarts_the_chain_cold(sim):
     assert [r["ok"] for r in got] == [True, True, False, True, True]
     assert "waist_amplitude" in got[2]["error"]
     assert got[3] == evaluate_point(SPEC.build(), xs[3])  # after the failure: from rest
+
+
+def test_the_same_motion_at_another_phase_gets_the_same_numbers(sim):
+    """A zero tail amplitude makes a row one gait: every point is the cold run's, exactly."""
+    xs = _row(8, (20.0, 0.0), 2, 8)
+    got = evaluate_chain(sim, xs)
+    cold = evaluate_point(SPEC.build(), xs[5])
+    assert all(r == cold for r in got)

@@ -329,10 +329,11 @@ class GaitSim:
         costs agree to :data:`~.window.SETTLE_TOL` (:mod:`.window`). With ``chain``
         (:class:`~.warm.Chain`) holding the settled deviations of neighbouring gaits, the run
         starts at that touch-down on the state they predict and may stop after one window
-        (:mod:`.warm`); the gait's own settled deviation joins the chain. There is no inverse
-        pass: on every cost joint the inverse-dynamics torque equals the forward servo force
-        (``mjENBL_INVDISCRETE``; ``measure`` reports their agreement, 1e-7, and a test holds
-        this cost to the last period of a long run's). This is the evaluation that
+        (:mod:`.warm`); the gait's own settled deviation joins the chain, and a gait whose
+        motion is the last one's (a zero amplitude at another phase) gets its numbers. There is
+        no inverse pass: on every cost joint the inverse-dynamics torque equals the forward
+        servo force (``mjENBL_INVDISCRETE``; ``measure`` reports their agreement, 1e-7, and a
+        test holds this cost to the last period of a long run's). This is the evaluation that
         optimisation and sweeps use.
 
         Returns:
@@ -354,6 +355,8 @@ class GaitSim:
         win = self.eval_window(plan)
         unit, n, costs = win.unit, self.n_period, {}
         key = (win.first, unit, self.cfg.period, plan.hip_height, plan.stance.tobytes())
+        if chain is not None and (same := chain.repeat(key, plan.q, plan.qd)) is not None:
+            return same
         guess, linear = chain.guess(key) if chain is not None and self._warm_ok(win) else (None, 0)
         if guess is not None:
             run_plan, lead = rolled(win.plan, win.first), 0
@@ -391,7 +394,7 @@ class GaitSim:
             vel[1] = 0.0
         speed = float(np.linalg.norm(vel))
         per = dict(zip(COST_JOINTS, sq.mean(axis=0).tolist(), strict=True))
-        return {
+        out = {
             "cost_eq21": float(sq.sum(axis=1).mean()),
             "cost_waist": per["waist"],
             "cost_tail": per["tail"],
@@ -406,6 +409,9 @@ class GaitSim:
             "steps": stop,
             "warm": float(guess is not None),
         }
+        if chain is not None:
+            chain.remember(key, plan.q, plan.qd, out)
+        return out
 
     def _warm_ok(self, win: Window) -> bool:
         """Whether a run of ``win`` can start warm: no foot pinned before its first landing.

@@ -145,6 +145,22 @@ class Chain:
     def __init__(self) -> None:
         self.key: tuple | None = None
         self.history: list[np.ndarray] = []
+        self.last: tuple | None = None  # the last gait's key, plan angles and rates, result
+
+    def repeat(self, key: tuple, q: np.ndarray, qd: np.ndarray) -> dict | None:
+        """The last gait's result if this one is the same motion (else None).
+
+        A zero amplitude makes every phase the same gait: it gets the same numbers.
+        """
+        if self.last is None or self.last[0] != key:
+            return None
+        _, q0, qd0, result = self.last
+        same = np.array_equal(q, q0) and np.array_equal(qd, qd0)
+        return dict(result) if same else None
+
+    def remember(self, key: tuple, q: np.ndarray, qd: np.ndarray, result: dict) -> None:
+        """Keep a gait's motion and result for :meth:`repeat`."""
+        self.last = (key, q, qd, dict(result))
 
     def guess(self, key: tuple) -> tuple[np.ndarray | None, bool]:
         """The predicted deviation for a gait of run ``key`` (None: a cold start).
@@ -164,4 +180,4 @@ class Chain:
 
     def reset(self) -> None:
         """Start afresh: the next gait runs cold."""
-        self.key, self.history = None, []
+        self.key, self.history, self.last = None, [], None
