@@ -603,9 +603,8 @@ def bench_fig10_chains(spec, backend: str, base, grid: list, raw_steps_per_s: fl
 
     res = sweeps.FIG10_RESOLUTION
     cores = os.cpu_count() or 1
-    nrows = len(grid) // res
-    rows = np.linspace(0, nrows - 1, FIG10_TIMED_ROWS_PER_CORE * cores).astype(int)
-    xs = [sweeps.fig10_vector(base, grid[r * res + k]) for r in rows for k in range(res)]
+    rows = sweeps.spread(sweeps.fig10_rows(grid, res), FIG10_TIMED_ROWS_PER_CORE * cores)
+    xs = [sweeps.fig10_vector(base, p) for a, b in rows for p in grid[a:b]]
     chains = [(i * res, (i + 1) * res) for i in range(len(rows))]
     with Evaluator(spec, backend) as ev:
         ev.map(xs[: 2 * ev.workers])  # every worker builds its simulator

@@ -68,6 +68,13 @@ def window_metrics(gs, fw, a: int, b: int) -> tuple[float, float]:
     return cost, float(np.linalg.norm(vel))
 
 
+def settled_run(gs, plan, periods: int):
+    """A run of ``periods`` periods and the cost and speed of its last (the reference)."""
+    n = gs.n_period
+    fw = gs.forward(plan, periods * n)
+    return fw, window_metrics(gs, fw, (periods - 1) * n, periods * n)
+
+
 def measure(periods: int) -> list[dict]:
     """One row per gait and model setting."""
     settings = {
@@ -88,10 +95,9 @@ def measure(periods: int) -> list[dict]:
                 try:
                     ev = gs.evaluate(p)
                     plan = gs.plan(p)
-                    fw = gs.forward(plan, periods * n)
+                    fw, ref = settled_run(gs, plan, periods)
                 except LizardInputError:
                     continue
-                ref = window_metrics(gs, fw, (periods - 1) * n, periods * n)
                 a, b = previous_rule(gs, plan)
                 old = window_metrics(gs, fw, a, b)
                 row = {
@@ -126,8 +132,8 @@ def measure_warm(periods: int) -> list[dict]:
     out = []
     for res, k in WARM_ROWS.items():
         grid = sweeps.fig10_points(sweeps.FIG10_AMPLITUDES_DEG, res)
-        for r in np.linspace(0, len(grid) // res - 1, k).astype(int):
-            pts = grid[r * res : (r + 1) * res]
+        for r0, r1 in sweeps.spread(sweeps.fig10_rows(grid, res), k):
+            pts = grid[r0:r1]
             chain, errs, settled_errs, steps, single = Chain(), [], [], [], 0
             for j, p in enumerate(pts):
                 gp = bgait.GaitParams.from_vector(sweeps.fig10_vector(a, p))
@@ -137,8 +143,7 @@ def measure_warm(periods: int) -> list[dict]:
                 steps.append(w["steps"])
                 single += w["steps"] == n // 2
                 if j % 5 == 0:
-                    fw = gs.forward(gs.plan(gp), periods * n)
-                    ref = window_metrics(gs, fw, (periods - 1) * n, periods * n)[0]
+                    ref = settled_run(gs, gs.plan(gp), periods)[1][0]
                     settled_errs.append(w["cost_eq21"] / ref - 1)
             p0 = pts[0]
             row = {

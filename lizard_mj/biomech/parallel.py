@@ -133,10 +133,16 @@ def evaluate_point(sim, x: Sequence[float], chain=None) -> dict:
     return out
 
 
+def _evaluations(sim, xs: Sequence[Sequence[float]], chained: bool) -> Iterator[dict]:
+    """Evaluate ``xs`` in order, as one chain of neighbouring gaits if ``chained``."""
+    chain = Chain() if chained else None
+    for x in xs:
+        yield evaluate_point(sim, x, chain)
+
+
 def evaluate_chain(sim, xs: Sequence[Sequence[float]]) -> list[dict]:
     """Evaluate ``xs`` in order as one chain of neighbouring gaits (:mod:`.warm`)."""
-    chain = Chain()
-    return [evaluate_point(sim, x, chain) for x in xs]
+    return list(_evaluations(sim, xs, True))
 
 
 # Worker-side state: one simulator per thread or process, per spec.
@@ -171,10 +177,7 @@ def worker_init(parent: int) -> None:
 
 
 def _eval_chunk(spec: EvalSpec, xs: list[list[float]], chained: bool = False) -> list[dict]:
-    sim = _sim_for(spec)
-    if chained:
-        return evaluate_chain(sim, xs)
-    return [evaluate_point(sim, x) for x in xs]
+    return list(_evaluations(_sim_for(spec), xs, chained))
 
 
 #: Seconds to wait for a Ray head's port to answer before giving up.
@@ -340,9 +343,8 @@ class Evaluator:
         if self.backend == "serial":
             sim = _sim_for(self.spec)
             for a, b in parts:
-                chain = Chain() if chained else None
-                for i in range(a, b):
-                    yield i, evaluate_point(sim, items[i], chain)
+                for j, r in enumerate(_evaluations(sim, items[a:b], chained)):
+                    yield a + j, r
             return
         if self.backend == "ray":
             yield from self._imap_ray(items, parts, chained)

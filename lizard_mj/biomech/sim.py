@@ -52,14 +52,7 @@ from lizard_mj.biomech.model import (
 from lizard_mj.biomech.plan import Plan, leg_frames, make_plan, zxy_angles
 from lizard_mj.biomech.runs import ForwardRun, GaitRun
 from lizard_mj.biomech.warm import PERIODIC_TOL, Chain, Deviation
-from lizard_mj.biomech.window import (
-    MAX_WINDOWS,
-    SETTLE_TOL,
-    Window,
-    measure_window,
-    mirror_symmetric,
-    rolled,
-)
+from lizard_mj.biomech.window import SETTLE_TOL, Window, measure_window, mirror_symmetric
 from lizard_mj.errors import LizardInputError
 from lizard_mj.mjutil import check_fits
 
@@ -164,9 +157,8 @@ class GaitSim:
             servo_bandwidth=servo_bandwidth,
         )
         self._inverse = InversePass(m, self.mech, nthread)
-        slides = [int(m.jnt_qposadr[m.joint(j).id]) for j in ("root_x", "root_y")]
         self._plan_memo: dict = {}  # the legs' part of the last plan (make_plan's memo)
-        self._dev = Deviation(m, self.layout.hinge_qpos, self.layout.hinge_dof, slides)
+        self._dev = Deviation(m, self.layout)
 
     @property
     def weld(self) -> bool:
@@ -358,12 +350,9 @@ class GaitSim:
         if chain is not None and (same := chain.repeat(key, plan.q, plan.qd)) is not None:
             return same
         guess, linear = chain.guess(key) if chain is not None and self._warm_ok(win) else (None, 0)
-        if guess is not None:
-            run_plan, lead = rolled(win.plan, win.first), 0
-            state0 = self._dev.state(guess, run_plan.q[0], run_plan.qd[0])
-            marks = [j * unit for j in range(1, MAX_WINDOWS)]
-        else:
-            run_plan, lead, state0, marks = win.plan, win.first, None, win.marks()
+        run = win.from_first_landing() if guess is not None else win
+        run_plan, lead = run.plan, run.first
+        state0 = None if guess is None else self._dev.state(guess, run_plan.q[0], run_plan.qd[0])
         omega = 2 * math.pi / self.cfg.period
 
         def window_sq(k, start, after, sensor, stance):  # squared torques of [k - unit, k)
@@ -384,7 +373,8 @@ class GaitSim:
                     costs[end] = float(window_sq(end, *arrays).sum(axis=1).mean())
             return abs(costs[k] - costs[k - unit]) <= SETTLE_TOL * abs(costs[k])
 
-        fw = self.forward(run_plan, lead + MAX_WINDOWS * unit, marks, settled, state0=state0)
+        marks = run.marks(1 if guess is not None else 2)
+        fw = self.forward(run_plan, run.longest, marks, settled, state0=state0)
         stop = len(fw.start)
         if chain is not None:
             chain.add(key, end_dev(stop, fw.after))
@@ -418,7 +408,7 @@ class GaitSim:
 
         A state carries no pin; half windows need the model's mirror too.
         """
-        before = win.plan.stance[win.first - 1] if win.first else win.plan.stance[-1]
+        before = win.plan.stance[win.first - 1]  # first = 0: the plan's last step
         return not before.any() and (not win.half or self._dev.mirror is not None)
 
     def _pipe_feed(self, pipe, w: slice):

@@ -91,6 +91,19 @@ def fig10_points(amplitudes_deg: Sequence[float], resolution: int) -> list[dict]
     return pts
 
 
+def fig10_rows(pts: list[dict], resolution: int) -> list[tuple[int, int]]:
+    """Index ranges of :func:`fig10_points`' panel rows: a waist phase, the tail phases in order.
+
+    A row is one chain of a warm-started sweep.
+    """
+    return [(a, a + resolution) for a in range(0, len(pts), resolution)]
+
+
+def spread(items: Sequence, k: int) -> list:
+    """``k`` of ``items`` evenly spread from the first to the last (all of them if fewer)."""
+    return [items[i] for i in np.linspace(0, len(items) - 1, min(k, len(items))).astype(int)]
+
+
 def fig10_vector(base: np.ndarray, p: dict) -> np.ndarray:
     """The Table 4 vector (rad) of a Fig 10 point: ``base`` with its body motion."""
     x = base.copy()
@@ -224,8 +237,8 @@ def _fig10_todo(
     if not warm_start:
         return [p for p in pts if p["index"] not in done], None
     todo, chains = [], []
-    for a in range(0, len(pts), resolution):
-        row = pts[a : a + resolution]
+    for a, b in fig10_rows(pts, resolution):
+        row = pts[a:b]
         if any(p["index"] not in done for p in row):
             chains.append((len(todo), len(todo) + len(row)))
             todo.extend(row)
@@ -242,10 +255,9 @@ def _stopped(store: ResultStore, kept: int, total: int, what: str) -> interrupts
 
 def warm_start_check(rows: list[dict], evaluator: Evaluator, base: np.ndarray, k: int) -> dict:
     """Re-run ``k`` evenly spread runnable rows from rest; relative cost differences."""
-    ok = [r for r in rows if r["ok"]]
-    if not ok:
+    pick = spread([r for r in rows if r["ok"]], k)
+    if not pick:
         return {}
-    pick = [ok[i] for i in np.linspace(0, len(ok) - 1, min(k, len(ok))).astype(int)]
     ref = evaluator.map([fig10_vector(base, r) for r in pick])
     rel = np.array(
         [r["cost_eq21"] / q["cost_eq21"] - 1.0 for r, q in zip(pick, ref, strict=True) if q["ok"]]
@@ -268,10 +280,9 @@ def timestep_check(
 
     from scipy.stats import spearmanr
 
-    ok = [r for r in rows if r["ok"]]
-    if not ok or evaluator.spec.timestep == timestep:
+    pick = spread([r for r in rows if r["ok"]], k)
+    if not pick or evaluator.spec.timestep == timestep:
         return {}
-    pick = [ok[i] for i in np.linspace(0, len(ok) - 1, min(k, len(ok))).astype(int)]
     spec = replace(evaluator.spec, timestep=timestep)
     with Evaluator(
         spec, evaluator.backend if evaluator.backend != "ray" else "threads", evaluator.workers

@@ -4,9 +4,9 @@ A gait's settled run differs from its plan by what the servos lag behind it (eac
 tracking error and its rate) and by the trunk's drift; the plastic impact of a touch-down
 sets the root's velocity from the legs'. Along a chain of gaits that differ little (a Fig 10
 row: one phase stepped by 2 pi / resolution), that deviation changes smoothly, so the
-deviations the chain's last two gaits settled to, extrapolated linearly, predict the next
-gait's at its first touch-down to second order in the step. An evaluation begun there
-(:meth:`GaitSim.evaluate <lizard_mj.biomech.sim.GaitSim.evaluate>` with ``warm``) measures
+deviations the chain's last gaits settled to, extrapolated (:func:`predict`), predict the
+next gait's at its first touch-down. An evaluation begun there
+(:meth:`GaitSim.evaluate <lizard_mj.biomech.sim.GaitSim.evaluate>` with a ``chain``) measures
 one window and stops if the guess was extrapolated and the window's end state, mirrored, is
 its start state to :data:`PERIODIC_TOL` (a periodic orbit, to that tolerance); otherwise it
 goes on window by window under the cold rule (:mod:`.window`). A chain's first gait runs
@@ -24,6 +24,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from lizard_mj.biomech.layout import Layout
+
 #: An extrapolated warm start's first window counts when its mirrored end state is its start
 #: state within this: the largest joint-angle mismatch (rad) and rate mismatch over the
 #: gait's angular frequency (rad), over every hinge.
@@ -35,7 +37,8 @@ COST_TOL = 1e-3
 def rule() -> dict:
     """The warm start by name and tolerance, as results record it."""
     return {
-        "chain": "linear extrapolation of the last two gaits' settled deviations from plan",
+        "chain": "the last three gaits' settled deviations from plan extrapolated "
+        "quadratically (two: linearly)",
         "periodic_tol_rad": PERIODIC_TOL,
         "cost_tol": COST_TOL,
     }
@@ -79,18 +82,19 @@ def mirror_map(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray] | None:
 class Deviation:
     """A run's state less its plan, at a touch-down: what a warm start carries.
 
+    The servo joints' angles and rates are taken relative to the plan; the root's x and y
+    slides are zeroed (where the trunk is on the floor does not matter).
+
     Args:
-        m: The model (its ``nq`` and the root x slide).
-        hinge_qpos, hinge_dof: The servo joints' qpos and DOF addresses.
-        slides: qpos addresses of the root's x and y slides (where the trunk is on the floor
-            does not matter; they are zeroed).
+        m: The model.
+        layout: Its layout (the servo joints' addresses).
     """
 
-    def __init__(self, m: mujoco.MjModel, hinge_qpos, hinge_dof, slides) -> None:
+    def __init__(self, m: mujoco.MjModel, layout: Layout) -> None:
         self.nq = m.nq
-        self.hq = 1 + np.asarray(hinge_qpos)
-        self.hv = 1 + m.nq + np.asarray(hinge_dof)
-        self.slides = 1 + np.asarray(slides)
+        self.hq = 1 + np.asarray(layout.hinge_qpos)
+        self.hv = 1 + m.nq + np.asarray(layout.hinge_dof)
+        self.slides = 1 + np.array([m.jnt_qposadr[m.joint(j).id] for j in ("root_x", "root_y")])
         self.mirror = mirror_map(m)
 
     def of(self, state: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
@@ -125,7 +129,10 @@ class Deviation:
 
 
 def predict(history: list[np.ndarray]) -> np.ndarray | None:
-    """The next gait's deviation from the chain's last two (linear), or the last one alone."""
+    """The next gait's deviation: the chain's last three extrapolated quadratically.
+
+    From two, linearly; from one, that one.
+    """
     if not history:
         return None
     if len(history) == 1:

@@ -71,9 +71,15 @@ class Window:
         """Steps of a run that measures :data:`MAX_WINDOWS` windows."""
         return self.first + MAX_WINDOWS * self.unit
 
-    def marks(self) -> list[int]:
-        """Steps at which a run may stop: the ends of its second and later windows."""
-        return [self.first + j * self.unit for j in range(2, MAX_WINDOWS)]
+    def marks(self, least: int = 2) -> list[int]:
+        """Steps at which a run may stop: the ends of its ``least``-th and later windows."""
+        return [self.first + j * self.unit for j in range(least, MAX_WINDOWS)]
+
+    def from_first_landing(self) -> Window:
+        """The same windows, the run begun at its first touch-down (a warm start's run)."""
+        n = len(self.plan.stance)
+        start = (self.start + self.first) % n
+        return Window(rolled(self.plan, self.first), start, 0, self.unit, self.half)
 
 
 def rolled(plan: Plan, start: int) -> Plan:
