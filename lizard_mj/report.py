@@ -2,7 +2,8 @@
 
 :func:`write_report` reads the result files of one run and makes one markdown report with
 every figure and one table (quantity, paper's model, real lizard, ours, difference). Every
-number in it is read from those files; :func:`publish` copies it into ``docs/``.
+number in it is read from those files; beside it ``verdicts.json`` holds the answers it states
+(:mod:`lizard_mj.verdicts`). :func:`publish` copies them into ``docs/``.
 """
 
 from __future__ import annotations
@@ -12,10 +13,10 @@ import re
 import shutil
 from pathlib import Path
 
-from lizard_mj import paper
+from lizard_mj import paper, verdicts
 from lizard_mj.learn import section
 from lizard_mj.outputs import write_atomic
-from lizard_mj.records import versions
+from lizard_mj.records import to_json, versions
 from lizard_mj.report_sections import (  # noqa: F401
     _crosscheck_section,
     _diff,
@@ -58,8 +59,13 @@ def write_report(
     timings: dict | None = None,
     command: list[str] | None = None,
     backend: str = "threads",
+    settings: dict | None = None,
 ) -> Path:
-    """Read the results in ``out`` and write ``out/report.md``."""
+    """Read the results in ``out`` and write ``out/report.md`` and ``out/verdicts.json``.
+
+    ``settings``: the run's grid sizes and budgets (:data:`lizard_mj.reproduce.QUICK` or
+    ``FULL``), recorded with the answers.
+    """
     from lizard_mj.store import read_table
 
     TABLE5, FIG13_PAPER = paper.TABLE5, paper.FIG13_PAPER
@@ -302,17 +308,40 @@ def write_report(
         lines.append("")
     lines.append("Versions: " + ", ".join(f"{k} {v}" for k, v in versions().items()) + ".")
     lines.append("")
+    text = "\n".join(lines)
+    found = verdicts.of_report(text)
+    rec = {
+        "quick": quick,
+        "settings": settings,
+        "verdicts": found,
+        "questions": {k: verdicts.QUESTIONS[k] for k in found},
+        "versions": versions(),
+        "command": command,
+    }
+    write_atomic(out / VERDICTS, to_json(rec))
     path = out / "report.md"
-    write_atomic(path, "\n".join(lines))
+    write_atomic(path, text)
     return path
+
+
+#: The answers file beside ``report.md``, and the quick run's published copy in ``docs/``.
+VERDICTS, QUICK_VERDICTS = "verdicts.json", "results/verdicts_quick.json"
 
 
 def publish(out: Path, docs: Path) -> Path:
     """Copy ``out/report.md`` to ``docs/results.md``, its figures to ``docs/results/``.
 
     Image links are rewritten to the copies; the markdown is written last, whole, with the
-    learning section of the page it replaces (:mod:`lizard_mj.learn.section`).
+    learning section of the page it replaces (:mod:`lizard_mj.learn.section`). A quick run's
+    report does not replace the full study's: only its answers are published, as
+    ``docs/results/verdicts_quick.json`` (a test holds them to the full study's).
     """
+    rec = _read_json(out / VERDICTS) or {}
+    if rec.get("quick"):
+        path = docs / QUICK_VERDICTS
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(path, to_json(rec))
+        return path
     text = (out / "report.md").read_text()
     figs = docs / "results"
     figs.mkdir(parents=True, exist_ok=True)

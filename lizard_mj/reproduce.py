@@ -22,13 +22,16 @@ from lizard_mj.outputs import write_atomic
 from lizard_mj.records import command_line, to_json, versions, writable_dir
 from lizard_mj.report import read_crosscheck, write_report
 
+#: The quick run (``make run``). Fig 13 keeps the sweep's default budget: at 60 evaluations a
+#: search its two passes gave opposite trends (not settled), at 200 each pass gives the
+#: full study's rising stride (docs/results/verdicts_quick.json; a test holds its answers).
 QUICK = {
     "theory_variants": "a",
     "budget": 300,
     "fig10_amplitudes": (10.0, 40.0),
     "fig10_resolution": 8,
     "fig13_amplitudes": (2.0, 10.0, 20.0, 30.0, 40.0),
-    "fig13_budget": 60,
+    "fig13_budget": defaults.FIG13["budget"],
 }
 FULL = {
     "theory_variants": "all",
@@ -337,4 +340,11 @@ def reproduce(
             print(f"[{i}/{len(STAGES)}] {stage.title(ctx)}", flush=True)
         stage.run(ctx)
         timings[stage.key] = time.perf_counter() - t
-    return write_report(out, quick=quick, timings=timings, command=ctx.command, backend=backend)
+    return write_report(
+        out,
+        quick=quick,
+        timings=timings,
+        command=ctx.command,
+        backend=backend,
+        settings=ctx.mode,
+    )

@@ -1,10 +1,13 @@
 """report.md and its publication as docs/results.md."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 
 from lizard_mj import report
+
+DOCS = Path(__file__).resolve().parent.parent / "docs"
 
 
 def test_publish_copies_every_figure_and_rewrites_its_link(tmp_path):
@@ -162,7 +165,7 @@ def test_a_fig13_trend_is_stated_only_where_each_pass_alone_agrees():
     assert (
         text.startswith("Not settled") and "+0.41 in pass 2" in text and "200 evaluations" in text
     )
-    # the quick reproduce's sweep (fig13 --amplitudes 2 10 20 30 40 --budget 60): kept points
+    # 60 evaluations a search (fig13 --amplitudes 2 10 20 30 40 --budget 60): kept points
     # fall, the passes alone rise and fall
     falls = {"rho": -0.6, "p": 0.28, "first": 211.0, "last": 173.8}
     quick = trend_settled(
@@ -171,3 +174,53 @@ def test_a_fig13_trend_is_stated_only_where_each_pass_alone_agrees():
     assert quick["settled"] is False and fig13_verdict(falls, quick, 60).startswith("Not settled")
     one = trend_settled({"stride_length_mm": L}, {})
     assert one["settled"] is None and fig13_verdict(L, one, 200).startswith("Yes")
+
+
+def test_a_report_s_answers_read_back_from_its_text():
+    """verdicts.of_report reads each question's answer from the report's own lines."""
+    from lizard_mj import verdicts
+
+    text = "\n".join(
+        [
+            "| 3-link (a): S-shaped undulation | yes | yes | no |  |",
+            "| Eq 21 cost, our CMA-ES optimum (N² m²) | not given | n/a | 0.5 | × 1.020 of the "
+            "authors' preset |",
+            "| Fig 10: cost change with waist amplitude / with tail amplitude (panel means) | "
+            "> 1 (waist dominates) | n/a | 0.80 | disagrees |",
+            "| Fig 10: cost spread over waist phase / over tail phase (40°/40° panel) | > 1 "
+            "(waist dominates) | n/a | 1.61 | agrees |",
+            "**Does the torque-minimising stride lengthen with body undulation at a held 4 m/s?"
+            "** Weakly: it tends to lengthen",
+        ]
+    )
+    assert verdicts.of_report(text) == {
+        "s_shape": "no",
+        "optimum_lowers_cost": "not lower",
+        "fig10_waist_amplitude": "disagrees",
+        "fig10_waist_phase": "agrees",
+        "fig13_stride_lengthens": "weakly",
+    }
+    full = dict(verdicts.of_report(text), fig13_stride_lengthens="yes")
+    quick = dict(full, fig13_stride_lengthens="not settled")
+    assert verdicts.disagreements(quick, full) == []
+    wrong = verdicts.disagreements(dict(quick, s_shape="yes"), full)
+    assert len(wrong) == 1 and wrong[0].startswith("s_shape: the quick run answers 'yes'")
+    missing = verdicts.disagreements({k: v for k, v in quick.items() if k != "s_shape"}, full)
+    assert missing == ["s_shape: the quick run does not answer it (the full study: no)"]
+
+
+def test_the_quick_report_answers_as_the_full_study():
+    """The quick reproduce (make run) states each answer as the full study (docs/results.md)
+    does, or says its budget cannot settle it; its answers are published with the settings
+    they were made with (`lizard-mj reproduce --out results --quick --docs docs`), which
+    must be today's quick settings."""
+    from lizard_mj import reproduce, verdicts
+
+    full_text = (DOCS / "results.md").read_text(encoding="utf-8")
+    assert "Mode: full." in full_text
+    full = verdicts.of_report(full_text)
+    assert set(full) == set(verdicts.QUESTIONS)
+    quick = json.loads((DOCS / report.QUICK_VERDICTS).read_text(encoding="utf-8"))
+    assert quick["quick"] is True
+    assert quick["settings"] == json.loads(json.dumps(reproduce.QUICK))
+    assert verdicts.disagreements(quick["verdicts"], full) == []
