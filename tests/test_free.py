@@ -180,3 +180,72 @@ def test_a_free_search_can_hold_the_body_straight(tmp_path):
     assert rec["body"] == "straight"
     p = rec["params"]
     assert p["waist_amplitude"] == p["tail_amplitude"] == 0.0
+
+
+def test_sweep_fig10_trunk_free_maps_eq21_and_the_residual_effort(tmp_path):
+    """A coarse free-trunk Fig 10: each point is the free trunk's own measurement of that gait,
+    a zero-amplitude panel is one gait at every phase, and R gets its own summary."""
+    from lizard_mj.biomech import free_study
+    from lizard_mj.biomech.sweeps import fig10_vector
+    from lizard_mj.store import read_table
+
+    out = tmp_path / "f10"
+    argv = ["sweep", "fig10", "--trunk", "free", "--resolution", "2", "--amplitudes", "0", "40"]
+    argv += ["--timestep", str(STEP), "--backend", "threads", "--workers", "2"]
+    assert main([*argv, "--out", str(out), "--quiet"]) == 0
+    rows, meta = read_table(out / "fig10.parquet")
+    assert len(rows) == 16 and all(r["ok"] for r in rows)
+    assert meta["model"]["trunk"] == "free" and meta["evaluation"]["trunk"] == "free"
+    still = [r for r in rows if r["waist_amplitude_deg"] == r["tail_amplitude_deg"] == 0.0]
+    assert len({r["cost_eq21"] for r in still}) == 1  # no motion: the phases are one gait
+    for r in rows:
+        assert r["residual_effort"] >= 0 and 0 <= r["contact_share"] <= 1
+        parts = r["cost_waist"] + r["cost_tail"] + r["cost_legs"]
+        assert parts == pytest.approx(r["cost_eq21"], rel=1e-12)
+    r = rows[-1]
+    sim = FreeSim(timestep=STEP)
+    run = sim.run(gait.GaitParams.from_vector(fig10_vector(gait.preset("authors").vector(), r)))
+    assert free_study.measure(sim, run)["cost_eq21"] == r["cost_eq21"]
+    s = json.loads((out / "fig10_summary.json").read_text())
+    assert s["residual_effort"]["amplitude_effect"]["waist_over_tail"] > 0
+    assert "timestep_check" not in s and "warm_start_check" not in s
+
+
+@pytest.mark.parametrize(
+    ("extra", "says"),
+    [
+        (["fig13", "--trunk", "free", "--no-warm-start"], "fig10 only"),
+        (["fig10", "--mu", "2"], "--trunk free only"),
+        (["fig10", "--trunk", "free", "--mu", "0"], "--mu"),
+        (["fig10", "--trunk", "free", "--stance", "connect"], "--stance weld"),
+        (["fig10", "--trunk", "free", "--no-warm-start"], "--no-warm-start"),
+    ],
+)
+def test_bad_free_trunk_sweep_input_is_one_line(extra, says, tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["sweep", *extra, "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("lizard-mj: error:"), err
+    assert says in err[-1]
+    assert not out.exists()
+
+
+def test_sweep_fig13_trunk_free_minimises_eq21_plus_the_residual_cost(tmp_path):
+    """Each amplitude's free-trunk search keeps the gait of least Eq 21 + w R + speed penalty,
+    and its row carries R and w R beside Eq 21."""
+    from lizard_mj.biomech.optimize import SpeedHold, objective
+    from lizard_mj.store import read_table
+
+    out = tmp_path / "f13"
+    argv = ["sweep", "fig13", "--trunk", "free", "--amplitudes", "10", "20", "--budget", "9"]
+    argv += ["--passes", "1", "--timestep", str(STEP), "--workers", "2"]
+    assert main([*argv, "--out", str(out), "--quiet"]) == 0
+    rows, meta = read_table(out / "fig13.parquet")
+    assert meta["model"]["trunk"] == "free" and meta["model"]["residual_weight"] > 0
+    assert [r["amplitude_deg"] for r in rows] == [10.0, 20.0]
+    for r in rows:
+        assert r["ok"] and r["residual_effort"] > 0
+        w = meta["model"]["residual_weight"]
+        assert r["residual_cost"] == pytest.approx(w * r["residual_effort"], rel=1e-12)
+        assert r["objective"] == objective({**r, "ok": True}, SpeedHold())
+        assert r["objective"] > r["cost_eq21"]

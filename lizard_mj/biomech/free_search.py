@@ -21,19 +21,20 @@ import multiprocessing as mp
 import os
 import sys
 import time
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import cma
 import numpy as np
 from tqdm import tqdm
 
-from lizard_mj import defaults
+from lizard_mj import defaults, paper
 from lizard_mj.biomech import free_study
 from lizard_mj.biomech.free import FreeSim
-from lizard_mj.biomech.gait import GaitParams, preset
-from lizard_mj.biomech.model import morphology
+from lizard_mj.biomech.gait import GaitConfig, GaitParams, preset
+from lizard_mj.biomech.model import COST_JOINTS, morphology
 from lizard_mj.biomech.optimize import FAIL_COST, SpeedHold, param_bounds, time_to_within
-from lizard_mj.biomech.parallel import worker_init
+from lizard_mj.biomech.parallel import RESULT_KEYS, worker_init
 from lizard_mj.errors import LizardInputError
 from lizard_mj.outputs import OutputSet
 from lizard_mj.records import versions
@@ -73,6 +74,110 @@ def residual_effort(sim: FreeSim, run, wrench: tuple | None = None) -> float:
     force, moment = wrench if wrench is not None else free_study.residual_wrench(sim, run)
     h = float(run.com[run.window][:, 2].mean())
     return float(np.mean((force[:, 2] * h) ** 2 + (moment**2).sum(axis=1)))
+
+
+#: What a free-trunk sweep point records beyond the rail's
+#: :data:`~lizard_mj.biomech.parallel.RESULT_KEYS`: R (N^2 m^2), the left foot's share of the
+#: period on the ground, the residual servos' vertical force peak (body weights).
+FREE_KEYS = ("residual_effort", "contact_share", "residual_vertical_peak_bw")
+
+
+@dataclass(frozen=True)
+class FreeEvalSpec:
+    """What a sweep's worker needs to build a free-trunk simulator (picklable, hashable).
+
+    Attributes:
+        morphology: Morphology name.
+        timestep: Step (s); None keeps the model's 1e-5 s.
+        mu: Friction coefficient of the ground.
+        residual_weight: w of the search's f = Eq 21 + w R + speed penalty
+            (:func:`~lizard_mj.biomech.optimize.objective` adds ``residual_cost`` = w R).
+        period: Stride period T (s) of a gait without one of its own.
+    """
+
+    morphology: str = "paper"
+    timestep: float | None = None
+    mu: float = defaults.FREE_GROUND["mu"]
+    residual_weight: float = defaults.FREE_SEARCH["residual_weight"]
+    period: float = paper.GAIT_PERIOD
+
+    def morph(self):
+        """The :class:`~lizard_mj.biomech.model.Morphology` named by this spec."""
+        return morphology(self.morphology)
+
+    def build(self) -> FreePoint:
+        """A fresh free-trunk simulator behind the sweeps' ``evaluate``."""
+        from lizard_mj.mjutil import quiet_mujoco
+
+        quiet_mujoco()  # workers: failed gaits are results, not prints
+        sim = FreeSim(
+            self.morph(), GaitConfig(period=self.period), timestep=self.timestep, mu=self.mu
+        )
+        return FreePoint(sim, self.residual_weight)
+
+    def as_dict(self) -> dict:
+        """Field name -> value, and the trunk."""
+        return {"trunk": "free", **asdict(self)}
+
+    def evaluation(self) -> dict:
+        """How a point is evaluated, as a sweep records it."""
+        return {
+            "trunk": "free",
+            "run": "the rail's periodic state, then the gait's periods on the free trunk with "
+            "the residual servos at their full gains; the last period measured",
+            "residual_scale": 1.0,
+            "fall": f"trunk roll or pitch past {defaults.FREE_FALL_TILT_DEG:g} deg, or the trunk "
+            "on the ground: the point is not runnable",
+        }
+
+
+class FreePoint:
+    """A free-trunk gait as a sweep evaluates it: Eq 21, its split, R and the ground share.
+
+    ``residual_cost`` (w R) is what a search adds to Eq 21 (:mod:`.optimize`'s ``objective``).
+    """
+
+    result_keys = (*RESULT_KEYS, *FREE_KEYS, "residual_cost")
+
+    def __init__(self, sim: FreeSim, residual_weight: float) -> None:
+        self.sim = sim
+        self.residual_weight = residual_weight
+
+    def evaluate(self, params: GaitParams, chain=None) -> dict[str, float]:
+        """The point's numbers (``chain`` is not used: every point runs from the rail's state).
+
+        Raises:
+            LizardInputError: the plan refuses the gait, or the lizard falls.
+        """
+        sim = self.sim
+        run = sim.run(params, residual_scale=1.0)
+        if run.fell_at is not None:
+            raise LizardInputError(f"the free trunk fell: {run.fall_reason}")
+        met = free_study.measure(sim, run)
+        wrench = free_study.residual_wrench(sim, run)
+        cols = [sim.model.actuator(n).id for n in COST_JOINTS]
+        sq = (run.act_force[run.window][:, cols] ** 2).mean(axis=0)
+        per = dict(zip(COST_JOINTS, sq, strict=True))
+        period = sim.rail.cfg.period
+        return {
+            "cost_eq21": met["cost_eq21"],
+            "cost_waist": float(per["waist"]),
+            "cost_tail": float(per["tail"]),
+            "cost_legs": float(sum(v for j, v in per.items() if j not in ("waist", "tail"))),
+            "speed_m_s": met["speed_m_s"],
+            "stride_length_mm": met["speed_m_s"] * period * 1e3,
+            "stride_duration_ms": period * 1e3,
+            "stride_frequency_hz": 1.0 / period,
+            "duty_factor": met["duty_factor"],
+            "flight_share": met["flight_share"],
+            "hip_height_mm": met["hip_height_mm"],
+            "residual_effort": (effort := residual_effort(sim, run, wrench)),
+            "residual_cost": self.residual_weight * effort,
+            "contact_share": met["contact_share"],
+            "residual_vertical_peak_bw": free_study.residuals(sim, run, wrench)[
+                "vertical_force_bw"
+            ]["peak"],
+        }
 
 
 _WORKER: dict = {}

@@ -72,10 +72,17 @@ class SpeedHold:
 
 
 def objective(result: dict, hold: SpeedHold) -> float:
-    """The minimised value f (N^2 m^2) of one evaluation result."""
+    """The minimised value f (N^2 m^2) of one evaluation result.
+
+    Eq 21 plus the speed penalty; on the free trunk also the result's ``residual_cost``
+    (w R, :class:`~lizard_mj.biomech.free_search.FreePoint`).
+    """
     if not result.get("ok"):
         return FAIL_COST
-    return float(result["cost_eq21"]) + hold.penalty(float(result["speed_m_s"]))
+    cost = float(result["cost_eq21"])
+    if "residual_cost" in result:
+        cost += float(result["residual_cost"])
+    return cost + hold.penalty(float(result["speed_m_s"]))
 
 
 def param_bounds(model, period: bool = False) -> tuple[np.ndarray, np.ndarray]:

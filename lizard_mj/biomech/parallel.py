@@ -114,6 +114,12 @@ class EvalSpec:
         """Field name -> value."""
         return asdict(self)
 
+    def evaluation(self) -> dict:
+        """How a point is evaluated, as a sweep records it (:func:`.window.rule`)."""
+        from lizard_mj.biomech import window
+
+        return window.rule()
+
 
 def evaluate_point(sim, x: Sequence[float], chain=None) -> dict:
     """Evaluate the Table 4 vector ``x`` (rad; a tenth value is ``period_s``, s) on ``sim``.
@@ -121,12 +127,13 @@ def evaluate_point(sim, x: Sequence[float], chain=None) -> dict:
     With ``chain`` (:class:`~lizard_mj.biomech.warm.Chain`), the run starts warm where the
     chain can predict its state. A failed gait gives ``ok=False`` (and restarts the chain).
     """
+    keys = getattr(sim, "result_keys", RESULT_KEYS)
     try:
         out = sim.evaluate(GaitParams.from_vector(x), chain)
-        out = {k: float(out[k]) for k in RESULT_KEYS}
+        out = {k: float(out[k]) for k in keys}
         out.update(ok=True, error="")
     except LizardInputError as e:
-        out = dict.fromkeys(RESULT_KEYS, math.nan)
+        out = dict.fromkeys(keys, math.nan)
         out.update(ok=False, error=str(e))
         if chain is not None:
             chain.reset()

@@ -33,7 +33,7 @@ from tqdm import tqdm
 
 from lizard_mj import defaults, interrupts
 from lizard_mj.biomech import optimize as opt
-from lizard_mj.biomech import warm, window
+from lizard_mj.biomech import warm
 from lizard_mj.biomech.gait import (
     FREE_PERIOD_NAMES,
     PARAM_NAMES,
@@ -119,7 +119,7 @@ def _meta(kind: str, evaluator: Evaluator, settings: dict, command: list[str] | 
         "sweep": kind,
         "settings": settings,
         "model": evaluator.spec.as_dict(),
-        "evaluation": window.rule(),
+        "evaluation": evaluator.spec.evaluation(),
         "versions": versions(),
         "command": command if command is not None else sys.argv,
         "backend": evaluator.backend,
@@ -150,6 +150,10 @@ def run_fig10(
     ``check_points`` grid points spread over the sweep are run again at ``check_timestep``
     (the model's own 1e-5 s) and the summary says how far the sweep's costs are from those
     (``timestep_check``), so a sweep at a coarser step states its own error.
+
+    On the free trunk (an evaluator of :class:`~.free_search.FreeEvalSpec`) the summary's
+    ``residual_effort`` is the same summary of the residual servos' effort R in place of
+    Eq 21 (what the trunk needs from outside).
 
     Returns a summary: points, failed, the cheapest point per panel, wall time.
     """
@@ -210,6 +214,10 @@ def run_fig10(
     with OutputSet(out) as files:
         rows = store.finish({"wall_s_last_run": wall, "computed_last_run": computing}, files)
         summary = fig10_summary(rows)
+        if any("residual_effort" in r for r in rows):  # the free trunk: R's map too
+            summary["residual_effort"] = fig10_summary(
+                [{**r, "cost_eq21": r["residual_effort"]} for r in rows]
+            )
         summary.update(points=len(pts), computed=computing, wall_s=wall, table=store.final.name)
         summary["timestep_s"] = evaluator.spec.timestep  # None: the model's own step
         summary["versions"] = versions()
@@ -427,6 +435,7 @@ def run_fig13(
                     **r.params(),
                     "objective": r.f,
                     **{k: r.result.get(k, math.nan) for k in RESULT_KEYS},
+                    **{k: v for k, v in r.result.items() if k not in (*RESULT_KEYS, "ok", "error")},
                     "ok": bool(r.result.get("ok", False)),
                     "evaluations": r.evaluations,
                     "wall_s": r.wall_s,

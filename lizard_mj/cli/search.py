@@ -7,6 +7,7 @@ Thin commands over :mod:`lizard_mj.biomech.search`, :mod:`lizard_mj.biomech.swee
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -192,8 +193,26 @@ def add_parsers(sub) -> None:
         "points start on the state their neighbours predict, about half the steps; the "
         "summary's warm_start_check gives the cost difference, within 0.1 %%)",
     )
+    s.add_argument(
+        "--trunk",
+        choices=("rail", "free"),
+        default="rail",
+        help="'rail', the paper's model (the default); 'free', the lizard carrying its own "
+        "weight on a floor that only pushes, the residual servos at full gains, every gait "
+        "from the rail's periodic state: the table gains residual_effort R (N^2 m^2) and "
+        "fig13's searches minimise Eq 21 + w R + the speed penalty (w "
+        f"{defaults.FREE_SEARCH['residual_weight']:g}, optimize --trunk free's); the time "
+        "step defaults to 1e-5 s",
+    )
+    s.add_argument(
+        "--mu",
+        type=number("--mu"),
+        default=None,
+        help=f"--trunk free: friction coefficient of the ground (> 0; default "
+        f"{defaults.FREE_GROUND['mu']:g})",
+    )
     add_speed(s, unset=True)
-    _add_engine(s, "2e-5 for fig10 (T/1500; docs/models.md), 1e-5 for fig13")
+    _add_engine(s, "2e-5 for fig10 (T/1500; docs/models.md), 1e-5 for fig13 and fig10 --trunk free")
 
     r = sub.add_parser(
         "reproduce",
@@ -217,7 +236,8 @@ def add_parsers(sub) -> None:
         default=None,
         metavar="DIR",
         help="also publish the report as DIR/results.md with its figures in "
-        "DIR/results/ (the project's docs/results.md is made this way)",
+        "DIR/results/ (the project's docs/results.md is made this way); with --quick only "
+        "its answers, as DIR/results/verdicts_quick.json",
     )
     r.add_argument(
         "--crosscheck",
@@ -354,8 +374,32 @@ SWEEP_FLAGS = {
 }
 
 
+def _free_spec(args):
+    """The free trunk's evaluation of ``sweep --trunk free`` (rail-only flags refused)."""
+    from lizard_mj.biomech.free_search import FreeEvalSpec
+
+    for flag, value, default in (
+        ("--grm-at", args.grm_at, defaults.GRM_PLACES[0]),
+        ("--stance", args.stance, defaults.STANCE_MODELS[0]),
+        ("--yaw-hold", args.yaw_hold, defaults.YAW_HOLDS[0]),
+    ):
+        if value != default:
+            raise LizardInputError(f"sweep --trunk free takes {flag} {default} only")
+    if getattr(args, "no_warm_start", False):
+        raise LizardInputError(
+            "--no-warm-start is for the rail: sweep fig10 --trunk free runs every point from "
+            "the rail's periodic state"
+        )
+    mu = defaults.FREE_GROUND["mu"] if args.mu is None else args.mu
+    if not (math.isfinite(mu) and mu > 0):
+        raise LizardInputError(f"--mu must be a finite number > 0, got {mu:g}")
+    return FreeEvalSpec(morphology=args.morphology, timestep=args.timestep, mu=mu)
+
+
 def _sweep_flags(args) -> None:
     """Refuse the other sweep's flags (never silently ignore them); fill in the defaults."""
+    if args.mu is not None and args.trunk != "free":
+        raise LizardInputError("--mu is for --trunk free only")
     other = "fig13" if args.figure == "fig10" else "fig10"
     for name in SWEEP_FLAGS[other]:
         if getattr(args, name) is not None:
@@ -379,7 +423,8 @@ def cmd_sweep(args) -> int:
     out = args.out
     command = command_line()
     if args.figure == "fig10":
-        spec = _spec(args, 2e-5)
+        free = args.trunk == "free"
+        spec = _free_spec(args) if free else _spec(args, 2e-5)
         _check_timestep(spec)
         amps = args.amplitudes or sweeps.FIG10_AMPLITUDES_DEG
         with Evaluator(spec, args.backend, args.workers, args.address) as ev:
@@ -393,7 +438,8 @@ def cmd_sweep(args) -> int:
                 progress=not args.quiet,
                 command=command,
                 flush_every_s=args.flush_every,
-                warm_start=not args.no_warm_start,
+                warm_start=not (args.no_warm_start or free),
+                check_timestep=None if free else 1e-5,
             )
         if not args.quiet:
             print(
@@ -403,7 +449,7 @@ def cmd_sweep(args) -> int:
             )
             print(f"wrote {s['table']} and {out / 'fig10.png'}")
         return 0
-    spec = _spec(args, None)
+    spec = _free_spec(args) if args.trunk == "free" else _spec(args, None)
     _check_timestep(spec)
     amps = args.amplitudes or sweeps.FIG13_AMPLITUDES_DEG
     with Evaluator(spec, args.backend, args.workers, args.address) as ev:
