@@ -212,6 +212,22 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
             ["optimize", "--trunk", "free", "--polish", "--out", o],
             {},
         ),
+        ("rail sweep given --mu", ["sweep", "fig10", "--mu", "2", "--out", o], {}),
+        (
+            "free-trunk sweep, mu 0",
+            ["sweep", "fig10", "--trunk", "free", "--mu", "0", "--out", o],
+            {},
+        ),
+        (
+            "free-trunk sweep, a connect stance",
+            ["sweep", "fig10", "--trunk", "free", "--stance", "connect", "--out", o],
+            {},
+        ),
+        (
+            "free-trunk fig13 given --no-warm-start",
+            ["sweep", "fig13", "--trunk", "free", "--no-warm-start", "--out", o],
+            {},
+        ),
         (
             "crosscheck --no-gaits without --fig10",
             ["crosscheck", "--authors-repo", str(f["fakerepo"]), "--no-gaits", "--out", o],

@@ -219,7 +219,9 @@ def verdict(folders: list[Path]) -> list[str]:
         "gait that keeps its stride with no residual at all (a periodic orbit, or a balance "
         "feedback whose torque counts in Eq 21) is still to find. The paper's question (i) is "
         "asked above of gaits that still lean on their residuals; (ii), whether the stride "
-        "lengthens with the undulation, and (iii), waist against tail, are not asked yet."
+        "lengthens with the undulation, and (iii), waist against tail, are asked of such "
+        "gaits in [free_trunk_sweeps.md](free_trunk_sweeps.md) (`lizard-mj sweep fig13|fig10 "
+        "--trunk free`)."
     )
     return out
 

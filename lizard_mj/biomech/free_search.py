@@ -33,7 +33,13 @@ from lizard_mj.biomech import free_study
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.biomech.gait import GaitConfig, GaitParams, preset
 from lizard_mj.biomech.model import COST_JOINTS, morphology
-from lizard_mj.biomech.optimize import FAIL_COST, SpeedHold, param_bounds, time_to_within
+from lizard_mj.biomech.optimize import (
+    FAIL_COST,
+    SpeedHold,
+    objective,
+    param_bounds,
+    time_to_within,
+)
 from lizard_mj.biomech.parallel import RESULT_KEYS, worker_init
 from lizard_mj.errors import LizardInputError
 from lizard_mj.outputs import OutputSet
@@ -41,27 +47,19 @@ from lizard_mj.records import versions
 
 
 def evaluate(sim: FreeSim, x, hold: SpeedHold, residual_weight: float) -> dict:
-    """One free-trunk evaluation of a Table 4 vector (rad; a tenth value is the period, s)."""
+    """One free-trunk evaluation of a Table 4 vector (rad; a tenth value is the period, s).
+
+    ``f`` = Eq 21 + w R + the speed penalty (:func:`~.optimize.objective`).
+    """
     try:
-        params = GaitParams.from_vector(x)
-        run = sim.run(params, residual_scale=1.0)
+        r = FreePoint(sim, residual_weight).evaluate(GaitParams.from_vector(x))
     except LizardInputError as exc:
         return {"ok": False, "error": str(exc), "f": FAIL_COST}
-    if run.fell_at is not None:
-        return {"ok": False, "error": run.fall_reason, "f": FAIL_COST}
-    met = free_study.measure(sim, run)
-    wrench = free_study.residual_wrench(sim, run)
-    res = free_study.residuals(sim, run, wrench)
-    effort = residual_effort(sim, run, wrench)
-    f = met["cost_eq21"] + residual_weight * effort + hold.penalty(met["speed_m_s"])
+    keys = ("cost_eq21", "residual_effort", "speed_m_s", "contact_share")
     return {
         "ok": True,
-        "f": float(f),
-        "cost_eq21": met["cost_eq21"],
-        "residual_effort": effort,
-        "speed_m_s": met["speed_m_s"],
-        "contact_share": met["contact_share"],
-        "residual_vertical_peak_bw": res["vertical_force_bw"]["peak"],
+        "f": objective({**r, "ok": True}, hold),
+        **{k: r[k] for k in (*keys, "residual_vertical_peak_bw")},
     }
 
 
