@@ -254,8 +254,8 @@ def bench_free(repeats: int) -> dict:
 
     sim = FreeSim()
     params = bgait.preset("authors")
-    rail, k0, qpos0, qvel0 = sim.start_state(params)
-    sim.run_from(rail.plan, k0, qpos0, qvel0, params)  # warm up, record the inputs
+    plan, k0, qpos0, qvel0 = sim.start_state(params)
+    sim.run_from(plan, k0, qpos0, qvel0, params)  # warm up, record the inputs
     init, control = sim.last_inputs
     m, d = sim.model, mujoco.MjData(sim.model)
     spec = int(mujoco.mjtState.mjSTATE_CTRL)
@@ -264,7 +264,7 @@ def bench_free(repeats: int) -> dict:
         rollout.rollout(m, d, init[None], control[None], control_spec=spec)
 
     def free_part() -> None:
-        sim.run_from(rail.plan, k0, qpos0, qvel0, params)
+        sim.run_from(plan, k0, qpos0, qvel0, params)
 
     def whole() -> None:
         sim.rail.forget_plans()  # a fresh gait's plan, as in bench_gait
@@ -339,7 +339,7 @@ def write_performance(res: dict, path: Path) -> None:
         "x",
     )
     add(
-        "free-trunk gait with its start (the rail's run of the gait) / raw rollout",
+        "free-trunk gait with its start (the rail's three periods before it) / raw rollout",
         res.get("free_gait_with_start_ratio_vs_rollout"),
         "x",
     )

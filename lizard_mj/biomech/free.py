@@ -195,14 +195,21 @@ class FreeSim:
         m.actuator_biasprm[self.residual_act] = self._base_residual[1] * scale
 
     def start_state(self, params: GaitParams):
-        """The rail's run of the gait, and its state at its last period's first step."""
-        rail = self.rail.run(params, inverse=False)
-        k0 = rail.window.start
+        """The rail's plan of the gait and its run's state at its last period's first step.
+
+        Returns the plan, that step ``k0`` and the free model's qpos and qvel there. The
+        rail's run stops at ``k0``: the steps before it are those of its whole run, bit for bit.
+        """
+        params.validate()
+        plan = self.rail.plan(params)
+        k0 = self.rail.window.start
+        start = self.rail.forward(plan, k0 + 1).start[k0]
+        nq, nv = self.rail.model.nq, self.rail.model.nv
         qpos = np.zeros(self.model.nq)
         qvel = np.zeros(self.model.nv)
-        qpos[self.qmap] = rail.qpos[k0]
-        qvel[self.vmap] = rail.qvel[k0]
-        return rail, k0, qpos, qvel
+        qpos[self.qmap] = start[1 : 1 + nq]
+        qvel[self.vmap] = start[1 + nq : 1 + nq + nv]
+        return plan, k0, qpos, qvel
 
     def run(
         self, params: GaitParams, *, residual_scale: float = 1.0, periods: int | None = None
@@ -213,8 +220,8 @@ class FreeSim:
         it fell, at the step it fell.
         """
         t0 = time.perf_counter()
-        rail, k0, qpos0, qvel0 = self.start_state(params)
-        return self.run_from(rail.plan, k0, qpos0, qvel0, params, residual_scale, periods, t0)
+        plan, k0, qpos0, qvel0 = self.start_state(params)
+        return self.run_from(plan, k0, qpos0, qvel0, params, residual_scale, periods, t0)
 
     def run_from(
         self,
