@@ -126,6 +126,8 @@ def evaluate_point(sim, x: Sequence[float], chain=None) -> dict:
 
     With ``chain`` (:class:`~lizard_mj.biomech.warm.Chain`), the run starts warm where the
     chain can predict its state. A failed gait gives ``ok=False`` (and restarts the chain).
+    The keys are :data:`RESULT_KEYS`, or the simulator's own ``result_keys`` where it has
+    them (the free trunk's, :class:`~lizard_mj.biomech.free_search.FreePoint`).
     """
     keys = getattr(sim, "result_keys", RESULT_KEYS)
     try:
