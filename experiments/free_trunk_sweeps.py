@@ -145,14 +145,33 @@ def fig13_section(rail: Path, free: Path) -> list[str]:
         trend, s, meta, _ = trends[trunk]
         settled = s.get("stride_trend_settled") or {}
         L = trend["stride_length_mm"]
-        verdict = fig13_verdict(L, settled, meta["settings"]["budget_per_amplitude"])
+        budget = meta["settings"]["budget_per_amplitude"]
+        passes = ", ".join(f"{v:+.2f}" for v in settled.get("rho_by_pass", {}).values())
+        if settled.get("settled") is False:
+            verdict = (
+                f"Not settled at {budget} evaluations a search: the kept points' stride "
+                f"{settled['kept']} (ρ {L['rho']:+.2f}), but each pass alone gives ρ {passes}, "
+                f"and the rule asks each for the same direction ({settled['rule']})"
+            )
+        else:
+            verdict = fig13_verdict(L, settled, budget) + f" (each pass alone ρ {passes})"
         out.append(
-            f"* **{trunk}:** {verdict}. Stride Spearman ρ {L['rho']:+.2f} "
-            f"({_f(L['first'], 4)} → {_f(L['last'], 4)} mm); each pass alone "
-            + ", ".join(f"{v:+.2f}" for v in settled.get("rho_by_pass", {}).values())
-            + "."
+            f"* **{trunk}:** {verdict}. Stride {_f(L['first'], 4)} → {_f(L['last'], 4)} mm, "
+            f"Spearman ρ {L['rho']:+.2f}."
         )
-    out.append("")
+    t, _, _, kept = trends["free"]
+    P = t["period_s"]
+    share = max(r["contact_share"] for r in kept)
+    out += [
+        "",
+        f"On the free trunk the searches' gaits keep a hind foot on the ground at most "
+        f"{100 * share:.1f} % of the period; from {kept[0]['amplitude_deg']:g}° to "
+        f"{kept[-1]['amplitude_deg']:g}° their period goes {1e3 * P['first']:.1f} → "
+        f"{1e3 * P['last']:.1f} ms and R {_f(kept[0]['residual_effort'])} → "
+        f"{_f(kept[-1]['residual_effort'])} N² m². These are gaits the residual servos carry: "
+        "the answer is that of such gaits, not yet of a lizard that carries itself.",
+        "",
+    ]
     return out
 
 
