@@ -224,3 +224,18 @@ def test_the_quick_report_answers_as_the_full_study():
     assert quick["quick"] is True
     assert quick["settings"] == json.loads(json.dumps(reproduce.QUICK))
     assert verdicts.disagreements(quick["verdicts"], full) == []
+
+
+def test_a_quick_run_publishes_its_answers_not_its_report(tmp_path):
+    """reproduce --quick --docs never replaces the full study's page: only verdicts_quick.json."""
+    out, docs = tmp_path / "run", tmp_path / "docs"
+    out.mkdir()
+    (out / "report.md").write_text("# quick\n")
+    rec = {"quick": True, "settings": {"budget": 1}, "verdicts": {"s_shape": "yes"}}
+    (out / report.VERDICTS).write_text(json.dumps(rec))
+    (docs / "results").mkdir(parents=True)
+    (docs / "results.md").write_text("# full\n")
+    path = report.publish(out, docs)
+    assert path == docs / report.QUICK_VERDICTS
+    assert json.loads(path.read_text()) == rec
+    assert (docs / "results.md").read_text() == "# full\n"
