@@ -140,6 +140,7 @@ class FreePoint:
     def __init__(self, sim: FreeSim, residual_weight: float) -> None:
         self.sim = sim
         self.residual_weight = residual_weight
+        self._cost_act = [sim.model.actuator(n).id for n in COST_JOINTS]
 
     def evaluate(self, params: GaitParams, chain=None) -> dict[str, float]:
         """The point's numbers (``chain`` is not used: every point runs from the rail's state).
@@ -153,8 +154,7 @@ class FreePoint:
             raise LizardInputError(f"the free trunk fell: {run.fall_reason}")
         met = free_study.measure(sim, run)
         wrench = free_study.residual_wrench(sim, run)
-        cols = [sim.model.actuator(n).id for n in COST_JOINTS]
-        sq = (run.act_force[run.window][:, cols] ** 2).mean(axis=0)
+        sq = (run.act_force[run.window][:, self._cost_act] ** 2).mean(axis=0)
         per = dict(zip(COST_JOINTS, sq, strict=True))
         period = sim.rail.cfg.period
         return {

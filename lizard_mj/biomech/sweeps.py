@@ -434,8 +434,8 @@ def run_fig13(
                     "period_s": period0,
                     **r.params(),
                     "objective": r.f,
-                    **{k: r.result.get(k, math.nan) for k in RESULT_KEYS},
-                    **{k: v for k, v in r.result.items() if k not in (*RESULT_KEYS, "ok", "error")},
+                    **dict.fromkeys(RESULT_KEYS, math.nan),  # a search with no result: NaN
+                    **{k: v for k, v in r.result.items() if k not in ("ok", "error")},
                     "ok": bool(r.result.get("ok", False)),
                     "evaluations": r.evaluations,
                     "wall_s": r.wall_s,

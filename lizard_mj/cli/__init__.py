@@ -1,7 +1,8 @@
 """``lizard-mj``: a thin command line over the library.
 
-One module per group of commands (:mod:`.theory`, :mod:`.gait`, :mod:`.search`,
-:mod:`.render`, :mod:`.crosscheck`, :mod:`.learn`), each adding its parsers and mapping its
+One module per group of commands (:mod:`.theory`, :mod:`.gait`, :mod:`.search`
+(optimize), :mod:`.sweep`, :mod:`.reproduce`, :mod:`.render`, :mod:`.crosscheck`,
+:mod:`.learn`), each adding its parsers and mapping its
 commands to functions that parse, check and call the library. Every error in the input comes
 out as one line on stderr and exit status 2.
 """
@@ -16,13 +17,13 @@ import threading
 from pathlib import Path
 
 from lizard_mj import interrupts
-from lizard_mj.cli import crosscheck, gait, learn, render, search, theory
+from lizard_mj.cli import crosscheck, gait, learn, render, reproduce, search, sweep, theory
 from lizard_mj.cli.common import Parser
 from lizard_mj.errors import LizardInputError, as_flags
 from lizard_mj.interrupts import Interrupted
 
 #: Command modules, in the order ``--help`` lists their commands.
-MODULES = (theory, gait, search, render, crosscheck, learn)
+MODULES = (theory, gait, search, sweep, reproduce, render, crosscheck, learn)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -116,3 +116,38 @@ def add_period(p: argparse.ArgumentParser, default: str) -> None:
         metavar="S",
         help=f"stride period in s, {PERIOD_RANGE} (default: {default})",
     )
+
+
+def add_engine(p: argparse.ArgumentParser, default_timestep: str) -> None:
+    """Where and on what model the gait evaluations run, and ``--quiet``."""
+    add_backend(p)
+    add_model(p, default_timestep)
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+
+
+def eval_spec(args, default_timestep: float | None):
+    """The rail model's :class:`~lizard_mj.biomech.parallel.EvalSpec` of the model options."""
+    from lizard_mj.biomech.model import morphology
+    from lizard_mj.biomech.parallel import EvalSpec
+
+    morphology(args.morphology)  # a clear error for an unknown name, before any worker
+    step = args.timestep if args.timestep is not None else default_timestep
+    return EvalSpec(
+        morphology=args.morphology,
+        grm_at=args.grm_at,
+        stance=args.stance,
+        yaw_hold=args.yaw_hold,
+        timestep=step,
+    )
+
+
+def speed_hold(args):
+    """The :class:`~lizard_mj.biomech.optimize.SpeedHold` of ``--speed`` and ``--speed-tol``."""
+    from lizard_mj.biomech.optimize import SpeedHold
+
+    return SpeedHold(target=args.speed, tol=args.speed_tol).validate()
+
+
+def check_timestep(spec) -> None:
+    """Build one simulator here: a bad time step is one clear error, not one per worker."""
+    spec.build()
