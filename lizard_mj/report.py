@@ -17,6 +17,7 @@ from lizard_mj import paper, verdicts
 from lizard_mj.learn import section
 from lizard_mj.outputs import write_atomic
 from lizard_mj.records import to_json, versions
+from lizard_mj.report_free import FREE_DIR, free_section
 from lizard_mj.report_sections import (  # noqa: F401
     _crosscheck_section,
     _diff,
@@ -248,6 +249,14 @@ def write_report(
             f"fig13{tag}/fig13.png",
         ),
         ("CMA-ES convergence with the stride period free", "optimize-free-period/convergence.png"),
+        (
+            "Stance ground reaction force, our Eq 21 optimum on the rail",
+            "optimize/gait/stance_grf.png",
+        ),
+        (
+            "Stance ground reaction force, the free-trunk optimum",
+            f"{FREE_DIR}/free/gait/stance_grf.png",
+        ),
     ]
     pol = op.get("polish")
     pol_line = "not run"
@@ -293,6 +302,7 @@ def write_report(
         *_three_link_section(out, th),
         *_gait_section(ga, _read_json(out / "optimize" / "gait" / "gait.json")),
         *_fig13_section(out, tag, ga, f13, trend),
+        *free_section(out),
         *_crosscheck_section(out),
         *_envs_section(out),
         "## Figures",

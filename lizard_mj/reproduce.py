@@ -3,8 +3,9 @@
 The studies are a table of stages (:data:`STAGES`) run by one loop: the three-link study
 (section 2, Figs 5-6), the authors' preset on the 33-DOF model (Table 5, Fig 12), the
 torque-minimising searches (Eq 21; the period as the paper had it, free, and held at the real
-lizard's), the Fig 10 and Fig 13 sweeps, Table 5 of the Fig 13 optimum, and the dm_control
-``undulate`` task's reference policies. Each stage calls the library's own study pipeline;
+lizard's), the same search on the free trunk (the lizard carrying its own weight), the Fig 10
+and Fig 13 sweeps, Table 5 of the Fig 13 optimum, and the dm_control ``undulate`` task's
+reference policies. Each stage calls the library's own study pipeline;
 :func:`lizard_mj.report.write_report` then reads what they wrote.
 """
 
@@ -32,6 +33,8 @@ QUICK = {
     "fig10_resolution": 8,
     "fig13_amplitudes": (2.0, 10.0, 20.0, 30.0, 40.0),
     "fig13_budget": defaults.FIG13["budget"],
+    "free_budget": 200,
+    "free_bodies": ("free", "straight"),
 }
 FULL = {
     "theory_variants": "all",
@@ -40,6 +43,8 @@ FULL = {
     "fig10_resolution": 40,
     "fig13_amplitudes": tuple(float(a) for a in range(2, 41, 2)),
     "fig13_budget": defaults.FIG13_SETTLED_BUDGET,  # not the sweep's default: see there
+    "free_budget": 600,
+    "free_bodies": ("free", "straight", "authors"),
 }
 #: The real lizard's stride duration (s), Table 5: the held period of one search.
 REAL_PERIOD_S = paper.REAL_STRIDE_DURATION_S
@@ -161,6 +166,22 @@ def _optimize_period(c: Context) -> None:
     c.search("optimize-80ms", polish=False, period=REAL_PERIOD_S)
 
 
+def _free_trunk(c: Context) -> None:
+    from lizard_mj.biomech.free_search import optimize_free
+    from lizard_mj.report_free import FREE_DIR
+
+    for body in c.mode["free_bodies"]:
+        optimize_free(
+            c.out / FREE_DIR / body,
+            body=body,
+            budget=c.mode["free_budget"],
+            seed=c.seed,
+            workers=c.workers,
+            quiet=c.quiet,
+            command=c.command,
+        )
+
+
 def _fig10(c: Context) -> None:
     from lizard_mj.biomech import gait, sweeps
     from lizard_mj.biomech.parallel import EvalSpec, Evaluator
@@ -268,6 +289,14 @@ STAGES: tuple[Stage, ...] = (
             f"{1e3 * REAL_PERIOD_S:g} ms (budget {c.mode['budget']} each)"
         ),
         _optimize_period,
+    ),
+    Stage(
+        "free_trunk",
+        lambda c: (
+            "the lizard carrying its own weight: the Eq 21 search on the free trunk, body "
+            f"{', '.join(c.mode['free_bodies'])} (budget {c.mode['free_budget']} each)"
+        ),
+        _free_trunk,
     ),
     Stage(
         "fig10",

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import re
 
+from lizard_mj.report_free import QUESTION_I
+
 #: Each question a report answers, by key: what it asks and how its answer reads.
 QUESTIONS = {
     "s_shape": "Is the three-link optimum S-shaped (Fig 5)? yes / no",
@@ -21,6 +23,8 @@ QUESTIONS = {
     "(the largest panel)? agrees / disagrees",
     "fig13_stride_lengthens": "Does the torque-minimising stride lengthen with the body's "
     "amplitude at a held 4 m/s (Fig 13)? yes / weakly / no / not settled",
+    "free_undulation_lowers_cost": "On the free trunk, does the search with the waist and tail "
+    "searched reach a lower objective (Eq 21 + w R) than with the body held straight? yes / no",
 }
 #: The answer of a run whose budget cannot settle the question.
 UNSETTLED = "not settled"
@@ -38,6 +42,7 @@ _PATTERNS = {
     ),
     "fig13_stride_lengthens": r"\*\*Does the torque-minimising stride lengthen[^*]*\*\* "
     r"(?P<v>Yes|Weakly|No|Not settled)\b",
+    "free_undulation_lowers_cost": rf"\*\*{re.escape(QUESTION_I)}\*\* (?P<v>Yes|No)\b",
 }
 
 

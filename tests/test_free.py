@@ -249,3 +249,13 @@ def test_sweep_fig13_trunk_free_minimises_eq21_plus_the_residual_cost(tmp_path):
         assert r["residual_cost"] == pytest.approx(w * r["residual_effort"], rel=1e-12)
         assert r["objective"] == objective({**r, "ok": True}, SpeedHold())
         assert r["objective"] > r["cost_eq21"]
+
+
+def test_a_bouncing_foot_s_stride_is_counted_one_period_apart():
+    """A foot that touches down twice a period: its stride is a period, not the bounce."""
+    from lizard_mj.biomech.free_study import stride_pair
+
+    tds = [{"step": s} for s in (0, 40, 1000, 1040)]
+    assert stride_pair(tds, 1000) == (tds[1], tds[3])
+    assert stride_pair(tds[:2], 1000) is None  # no touch-down a period before
+    assert stride_pair(tds[:1], 1000) is None

@@ -239,3 +239,24 @@ def test_a_quick_run_publishes_its_answers_not_its_report(tmp_path):
     assert path == docs / report.QUICK_VERDICTS
     assert json.loads(path.read_text()) == rec
     assert (docs / "results.md").read_text() == "# full\n"
+
+
+def test_the_free_trunk_section_answers_from_its_own_searches(tmp_path):
+    """reproduce's free-trunk stage (two short searches) and the report's section on it: the
+    answer to (i) is the searches' objectives compared, the table their numbers."""
+    from lizard_mj import report_free, verdicts
+    from lizard_mj.reproduce import Context, _free_trunk
+
+    mode = {"free_budget": 8, "free_bodies": ("free", "straight")}
+    _free_trunk(Context(tmp_path, True, False, 1, "serial", None, None, True, mode, []))
+    ops = {
+        b: json.loads((tmp_path / report_free.FREE_DIR / b / "optimum.json").read_text())
+        for b in mode["free_bodies"]
+    }
+    text = "\n".join(report_free.free_section(tmp_path))
+    lower = ops["free"]["objective"] < ops["straight"]["objective"]
+    assert verdicts.of_report(text) == {"free_undulation_lowers_cost": "yes" if lower else "no"}
+    eq21 = " | ".join(f"{ops[b]['cost_eq21']:.4g}" for b in mode["free_bodies"])
+    assert f"| Eq 21 (N² m²) | {eq21} |  |" in text
+    assert "| stance with the ground pulling the foot | 0 % | 0 % | 0 |" in text
+    assert report_free.free_section(tmp_path / "nowhere") == []

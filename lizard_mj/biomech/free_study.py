@@ -124,6 +124,20 @@ def _touchdowns(run: FreeRun, n_period: int) -> list[dict]:
     return sorted(out, key=lambda r: r["step"])
 
 
+def stride_pair(touchdowns: list[dict], n_period: int) -> tuple[dict, dict] | None:
+    """A foot's last touch-down and its touch-down about one period before (a stride).
+
+    A foot that bounces touches down more than once a period; the stride is counted from
+    the touch-down nearest one period before the last one, and none is counted where no
+    touch-down lies within a quarter period of that.
+    """
+    if len(touchdowns) < 2:
+        return None
+    last = touchdowns[-1]
+    a = min(touchdowns[:-1], key=lambda t: abs(last["step"] - t["step"] - n_period))
+    return (a, last) if abs(last["step"] - a["step"] - n_period) <= n_period / 4 else None
+
+
 def measure(sim: FreeSim, run: FreeRun) -> dict:
     """Every free-trunk gait metric of ``gait.json`` (the last period run)."""
     w = run.window
@@ -139,10 +153,10 @@ def measure(sim: FreeSim, run: FreeRun) -> dict:
     left = [t for t in tds if t["foot"] == "left"]
     right = [t for t in tds if t["foot"] == "right"]
     stride_len = stride_dur = width = math.nan
-    if len(left) >= 2:
-        a, b = np.array(left[-2]["toe"]), np.array(left[-1]["toe"])
+    if (pair := stride_pair(left, n)) is not None:
+        a, b = (np.array(t["toe"]) for t in pair)
         stride_len = float(np.linalg.norm((b - a)[:2]) * 1e3)
-        stride_dur = (left[-1]["step"] - left[-2]["step"]) * sim.dt * 1e3
+        stride_dur = (pair[1]["step"] - pair[0]["step"]) * sim.dt * 1e3
     if left and right:
         width = abs(left[-1]["toe"][1] - right[-1]["toe"][1]) * 1e3
     rel = run.toe[w, 0] - run.pelvis[w]
