@@ -359,3 +359,66 @@ def test_fig10_comparison_recovers_a_known_phase_convention(tmp_path):
         == 2
     )
     assert not bad.exists()
+
+
+def test_their_two_inertia_slips_reproduce_their_matrix():
+    """Their joint-space inertia at the published plan's first step (entries read from their
+    A1Mat..A15Mat under Octave 7) is our model's with both slips built in (slips.py: their
+    femur term and each foot's inertia turning with the tibia), to 1e-9 of each entry; without
+    them up to 27 % apart."""
+    from lizard_mj.crosscheck.slips import TOKEN, their_slips_model
+
+    theirs = {
+        ("hind_left_hip_y", "hind_left_hip_y"): 7.106200471419365e-08,
+        ("fore_left_shoulder_y", "fore_left_shoulder_y"): 1.0323333333333333e-08,
+        ("fore_left_knee", "fore_left_knee"): 7.83e-09,
+        ("fore_left_knee", "fore_left_ankle_z"): 3.1688267975901635e-09,
+        ("hind_left_knee", "hind_left_ankle_y"): -1.097505574254499e-09,
+        ("hind_right_ankle_x", "hind_right_ankle_x"): 2.3758333333333346e-09,
+        ("root_yaw", "hind_left_hip_z"): 2.1948022778888457e-07,
+    }
+    q = compare.their_plan(preset("authors"), GaitConfig(), 1000)[0]
+    J = compare.THEIR_JOINTS
+
+    def entries(m):
+        A = compare.dynamics_in_their_coordinates(m, q, np.zeros(33))["A"]
+        return {k: A[J.index(k[0]), J.index(k[1])] for k in theirs}
+
+    slipped = their_slips_model(MORPH)
+    for k, v in entries(slipped).items():
+        assert v == pytest.approx(theirs[k], rel=1e-9), k
+    box = compile_model(dataclasses.replace(MORPH, segment_shape="box"))
+    box.dof_armature[:] = 0.0
+    off = {k: abs(v / theirs[k] - 1) for k, v in entries(box).items()}
+    assert max(off.values()) > 0.25
+    # the carriers add no weight and the feet keep theirs
+    assert slipped.body_subtreemass[0] == pytest.approx(box.body_subtreemass[0], rel=1e-9)
+    assert slipped.body_inertia[slipped.body("hind_left_foot").id].tolist() == [TOKEN] * 3
+
+
+def test_the_slipped_model_s_bias_is_its_own_lagrangian():
+    """With the carriers' token inertia taken out, A qdd + b in their coordinates is the
+    slipped model's inverse dynamics (mj_inverse) with the real feet's token share removed:
+    A and b belong to one kinetic energy."""
+    from lizard_mj.crosscheck.slips import their_slips_model
+
+    m = their_slips_model(MORPH)
+    rng = np.random.default_rng(3)
+    q = compare.their_plan(preset("authors"), GaitConfig(), 1000)[10] + rng.normal(0, 0.2, 33)
+    dq, d2q = rng.normal(0, 5.0, 33), rng.normal(0, 50.0, 33)
+    dyn = compare.dynamics_in_their_coordinates(m, q, dq)
+    tau_theirs = dyn["A"] @ d2q + dyn["bias"]
+    # the same by mj_inverse on our coordinates, its token share taken out as above
+    d = mujoco.MjData(m)
+    d.qpos[:], d.qvel[:] = dyn["qpos"], dyn["qvel"]
+    d.qacc[:] = dyn["Jm"] @ d2q + dyn["curv"]
+    mujoco.mj_inverse(m, d)
+    jr, jrd = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    tau = d.qfrc_inverse.copy()
+    for limb, side in compare.spin_ankles(m):
+        foot = m.body(f"{limb}_{side}_foot").id
+        mujoco.mj_jacBody(m, d, None, jr, foot)
+        mujoco.mj_jacDot(m, d, None, jrd, d.xpos[foot], foot)
+        tau -= m.body_inertia[foot][0] * jr.T @ (jr @ d.qacc + jrd @ d.qvel)
+    ours = dyn["Jm"].T @ tau
+    assert np.abs(ours - tau_theirs).max() < 1e-9 * np.abs(tau_theirs).max()

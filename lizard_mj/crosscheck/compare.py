@@ -101,11 +101,32 @@ def their_order(model: mujoco.MjModel) -> np.ndarray:
     return np.array([model.jnt_qposadr[model.joint(n).id] for n in THEIR_JOINTS])
 
 
+#: The joints of a foot's spin carrier (:mod:`.slips`), by leg and ankle axis: where a model
+#: has them, they take their ankle angles as angles relative to the tibia.
+SPIN_JOINT = "{limb}_{side}_spin_ankle_{axis}"
+#: A foot's spin carrier body (:mod:`.slips`): it, not the foot, turns as their feet do.
+SPIN_BODY = "{limb}_{side}_foot_spin"
+
+
+def spin_ankles(model: mujoco.MjModel) -> dict[tuple[str, str], np.ndarray]:
+    """The qpos addresses of each leg's spin-carrier joints (z, x, y), where the model has them."""
+    out = {}
+    for limb, side in LEGS:
+        names = [SPIN_JOINT.format(limb=limb, side=side, axis=a) for a in "zxy"]
+        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in names]
+        if min(ids) >= 0:
+            out[(limb, side)] = model.jnt_qposadr[ids]
+    return out
+
+
 def their_to_ours(model: mujoco.MjModel, q_theirs: np.ndarray) -> np.ndarray:
-    """Our qpos (n, 33) for their joint vectors (n, 33): reordered, the ankles made relative."""
+    """Our qpos (n, nq) for their joint vectors (n, 33): reordered, the ankles made relative.
+
+    A model with spin carriers (:mod:`.slips`) gets their ankle angles on those as they are.
+    """
     qt = np.atleast_2d(np.asarray(q_theirs, dtype=float))
     order = their_order(model)
-    q = np.zeros_like(qt)
+    q = np.zeros((len(qt), model.nq))
     q[:, order] = qt * SIGN  # our root slides point along their -x, -y (HEADING)
     tib = [model.body(f"{limb}_{side}_tibia").id for limb, side in LEGS]
     _, xmat = batch_kinematics(model, q, tib)
@@ -114,6 +135,8 @@ def their_to_ours(model: mujoco.MjModel, q_theirs: np.ndarray) -> np.ndarray:
         R_abs = HEADING @ _rzxy(qt[:, k], qt[:, k + 1], qt[:, k + 2])
         rel = np.einsum("nji,njk->nik", xmat[:, j], R_abs)
         q[:, order[k : k + 3]] = zxy_angles(rel)
+    for leg, adr in spin_ankles(model).items():
+        q[:, adr] = qt[:, ANKLE_Q[leg] : ANKLE_Q[leg] + 3]
     return q
 
 
@@ -153,7 +176,7 @@ def map_curvature(model: mujoco.MjModel, q_theirs: np.ndarray, v: np.ndarray) ->
     v = np.asarray(v, dtype=float)
     scale = float(np.abs(v).max())
     if scale == 0.0:
-        return np.zeros_like(q)
+        return np.zeros(model.nv)
     h = 1e-4 / scale
     Q = their_to_ours(model, np.stack([q + h * v, q, q - h * v]))
     d1 = (Q[0] - Q[1] + math.pi) % (2 * math.pi) - math.pi
@@ -182,8 +205,19 @@ def dynamics_in_their_coordinates(
     mujoco.mj_forward(model, d)
     M = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, d, M)
+    b = d.qfrc_bias.copy()
+    jr, jrd = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    for limb, side in spin_ankles(model):
+        # the real foot's token spin inertia eps 1 (isotropic), taken out of M and of the
+        # bias, eps J_r^T (Jdot_r v) (its omega x I omega is zero)
+        foot = model.body(f"{limb}_{side}_foot").id
+        eps = model.body_inertia[foot][0]
+        mujoco.mj_jacBody(model, d, None, jr, foot)
+        mujoco.mj_jacDot(model, d, None, jrd, d.xpos[foot], foot)
+        M -= eps * jr.T @ jr
+        b -= eps * jr.T @ (jrd @ d.qvel)
     A = Jm.T @ M @ Jm
-    bias = Jm.T @ (d.qfrc_bias + M @ c)
+    bias = Jm.T @ (b + M @ c)
     return {
         "A": A,
         "bias": bias,
@@ -417,6 +451,10 @@ def contact_jacobian(
     mujoco.mj_jacSite(model, d, jp, jr, site)
     jpd, jrd = np.zeros((3, model.nv)), np.zeros((3, model.nv))
     mujoco.mj_jacDot(model, d, jpd, jrd, d.site_xpos[site], body)
+    if ("hind", side) in spin_ankles(model):  # the foot's turning is its carrier's
+        spin = model.body(SPIN_BODY.format(limb="hind", side=side)).id
+        mujoco.mj_jacBody(model, d, None, jr, spin)
+        mujoco.mj_jacDot(model, d, None, jrd, d.xpos[spin], spin)
     J = np.vstack([HEADING @ jp, HEADING @ jr])
     Jd = np.vstack([HEADING @ jpd, HEADING @ jrd])
     Jt = J @ dyn["Jm"]

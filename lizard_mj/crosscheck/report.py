@@ -144,6 +144,7 @@ def markdown(records: list[dict], repo_commit: str | None) -> str:
             "ankle angles): the foot's kinetic energy is taken with an angular velocity its "
             "orientation does not have.",
         ]
+    lines += _slips_lines(records)
     lines += [
         "",
         "Figures: `toe_paths_<gait>.png` (their drawn hind toes, our replica and our "
@@ -152,6 +153,43 @@ def markdown(records: list[dict], repo_commit: str | None) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def _slips_lines(records: list[dict]) -> list[str]:
+    """Both slips built into our model (:mod:`.slips`): A, g and their torque rules on it."""
+    rows = [r for r in records if r.get("inertia_box_their_slips")]
+    if not rows:
+        return []
+    lines = [
+        "",
+        "Both slips as an option of our model (`lizard_mj.crosscheck.slips`: their femur "
+        "term, and each foot's inertia on a carrier that turns with the tibia by their "
+        "ankle angles, the real foot keeping its mass): their A, g and torque rules held "
+        "to MuJoCo's dynamics of that model, same window, same measures as above.",
+        "",
+        "| gait | A scaled diff (worst entry) | g rel diff | flight torque rel diff (worst "
+        "joint) | stance torque rel diff | rank of their (I - P) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        inn, tq = r["inertia_box_their_slips"], r["torques_box_their_slips"]
+        worst = inn["A_worst"] or {}
+        fw = (tq.get("flight_worst") or {}).get("worst_joint", "-")
+        rank = ((tq.get("stance_worst") or {}).get("projection") or {}).get("rank_tol_1e-9")
+        lines.append(
+            f"| {r['gait']} | {_fmt(inn['A_max_scaled_diff'], 3)} "
+            f"({worst.get('row', '-')}, {worst.get('col', '-')}) | "
+            f"{_fmt(inn['g_max_rel_diff'], 3)} | {_fmt(tq['flight_max_rel_diff'], 3)} ({fw}) | "
+            f"{_fmt(tq['stance_max_rel_diff'], 3)} | {_fmt(rank)} of 33 |"
+        )
+    return [
+        *lines,
+        "",
+        "In flight their torques are MuJoCo's on this model: the two slips are all that "
+        "parts their flight dynamics from ours. Their stance rule projects with an (I - P) "
+        "of the rank shown, so its torques are not fixed by the dynamics and the stance "
+        "column measures that projection, not the inertia terms.",
+    ]
 
 
 def figures(record: dict, toe_png: Path, torque_png: Path) -> None:

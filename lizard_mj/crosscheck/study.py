@@ -30,6 +30,7 @@ from lizard_mj.biomech.model import MORPHOLOGIES, compile_model
 from lizard_mj.crosscheck import authors_run, compare
 from lizard_mj.crosscheck.compare import STRIDE_METRICS
 from lizard_mj.crosscheck.report import figures, markdown
+from lizard_mj.crosscheck.slips import their_slips_model
 from lizard_mj.errors import LizardInputError
 
 THEIR_STEPS, THEIR_PERIODS = authors_run.THEIR_STEPS, authors_run.THEIR_PERIODS
@@ -299,8 +300,12 @@ def crosscheck_gait(
     )
     femur_model.dof_armature[:] = 0.0
     inertia_femur = _inertia_check(femur_model, theirs["q"], steps, mats)
+    slips_model = their_slips_model(morph)  # their femur term and their feet turning with the legs
+    inertia_slips = _inertia_check(slips_model, theirs["q"], steps, mats)
+    torques_slips = _torque_check(slips_model, run)
     series = torques.pop("series")
     torques_cyl.pop("series")
+    torques_slips.pop("series")
     return {
         "gait": name,
         "params": params.as_dict(),
@@ -323,7 +328,9 @@ def crosscheck_gait(
         "inertia_box": inertia,
         "inertia_cylinder": inertia_cyl,
         "inertia_box_their_femur_axis": inertia_femur,
+        "inertia_box_their_slips": inertia_slips,
         "torques_box": torques,
+        "torques_box_their_slips": torques_slips,
         "torques_cylinder": torques_cyl,
         "_figures": {
             "theirs": theirs,
