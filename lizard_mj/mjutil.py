@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import collections
+import functools
 import math
 
 import mujoco
@@ -152,3 +153,31 @@ def quiet_mujoco() -> None:
     line, so the prints only clutter a terminal (and a sweep's workers print thousands).
     """
     mujoco.set_mju_user_warning(MUJOCO_MESSAGES.append)
+
+
+_BLAS: list = []  # the process's threadpoolctl controller, made at first use
+
+
+def one_blas_thread():
+    """A context in which BLAS runs on one thread (about 20 us to enter and leave).
+
+    A gait's numpy work is many small matrix products between rollouts; BLAS threads on top
+    of MuJoCo's (and of a sweep's workers) only wait for cores. One thread gives the same
+    numbers: a product's entries are each summed by one thread either way.
+    """
+    if not _BLAS:
+        from threadpoolctl import ThreadpoolController
+
+        _BLAS.append(ThreadpoolController())
+    return _BLAS[0].limit(limits=1, user_api="blas")
+
+
+def on_one_blas_thread(fn):
+    """Decorate a method so that it runs inside :func:`one_blas_thread`."""
+
+    @functools.wraps(fn)
+    def wrapped(*args, **kwargs):
+        with one_blas_thread():
+            return fn(*args, **kwargs)
+
+    return wrapped

@@ -45,7 +45,12 @@ from lizard_mj.biomech.model import (
 )
 from lizard_mj.biomech.sim import GaitSim
 from lizard_mj.errors import LizardInputError
-from lizard_mj.mjutil import compile_spec, set_integration, warning_counts
+from lizard_mj.mjutil import (
+    compile_spec,
+    on_one_blas_thread,
+    set_integration,
+    warning_counts,
+)
 
 #: What a free run's rollout carries: the full physics state, and the servo inputs.
 STATE = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
@@ -211,6 +216,7 @@ class FreeSim:
         qvel[self.vmap] = start[1 + nq : 1 + nq + nv]
         return plan, k0, qpos, qvel
 
+    @on_one_blas_thread
     def run(
         self, params: GaitParams, *, residual_scale: float = 1.0, periods: int | None = None
     ) -> FreeRun:

@@ -54,7 +54,7 @@ from lizard_mj.biomech.runs import ForwardRun, GaitRun
 from lizard_mj.biomech.warm import PERIODIC_TOL, Chain, Deviation
 from lizard_mj.biomech.window import SETTLE_TOL, Window, measure_window, mirror_symmetric
 from lizard_mj.errors import LizardInputError
-from lizard_mj.mjutil import check_fits
+from lizard_mj.mjutil import check_fits, on_one_blas_thread
 
 #: Memory one step of a gait run keeps at its peak (B): 4.4 kB measured at 40 periods.
 BYTES_PER_STEP = 5000
@@ -242,6 +242,7 @@ class GaitSim:
         """
         return forward_run(self, plan, nstep, marks, until, on_chunk, state0)
 
+    @on_one_blas_thread
     def run(
         self, params: GaitParams, *, inverse: bool = True, inverse_window: str = "last"
     ) -> GaitRun:
@@ -313,6 +314,7 @@ class GaitSim:
         """The run and the windows of an evaluation of ``plan`` (:mod:`.window`)."""
         return measure_window(plan, self.symmetric)
 
+    @on_one_blas_thread
     def evaluate(self, params: GaitParams, chain: Chain | None = None) -> dict[str, float]:
         """Cost (Eq 21) and gait metrics from the shortest run that measures them settled.
 
