@@ -259,3 +259,37 @@ def test_a_bouncing_foot_s_stride_is_counted_one_period_apart():
     assert stride_pair(tds, 1000) == (tds[1], tds[3])
     assert stride_pair(tds[:2], 1000) is None  # no touch-down a period before
     assert stride_pair(tds[:1], 1000) is None
+
+
+def test_the_impulse_term_prices_the_weight_the_feet_leave_to_the_residuals(free, authors_run):
+    """f with w_J: the same point's f without it plus w_J J^2, J the residual servo's vertical
+    impulse over the period / m g T, which with the feet's is the weight (momentum above)."""
+    from lizard_mj.biomech import free_search
+    from lizard_mj.biomech.optimize import SpeedHold
+
+    x = gait.preset("authors").vector()
+    hold = SpeedHold()
+    plain = free_search.evaluate(free, x, hold, 100.0)
+    priced = free_search.evaluate(free, x, hold, 100.0, impulse_weight=50.0)
+    J = plain["residual_impulse_mgT"]
+    assert priced["residual_impulse_mgT"] == J and priced["cost_eq21"] == plain["cost_eq21"]
+    assert priced["f"] == pytest.approx(plain["f"] + 50.0 * J**2, rel=1e-12)
+    feet = _feet_impulse(free, x)
+    assert J + feet == pytest.approx(1.0, abs=0.05)  # a near-periodic period: the two carry m g
+
+
+def _feet_impulse(free, x) -> float:
+    """The feet's vertical impulse over the measured period / m g T (free_study.ground)."""
+    from lizard_mj.biomech import free_study
+
+    run = free.run(gait.GaitParams.from_vector(x), residual_scale=1.0)
+    return free_study.ground(free, run)["vertical_impulse_over_mgT"]
+
+
+def test_free_trunk_options_on_the_rail_are_refused(tmp_path, capsys):
+    """optimize on the rail would ignore them: one line, exit 2, nothing written."""
+    out = tmp_path / "o"
+    assert main(["optimize", "--impulse-weight", "10", "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["lizard-mj: error: --impulse-weight: for --trunk free only"]
+    assert not out.exists()

@@ -46,20 +46,22 @@ from lizard_mj.outputs import OutputSet
 from lizard_mj.records import versions
 
 
-def evaluate(sim: FreeSim, x, hold: SpeedHold, residual_weight: float) -> dict:
+def evaluate(
+    sim: FreeSim, x, hold: SpeedHold, residual_weight: float, impulse_weight: float = 0.0
+) -> dict:
     """One free-trunk evaluation of a Table 4 vector (rad; a tenth value is the period, s).
 
-    ``f`` = Eq 21 + w R + the speed penalty (:func:`~.optimize.objective`).
+    ``f`` = Eq 21 + w R (+ w_J J_res^2) + the speed penalty (:func:`~.optimize.objective`).
     """
     try:
-        r = FreePoint(sim, residual_weight).evaluate(GaitParams.from_vector(x))
+        r = FreePoint(sim, residual_weight, impulse_weight).evaluate(GaitParams.from_vector(x))
     except LizardInputError as exc:
         return {"ok": False, "error": str(exc), "f": FAIL_COST}
     keys = ("cost_eq21", "residual_effort", "speed_m_s", "contact_share")
     return {
         "ok": True,
         "f": objective({**r, "ok": True}, hold),
-        **{k: r[k] for k in (*keys, "residual_vertical_peak_bw")},
+        **{k: r[k] for k in (*keys, "residual_vertical_peak_bw", "residual_impulse_mgT")},
     }
 
 
@@ -132,14 +134,18 @@ class FreeEvalSpec:
 class FreePoint:
     """A free-trunk gait as a sweep evaluates it: Eq 21, its split, R and the ground share.
 
-    ``residual_cost`` (w R) is what a search adds to Eq 21 (:mod:`.optimize`'s ``objective``).
+    ``residual_cost`` (w R) is what a search adds to Eq 21 (:mod:`.optimize`'s ``objective``);
+    with ``impulse_weight`` w_J > 0 also ``impulse_cost``, w_J J_res^2, J_res the residual
+    servos' vertical impulse over the period in m g T: the share of the weight the feet leave
+    to them, which R, with the vertical force times the COM height, prices low.
     """
 
     result_keys = (*RESULT_KEYS, *FREE_KEYS, "residual_cost")
 
-    def __init__(self, sim: FreeSim, residual_weight: float) -> None:
+    def __init__(self, sim: FreeSim, residual_weight: float, impulse_weight: float = 0.0) -> None:
         self.sim = sim
         self.residual_weight = residual_weight
+        self.impulse_weight = impulse_weight
         self._cost_act = [sim.model.actuator(n).id for n in COST_JOINTS]
 
     def evaluate(self, params: GaitParams, chain=None) -> dict[str, float]:
@@ -157,6 +163,10 @@ class FreePoint:
         sq = (run.act_force[run.window][:, self._cost_act] ** 2).mean(axis=0)
         per = dict(zip(COST_JOINTS, sq, strict=True))
         period = sim.rail.cfg.period
+        res = free_study.residuals(sim, run, wrench)
+        extra = {}
+        if self.impulse_weight > 0:
+            extra["impulse_cost"] = self.impulse_weight * res["vertical_impulse_over_mgT"] ** 2
         return {
             "cost_eq21": met["cost_eq21"],
             "cost_waist": float(per["waist"]),
@@ -172,9 +182,9 @@ class FreePoint:
             "residual_effort": (effort := residual_effort(sim, run, wrench)),
             "residual_cost": self.residual_weight * effort,
             "contact_share": met["contact_share"],
-            "residual_vertical_peak_bw": free_study.residuals(sim, run, wrench)[
-                "vertical_force_bw"
-            ]["peak"],
+            "residual_vertical_peak_bw": res["vertical_force_bw"]["peak"],
+            "residual_impulse_mgT": res["vertical_impulse_over_mgT"],
+            **extra,
         }
 
 
@@ -187,8 +197,8 @@ def _init(parent: int, morph: str, timestep: float | None, mu: float) -> None:
 
 
 def _work(args) -> dict:
-    x, hold, weight = args
-    return evaluate(_WORKER["sim"], x, hold, weight)
+    x, hold, weight, impulse_weight = args
+    return evaluate(_WORKER["sim"], x, hold, weight, impulse_weight)
 
 
 #: The body motions a free-trunk search can hold (the paper's question (i): does undulation
@@ -207,6 +217,7 @@ def optimize_free(
     free_period: bool = False,
     hold: SpeedHold | None = None,
     residual_weight: float = defaults.FREE_SEARCH["residual_weight"],
+    impulse_weight: float = 0.0,
     morph: str = "paper",
     timestep: float | None = None,
     mu: float = defaults.FREE_GROUND["mu"],
@@ -217,6 +228,8 @@ def optimize_free(
     """CMA-ES for the free-trunk optimum; ``optimum.json`` and its ``gait/`` into ``out``."""
     if not (math.isfinite(residual_weight) and residual_weight >= 0):
         raise LizardInputError(f"residual weight must be >= 0, got {residual_weight}")
+    if not (math.isfinite(impulse_weight) and impulse_weight >= 0):
+        raise LizardInputError(f"impulse weight must be >= 0, got {impulse_weight}")
     if body not in BODIES:
         raise LizardInputError(f"body must be one of {', '.join(BODIES)}, got {body!r}")
     hold = (hold or SpeedHold()).validate()
@@ -233,7 +246,7 @@ def optimize_free(
         fixed = {i: float(x0[i]) for i in range(4)}
     for i, v in fixed.items():
         x0[i] = v
-    authors = evaluate(sim, x0, hold, residual_weight)
+    authors = evaluate(sim, x0, hold, residual_weight, impulse_weight)
     # CMA-ES searches the parameters not held; a candidate is x0 with those replaced
     free_idx = np.array([i for i in range(len(x0)) if i not in fixed])
 
@@ -258,7 +271,9 @@ def optimize_free(
     with ctx.Pool(n, initializer=_init, initargs=(os.getpid(), morph, timestep, mu)) as pool:
         while not es.stop() and evaluations < budget:
             xs = es.ask()
-            results = pool.map(_work, [(full(x), hold, residual_weight) for x in xs])
+            results = pool.map(
+                _work, [(full(x), hold, residual_weight, impulse_weight) for x in xs]
+            )
             es.tell(xs, [r["f"] for r in results])
             evaluations += len(xs)
             bar.update(len(xs))
@@ -290,6 +305,8 @@ def optimize_free(
             "cost_eq21": best[2].get("cost_eq21"),
             "residual_effort_N2m2": best[2].get("residual_effort"),
             "residual_weight": residual_weight,
+            "impulse_weight": impulse_weight,
+            "residual_impulse_mgT": best[2].get("residual_impulse_mgT"),
             "speed_m_s": best[2].get("speed_m_s"),
             "authors": authors,
             "beats_authors": best[0] <= authors["f"],

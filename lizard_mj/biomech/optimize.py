@@ -75,13 +75,15 @@ def objective(result: dict, hold: SpeedHold) -> float:
     """The minimised value f (N^2 m^2) of one evaluation result.
 
     Eq 21 plus the speed penalty; on the free trunk also the result's ``residual_cost``
-    (w R, :class:`~lizard_mj.biomech.free_search.FreePoint`).
+    (w R) and ``impulse_cost`` where it has one (:class:`~lizard_mj.biomech.free_search.FreePoint`).
     """
     if not result.get("ok"):
         return FAIL_COST
     cost = float(result["cost_eq21"])
     if "residual_cost" in result:
         cost += float(result["residual_cost"])
+    if "impulse_cost" in result:
+        cost += float(result["impulse_cost"])
     return cost + hold.penalty(float(result["speed_m_s"]))
 
 

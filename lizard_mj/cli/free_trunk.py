@@ -83,6 +83,7 @@ def optimize_free(args, hold) -> int:
         hold=hold,
         body=args.body,
         residual_weight=args.residual_weight,
+        impulse_weight=args.impulse_weight,
         morph=args.morphology,
         timestep=args.timestep,
         mu=args.mu,

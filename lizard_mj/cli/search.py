@@ -22,6 +22,7 @@ from lizard_mj.cli.options import (
     eval_spec,
     speed_hold,
 )
+from lizard_mj.errors import LizardInputError
 
 _OPT = defaults.OPTIMIZE
 
@@ -94,6 +95,14 @@ def add_parsers(sub) -> None:
         "(>= 0; default %(default)s)",
     )
     o.add_argument(
+        "--impulse-weight",
+        type=number("--impulse-weight"),
+        default=0.0,
+        help="--trunk free: w_J of a term w_J J^2 added to f, J the residual servos' vertical "
+        "impulse over a period in m g T (the weight the feet leave to them; >= 0, default "
+        "%(default)s: none)",
+    )
+    o.add_argument(
         "--body",
         choices=("free", "straight", "authors"),
         default="free",
@@ -118,6 +127,18 @@ def cmd_optimize(args) -> int:
         from lizard_mj.cli.free_trunk import optimize_free
 
         return optimize_free(args, speed_hold(args))
+    given = [  # the free trunk's options, set on the rail, would be ignored: refused instead
+        flag
+        for flag, value, default in (
+            ("--residual-weight", args.residual_weight, defaults.FREE_SEARCH["residual_weight"]),
+            ("--impulse-weight", args.impulse_weight, 0.0),
+            ("--body", args.body, "free"),
+            ("--mu", args.mu, defaults.FREE_GROUND["mu"]),
+        )
+        if value != default
+    ]
+    if given:
+        raise LizardInputError(f"{', '.join(given)}: for --trunk free only")
 
     spec = eval_spec(args, None)
     hold = speed_hold(args)
