@@ -208,6 +208,16 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
             {},
         ),
         (
+            "free-trunk search, impulse weight NaN",
+            ["optimize", "--trunk", "free", "--impulse-weight", "nan", "--out", o],
+            {},
+        ),
+        (
+            "rail search given --impulse-weight",
+            ["optimize", "--impulse-weight", "10", "--out", o],
+            {},
+        ),
+        (
             "free-trunk search with --polish",
             ["optimize", "--trunk", "free", "--polish", "--out", o],
             {},

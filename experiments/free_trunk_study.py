@@ -26,7 +26,7 @@ import argparse
 import math
 from pathlib import Path
 
-from lizard_mj import defaults
+from lizard_mj import defaults, paper
 from lizard_mj.biomech import free_study, gait, loads
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.biomech.sim import GaitSim
@@ -34,6 +34,8 @@ from lizard_mj.records import versions
 
 ROOT = Path(__file__).resolve().parent.parent
 PRESETS = ("authors", "optimum")
+#: The real lizard's duty factor (%), Table 5.
+REAL_DUTY = next(r[4] for r in paper.TABLE5 if r[0] == "duty_factor")
 SCALES = (1.0, 0.5, 0.25, 0.0)
 
 
@@ -102,13 +104,15 @@ def searches(folders: list[Path]) -> list[str]:
         "## The search on the free trunk",
         "",
         "`lizard-mj optimize --trunk free` (CMA-ES, f = Eq 21 + w R + speed penalty, R the "
-        "residual effort; lizard_mj/biomech/free_search.py), from the authors' gait:",
+        "residual effort; with `--impulse-weight` w_J also w_J J^2, J the residual servos' "
+        "vertical impulse over the period in m g T; lizard_mj/biomech/free_search.py), from "
+        "the authors' gait:",
         "",
         "| search | evaluations (wall) | f: optimum / authors' | Eq 21 (N^2 m^2) | residual "
         "effort R (N^2 m^2) | speed (m/s) | residual vertical peak / Hicks limit (BW) | pitch "
-        "RMS / limit (N m) | feet's impulse / m g T | duty | strides kept unaided | Table 5 "
-        "within 2 SD | Fig 12 x / y / z (mm) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "RMS / limit (N m) | yaw RMS (N m) | feet's impulse / m g T | duty | strides kept "
+        "unaided | Table 5 within 2 SD | Fig 12 x / y / z (mm) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for folder in folders:
         r = json.loads((folder / "optimum.json").read_text())
@@ -117,7 +121,8 @@ def searches(folders: list[Path]) -> list[str]:
         e = r["tiptoe_extent_mm"]
         label = (
             f"body {r.get('body', 'free')}, budget {r['budget']}, w {r['residual_weight']:g}, "
-            "period "
+            + (f"w_J {r['impulse_weight']:g}, " if r.get("impulse_weight") else "")
+            + "period "
             + ("searched" if r["free_period"] else "held")
             + f" ({1e3 * r['period_s']:.1f} ms)"
         )
@@ -127,7 +132,8 @@ def searches(folders: list[Path]) -> list[str]:
             f"| {_f(r['speed_m_s'])} | {_f(res['vertical_force_bw']['peak'])} / "
             f"{_f(res['thresholds']['peak_force_limit_N'] / bw)} | "
             f"{_f(res['pitch_moment_Nm']['rms'])} / {_f(res['thresholds']['rms_moment_limit_Nm'])}"
-            f" | {_f(gr['vertical_impulse_over_mgT'])} | {r['duty_factor']:.1%} | "
+            f" | {_f(res['yaw_moment_Nm']['rms'])} | {_f(gr['vertical_impulse_over_mgT'])} | "
+            f"{r['duty_factor']:.1%} | "
             f"{un['strides_kept']} | {r['table5_within_2sd']} of {len(r['table5'])} | "
             f"{e['x']:.0f} / {e['y']:.0f} / {e['z']:.0f} |"
         )
@@ -160,8 +166,13 @@ def undulation(folders: list[Path]) -> list[str]:
 
     runs = [json.loads((f / "optimum.json").read_text()) for f in folders]
     out = []
-    for free_period in (False, True):
-        by = {r.get("body", "free"): r for r in runs if r["free_period"] == free_period}
+    settings = sorted({(r["free_period"], r.get("impulse_weight") or 0.0) for r in runs})
+    for free_period, w_j in settings:
+        by = {
+            r.get("body", "free"): r
+            for r in runs
+            if r["free_period"] == free_period and (r.get("impulse_weight") or 0.0) == w_j
+        }
         if "free" not in by or len(by) < 2:
             continue
         free = by["free"]
@@ -174,13 +185,55 @@ def undulation(folders: list[Path]) -> list[str]:
             r_change = _change(free["residual_effort_N2m2"], o["residual_effort_N2m2"])
             out.append(
                 f"* Does undulation lower the cost on the free trunk (period "
-                f"{'searched' if free_period else 'held'})? With the body's motion searched, "
+                f"{'searched' if free_period else 'held'}"
+                + (f", the residuals' impulse priced at w_J {w_j:g}" if w_j else "")
+                + f")? With the body's motion searched, "
                 f"f = {free['objective']:.4g} and Eq 21 = {free['cost_eq21']:.4g} N^2 m^2; with "
                 f"the body {BODY_WORDS[other]}, f = {o['objective']:.4g} and Eq 21 = "
                 f"{o['cost_eq21']:.4g}. With the undulation the objective is {f_change}, Eq 21 "
                 f"alone {c_change}, the residual effort {r_change} (searches of the same budget "
                 "and seed, no restarts)."
             )
+    return out
+
+
+def priced(folders: list[Path]) -> list[str]:
+    """What pricing the residuals' impulse (w_J) changes: each priced search beside the
+    unpriced one of the same body and period setting."""
+    import json
+
+    runs = [json.loads((f / "optimum.json").read_text()) for f in folders]
+    out = []
+    for p in (r for r in runs if r.get("impulse_weight")):
+        same = [
+            r
+            for r in runs
+            if not r.get("impulse_weight")
+            and r.get("body", "free") == p.get("body", "free")
+            and r["free_period"] == p["free_period"]
+        ]
+        if not same:
+            continue
+        u = same[0]
+        out.append(
+            f"* Pricing the residuals' impulse (w_J {p['impulse_weight']:g}, body "
+            f"{BODY_WORDS[p.get('body', 'free')]}, period "
+            f"{'searched' if p['free_period'] else 'held'}): the feet carry "
+            f"{p['ground']['vertical_impulse_over_mgT']:.3g} of m g T against "
+            f"{u['ground']['vertical_impulse_over_mgT']:.3g} without it, one foot is on the "
+            f"ground {p['duty_factor']:.1%} of the period against {u['duty_factor']:.1%} (real "
+            f"lizard's duty {REAL_DUTY:g} %), Eq 21 is {p['cost_eq21']:.3g} against "
+            f"{u['cost_eq21']:.3g} N^2 m^2, "
+            f"and the residual moments RMS (roll, pitch, yaw) "
+            + ", ".join(
+                f"{p['residuals'][f'{m}_moment_Nm']['rms']:.3g}" for m in ("roll", "pitch", "yaw")
+            )
+            + " against "
+            + ", ".join(
+                f"{u['residuals'][f'{m}_moment_Nm']['rms']:.3g}" for m in ("roll", "pitch", "yaw")
+            )
+            + f" N m (Hicks limit {p['residuals']['thresholds']['rms_moment_limit_Nm']:.3g})."
+        )
     return out
 
 
@@ -201,6 +254,8 @@ def verdict(folders: list[Path]) -> list[str]:
         within = [k.split("_")[0] for k in ("vertical_force_peak_within", "roll_moment_rms_within",
                   "pitch_moment_rms_within", "yaw_moment_rms_within") if th.get(k)]  # fmt: skip
         period = "searched" if r["free_period"] else "held"
+        if r.get("impulse_weight"):
+            period += f", w_J {r['impulse_weight']:g}"
         body = r.get("body", "free")
         start = "the authors' gait" if body == "free" else "its start"
         out.append(
@@ -214,6 +269,7 @@ def verdict(folders: list[Path]) -> list[str]:
             f"{un['strides_kept']} stride{'' if un['strides_kept'] == 1 else 's'}."
         )
     out += undulation(folders)
+    out += priced(folders)
     out.append(
         "* So the search moves toward a lizard that carries itself, and has not reached one: a "
         "gait that keeps its stride with no residual at all (a periodic orbit, or a balance "
