@@ -218,7 +218,8 @@ def priced(folders: list[Path]) -> list[str]:
         out.append(
             f"* Pricing the residuals' impulse (w_J {p['impulse_weight']:g}, body "
             f"{BODY_WORDS[p.get('body', 'free')]}, period "
-            f"{'searched' if p['free_period'] else 'held'}): the feet carry "
+            f"{'searched' if p['free_period'] else 'held'}, w {p['residual_weight']:g}, budget "
+            f"{p['budget']} against {u['budget']}): the feet carry "
             f"{p['ground']['vertical_impulse_over_mgT']:.3g} of m g T against "
             f"{u['ground']['vertical_impulse_over_mgT']:.3g} without it, one foot is on the "
             f"ground {p['duty_factor']:.1%} of the period against {u['duty_factor']:.1%} (real "

@@ -23,6 +23,7 @@ def _mode(m: dict) -> dict:
         "n10": f"{len(m['fig10_amplitudes'])} x {len(m['fig10_amplitudes'])}",
         "n13": len(m["fig13_amplitudes"]),
         "b13": m["fig13_budget"],
+        "free": m["free_budget"],
     }
 
 
@@ -85,18 +86,20 @@ examples:
 HELP_REPRODUCE = f"""\
 The main job: the three-link study (section 2, Figs 5-6), the authors' preset on the 33-DOF
 model (Table 5, Fig 12), the torque-minimising search (Eq 21) at T = {_T_MS}, with the stride
-period free and with it held at the real lizard's {_REAL}, the sweeps of Fig 10 and
-Fig 13 (period free), Table 5 at the Fig 13 optimum at 40 deg, then OUT/report.md with every figure
-and one table: quantity, paper's model, real lizard, ours, difference.
+period free and with it held at the real lizard's {_REAL}, the same search on the free trunk
+(the lizard carrying its own weight: body searched, held straight and, in the full study, at
+the authors' sines), the sweeps of Fig 10 and Fig 13 (period free), Table 5 at the Fig 13
+optimum at 40 deg, then OUT/report.md with every figure and one table: quantity, paper's
+model, real lizard, ours, difference.
 
-  --quick: coarse grids and small budgets (about 6 minutes on 2 cores): three-link variant
-           (a) only, optimize budget {_Q["budget"]} (each of the three searches), Fig 10
-           {_Q["res"]} phases at {_Q["amps10"]} deg, Fig 13 at {_Q["n13"]} amplitudes with
-           {_Q["b13"]} evaluations each, two passes.
+  --quick: coarse grids and small budgets (about 7 minutes on 2 cores): three-link variant
+           (a) only, optimize budget {_Q["budget"]} (each of the three searches), free trunk
+           {_Q["free"]} each, Fig 10 {_Q["res"]} phases at {_Q["amps10"]} deg, Fig 13 at
+           {_Q["n13"]} amplitudes with {_Q["b13"]} evaluations each, two passes.
   full:    all five three-link variants, optimize budget {_F["budget"]} (+ SLSQP polish at
-           {_T_MS}), Fig 10 at {_F["n10"]} amplitudes x {_F["res"]} phases, Fig 13 at
-           {_F["n13"]} amplitudes x {_F["b13"]} evaluations, two passes (about 45 minutes on
-           2 cores).
+           {_T_MS}), free trunk {_F["free"]} each, Fig 10 at {_F["n10"]} amplitudes x
+           {_F["res"]} phases, Fig 13 at {_F["n13"]} amplitudes x {_F["b13"]} evaluations, two
+           passes (about 50 minutes on 2 cores).
 
 examples:
   lizard-mj reproduce --out results --quick
