@@ -126,6 +126,8 @@ def searches(folders: list[Path]) -> list[str]:
             + ("searched" if r["free_period"] else "held")
             + f" ({1e3 * r['period_s']:.1f} ms)"
         )
+        if r["evaluations"] < r["budget"]:  # CMA-ES stopped itself before the budget
+            label += f"; CMA-ES stopped: {', '.join(r['stop'])}"
         lines.append(
             f"| {label} | {r['evaluations']} ({r['wall_s']:.0f} s) | {_f(r['objective'])} / "
             f"{_f(r['authors']['f'])} | {_f(r['cost_eq21'])} | {_f(r['residual_effort_N2m2'])} "
@@ -166,13 +168,12 @@ def undulation(folders: list[Path]) -> list[str]:
 
     runs = [json.loads((f / "optimum.json").read_text()) for f in folders]
     out = []
-    settings = sorted({(r["free_period"], r.get("impulse_weight") or 0.0) for r in runs})
-    for free_period, w_j in settings:
-        by = {
-            r.get("body", "free"): r
-            for r in runs
-            if r["free_period"] == free_period and (r.get("impulse_weight") or 0.0) == w_j
-        }
+
+    def setting(r: dict) -> tuple:
+        return r["free_period"], r.get("impulse_weight") or 0.0, r["residual_weight"]
+
+    for free_period, w_j, w in sorted({setting(r) for r in runs}):
+        by = {r.get("body", "free"): r for r in runs if setting(r) == (free_period, w_j, w)}
         if "free" not in by or len(by) < 2:
             continue
         free = by["free"]
@@ -186,7 +187,7 @@ def undulation(folders: list[Path]) -> list[str]:
             out.append(
                 f"* Does undulation lower the cost on the free trunk (period "
                 f"{'searched' if free_period else 'held'}"
-                + (f", the residuals' impulse priced at w_J {w_j:g}" if w_j else "")
+                + (f", w {w:g}, the residuals' impulse priced at w_J {w_j:g}" if w_j else "")
                 + f")? With the body's motion searched, "
                 f"f = {free['objective']:.4g} and Eq 21 = {free['cost_eq21']:.4g} N^2 m^2; with "
                 f"the body {BODY_WORDS[other]}, f = {o['objective']:.4g} and Eq 21 = "
