@@ -170,10 +170,10 @@ def undulation(folders: list[Path]) -> list[str]:
     out = []
 
     def setting(r: dict) -> tuple:
-        return r["free_period"], r.get("impulse_weight") or 0.0, r["residual_weight"]
+        return r["free_period"], r.get("impulse_weight") or 0.0, r["residual_weight"], r["budget"]
 
-    for free_period, w_j, w in sorted({setting(r) for r in runs}):
-        by = {r.get("body", "free"): r for r in runs if setting(r) == (free_period, w_j, w)}
+    for free_period, w_j, w, budget in sorted({setting(r) for r in runs}):
+        by = {r.get("body", "free"): r for r in runs if setting(r) == (free_period, w_j, w, budget)}
         if "free" not in by or len(by) < 2:
             continue
         free = by["free"]
