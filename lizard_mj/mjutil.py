@@ -155,7 +155,12 @@ def quiet_mujoco() -> None:
     mujoco.set_mju_user_warning(MUJOCO_MESSAGES.append)
 
 
-_BLAS: list = []  # the process's threadpoolctl controller, made at first use
+@functools.cache
+def _blas_controller():
+    """The process's threadpoolctl controller (it finds the loaded BLAS libraries once)."""
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
 
 
 def one_blas_thread():
@@ -165,11 +170,7 @@ def one_blas_thread():
     of MuJoCo's (and of a sweep's workers) only wait for cores. One thread gives the same
     numbers: a product's entries are each summed by one thread either way.
     """
-    if not _BLAS:
-        from threadpoolctl import ThreadpoolController
-
-        _BLAS.append(ThreadpoolController())
-    return _BLAS[0].limit(limits=1, user_api="blas")
+    return _blas_controller().limit(limits=1, user_api="blas")
 
 
 def on_one_blas_thread(fn):

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from lizard_mj import paper
 from lizard_mj.jsonfile import read_json
+from lizard_mj.report_sections import _fmt
 
 #: The free-trunk searches' folder in a ``reproduce`` output, and each body motion's label.
 FREE_DIR = "free-trunk"
@@ -26,10 +27,6 @@ QUESTION_I = "Does body undulation still lower the cost on the free trunk?"
 
 def _read(path: Path) -> dict | None:
     return read_json(path, "result file") if path.is_file() else None
-
-
-def _f(v, spec: str = ".3g") -> str:
-    return "n/a" if v is None else format(v, spec)
 
 
 def _column(op: dict, gait: dict, *, free: bool) -> dict:
@@ -79,10 +76,12 @@ def _hicks(c: dict, what: str) -> str:
     h, r = c["hicks"], c["res"]
     if what == "vertical":
         bw = r["body_weight_N"]
-        v, lim, ok = r["vertical_force_N"]["peak"] / bw, h["peak_force_limit_N"] / bw, "vertical"
-        return f"{v:.3g} / {lim:.3g}{' ✓' if h[f'{ok}_force_peak_within'] else ''}"
-    v, lim = r[f"{what}_moment_Nm"]["rms"], h["rms_moment_limit_Nm"]
-    return f"{v:.3g} / {lim:.3g}{' ✓' if h[f'{what}_moment_rms_within'] else ''}"
+        v, lim = r["vertical_force_N"]["peak"] / bw, h["peak_force_limit_N"] / bw
+        within = h["vertical_force_peak_within"]
+    else:
+        v, lim = r[f"{what}_moment_Nm"]["rms"], h["rms_moment_limit_Nm"]
+        within = h[f"{what}_moment_rms_within"]
+    return f"{v:.3g} / {lim:.3g}{' ✓' if within else ''}"
 
 
 def _rows(cols: list[tuple[str, dict]]) -> list[str]:
@@ -90,9 +89,9 @@ def _rows(cols: list[tuple[str, dict]]) -> list[str]:
     cs = [c for _, c in cols]
     rows = [
         ("search evaluations", [str(c["evaluations"]) for c in cs], ""),
-        ("Eq 21 (N² m²)", [_f(c["eq21"], ".4g") for c in cs], ""),
-        ("residual effort R (N² m²)", [_f(c["R"], ".3g") for c in cs], "0"),
-        ("search objective f", [_f(c["objective"], ".4g") for c in cs], ""),
+        ("Eq 21 (N² m²)", [_fmt(c["eq21"], ".4g") for c in cs], ""),
+        ("residual effort R (N² m²)", [_fmt(c["R"], ".3g") for c in cs], "0"),
+        ("search objective f", [_fmt(c["objective"], ".4g") for c in cs], ""),
     ]
     for i, t in enumerate(cs[0]["table5"]):
         cells = []

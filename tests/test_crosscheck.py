@@ -16,7 +16,7 @@ import pytest
 
 from lizard_mj.biomech.gait import GaitConfig, preset
 from lizard_mj.biomech.model import MORPHOLOGIES, compile_model
-from lizard_mj.crosscheck import authors_run, compare, study
+from lizard_mj.crosscheck import authors_run, compare, dynamics, slips, study
 from lizard_mj.errors import LizardInputError
 
 CFG = GaitConfig()
@@ -95,7 +95,7 @@ def test_gravity_and_body_inertia_match_their_matrices(replica):
     """gMat and A1Mat..A15Mat (their code) at step 500 of the published gait, box segments."""
     m = compile_model(dataclasses.replace(MORPH, segment_shape="box"))
     m.dof_armature[:] = 0.0
-    dyn = compare.dynamics_in_their_coordinates(m, replica["q"][499], np.zeros(33))
+    dyn = dynamics.dynamics_in_their_coordinates(m, replica["q"][499], np.zeros(33))
     d = mujoco.MjData(m)
     d.qpos[:] = dyn["qpos"]
     mujoco.mj_forward(m, d)
@@ -116,8 +116,8 @@ def test_flight_rule_frees_the_virtual_joints(model, replica):
     """Their flight rule: the virtual joints' torques vanish and the others follow A qdd + b."""
     dq = np.gradient(replica["q"], CFG.period / 1000, axis=0)
     i = 3200
-    dyn = compare.dynamics_in_their_coordinates(model, replica["q"][i], dq[i])
-    tau, acc = compare.flight_torques(dyn, np.zeros(33))
+    dyn = dynamics.dynamics_in_their_coordinates(model, replica["q"][i], dq[i])
+    tau, acc = dynamics.flight_torques(dyn, np.zeros(33))
     assert np.abs(tau[:3]).max() < 1e-12 * max(1.0, np.abs(tau).max())
     assert np.all(np.isfinite(acc))
 
@@ -225,7 +225,7 @@ def test_sliding_pin_reference_is_their_stride(name):
 def test_leg_inertia_difference_is_traced():
     """Their joint-space inertia at the published plan's first step (numbers read from their
     A1Mat..A15Mat under Octave): the femora's axial moment is a cuboid's across-the-length
-    one (compare.their_femur_inertia), and the fore leg joints also carry the fore foot's own
+    one (slips.their_femur_inertia), and the fore leg joints also carry the fore foot's own
     moment m (L^2 + W^2) / 12 although their foot angles are world-fixed."""
     theirs = {
         "hind_left_hip_y": 7.1062004714e-08,
@@ -238,12 +238,12 @@ def test_leg_inertia_difference_is_traced():
 
     def diag(m):
         m.dof_armature[:] = 0.0
-        A = compare.dynamics_in_their_coordinates(m, q, np.zeros(33))["A"]
+        A = dynamics.dynamics_in_their_coordinates(m, q, np.zeros(33))["A"]
         return {n: A[compare.THEIR_JOINTS.index(n)][compare.THEIR_JOINTS.index(n)] for n in theirs}
 
     box = dataclasses.replace(morph, segment_shape="box")
     plain = diag(compile_model(box))
-    femur = diag(compare.their_femur_inertia(compile_model(box), morph))
+    femur = diag(slips.their_femur_inertia(compile_model(box), morph))
     for n in ("hind_right_hip_y", "fore_left_shoulder_y"):
         assert plain[n] < 0.8 * theirs[n]  # the untraced difference: over 20 %
     for n in ("hind_left_hip_y", "hind_right_hip_y"):
@@ -381,7 +381,7 @@ def test_their_two_inertia_slips_reproduce_their_matrix():
     J = compare.THEIR_JOINTS
 
     def entries(m):
-        A = compare.dynamics_in_their_coordinates(m, q, np.zeros(33))["A"]
+        A = dynamics.dynamics_in_their_coordinates(m, q, np.zeros(33))["A"]
         return {k: A[J.index(k[0]), J.index(k[1])] for k in theirs}
 
     slipped = their_slips_model(MORPH)
@@ -406,7 +406,7 @@ def test_the_slipped_model_s_bias_is_its_own_lagrangian():
     rng = np.random.default_rng(3)
     q = compare.their_plan(preset("authors"), GaitConfig(), 1000)[10] + rng.normal(0, 0.2, 33)
     dq, d2q = rng.normal(0, 5.0, 33), rng.normal(0, 50.0, 33)
-    dyn = compare.dynamics_in_their_coordinates(m, q, dq)
+    dyn = dynamics.dynamics_in_their_coordinates(m, q, dq)
     tau_theirs = dyn["A"] @ d2q + dyn["bias"]
     # the same by mj_inverse on our coordinates, its token share taken out as above
     d = mujoco.MjData(m)

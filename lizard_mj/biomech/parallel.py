@@ -29,8 +29,6 @@ from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 
-from threadpoolctl import threadpool_limits
-
 from lizard_mj import defaults, paper
 from lizard_mj.biomech.gait import (
     FREE_PERIOD_NAMES,
@@ -270,7 +268,9 @@ class Evaluator:
         # BLAS threads on top of the workers' oversubscribe the cores (Ray does the same for
         # its workers). Spawned processes inherit the variable; this process gets a limit
         # for the evaluator's lifetime.
-        self._blas = threadpool_limits(limits=1, user_api="blas")
+        from lizard_mj.mjutil import one_blas_thread
+
+        self._blas = one_blas_thread()
         if backend == "processes":
             os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
         if backend == "threads":

@@ -108,7 +108,7 @@ def markdown(records: list[dict], repo_commit: str | None) -> str:
         "The leg-joint difference is traced: their A*Mat files give each femur, about its own "
         "long axis (the hip and shoulder y axes), a cuboid's moment about an axis *across* its "
         "length, m (H^2 + L^2) / 12, where m (W^2 + H^2) / 12 is right "
-        "(`compare.their_femur_inertia`). With that term as theirs the worst entry falls to:",
+        "(`slips.their_femur_inertia`). With that term as theirs the worst entry falls to:",
         "",
         "| gait | A scaled diff, box, their femur axis (worst entry) | largest diagonal left |",
         "|---|---|---|",

@@ -9,8 +9,8 @@ For each gait: their RunLizard.m under Octave (:mod:`.authors_run`), then on our
 * **inertia**: their joint-space inertia A (A1Mat..A15Mat) and gravity vector g against
   MuJoCo's, written in their coordinates, at postures of their run;
 * **torques**: over a window of steps, their Tor against their own rules evaluated on MuJoCo's
-  dynamics (flight: :func:`.compare.flight_torques`; stance:
-  :func:`.compare.stance_torques`), with the conditioning of their stance projection.
+  dynamics (flight: :func:`.dynamics.flight_torques`; stance:
+  :func:`.dynamics.stance_torques`), with the conditioning of their stance projection.
 
 The morphology is the authors' code's (``authors-code``), with box segments and no ankle
 armature for the dynamics (what their matrices hold); the kinematics do not depend on either.
@@ -27,10 +27,9 @@ import numpy as np
 
 from lizard_mj.biomech.gait import GaitConfig, GaitParams, preset
 from lizard_mj.biomech.model import MORPHOLOGIES, compile_model
-from lizard_mj.crosscheck import authors_run, compare
+from lizard_mj.crosscheck import authors_run, compare, dynamics, slips
 from lizard_mj.crosscheck.compare import STRIDE_METRICS
 from lizard_mj.crosscheck.report import figures, markdown
-from lizard_mj.crosscheck.slips import their_slips_model
 from lizard_mj.errors import LizardInputError
 
 THEIR_STEPS, THEIR_PERIODS = authors_run.THEIR_STEPS, authors_run.THEIR_PERIODS
@@ -138,14 +137,14 @@ def _torque_check(model: mujoco.MjModel, run: authors_run.AuthorsRun) -> dict:
     ours = np.zeros((last - first + 1, 33))
     for k, step in enumerate(range(first, last + 1)):
         i = step - 1
-        dyn = compare.dynamics_in_their_coordinates(model, q[i], dq[i], data)
+        dyn = dynamics.dynamics_in_their_coordinates(model, q[i], dq[i], data)
         if cont[i] == 0:
-            tau, _ = compare.flight_torques(dyn, d2q[i])
+            tau, _ = dynamics.flight_torques(dyn, d2q[i])
             reaction, cond = None, None
         else:
             side = "left" if cont[i] == 1 else "right"
-            Jc, jdqd = compare.contact_jacobian(model, dyn, side, data)
-            tau, reaction, sv = compare.stance_torques(dyn, d2q[i], Jc, jdqd)
+            Jc, jdqd = dynamics.contact_jacobian(model, dyn, side, data)
+            tau, reaction, sv = dynamics.stance_torques(dyn, d2q[i], Jc, jdqd)
             cond = {"rank_tol_1e-9": int((sv > 1e-9 * sv[0]).sum()), "smallest_sv": float(sv[-1])}
         ours[k] = tau
         theirs = tor[i]
@@ -188,7 +187,7 @@ def _inertia_check(model: mujoco.MjModel, q: np.ndarray, steps: list[int], mats:
     worst = None
     data = mujoco.MjData(model)
     for k, s in enumerate(steps):
-        dyn = compare.dynamics_in_their_coordinates(model, q[s], np.zeros(33), data)
+        dyn = dynamics.dynamics_in_their_coordinates(model, q[s], np.zeros(33), data)
         A, At = dyn["A"], mats["A"][k]
         g, gt = dyn["gravity"], mats["g"][k]
         scale = np.sqrt(np.outer(np.diag(At), np.diag(At)))
@@ -295,12 +294,14 @@ def crosscheck_gait(
     mats = authors_run.octave_matrices(repo, theirs["q"][steps], authors_run.read_morphology(repo))
     inertia = _inertia_check(dyn_model, theirs["q"], steps, mats)
     inertia_cyl = _inertia_check(cyl_model, theirs["q"], steps, mats)
-    femur_model = compare.their_femur_inertia(
+    femur_model = slips.their_femur_inertia(
         compile_model(dataclasses.replace(morph, segment_shape="box")), morph
     )
     femur_model.dof_armature[:] = 0.0
     inertia_femur = _inertia_check(femur_model, theirs["q"], steps, mats)
-    slips_model = their_slips_model(morph)  # their femur term and their feet turning with the legs
+    slips_model = slips.their_slips_model(
+        morph
+    )  # their femur term and their feet turning with the legs
     inertia_slips = _inertia_check(slips_model, theirs["q"], steps, mats)
     torques_slips = _torque_check(slips_model, run)
     series = torques.pop("series")
