@@ -58,7 +58,7 @@ def forward_run(
     reps = -(-nstep // sim.n_period)
     stance = np.tile(plan.stance, (reps, 1))[:nstep]
     # Servo inputs of one period, repeated: ctrl = target + (kv/kp) target rate.
-    ctrl = plan.q @ lay.act_map.T + lay.servo_lead * (plan.qd @ lay.act_map.T)
+    ctrl = lay.on_actuators(plan.q) + lay.servo_lead * lay.on_actuators(plan.qd)
 
     if state0 is None:
         sim.initial_state(plan)
@@ -74,7 +74,11 @@ def forward_run(
     anchor_quat = np.empty((nstep, 2, 4))
     control = np.empty((nstep, lay.ncontrol))
     inputs = np.empty(lay.ncontrol)  # ctrl, eq_active, mocap_pos, mocap_quat
-    switch = np.flatnonzero(np.any(stance[1:] != stance[:-1], axis=1)) + 1
+    # the steps k >= 1 whose stance differs from step k - 1's, from one period of the plan
+    n = sim.n_period
+    once = np.flatnonzero(np.any(plan.stance != np.roll(plan.stance, 1, axis=0), axis=1))
+    switch = (once[None, :] + n * np.arange(reps)[:, None]).ravel()
+    switch = switch[(switch >= 1) & (switch < nstep)]
     checks = {int(k) for k in marks if 0 < k < nstep}
     bounds = sorted({0, *switch.tolist(), *checks, nstep})
     carry = checks - set(switch.tolist())

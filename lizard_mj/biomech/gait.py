@@ -278,6 +278,14 @@ def _sine(a: float, b: float, c: float, wt: np.ndarray, w: float):
     return a * np.sin(wt + b) + c, a * w * np.cos(wt + b)
 
 
+def tail_motion(
+    params: GaitParams, cfg: GaitConfig, t: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The tail's desired angle and rate (rad, rad/s) at times ``t`` (s), Table 3."""
+    w = 2 * math.pi / cfg.period
+    return _sine(params.tail_amplitude, params.tail_phase, 0.0, w * np.asarray(t, dtype=float), w)
+
+
 def joint_motion(
     params: GaitParams, cfg: GaitConfig, t: np.ndarray
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -296,7 +304,7 @@ def joint_motion(
     pelvis = _sine(cfg.pelvis_amplitude, 0.0, 0.0, wt, w)
     out["root_yaw"] = (pelvis[0] - waist[0], pelvis[1] - waist[1])
     out["waist"] = waist
-    out["tail"] = _sine(p.tail_amplitude, p.tail_phase, 0.0, wt, w)
+    out["tail"] = tail_motion(p, cfg, t)
     left = {
         "hip_z": (p.hip_z_amplitude, 0.0, p.hip_z_offset),
         "hip_x": (p.hip_x_amplitude, math.pi / 2, p.hip_x_amplitude),

@@ -59,6 +59,7 @@ class Layout:
         hinge_qpos, hinge_dof: Their qpos and DOF addresses.
         act_map: Actuator lengths as combinations of the hinge angles, (nu, 31), gear included.
         grm_map: The GRM actuator's row of ``act_map``.
+        act_identity: Whether ``act_map`` is the identity (each servo on its own hinge).
         slide_dof: DOFs of the root slides ``root_x``, ``root_y``.
         yaw_dof: DOF of ``root_yaw`` (q3).
         servo_lead: kv / kp of each servo (s): ctrl = q_d + lead * qdot_d.
@@ -90,6 +91,7 @@ class Layout:
     hinge_dof: np.ndarray
     act_map: np.ndarray
     grm_map: np.ndarray
+    act_identity: bool
     slide_dof: np.ndarray
     yaw_dof: int
     servo_lead: np.ndarray
@@ -172,6 +174,7 @@ class Layout:
             hinge_dof=_arr(hinge_dof),
             act_map=_arr(act_map),
             grm_map=_arr(act_map[act(grm_name)]),
+            act_identity=bool(np.array_equal(act_map, np.eye(*act_map.shape))),
             slide_dof=_arr([m.jnt_dofadr[joint[j]] for j in ("root_x", "root_y")]),
             yaw_dof=int(m.jnt_dofadr[joint["root_yaw"]]),
             servo_lead=_arr(kv / kp),
@@ -198,6 +201,14 @@ class Layout:
             pelvis_qpos=_arr([m.jnt_qposadr[joint[j]] for j in ("root_yaw", "waist")]),
             ncontrol=int(mujoco.mj_stateSize(m, CONTROL_SPEC)),
         )
+
+    def on_actuators(self, x: np.ndarray) -> np.ndarray:
+        """Hinge-space rows (n, 31) on the actuators: ``x @ act_map.T`` (n, nu).
+
+        Where ``act_map`` is the identity that product is ``x`` itself (but for the sign of a
+        zero), and ``x`` is returned as it is, not a copy.
+        """
+        return x if self.act_identity else x @ self.act_map.T
 
     def sensor(self, rows: np.ndarray, name: str) -> np.ndarray:
         """Columns of sensor ``name`` in sensordata rows (n, nsensordata)."""

@@ -133,8 +133,8 @@ class Mechanics:
         share = np.zeros((len(qvel), len(lay.act_names)))
         if integ == "euler":
             return share
-        lv = qvel[:, lay.hinge_dof] @ lay.act_map.T
-        la = qacc[:, lay.hinge_dof] @ lay.act_map.T
+        lv = lay.on_actuators(qvel[:, lay.hinge_dof])
+        la = lay.on_actuators(qacc[:, lay.hinge_dof])
         codes = np.asarray(stance, dtype=int) @ np.array([1, 2])
         # each step's gains by its contact phase (code: left 1, right 2), gathered per row
         if self._servo_table is None:

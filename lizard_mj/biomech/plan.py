@@ -13,13 +13,13 @@ orientation are found from the tibia's orientation.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
 
 from lizard_mj.biomech.fk import apply_rotation, batch_kinematics
-from lizard_mj.biomech.gait import GaitConfig, GaitParams, joint_motion
+from lizard_mj.biomech.gait import GaitConfig, GaitParams, joint_motion, tail_motion
 from lizard_mj.biomech.layout import LEGS, Layout
 from lizard_mj.biomech.model import SIDES
 from lizard_mj.errors import LizardInputError
@@ -108,27 +108,23 @@ def leg_frames(m: mujoco.MjModel, layout: Layout, qpos: np.ndarray) -> tuple[dic
     return tib, ankle
 
 
-def leg_columns(m: mujoco.MjModel, layout: Layout) -> np.ndarray:
-    """The hinge columns the legs' frames depend on: joints of the tibias and their ancestors.
-
-    The rest (the tail's, the ankles') do not enter :func:`leg_frames`.
-    """
-    needed = set()
-    for b in layout.tibia.tolist():
-        while b > 0:
-            needed.add(b)
-            b = int(m.body_parentid[b])
-    return np.array(
-        [j for j, n in enumerate(layout.hinge_names) if m.jnt_bodyid[m.joint(n).id] in needed]
-    )
-
-
-def check_ranges(m: mujoco.MjModel, layout: Layout, q: np.ndarray) -> None:
-    """Raise if a planned hinge angle (n, 31) leaves its joint's range."""
+def _limits(m: mujoco.MjModel, layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The limited hinges' columns and their ranges (rad): ``(columns, low, high)``."""
     jid = np.array([m.joint(name).id for name in layout.hinge_names])
     limited = np.flatnonzero(m.jnt_limited[jid])
     lo, hi = m.jnt_range[jid[limited]].T
-    qmin, qmax = q[:, limited].min(axis=0), q[:, limited].max(axis=0)
+    return limited, lo.copy(), hi.copy()
+
+
+def check_ranges(
+    m: mujoco.MjModel, layout: Layout, q: np.ndarray, limits: tuple | None = None
+) -> None:
+    """Raise if a planned hinge angle (n, 31) leaves its joint's range.
+
+    ``limits`` is :func:`_limits` of ``m``, where the caller keeps it.
+    """
+    limited, lo, hi = limits if limits is not None else _limits(m, layout)
+    qmin, qmax = q.min(axis=0)[limited], q.max(axis=0)[limited]
     bad = np.flatnonzero((qmin < lo) | (qmax > hi))
     if bad.size:
         i = int(bad[0])
@@ -161,32 +157,35 @@ def make_plan(
         dt: The step (s): ``cfg.period / n``, as the simulator holds it.
         n: Steps per period.
         hind_foot_len: Length of the hind foot (m), Table 2.
-        memo: A dict the caller keeps, holding the legs' part of the last plan: the next
-            plan whose :func:`leg_columns` motion is the same (a Fig 10 row: only the tail's
-            phase steps) reuses it, the same numbers as computing it again.
+        memo: A dict the caller keeps, holding the last plan: the next plan whose gait
+            differs from it only in the tail's motion (a Fig 10 row: only the tail's phase
+            steps) reuses its legs and stance, the same numbers as computing them again.
     """
     t = dt * np.arange(n)
+    m.body_pos[layout.root][2] = layout.root_z0
+    key = limits = None
+    if memo is not None:
+        if "limits" not in memo:
+            memo["limits"] = _limits(m, layout)
+        limits = memo["limits"]
+        # everything but the tail's motion sets the legs' frames, so the ankles and stance
+        legs = (replace(params, tail_amplitude=0.0, tail_phase=0.0), cfg.period)
+        key = (legs, cfg.pelvis_amplitude, cfg.hind_ankle_angle, dt, n, hind_foot_len)
+        if memo.get("key") == key:
+            q, qd = memo["q"].copy(), memo["qd"].copy()
+            tail = layout.hinge_names.index("tail")
+            q[:, tail], qd[:, tail] = tail_motion(params, cfg, t)
+            check_ranges(m, layout, q, limits)
+            rest = {
+                k: v.copy() if isinstance(v, np.ndarray) else v for k, v in memo["plan"].items()
+            }
+            return Plan(q=q, qd=qd, **rest)
     motion = joint_motion(params, cfg, t)
     q = np.zeros((n, len(layout.hinge_names)))
     qd = np.zeros_like(q)
     for j, name in enumerate(layout.hinge_names):
         if name in motion:
             q[:, j], qd[:, j] = motion[name]
-    m.body_pos[layout.root][2] = layout.root_z0
-    ankles = np.concatenate([layout.ankle_cols[leg] for leg in LEGS])
-    key = None
-    if memo is not None:
-        if "columns" not in memo:
-            memo["columns"] = leg_columns(m, layout)
-        key = (q[:, memo["columns"]].tobytes(), cfg.hind_ankle_angle, dt, n, hind_foot_len)
-        if memo.get("key") == key:
-            legs = memo["legs"]
-            q[:, ankles], qd[:, ankles] = legs["q"], legs["qd"]
-            check_ranges(m, layout, q)
-            rest = {
-                k: v.copy() if isinstance(v, np.ndarray) else v for k, v in legs["plan"].items()
-            }
-            return Plan(q=q, qd=qd, **rest)
     qpos = np.zeros((n, m.nq))
     qpos[:, layout.hinge_qpos] = q  # the ankle columns of q are still zero here
     tib, ankle = leg_frames(m, layout, qpos)
@@ -220,8 +219,6 @@ def make_plan(
         qd[:, cols] = (np.roll(ang, -1, axis=0) - np.roll(ang, 1, axis=0)) / (2 * dt)
     rest = {"stance": stance, "ground": ground, "hip_height": -ground, "swing_toe_z": toe_z}
     if memo is not None:  # kept before the range check: the legs' part is valid either way
-        memo.update(
-            key=key, legs={"q": q[:, ankles].copy(), "qd": qd[:, ankles].copy(), "plan": rest}
-        )
-    check_ranges(m, layout, q)
+        memo.update(key=key, q=q.copy(), qd=qd.copy(), plan=rest)
+    check_ranges(m, layout, q, limits)
     return Plan(q=q, qd=qd, **rest)

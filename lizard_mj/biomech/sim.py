@@ -410,7 +410,7 @@ class GaitSim:
 
         A state carries no pin; half windows need the model's mirror too.
         """
-        before = win.plan.stance[win.first - 1]  # first = 0: the plan's last step
+        before = win.stance_at(win.first - 1)  # first = 0: the plan's last step
         return not before.any() and (not win.half or self._dev.mirror is not None)
 
     def _pipe_feed(self, pipe, w: slice):

@@ -24,6 +24,7 @@ steps (``experiments/window_accuracy.py``).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import mujoco
 import numpy as np
@@ -53,18 +54,27 @@ class Window:
     """The run of an evaluation and where it measures.
 
     Attributes:
-        plan: The plan the run follows, begun at ``start`` (:func:`rolled`).
-        start: Step of the gait's own plan the run starts at.
+        source: The gait's own plan of one period.
+        start: Step of ``source`` the run starts at.
         first: The run's first touch-down: where its first window begins.
         unit: Steps of a window: half a period (``half``) or a whole one.
         half: Whether a window is half a period (the mirror symmetry).
     """
 
-    plan: Plan
+    source: Plan
     start: int
     first: int
     unit: int
     half: bool
+
+    @cached_property
+    def plan(self) -> Plan:
+        """The plan the run follows: ``source`` begun at ``start`` (:func:`rolled`)."""
+        return rolled(self.source, self.start)
+
+    def stance_at(self, k: int) -> np.ndarray:
+        """The stance flags of the run's step ``k`` (cyclic in the period)."""
+        return self.source.stance[(self.start + k) % len(self.source.stance)]
 
     @property
     def longest(self) -> int:
@@ -77,9 +87,8 @@ class Window:
 
     def from_first_landing(self) -> Window:
         """The same windows, the run begun at its first touch-down (a warm start's run)."""
-        n = len(self.plan.stance)
-        start = (self.start + self.first) % n
-        return Window(rolled(self.plan, self.first), start, 0, self.unit, self.half)
+        start = (self.start + self.first) % len(self.source.stance)
+        return Window(self.source, start, 0, self.unit, self.half)
 
 
 def rolled(plan: Plan, start: int) -> Plan:
@@ -125,10 +134,11 @@ def plan_mirrored(plan: Plan) -> bool:
     if n % 2:
         return False
     h = n // 2
-    return bool(
-        np.array_equal(plan.stance[:, 1], np.roll(plan.stance[:, 0], -h))
-        and np.allclose(plan.swing_toe_z[:, 1], np.roll(plan.swing_toe_z[:, 0], -h), atol=1e-12)
-    )
+    if not np.array_equal(plan.stance[:, 1], np.roll(plan.stance[:, 0], -h)):
+        return False
+    # np.allclose(right, left half a period on, atol=1e-12), without its generality
+    right, left = plan.swing_toe_z[:, 1], np.roll(plan.swing_toe_z[:, 0], -h)
+    return bool(np.all(np.abs(right - left) <= 1e-12 + 1e-5 * np.abs(left)))
 
 
 def landings(stance: np.ndarray) -> np.ndarray:
@@ -150,7 +160,6 @@ def measure_window(plan: Plan, symmetric: bool) -> Window:
     # the left foot's last stance step: stance now, swing at the next step (cyclically)
     ends = np.flatnonzero(left & ~np.roll(left, -1))
     start = int(ends[0]) if ends.size else 0
-    run = rolled(plan, start)
-    down = landings(run.stance)
+    down = landings(np.roll(plan.stance, -start, axis=0))
     half = symmetric and plan_mirrored(plan)
-    return Window(run, start, int(down[0]) if down.size else 0, n // 2 if half else n, half)
+    return Window(plan, start, int(down[0]) if down.size else 0, n // 2 if half else n, half)
