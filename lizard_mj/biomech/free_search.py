@@ -271,8 +271,8 @@ def optimize_free(
     with ctx.Pool(n, initializer=_init, initargs=(os.getpid(), morph, timestep, mu)) as pool:
         while not es.stop() and evaluations < budget:
             xs = es.ask()
-            results = pool.map(
-                _work, [(full(x), hold, residual_weight, impulse_weight) for x in xs]
+            results = pool.map(  # one gait a task: no worker idles at a generation's end
+                _work, [(full(x), hold, residual_weight, impulse_weight) for x in xs], chunksize=1
             )
             es.tell(xs, [r["f"] for r in results])
             evaluations += len(xs)

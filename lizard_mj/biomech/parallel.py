@@ -346,7 +346,9 @@ class Evaluator:
         n = len(items)
         if n == 0:
             return
-        size = chunk or max(1, min(16, math.ceil(n / (4 * self.workers))))
+        # at least four chunks a worker: a CMA-ES generation (10 or so) goes one a chunk, so
+        # no worker idles while another finishes a second gait of its last chunk
+        size = chunk or max(1, min(16, n // (4 * self.workers)))
         chained = chains is not None
         parts = [(int(a), int(b)) for a, b in chains] if chained else _chunks(n, size)
         if self.backend == "serial":
