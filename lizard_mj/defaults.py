@@ -68,3 +68,8 @@ FREE_FALL_TILT_DEG = 60.0
 #: f = Eq 21 + w R (R the residual effort, N^2 m^2; lizard_mj.biomech.free_search): a residual
 #: costs this many times a joint torque of the same size.
 FREE_SEARCH = {"budget": 400, "residual_weight": 100.0}
+#: The weight w_J of the residuals' vertical impulse J (m g T) in ``reproduce``'s free-trunk
+#: searches, f + w_J J^2: R weighs the vertical residual by the COM height, so unpriced the
+#: search leaves most of the weight to the residuals (docs/free_trunk.md measures both).
+#: ``optimize --trunk free`` keeps 0 unless told.
+REPRODUCE_IMPULSE_WEIGHT = 100.0

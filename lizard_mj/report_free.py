@@ -37,6 +37,7 @@ def _column(op: dict, gait: dict, *, free: bool) -> dict:
         "evaluations": op.get("cmaes_evaluations", op.get("evaluations")),
         "budget": op.get("budget"),
         "objective": op["objective"],
+        "impulse_weight": float(op.get("impulse_weight") or 0.0),
         "eq21": op["cost_eq21"],
         "R": op.get("residual_effort_N2m2") if free else None,
         "speed": op["speed_m_s"],
@@ -162,6 +163,12 @@ def _rows(cols: list[tuple[str, dict]]) -> list[str]:
     return lines
 
 
+def _f_terms(col: dict) -> str:
+    """The search's objective as a sum, with the impulse term where the search priced it."""
+    w = col["impulse_weight"]
+    return f"Eq 21 + w R{f' + {w:g} J²' if w else ''} + the speed penalty"
+
+
 def _question_i(cols: dict[str, dict]) -> str:
     """The answer to (i): the body-searched optimum against the body held straight."""
     b, s = cols.get(BODY_LABELS["free"]), cols.get(BODY_LABELS["straight"])
@@ -174,7 +181,7 @@ def _question_i(cols: dict[str, dict]) -> str:
 
     text = (
         f"**{QUESTION_I}** {'Yes' if lowers else 'No'}: with the waist and tail searched the "
-        f"search's objective (Eq 21 + w R + the speed penalty) reaches f = {b['objective']:.4g} "
+        f"search's objective ({_f_terms(b)}) reaches f = {b['objective']:.4g} "
         f"against {s['objective']:.4g} with the body held straight "
         f"({pct(b['objective'], s['objective'])}); Eq 21 alone is {b['eq21']:.4g} against "
         f"{s['eq21']:.4g} N² m² "
@@ -235,7 +242,15 @@ def free_section(out: Path) -> list[str]:
         "servos on the trunk's height, roll, pitch and yaw (OpenSim's residual reduction) "
         "supply what the legs do not, and the search (`lizard-mj optimize --trunk free`, "
         f"CMA-ES from the authors' gait, period held at {1e3 * paper.GAIT_PERIOD:g} ms) "
-        "minimises f = Eq 21 + w R + the speed penalty, R the residual effort. In bold: within "
+        f"minimises f = {_f_terms(first)}, R the residual effort"
+        + (
+            ", J the residual servos' vertical impulse over the period in m g T (the share of "
+            "the weight the feet leave to them: R weighs the vertical residual by the COM "
+            "height, so without this term the weight itself costs R almost nothing)"
+            if first["impulse_weight"]
+            else ""
+        )
+        + ". In bold: within "
         "2 SD of the real lizard; ✓: within the Hicks et al. 2015 threshold (peak residual "
         "force ≤ 5 % of the peak net external force, RMS moment ≤ 1 % of the COM height "
         "times it).",

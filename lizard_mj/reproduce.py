@@ -34,6 +34,7 @@ QUICK = {
     "fig13_amplitudes": (2.0, 10.0, 20.0, 30.0, 40.0),
     "fig13_budget": defaults.FIG13["budget"],
     "free_budget": 200,
+    "free_impulse_weight": defaults.REPRODUCE_IMPULSE_WEIGHT,
     "free_bodies": ("free", "straight"),
 }
 FULL = {
@@ -44,6 +45,7 @@ FULL = {
     "fig13_amplitudes": tuple(float(a) for a in range(2, 41, 2)),
     "fig13_budget": defaults.FIG13_SETTLED_BUDGET,  # not the sweep's default: see there
     "free_budget": 600,
+    "free_impulse_weight": defaults.REPRODUCE_IMPULSE_WEIGHT,
     "free_bodies": ("free", "straight", "authors"),
 }
 #: The real lizard's stride duration (s), Table 5: the held period of one search.
@@ -175,6 +177,7 @@ def _free_trunk(c: Context) -> None:
             c.out / FREE_DIR / body,
             body=body,
             budget=c.mode["free_budget"],
+            impulse_weight=c.mode["free_impulse_weight"],
             seed=c.seed,
             workers=c.workers,
             quiet=c.quiet,
@@ -294,7 +297,8 @@ STAGES: tuple[Stage, ...] = (
         "free_trunk",
         lambda c: (
             "the lizard carrying its own weight: the Eq 21 search on the free trunk, body "
-            f"{', '.join(c.mode['free_bodies'])} (budget {c.mode['free_budget']} each)"
+            f"{', '.join(c.mode['free_bodies'])} (budget {c.mode['free_budget']} each, the "
+            f"weight's impulse priced at w_J {c.mode['free_impulse_weight']:g})"
         ),
         _free_trunk,
     ),

@@ -24,7 +24,8 @@ QUESTIONS = {
     "fig13_stride_lengthens": "Does the torque-minimising stride lengthen with the body's "
     "amplitude at a held 4 m/s (Fig 13)? yes / weakly / no / not settled",
     "free_undulation_lowers_cost": "On the free trunk, does the search with the waist and tail "
-    "searched reach a lower objective (Eq 21 + w R) than with the body held straight? yes / no",
+    "searched reach a lower objective (Eq 21 + w R, + w_J J^2 where the impulse is priced) than "
+    "with the body held straight? yes / no",
 }
 #: The answer of a run whose budget cannot settle the question.
 UNSETTLED = "not settled"
