@@ -115,6 +115,58 @@ def test_evaluation_does_not_depend_on_what_ran_before(gs):
     assert other.evaluate(gait.GaitParams.from_vector(x)) == first
 
 
+def test_a_plan_reused_from_the_last_is_the_plan_computed_whole(gs):
+    """A gait that differs from the last only in its tail reuses its legs: the same numbers.
+
+    So does its evaluation window, rolled to the run's start only when run: a warm start's
+    window (from the first touch-down) is the plan begun at that step.
+    """
+    from lizard_mj.biomech import window
+
+    base = gait.preset("authors")
+    tail = gait.GaitParams.from_vector([*AUTHORS[:3], AUTHORS[3] + 0.7, *AUTHORS[4:]])
+    waist = gait.GaitParams.from_vector([AUTHORS[0], AUTHORS[1] + 0.4, *AUTHORS[2:]])
+    for p in (tail, waist):
+        gs.plan(base)
+        reused = gs.plan(p)  # the tail: from the memo; the waist: computed again
+        gs.forget_plans()
+        whole = gs.plan(p)
+        for k in ("q", "qd", "stance", "swing_toe_z"):
+            assert np.array_equal(getattr(reused, k), getattr(whole, k)), k
+        assert reused.ground == whole.ground
+    q_tail = gs.plan(tail).q[:, gs.layout.hinge_names.index("tail")]
+    assert not np.array_equal(q_tail, gs.plan(base).q[:, gs.layout.hinge_names.index("tail")])
+    plan = gs.plan(base)
+    w = gs.eval_window(plan)
+    warm = w.from_first_landing()
+    assert np.array_equal(w.plan.q, window.rolled(plan, w.start).q)
+    assert np.array_equal(warm.plan.q, window.rolled(plan, w.start + w.first).q)
+    assert warm.first == 0 and warm.stance_at(0).any() and not warm.stance_at(-1).any()
+
+
+def test_contact_switches_and_servo_inputs_from_one_period(gs):
+    """The run's switch steps, found on one period of the plan, are the tiled plan's.
+
+    And the servos' inputs, with each servo on its own hinge, are the planned angles and
+    rates as the general product gives them.
+    """
+    plan = gs.plan(gait.preset("authors"))
+    nstep = 3 * gs.n_period + 123
+    fw = gs.forward(plan, nstep)
+    tiled = np.tile(plan.stance, (4, 1))[:nstep]
+    expect = np.flatnonzero(np.any(tiled[1:] != tiled[:-1], axis=1)) + 1
+    got = np.flatnonzero(np.any(fw.stance[1:] != fw.stance[:-1], axis=1)) + 1
+    assert np.array_equal(got, expect) and len(got) >= 6
+    before = np.vstack([np.zeros((1, 2), bool), tiled[:-1]])
+    landings = [(int(k), i) for k, i in zip(*np.nonzero(tiled & ~before), strict=True)]
+    assert [(td["step"], ("left", "right").index(td["foot"])) for td in fw.touchdowns] == landings
+    lay = gs.layout
+    assert lay.act_identity
+    general = plan.q @ lay.act_map.T + lay.servo_lead * (plan.qd @ lay.act_map.T)
+    ctrl = fw.control[: gs.n_period, : gs.model.nu]
+    assert np.array_equal(ctrl, general)
+
+
 def test_results_do_not_depend_on_the_thread_count():
     """1 and 2 threads give the same bits: the inverse pass (blocks fed while the forward
     run steps) and the threads backend's evaluations."""
