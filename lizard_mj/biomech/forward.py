@@ -36,6 +36,7 @@ def forward_run(
     until: Callable | None = None,
     on_chunk: Callable | None = None,
     state0: np.ndarray | None = None,
+    scratch: dict | None = None,
 ) -> ForwardRun:
     """The forward run of ``nstep`` steps on ``plan`` by ``sim`` (a :class:`GaitSim`).
 
@@ -48,7 +49,10 @@ def forward_run(
     ``on_chunk(k0, k1, start, after, sensor, anchors, anchor_quat, stance)`` is told of each chunk
     ``[k0, k1)`` once its rows are final (the inverse pass starts on them while the next
     chunk steps). ``state0`` (a FULLPHYSICS state, no foot pinned) starts the run instead of
-    the plan's rest state (:meth:`GaitSim.initial_state`).
+    the plan's rest state (:meth:`GaitSim.initial_state`). ``scratch``, a dict the caller
+    keeps, holds the run's arrays from one run to the next (the rows a run writes are paged in
+    once, not at every run): the returned arrays are then views into it, valid until the next
+    run with the same ``scratch``.
 
     Raises:
         LizardInputError: the run diverges or a joint cannot follow its plan.
@@ -66,13 +70,13 @@ def forward_run(
         mujoco.mj_resetData(m, d)
         mujoco.mj_setState(m, d, state0, STATE_SPEC)
     nstate = mujoco.mj_stateSize(m, STATE_SPEC)
-    start = np.empty((nstep, nstate))
-    after = np.empty((nstep, nstate))
-    sensor = np.empty((nstep, m.nsensordata))
+    start = _rows(scratch, "start", nstep, (nstate,))
+    after = _rows(scratch, "after", nstep, (nstate,))
+    sensor = _rows(scratch, "sensor", nstep, (m.nsensordata,))
     # every chunk writes its rows of these three whole (a run cut short keeps only those)
-    anchors = np.empty((nstep, 2, 3))
-    anchor_quat = np.empty((nstep, 2, 4))
-    control = np.empty((nstep, lay.ncontrol))
+    anchors = _rows(scratch, "anchors", nstep, (2, 3))
+    anchor_quat = _rows(scratch, "anchor_quat", nstep, (2, 4))
+    control = _rows(scratch, "control", nstep, (lay.ncontrol,))
     inputs = np.empty(lay.ncontrol)  # ctrl, eq_active, mocap_pos, mocap_quat
     # the steps k >= 1 whose stance differs from step k - 1's, from one period of the plan
     n = sim.n_period
@@ -154,6 +158,16 @@ def forward_run(
     return ForwardRun(
         start, after, sensor, anchors, anchor_quat, control, stance, touchdowns, warnings
     )
+
+
+def _rows(scratch: dict | None, name: str, n: int, shape: tuple) -> np.ndarray:
+    """An uninitialised (n, *shape) array: new, or the first n rows of ``scratch[name]``."""
+    if scratch is None:
+        return np.empty((n, *shape))
+    buf = scratch.get(name)
+    if buf is None or len(buf) < n or buf.shape[1:] != shape:
+        buf = scratch[name] = np.empty((n, *shape))
+    return buf[:n]
 
 
 def check_run(sim, plan: Plan, start: np.ndarray, after: np.ndarray, warnings: dict) -> None:

@@ -159,6 +159,7 @@ class GaitSim:
         self._inverse = InversePass(m, self.mech, nthread)
         self._plan_memo: dict = {}  # the legs' part of the last plan (make_plan's memo)
         self._dev = Deviation(m, self.layout)
+        self._scratch: dict = {}  # an evaluation's run arrays (forward_run's scratch)
 
     @property
     def weld(self) -> bool:
@@ -229,18 +230,18 @@ class GaitSim:
 
     # --------------------------------------------------------------- running
     def forward(
-        self, plan: Plan, nstep: int, marks=(), until=None, on_chunk=None, state0=None
+        self, plan: Plan, nstep: int, marks=(), until=None, on_chunk=None, state0=None, scratch=None
     ) -> ForwardRun:
         """The forward run of ``nstep`` steps on ``plan`` (:func:`.forward.forward_run`).
 
         It stops early at the first of the steps ``marks`` where ``until`` says so;
         ``on_chunk`` is told of each chunk of finished steps; ``state0`` starts it on a given
-        state.
+        state; with ``scratch`` its arrays are views into buffers kept there.
 
         Raises:
             LizardInputError: the run diverges or a joint cannot follow its plan.
         """
-        return forward_run(self, plan, nstep, marks, until, on_chunk, state0)
+        return forward_run(self, plan, nstep, marks, until, on_chunk, state0, scratch)
 
     @on_one_blas_thread
     def run(
@@ -376,7 +377,11 @@ class GaitSim:
             return abs(costs[k] - costs[k - unit]) <= SETTLE_TOL * abs(costs[k])
 
         marks = run.marks(1 if guess is not None else 2)
-        fw = self.forward(run_plan, run.longest, marks, settled, state0=state0)
+        # the run's arrays live in buffers kept from one evaluation to the next (nothing of
+        # them outlives this call): the rows a run writes are not paged in anew every time
+        fw = self.forward(
+            run_plan, run.longest, marks, settled, state0=state0, scratch=self._scratch
+        )
         stop = len(fw.start)
         if chain is not None:
             chain.add(key, end_dev(stop, fw.after))
