@@ -37,7 +37,10 @@ and for the gait search and sweeps, in one run on the same points:
   free, 20 amplitudes, up and back down, 200 evaluations each) on that backend, projected from
   its first three searches, and ``fig13_settled_sweep_projected_s`` the same at the settled
   budget (400, ``defaults.FIG13_SETTLED_BUDGET``; target <= 10 min); with ``--full-fig13``
-  the default sweep is timed whole instead, as ``fig13_free_period_sweep_s``.
+  the default sweep is timed whole instead, as ``fig13_free_period_sweep_s``;
+  ``fig13_default_floor_s`` and ``fig13_settled_floor_s`` are those sweeps' evaluations at
+  ``fig13_steps_per_evaluation`` steps each (the mean of seeded period-free candidates) at
+  raw rollout speed on every core: what no pipeline around MuJoCo can beat at that step.
 
 and for the dm_control environments (``envs``), each task:
 
@@ -405,6 +408,19 @@ def write_performance(res: dict, path: Path) -> None:
             res.get(key),
             "s",
         )
+    add(
+        "steps per period-free evaluation (mean of "
+        f"{FIG13_STEP_SAMPLES} seeded candidates about the authors' gait)",
+        res.get("fig13_steps_per_evaluation"),
+        "steps",
+    )
+    for which in ("default", "settled"):
+        add(
+            f13.format(res.get(f"fig13_{which}_budget"))
+            + " at raw rollout speed on every core (its floor)",
+            res.get(f"fig13_{which}_floor_s"),
+            "s",
+        )
     for task, r in (res.get("envs") or {}).items():
         add(f"env `{task}`: control steps (0.5 ms)", r["env_steps_per_s"], "per s")
         add(f"env `{task}`: Physics.step(50) / raw mj_step(50)", r["physics_ratio_vs_mj_step"], "x")
@@ -583,7 +599,7 @@ def bench_search(
             f"{res.wall_s:.1f} s"
         )
     if not skip_fig13:
-        out.update(bench_fig13(fast, full_fig13))
+        out.update(bench_fig13(fast, full_fig13, raw_rate * nstep))
     return out
 
 
@@ -650,7 +666,32 @@ def _fig13(backend: str, amplitudes, budget: int, passes: int | None) -> tuple[f
         return time.perf_counter() - t, summary
 
 
-def bench_fig13(backend: str, full: bool) -> dict:
+#: Seeded candidates about the authors' gait (sigma 3 % of each bound's span) whose steps give
+#: a period-free evaluation's mean, for the Fig 13 sweep's floor.
+FIG13_STEP_SAMPLES = 24
+
+
+def period_free_steps(samples: int = FIG13_STEP_SAMPLES) -> float:
+    """Mean steps of a period-free evaluation, over seeded candidates about the authors' gait."""
+    from lizard_mj.biomech import optimize as opt
+    from lizard_mj.biomech.model import compile_model
+    from lizard_mj.biomech.parallel import EvalSpec
+
+    gs = EvalSpec().build()
+    x0 = bgait.preset("authors").with_period(bgait.GaitConfig().period).vector()
+    lo, hi = opt.param_bounds(compile_model(), period=True)
+    rng = np.random.default_rng(0)
+    steps = []
+    for _ in range(samples):
+        x = np.clip(x0 + 0.03 * (hi - lo) * rng.standard_normal(len(x0)), lo, hi)
+        try:
+            steps.append(gs.evaluate(bgait.GaitParams.from_vector(x))["steps"])
+        except LizardInputError:
+            pass
+    return float(np.mean(steps))
+
+
+def bench_fig13(backend: str, full: bool, raw_steps_per_s: float | None = None) -> dict:
     """The period-free Fig 13 sweep: timed whole (``full``) or projected from its first searches.
 
     A sweep is a chain of CMA-ES searches (20 amplitudes, up and back down), each warm-started
@@ -689,6 +730,11 @@ def bench_fig13(backend: str, full: bool) -> dict:
             f"{per * n_full:.0f} s projected for {n_full} searches"
         )
     out["fig13_projection_searches_timed"] = len(FIG13_TIMED_AMPLITUDES)
+    if raw_steps_per_s:  # the floor: every evaluation's steps at raw rollout speed
+        steps = period_free_steps()
+        out["fig13_steps_per_evaluation"] = steps
+        for which, budget in budgets.items():
+            out[f"fig13_{which}_floor_s"] = n_full * budget * steps / raw_steps_per_s
     return out
 
 
