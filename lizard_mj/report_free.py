@@ -177,7 +177,9 @@ def _question_i(cols: dict[str, dict]) -> str:
     lowers = b["objective"] < s["objective"]
 
     def pct(a: float, ref: float) -> str:
-        return f"{100 * abs(a - ref) / ref:.2g} % {'lower' if a < ref else 'higher'}"
+        v = 100 * abs(a - ref) / ref
+        shown = f"{v:.2g}" if v < 100 else f"{v:.0f}"  # 120, not 1.2e+02
+        return f"{shown} % {'lower' if a < ref else 'higher'}"
 
     text = (
         f"**{QUESTION_I}** {'Yes' if lowers else 'No'}: with the waist and tail searched the "
