@@ -26,9 +26,10 @@ and for the gait search and sweeps, in one run on the same points:
   ``search_ratio_vs_rollout`` = raw / best backend;
 * ``fig10_projected_s``: the full Fig 10 grid (4 x 4 panels x 40 x 40) as ``sweep fig10``
   runs it (each panel row a chain of warm starts), projected from rows spread over the grid
-  on the best backend, with ``fig10_steps_per_point`` and ``fig10_floor_s`` (those steps at
-  raw rollout speed); ``fig10_cold_projected_s`` every point from rest at the best backend's
-  rate, and ``fig10_projected_s_at_1e-5`` from rest at the model's own step (threads);
+  on the fastest local backend (not Ray, whose own processes share one machine's cores),
+  with ``fig10_steps_per_point`` and ``fig10_floor_s`` (those steps at raw rollout speed);
+  ``fig10_cold_projected_s`` every point from rest at the best backend's rate, and
+  ``fig10_projected_s_at_1e-5`` from rest at the model's own step (threads);
 * ``cmaes_to_1pct_s``: wall time until a default ``lizard-mj optimize`` search (budget 3000,
   threads) first comes within 1 % of the cost it ends with;
 * ``cmaes_free_period_to_1pct_s``: the same for ``lizard-mj optimize --free-period`` (ten
@@ -357,7 +358,8 @@ def write_performance(res: dict, path: Path) -> None:
     add("gait evaluations: raw rollout / best backend", res.get("search_ratio_vs_rollout"), "x")
     add(
         "Fig 10 full grid as `sweep fig10` runs it (warm-started rows), projected "
-        f"from {res.get('fig10_rows_timed')} rows (`fig10_projected_s`)",
+        f"from {res.get('fig10_rows_timed')} rows on {res.get('fig10_projected_backend')} "
+        "(`fig10_projected_s`)",
         res.get("fig10_projected_s"),
         "s",
     )
@@ -555,15 +557,17 @@ def bench_search(
         ev.map(xs)
         rate_1e5 = len(xs) / (time.perf_counter() - t)
     out["fig10_projected_s_at_1e-5"] = n_fig10 / rate_1e5
-    out.update(bench_fig10_chains(spec, best, base, grid, raw_rate * nstep))
+    # The period-free search and sweep, and the warm-started Fig 10 rows, run on the fastest
+    # local backend of this run: Ray's own processes share the cores of one machine
+    fast = max((b for b in rates if b != "ray"), key=rates.get)
+    out.update(bench_fig10_chains(spec, fast, base, grid, raw_rate * nstep))
+    out["fig10_projected_backend"] = fast
     print(
         f"  Fig 10 ({n_fig10} gaits) projected: {out['fig10_projected_s']:.0f} s at "
-        f"{FIG10_TIMESTEP:g} s ({best}, warm-started rows; from rest "
+        f"{FIG10_TIMESTEP:g} s ({fast}, warm-started rows; from rest "
         f"{out['fig10_cold_projected_s']:.0f} s); {out['fig10_projected_s_at_1e-5']:.0f} s at "
         "1e-5 s from rest"
     )
-    # The period-free search and sweep run on the fastest local backend of this run.
-    fast = max((b for b in rates if b != "ray"), key=rates.get)
     if not skip_cmaes:
         bounds = opt.param_bounds(compile_model())
         with Evaluator(EvalSpec(), "threads") as ev:
