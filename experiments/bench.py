@@ -419,7 +419,8 @@ def write_performance(res: dict, path: Path) -> None:
     for which in ("default", "settled"):
         add(
             f13.format(res.get(f"fig13_{which}_budget"))
-            + " at raw rollout speed on every core (its floor)",
+            + " at those steps and raw rollout speed on every core (an estimate of its floor: "
+            "the sweep's own candidates, near its optima, may take fewer steps)",
             res.get(f"fig13_{which}_floor_s"),
             "s",
         )
