@@ -245,9 +245,10 @@ def test_the_free_trunk_section_answers_from_its_own_searches(tmp_path):
     """reproduce's free-trunk stage (two short searches) and the report's section on it: the
     answer to (i) is the searches' objectives compared, the table their numbers."""
     from lizard_mj import report_free, verdicts
-    from lizard_mj.reproduce import Context, _free_trunk
+    from lizard_mj.reproduce import QUICK, Context, _free_trunk
 
-    mode = {"free_budget": 8, "free_bodies": ("free", "straight")}
+    mode = {"free_budget": 8, "free_bodies": ("free", "straight"), "free_impulse_weight": 100.0}
+    assert QUICK["free_impulse_weight"] == mode["free_impulse_weight"]
     _free_trunk(Context(tmp_path, True, False, 1, "serial", None, None, True, mode, []))
     ops = {
         b: json.loads((tmp_path / report_free.FREE_DIR / b / "optimum.json").read_text())
@@ -259,4 +260,7 @@ def test_the_free_trunk_section_answers_from_its_own_searches(tmp_path):
     eq21 = " | ".join(f"{ops[b]['cost_eq21']:.4g}" for b in mode["free_bodies"])
     assert f"| Eq 21 (N² m²) | {eq21} |  |" in text
     assert "| stance with the ground pulling the foot | 0 % | 0 % | 0 |" in text
+    # the weight's impulse is priced in both searches, and the objective is written with it
+    assert all(op["impulse_weight"] == 100.0 for op in ops.values())
+    assert "f = Eq 21 + w R + 100 J² + the speed penalty" in text
     assert report_free.free_section(tmp_path / "nowhere") == []
