@@ -62,7 +62,7 @@ def forward_run(
     reps = -(-nstep // sim.n_period)
     stance = np.tile(plan.stance, (reps, 1))[:nstep]
     # Servo inputs of one period, repeated: ctrl = target + (kv/kp) target rate.
-    ctrl = lay.on_actuators(plan.q) + lay.servo_lead * lay.on_actuators(plan.qd)
+    ctrl = lay.servo_inputs(plan.q, plan.qd)
 
     if state0 is None:
         sim.initial_state(plan)

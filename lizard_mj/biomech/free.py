@@ -254,7 +254,7 @@ class FreeSim:
         n_period = self.rail.n_period
         nstep = n_period * (periods or self.cfg.periods)
         ctrl = np.zeros((nstep, m.nu))
-        one = lay.on_actuators(plan.q) + lay.servo_lead * lay.on_actuators(plan.qd)
+        one = lay.servo_inputs(plan.q, plan.qd)
         ctrl[:, : rm.nu] = one[(k0 + np.arange(nstep)) % n_period]  # residual targets: 0
         mujoco.mj_resetData(m, d)
         d.qpos[:], d.qvel[:] = qpos0, qvel0

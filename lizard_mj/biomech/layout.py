@@ -60,6 +60,8 @@ class Layout:
         act_map: Actuator lengths as combinations of the hinge angles, (nu, 31), gear included.
         grm_map: The GRM actuator's row of ``act_map``.
         act_identity: Whether ``act_map`` is the identity (each servo on its own hinge).
+        limited: Plan columns of the hinges with a range, and ``limit_range`` their ranges
+            (k, 2; rad).
         slide_dof: DOFs of the root slides ``root_x``, ``root_y``.
         yaw_dof: DOF of ``root_yaw`` (q3).
         servo_lead: kv / kp of each servo (s): ctrl = q_d + lead * qdot_d.
@@ -92,6 +94,8 @@ class Layout:
     act_map: np.ndarray
     grm_map: np.ndarray
     act_identity: bool
+    limited: np.ndarray
+    limit_range: np.ndarray
     slide_dof: np.ndarray
     yaw_dof: int
     servo_lead: np.ndarray
@@ -135,6 +139,7 @@ class Layout:
             )
         joint = {n: _id(m, "joint", n) for n in ("root_x", "root_y", *ACTUATED)}
         hinge_dof = [m.jnt_dofadr[joint[j]] for j in ACTUATED]
+        hinge_jnt = np.array([joint[j] for j in ACTUATED])
         act_map = np.zeros((m.nu, len(ACTUATED)))
         for a in range(m.nu):
             if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:
@@ -175,6 +180,8 @@ class Layout:
             act_map=_arr(act_map),
             grm_map=_arr(act_map[act(grm_name)]),
             act_identity=bool(np.array_equal(act_map, np.eye(*act_map.shape))),
+            limited=_arr(np.flatnonzero(m.jnt_limited[hinge_jnt])),
+            limit_range=_arr(m.jnt_range[hinge_jnt[m.jnt_limited[hinge_jnt] > 0]]),
             slide_dof=_arr([m.jnt_dofadr[joint[j]] for j in ("root_x", "root_y")]),
             yaw_dof=int(m.jnt_dofadr[joint["root_yaw"]]),
             servo_lead=_arr(kv / kp),
@@ -209,6 +216,13 @@ class Layout:
         zero), and ``x`` is returned as it is, not a copy.
         """
         return x if self.act_identity else x @ self.act_map.T
+
+    def servo_inputs(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """The servos' inputs (n, nu) for planned hinge angles ``q`` and rates ``qd`` (n, 31).
+
+        ctrl = target + (kv / kp) target rate, on the actuators.
+        """
+        return self.on_actuators(q) + self.servo_lead * self.on_actuators(qd)
 
     def sensor(self, rows: np.ndarray, name: str) -> np.ndarray:
         """Columns of sensor ``name`` in sensordata rows (n, nsensordata)."""

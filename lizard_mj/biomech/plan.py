@@ -108,22 +108,10 @@ def leg_frames(m: mujoco.MjModel, layout: Layout, qpos: np.ndarray) -> tuple[dic
     return tib, ankle
 
 
-def _limits(m: mujoco.MjModel, layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The limited hinges' columns and their ranges (rad): ``(columns, low, high)``."""
-    jid = np.array([m.joint(name).id for name in layout.hinge_names])
-    limited = np.flatnonzero(m.jnt_limited[jid])
-    lo, hi = m.jnt_range[jid[limited]].T
-    return limited, lo.copy(), hi.copy()
-
-
-def check_ranges(
-    m: mujoco.MjModel, layout: Layout, q: np.ndarray, limits: tuple | None = None
-) -> None:
-    """Raise if a planned hinge angle (n, 31) leaves its joint's range.
-
-    ``limits`` is :func:`_limits` of ``m``, where the caller keeps it.
-    """
-    limited, lo, hi = limits if limits is not None else _limits(m, layout)
+def check_ranges(layout: Layout, q: np.ndarray) -> None:
+    """Raise if a planned hinge angle (n, 31) leaves its joint's range."""
+    limited = layout.limited
+    lo, hi = layout.limit_range.T
     qmin, qmax = q.min(axis=0)[limited], q.max(axis=0)[limited]
     bad = np.flatnonzero((qmin < lo) | (qmax > hi))
     if bad.size:
@@ -163,11 +151,8 @@ def make_plan(
     """
     t = dt * np.arange(n)
     m.body_pos[layout.root][2] = layout.root_z0
-    key = limits = None
+    key = None
     if memo is not None:
-        if "limits" not in memo:
-            memo["limits"] = _limits(m, layout)
-        limits = memo["limits"]
         # everything but the tail's motion sets the legs' frames, so the ankles and stance
         legs = (replace(params, tail_amplitude=0.0, tail_phase=0.0), cfg.period)
         key = (legs, cfg.pelvis_amplitude, cfg.hind_ankle_angle, dt, n, hind_foot_len)
@@ -175,7 +160,7 @@ def make_plan(
             q, qd = memo["q"].copy(), memo["qd"].copy()
             tail = layout.hinge_names.index("tail")
             q[:, tail], qd[:, tail] = tail_motion(params, cfg, t)
-            check_ranges(m, layout, q, limits)
+            check_ranges(layout, q)
             rest = {
                 k: v.copy() if isinstance(v, np.ndarray) else v for k, v in memo["plan"].items()
             }
@@ -220,5 +205,5 @@ def make_plan(
     rest = {"stance": stance, "ground": ground, "hip_height": -ground, "swing_toe_z": toe_z}
     if memo is not None:  # kept before the range check: the legs' part is valid either way
         memo.update(key=key, q=q.copy(), qd=qd.copy(), plan=rest)
-    check_ranges(m, layout, q, limits)
+    check_ranges(layout, q)
     return Plan(q=q, qd=qd, **rest)

@@ -157,7 +157,7 @@ class GaitSim:
             servo_bandwidth=servo_bandwidth,
         )
         self._inverse = InversePass(m, self.mech, nthread)
-        self._plan_memo: dict = {}  # the legs' part of the last plan (make_plan's memo)
+        self._plan_memo: dict = {}  # the last plan, for the next one's legs (make_plan's memo)
         self._dev = Deviation(m, self.layout)
         self._scratch: dict = {}  # an evaluation's run arrays (forward_run's scratch)
 

@@ -299,9 +299,8 @@ def crosscheck_gait(
     )
     femur_model.dof_armature[:] = 0.0
     inertia_femur = _inertia_check(femur_model, theirs["q"], steps, mats)
-    slips_model = slips.their_slips_model(
-        morph
-    )  # their femur term and their feet turning with the legs
+    # their femur term and their feet turning with the legs
+    slips_model = slips.their_slips_model(morph)
     inertia_slips = _inertia_check(slips_model, theirs["q"], steps, mats)
     torques_slips = _torque_check(slips_model, run)
     series = torques.pop("series")

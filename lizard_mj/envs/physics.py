@@ -93,7 +93,7 @@ def action_bounds(lay: Layout, plan: Plan, m: mujoco.MjModel, names: tuple[str, 
 
 def rate_caps(lay: Layout, plan: Plan) -> np.ndarray:
     """Per actuator: twice its fastest rate in the gait, at least 20 rad/s (rad/s)."""
-    fastest = np.abs(plan.qd @ lay.act_map.T).max(axis=0)
+    fastest = np.abs(lay.on_actuators(plan.qd)).max(axis=0)
     return np.maximum(RATE_FACTOR * fastest, MIN_RATE_CAP)
 
 
@@ -211,8 +211,8 @@ class Physics(Features, dm_mujoco.Physics):
         self._dt = float(m.opt.timestep)
         self._n_period = round(cfg.period / self._dt)
         self.substeps = round(CONTROL_TIMESTEP / self._dt)
-        self._plan_q = plan.q @ lay.act_map.T  # planned actuator positions (rad)
-        self._plan_ctrl = self._plan_q + lay.servo_lead * (plan.qd @ lay.act_map.T)
+        self._plan_q = lay.on_actuators(plan.q)  # planned actuator positions (rad)
+        self._plan_ctrl = lay.servo_inputs(plan.q, plan.qd)
         self._ctrl_idx = np.array([lay.act_names.index(n) for n in setup.controlled], dtype=int)
         self._rate_cap = rate_caps(lay, plan)
         self._yaw, self._waist = lay.act_names.index("root_yaw"), lay.act_names.index("waist")
