@@ -35,9 +35,10 @@ and for the gait search and sweeps, in one run on the same points:
 * ``cmaes_free_period_to_1pct_s``: the same for ``lizard-mj optimize --free-period`` (ten
   parameters), on the fastest local backend of this run (target <= 2 min on 2 cores);
 * ``fig13_free_period_sweep_projected_s``: the whole default ``lizard-mj sweep fig13`` (period
-  free, 20 amplitudes, up and back down, 200 evaluations each) on that backend, projected from
-  its first three searches, and ``fig13_settled_sweep_projected_s`` the same at the settled
-  budget (400, ``defaults.FIG13_SETTLED_BUDGET``; target <= 10 min); with ``--full-fig13``
+  free, 20 amplitudes, up and back down, ``defaults.FIG13["budget"]`` evaluations each, at
+  its step ``defaults.FIG13_TIMESTEP``) on that backend, projected from its first three
+  searches, and ``fig13_settled_sweep_projected_s`` the same at the settled budget
+  (``defaults.FIG13_SETTLED_BUDGET``, the default too; target <= 10 min); with ``--full-fig13``
   the default sweep is timed whole instead, as ``fig13_free_period_sweep_s``;
   ``fig13_default_floor_s`` and ``fig13_settled_floor_s`` are those sweeps' evaluations at
   ``fig13_steps_per_evaluation`` steps each (the mean of seeded period-free candidates) at
@@ -398,7 +399,7 @@ def write_performance(res: dict, path: Path) -> None:
         "s",
     )
     f13 = "Fig 13 sweep, period free, 20 amplitudes x 2 passes x {} evaluations"
-    f13 += f" ({res.get('fig13_free_period_backend')})"
+    f13 += f" at {res.get('fig13_timestep_s', 1e-5):g} s ({res.get('fig13_free_period_backend')})"
     timed = res.get("fig13_projection_searches_timed")
     add(f13.format(res.get("fig13_default_budget", 200)), res.get("fig13_free_period_sweep_s"), "s")
     for key, budget in (
@@ -652,10 +653,12 @@ def _fig13(backend: str, amplitudes, budget: int, passes: int | None) -> tuple[f
     """Wall time (s) and summary of a period-free Fig 13 sweep on ``backend``."""
     import tempfile
 
+    from lizard_mj import defaults
     from lizard_mj.biomech import sweeps
     from lizard_mj.biomech.parallel import EvalSpec, Evaluator
 
-    with tempfile.TemporaryDirectory() as tmp, Evaluator(EvalSpec(), backend) as ev:
+    spec = EvalSpec(timestep=defaults.FIG13_TIMESTEP)  # the sweep's own step
+    with tempfile.TemporaryDirectory() as tmp, Evaluator(spec, backend) as ev:
         ev.map([bgait.preset("authors").vector()] * ev.workers)  # workers up before timing
         t = time.perf_counter()
         summary = sweeps.run_fig13(
@@ -678,11 +681,12 @@ FIG13_STEP_SAMPLES = 24
 
 def period_free_steps(samples: int = FIG13_STEP_SAMPLES) -> float:
     """Mean steps of a period-free evaluation, over seeded candidates about the authors' gait."""
+    from lizard_mj import defaults
     from lizard_mj.biomech import optimize as opt
     from lizard_mj.biomech.model import compile_model
     from lizard_mj.biomech.parallel import EvalSpec
 
-    gs = EvalSpec().build()
+    gs = EvalSpec(timestep=defaults.FIG13_TIMESTEP).build()
     x0 = bgait.preset("authors").with_period(bgait.GaitConfig().period).vector()
     lo, hi = opt.param_bounds(compile_model(), period=True)
     rng = np.random.default_rng(0)
@@ -707,7 +711,7 @@ def bench_fig13(backend: str, full: bool, raw_steps_per_s: float | None = None) 
     from lizard_mj import defaults, paper
 
     n_full = 2 * len(paper.FIG13_AMPLITUDES_DEG)
-    out: dict = {"fig13_free_period_backend": backend}
+    out: dict = {"fig13_free_period_backend": backend, "fig13_timestep_s": defaults.FIG13_TIMESTEP}
     budgets = {"default": defaults.FIG13["budget"], "settled": defaults.FIG13_SETTLED_BUDGET}
     if full:
         wall, s13 = _fig13(backend, paper.FIG13_AMPLITUDES_DEG, budgets["default"], None)
@@ -717,10 +721,13 @@ def bench_fig13(backend: str, full: bool, raw_steps_per_s: float | None = None) 
             f"  Fig 13 with the period free (20 amplitudes x 2 passes x {budgets['default']}, "
             f"{backend}): {wall:.0f} s; stride vs amplitude Spearman rho {rho:+.2f}"
         )
+    timed: dict[int, float] = {}  # budget -> wall (s): the default may be the settled one
     for which, budget in budgets.items():
         if full and which == "default":
             continue
-        wall, _ = _fig13(backend, FIG13_TIMED_AMPLITUDES, budget, 1)
+        if budget not in timed:
+            timed[budget] = _fig13(backend, FIG13_TIMED_AMPLITUDES, budget, 1)[0]
+        wall = timed[budget]
         per = wall / len(FIG13_TIMED_AMPLITUDES)
         key = (
             "fig13_free_period_sweep_projected_s"

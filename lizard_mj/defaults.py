@@ -42,11 +42,17 @@ OPTIMIZE = {"budget": 3000, "seed": 1, "sigma0": 0.15, "start": "authors", "rest
 FIG10_FLUSH_S = 5.0
 #: Fig 13 sweep: CMA-ES evaluations per amplitude and pass, initial step, seed, whether the
 #: stride period is searched, and the passes (None: 2 with the period free, 1 without).
-FIG13 = {"budget": 200, "sigma0": 0.08, "seed": 1, "free_period": True, "passes": None}
-#: Fig 13 evaluations a search of the full ``reproduce``, twice the sweep's default: each pass
-#: alone gives the stride trend the kept points give at both budgets on the settled
-#: evaluation (docs/models.md gives the passes' rho), and 400 leaves more margin.
-FIG13_SETTLED_BUDGET = 400
+FIG13 = {"budget": 400, "sigma0": 0.08, "seed": 1, "free_period": True, "passes": None}
+#: Fig 13 evaluations a search that settle the stride trend: the sweep's default and the full
+#: ``reproduce``'s (each pass alone gives the trend the kept points give at 200 and at 400 on
+#: the settled evaluation, docs/models.md gives the passes' rho; 400 leaves more margin).
+FIG13_SETTLED_BUDGET = FIG13["budget"]
+#: Fig 13's time step (s) at T = 30 ms: T/1500, each period on 1500 steps (the paper used
+#: T/1000), as Fig 10; ``fig13_summary.json`` (``timestep_check``) re-runs its kept optima
+#: at 1e-5 s and gives the difference (docs/models.md).
+FIG13_TIMESTEP = 2e-5
+#: The step (s) against which a sweep at a coarser step states its error.
+REFERENCE_TIMESTEP = 1e-5
 
 #: The free trunk's ground (``--trunk free``): MuJoCo's frictional contacts, elliptic cone.
 #: ``mu``: Coulomb friction of foot on ground, MuJoCo's own default (1.0), high-friction

@@ -23,16 +23,17 @@ from lizard_mj.outputs import write_atomic
 from lizard_mj.records import command_line, to_json, versions, writable_dir
 from lizard_mj.report import read_crosscheck, write_report
 
-#: The quick run (``make run``). Fig 13 keeps the sweep's default budget: at 60 evaluations a
-#: search its two passes gave opposite trends (not settled), at 200 each pass gives the
-#: full study's rising stride (docs/results/verdicts_quick.json; a test holds its answers).
+#: The quick run (``make run``). Fig 13 at 200 evaluations a search, half the settled budget:
+#: at 60 its two passes gave opposite trends (not settled), at 200 each pass gives the full
+#: study's rising stride (docs/results/verdicts_quick.json; a test holds its answers).
 QUICK = {
     "theory_variants": "a",
     "budget": 300,
     "fig10_amplitudes": (10.0, 40.0),
     "fig10_resolution": 8,
     "fig13_amplitudes": (2.0, 10.0, 20.0, 30.0, 40.0),
-    "fig13_budget": defaults.FIG13["budget"],
+    "fig13_budget": 200,
+    "fig13_timestep": defaults.FIG13_TIMESTEP,
     "free_budget": 200,
     "free_impulse_weight": defaults.REPRODUCE_IMPULSE_WEIGHT,
     "free_bodies": ("free", "straight"),
@@ -43,7 +44,8 @@ FULL = {
     "fig10_amplitudes": (10.0, 20.0, 30.0, 40.0),
     "fig10_resolution": 40,
     "fig13_amplitudes": tuple(float(a) for a in range(2, 41, 2)),
-    "fig13_budget": defaults.FIG13_SETTLED_BUDGET,  # not the sweep's default: see there
+    "fig13_budget": defaults.FIG13_SETTLED_BUDGET,
+    "fig13_timestep": defaults.FIG13_TIMESTEP,
     "free_budget": 600,
     "free_impulse_weight": defaults.REPRODUCE_IMPULSE_WEIGHT,
     "free_bodies": ("free", "straight", "authors"),
@@ -209,7 +211,8 @@ def _fig13(c: Context) -> None:
     from lizard_mj.biomech.parallel import EvalSpec, Evaluator
 
     folder = c.sweep_folder("fig13")
-    with Evaluator(EvalSpec(), c.backend, c.workers, c.address) as ev:
+    spec = EvalSpec(timestep=c.mode["fig13_timestep"])
+    with Evaluator(spec, c.backend, c.workers, c.address) as ev:
         c.results["fig13"] = sweeps.run_fig13(
             folder,
             ev,
@@ -217,6 +220,7 @@ def _fig13(c: Context) -> None:
             amplitudes_deg=c.mode["fig13_amplitudes"],
             budget=c.mode["fig13_budget"],
             seed=c.seed,
+            check_timestep=defaults.REFERENCE_TIMESTEP,
             resume=c.resume,
             progress=not c.quiet,
             command=c.command,

@@ -115,20 +115,32 @@ def test_evaluation_does_not_depend_on_what_ran_before(gs):
     assert other.evaluate(gait.GaitParams.from_vector(x)) == first
 
 
-def test_a_plan_reused_from_the_last_is_the_plan_computed_whole(gs):
+def test_a_plan_reused_from_the_last_is_the_plan_computed_whole(gs, monkeypatch):
     """A gait that differs from the last only in its tail reuses its legs: the same numbers.
 
-    So does its evaluation window, rolled to the run's start only when run: a warm start's
-    window (from the first touch-down) is the plan begun at that step.
+    One whose fore legs move as the last one's (its hind legs changed) reuses their ankle
+    angles; the waist moves the trunk's yaw (q3 = pelvis yaw - waist) and so the fore legs,
+    and the period their rates: those compute them again. Its
+    evaluation window is rolled to the run's start only when run: a warm start's window (from
+    the first touch-down) is the plan begun at that step.
     """
+    from lizard_mj.biomech import plan as bplan
     from lizard_mj.biomech import window
 
+    asked = []
+    frames = bplan.leg_frames
+    monkeypatch.setattr(bplan, "leg_frames", lambda *a: asked.append(a[3]) or frames(*a))
     base = gait.preset("authors")
     tail = gait.GaitParams.from_vector([*AUTHORS[:3], AUTHORS[3] + 0.7, *AUTHORS[4:]])
     waist = gait.GaitParams.from_vector([AUTHORS[0], AUTHORS[1] + 0.4, *AUTHORS[2:]])
-    for p in (tail, waist):
+    hip = gait.GaitParams.from_vector([*AUTHORS[:4], AUTHORS[4] * 0.9, *AUTHORS[5:]])
+    period = base.with_period(0.027)
+    cases = ((tail, []), (waist, [bplan.LEGS]), (hip, [bplan.HIND]), (period, [bplan.LEGS]))
+    for p, legs in cases:
         gs.plan(base)
-        reused = gs.plan(p)  # the tail: from the memo; the waist: computed again
+        asked.clear()
+        reused = gs.plan(p)  # the tail: from the memo; the others: legs computed again
+        assert asked == legs
         gs.forget_plans()
         whole = gs.plan(p)
         for k in ("q", "qd", "stance", "swing_toe_z"):

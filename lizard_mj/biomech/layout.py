@@ -72,6 +72,8 @@ class Layout:
         ankle_y_dof, ankle_z_dof: DOFs of the hind ankles' y and z hinges.
         mocap: Mocap ids of the stance anchors.
         tibia: Tibia body of each leg of :data:`LEGS`.
+        tibia_cols: Plan columns of the hinges from the root to each leg's tibia: what its
+            frame depends on.
         foot_off: Each leg's foot offset in its tibia frame (m), (4, 3).
         ankle_cols: Plan columns of each leg's ankle z, x, y.
         yaw_act: Actuator index of the GRM servo.
@@ -108,6 +110,7 @@ class Layout:
     ankle_z_dof: tuple[int, int]
     mocap: np.ndarray
     tibia: np.ndarray
+    tibia_cols: dict
     foot_off: np.ndarray
     ankle_cols: dict
     yaw_act: int
@@ -168,6 +171,16 @@ class Layout:
         tibia = _arr([_id(m, "body", f"{limb}_{side}_tibia") for limb, side in LEGS])
         foot = [_id(m, "body", f"{limb}_{side}_foot") for limb, side in LEGS]
         mocap = _arr([m.body_mocapid[b] for b in per_side("body", "hind_{s}_anchor")])
+
+        def path_cols(b: int) -> np.ndarray:  # plan columns of the hinges above body b
+            cols = []
+            while b > 0:
+                for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]):
+                    if m.joint(j).name in ACTUATED:
+                        cols.append(ACTUATED.index(m.joint(j).name))
+                b = int(m.body_parentid[b])
+            return _arr(sorted(cols))
+
         root = _id(m, "body", "anterior")
         return cls(
             grm_name=grm_name,
@@ -194,6 +207,7 @@ class Layout:
             ankle_z_dof=tuple(int(m.jnt_dofadr[joint[f"hind_{s}_ankle_z"]]) for s in SIDES),
             mocap=mocap,
             tibia=tibia,
+            tibia_cols={leg: path_cols(int(b)) for leg, b in zip(LEGS, tibia, strict=True)},
             foot_off=_arr([m.body_pos[b].copy() for b in foot]),
             ankle_cols={
                 leg: [ACTUATED.index(f"{leg[0]}_{leg[1]}_ankle_{a}") for a in "zxy"] for leg in LEGS

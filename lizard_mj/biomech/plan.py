@@ -24,6 +24,10 @@ from lizard_mj.biomech.layout import LEGS, Layout
 from lizard_mj.biomech.model import SIDES
 from lizard_mj.errors import LizardInputError
 
+#: The fore legs and the hind legs, in :data:`~lizard_mj.biomech.layout.LEGS` order.
+FORE = tuple(leg for leg in LEGS if leg[0] == "fore")
+HIND = tuple(leg for leg in LEGS if leg[0] == "hind")
+
 
 def _rz(a: float) -> np.ndarray:
     c, s = math.cos(a), math.sin(a)
@@ -92,18 +96,22 @@ class Plan:
     swing_toe_z: np.ndarray
 
 
-def leg_frames(m: mujoco.MjModel, layout: Layout, qpos: np.ndarray) -> tuple[dict, dict]:
+def leg_frames(
+    m: mujoco.MjModel, layout: Layout, qpos: np.ndarray, legs: tuple = LEGS
+) -> tuple[dict, dict]:
     """Each leg's tibia orientation (n, 3, 3) and ankle point (n, 3) for poses (n, nq).
 
-    Keyed by ``(limb, side)``; world frame, from the model's forward kinematics
-    (:func:`~lizard_mj.biomech.fk.batch_kinematics`). The ankles' own angles do not move
-    either.
+    Keyed by ``(limb, side)``, for the ``legs`` asked for; world frame, from the model's
+    forward kinematics (:func:`~lizard_mj.biomech.fk.batch_kinematics`: a body's frame is
+    computed from its parent's alone, so the legs asked for get the same numbers whichever
+    others are asked with them). The ankles' own angles do not move either.
     """
-    xpos, xmat = batch_kinematics(m, qpos, layout.tibia)
-    tib = {leg: xmat[:, j] for j, leg in enumerate(LEGS)}
+    idx = [LEGS.index(leg) for leg in legs]
+    xpos, xmat = batch_kinematics(m, qpos, [int(layout.tibia[i]) for i in idx])
+    tib = {leg: xmat[:, j] for j, leg in enumerate(legs)}
     ankle = {
-        leg: xpos[:, j] + apply_rotation(xmat[:, j], layout.foot_off[j])
-        for j, leg in enumerate(LEGS)
+        leg: xpos[:, j] + apply_rotation(xmat[:, j], layout.foot_off[i])
+        for j, (leg, i) in enumerate(zip(legs, idx, strict=True))
     }
     return tib, ankle
 
@@ -147,7 +155,10 @@ def make_plan(
         hind_foot_len: Length of the hind foot (m), Table 2.
         memo: A dict the caller keeps, holding the last plan: the next plan whose gait
             differs from it only in the tail's motion (a Fig 10 row: only the tail's phase
-            steps) reuses its legs and stance, the same numbers as computing them again.
+            steps) reuses its legs and stance, and one whose fore legs move as the last
+            one's (the same angles on every hinge from the root to their tibias: a Fig 13
+            search varies the hind legs only) reuses their ankle angles; the same numbers
+            as computing them again.
     """
     t = dt * np.arange(n)
     m.body_pos[layout.root][2] = layout.root_z0
@@ -173,7 +184,15 @@ def make_plan(
             q[:, j], qd[:, j] = motion[name]
     qpos = np.zeros((n, m.nq))
     qpos[:, layout.hinge_qpos] = q  # the ankle columns of q are still zero here
-    tib, ankle = leg_frames(m, layout, qpos)
+    # a fore leg's ankle angles follow from its tibia's frame alone (its foot is held level)
+    fore_in = np.concatenate([q[:, layout.tibia_cols[leg]] for leg in FORE]), dt
+    fore = memo.get("fore") if memo is not None else None
+    if fore is not None and fore[1][1] == dt and np.array_equal(fore[1][0], fore_in[0]):
+        fore_ankles = fore[0]
+    else:
+        fore_ankles = None
+    legs = LEGS if fore_ankles is None else HIND
+    tib, ankle = leg_frames(m, layout, qpos, legs)
     body_z = float(m.body_pos[layout.root][2])
     heading = _rz(math.pi)  # the authors' world frame in ours (x tailward -> headward)
     swing_abs = {"fore": heading, "hind": heading @ _ry(cfg.hind_ankle_angle)}
@@ -188,7 +207,7 @@ def make_plan(
             "the hind toes never leave the ground (stance all stride): the hip and knee "
             "motion is too small for a running gait"
         )
-    for limb, side in LEGS:
+    for limb, side in legs:
         R_abs = np.broadcast_to(swing_abs[limb], (n, 3, 3)).copy()
         if limb == "hind":
             i = SIDES.index(side)
@@ -202,6 +221,15 @@ def make_plan(
         cols = layout.ankle_cols[(limb, side)]
         q[:, cols] = ang
         qd[:, cols] = (np.roll(ang, -1, axis=0) - np.roll(ang, 1, axis=0)) / (2 * dt)
+    if fore_ankles is None:
+        fore_ankles = {
+            leg: (q[:, layout.ankle_cols[leg]], qd[:, layout.ankle_cols[leg]]) for leg in FORE
+        }
+        if memo is not None:
+            memo["fore"] = ({k: (a.copy(), b.copy()) for k, (a, b) in fore_ankles.items()}, fore_in)
+    else:
+        for leg, (a, b) in fore_ankles.items():
+            q[:, layout.ankle_cols[leg]], qd[:, layout.ankle_cols[leg]] = a, b
     rest = {"stance": stance, "ground": ground, "hip_height": -ground, "swing_toe_z": toe_z}
     if memo is not None:  # kept before the range check: the legs' part is valid either way
         memo.update(key=key, q=q.copy(), qd=qd.copy(), plan=rest)

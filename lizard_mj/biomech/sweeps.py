@@ -25,7 +25,7 @@ import csv
 import math
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -225,7 +225,7 @@ def run_fig10(
             summary["warm_start_check"] = warm_start_check(rows, evaluator, base, check_points)
         if check_timestep is not None and check_points > 0:
             summary["timestep_check"] = timestep_check(
-                rows, evaluator, base, check_timestep, check_points
+                rows, evaluator, lambda r: fig10_vector(base, r), check_timestep, check_points
             )
         fig10_heatmaps(rows, files.path("fig10.png"))
         files.write_json("fig10_summary.json", summary)
@@ -281,9 +281,12 @@ def warm_start_check(rows: list[dict], evaluator: Evaluator, base: np.ndarray, k
 
 
 def timestep_check(
-    rows: list[dict], evaluator: Evaluator, base: np.ndarray, timestep: float, k: int
+    rows: list[dict], evaluator: Evaluator, vector: Callable[[dict], list], timestep: float, k: int
 ) -> dict:
-    """Re-run ``k`` evenly spread runnable rows at ``timestep``; relative cost differences."""
+    """Re-run ``k`` evenly spread runnable rows at ``timestep``; relative cost differences.
+
+    ``vector`` gives a row's gait vector; the speed's differences come with the cost's.
+    """
     from dataclasses import replace
 
     from scipy.stats import spearmanr
@@ -295,20 +298,22 @@ def timestep_check(
     with Evaluator(
         spec, evaluator.backend if evaluator.backend != "ray" else "threads", evaluator.workers
     ) as ev:
-        ref = ev.map([fig10_vector(base, r) for r in pick])
-    pairs = [(r["cost_eq21"], q["cost_eq21"]) for r, q in zip(pick, ref, strict=True) if q["ok"]]
-    if len(pairs) < 2:
+        ref = ev.map([vector(r) for r in pick])
+    done = [(r, q) for r, q in zip(pick, ref, strict=True) if q["ok"]]
+    if len(done) < 2:
         return {}
-    a, b = np.array(pairs).T
+    a, b = np.array([(r["cost_eq21"], q["cost_eq21"]) for r, q in done]).T
     rel = a / b - 1.0
+    speed = np.array([r["speed_m_s"] / q["speed_m_s"] - 1.0 for r, q in done])
     return {
         "reference_timestep_s": timestep,
         "sweep_timestep_s": evaluator.spec.timestep,
-        "points": len(pairs),
+        "points": len(done),
         "rel_diff_mean": float(rel.mean()),
         "rel_diff_min": float(rel.min()),
         "rel_diff_max": float(rel.max()),
         "spearman": float(spearmanr(a, b)[0]),
+        "speed_rel_diff_max_abs": float(np.abs(speed).max()),
     }
 
 
@@ -327,6 +332,7 @@ def run_fig13(
     command: list[str] | None = None,
     free_period: bool = defaults.FIG13["free_period"],
     passes: int | None = defaults.FIG13["passes"],
+    check_timestep: float | None = None,
 ) -> dict:
     """Fig 13 sweep into ``out``: table, CSV, figure and trend summary.
 
@@ -351,6 +357,9 @@ def run_fig13(
         passes: 1 (up the amplitudes) or 2 (up, then back down, each amplitude keeping the
             better search); default 2 with the period free, 1 with it held (the sweep as it
             was before the period could move).
+        check_timestep: Re-run the kept optima at this step (s) and give the cost and speed
+            differences in the summary (``timestep_check``); None, or the sweep's own step,
+            skips it.
     """
     amps = _check_amplitudes(amplitudes_deg, "`amplitudes`")
     passes = (2 if free_period else 1) if passes is None else passes
@@ -481,6 +490,11 @@ def run_fig13(
             "versions": versions(),
         }
         trend["stride_trend_settled"] = trend_settled(trend, trend["pass_gain"])
+        if check_timestep is not None:
+            trend["timestep_s"] = evaluator.spec.timestep
+            trend["timestep_check"] = timestep_check(
+                rows, evaluator, lambda r: [r[n] for n in names], check_timestep, len(rows)
+            )
         with open(files.path("fig13.csv"), "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(cols)

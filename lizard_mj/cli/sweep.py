@@ -63,9 +63,9 @@ def add_parsers(sub) -> None:
         "--budget",
         type=integer("--budget", 1, 10**6),
         default=None,
-        help=f"fig13: CMA-ES evaluations per amplitude and pass (default {_F13['budget']}; "
-        f"reproduce runs {defaults.FIG13_SETTLED_BUDGET}; the summary says whether each pass "
-        "alone gives the trend, stride_trend_settled)",
+        help=f"fig13: CMA-ES evaluations per amplitude and pass (default {_F13['budget']}, "
+        "as reproduce runs; the summary says whether each pass alone gives the trend, "
+        "stride_trend_settled)",
     )
     s.add_argument(
         "--seed", type=seed(), default=None, help="fig13: random seed, 1 .. 2^32-1 (default 1)"
@@ -123,7 +123,7 @@ def add_parsers(sub) -> None:
         f"{defaults.FREE_GROUND['mu']:g})",
     )
     add_speed(s, unset=True)
-    add_engine(s, "2e-5 for fig10 (T/1500; docs/models.md), 1e-5 for fig13 and fig10 --trunk free")
+    add_engine(s, "2e-5 (T/1500; docs/models.md), 1e-5 with --trunk free")
 
 
 #: Flags each sweep uses, and their defaults; a flag of the other sweep is refused.
@@ -209,7 +209,7 @@ def cmd_sweep(args) -> int:
                 command=command,
                 flush_every_s=args.flush_every,
                 warm_start=not (args.no_warm_start or free),
-                check_timestep=None if free else 1e-5,
+                check_timestep=None if free else defaults.REFERENCE_TIMESTEP,
             )
         if not args.quiet:
             print(
@@ -219,7 +219,8 @@ def cmd_sweep(args) -> int:
             )
             print(f"wrote {s['table']} and {out / 'fig10.png'}")
         return 0
-    spec = _free_spec(args) if args.trunk == "free" else eval_spec(args, None)
+    free = args.trunk == "free"
+    spec = _free_spec(args) if free else eval_spec(args, defaults.FIG13_TIMESTEP)
     check_timestep(spec)
     amps = args.amplitudes or sweeps.FIG13_AMPLITUDES_DEG
     with Evaluator(spec, args.backend, args.workers, args.address) as ev:
@@ -236,6 +237,7 @@ def cmd_sweep(args) -> int:
             command=command,
             free_period=not args.fixed_period,
             passes=args.passes,
+            check_timestep=None if free else defaults.REFERENCE_TIMESTEP,
         )
     if not args.quiet:
         for r in s["rows"]:
