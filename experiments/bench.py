@@ -484,6 +484,10 @@ def _floor_note(res: dict) -> list[str]:
     ]
 
 
+#: Timings of each backend's batch and of the raw floor, the best kept (the same for both).
+SEARCH_REPEATS = 3
+
+
 def bench_search(
     points: int, skip_cmaes: bool, skip_fig13: bool = False, full_fig13: bool = False
 ) -> dict:
@@ -508,9 +512,12 @@ def bench_search(
             continue
         with Evaluator(spec, backend, None if backend != "serial" else 1) as ev:
             ev.map(xs[: 2 * ev.workers])  # every worker builds its simulator
-            t = time.perf_counter()
-            ev.map(xs)
-            rates[backend] = len(xs) / (time.perf_counter() - t)
+            best_s = float("inf")
+            for _ in range(SEARCH_REPEATS):  # best of N, as the raw floor below
+                t = time.perf_counter()
+                ev.map(xs)
+                best_s = min(best_s, time.perf_counter() - t)
+            rates[backend] = len(xs) / best_s
         print(f"  {backend:10s} {rates[backend]:7.1f} evaluations/s")
     # The raw floor: the same steps per evaluation as one threaded rollout call.
     gs = spec.build()
@@ -531,7 +538,7 @@ def bench_search(
     with rollout.Rollout(nthread=cores) as r:
         r.rollout(m, datas, inits, ctrl, control_spec=bsim.CONTROL_SPEC)
         raw_s = float("inf")
-        for _ in range(3):  # best of three: a busy neighbour slows one call, not the floor
+        for _ in range(SEARCH_REPEATS):  # best of N: a busy neighbour slows one call, not the floor
             t = time.perf_counter()
             r.rollout(m, datas, inits, ctrl, control_spec=bsim.CONTROL_SPEC)
             raw_s = min(raw_s, time.perf_counter() - t)

@@ -187,6 +187,26 @@ def fig13_verdict(L: dict, settled: dict, budget) -> str:
     return "No: it does not lengthen with the amplitude as the paper's Fig 13 does"
 
 
+def _steps_a_period(summary: dict) -> int:
+    """Steps a period of a Fig 13 sweep: the same at every period (``GaitSim.use_period``)."""
+    step = summary.get("timestep_s") or 1e-5  # summaries before it was recorded: 1e-5 s
+    return round(paper.GAIT_PERIOD / step)
+
+
+def _fig13_step_line(c: dict) -> str:
+    """The kept optima run again at the reference step: how far their cost and speed move."""
+    if not c:
+        return ""
+    steps = round(paper.GAIT_PERIOD / c["reference_timestep_s"])
+    return (
+        f" Run again at {c['reference_timestep_s']:g} s ({steps} steps a period), the "
+        f"{c['points']} kept optima's Eq 21 differs by "
+        f"{100 * c['rel_diff_mean']:+.2f} % on average ({100 * c['rel_diff_min']:+.2f} .. "
+        f"{100 * c['rel_diff_max']:+.2f} %) and their speed by at most "
+        f"{100 * c['speed_rel_diff_max_abs']:.2f} %."
+    )
+
+
 def _fig13_section(out: Path, tag: str, ga: dict, f13: list[dict], trend: dict) -> list[str]:
     """Fig 13 with the period free: the answer, what bounds it, and Table 5 at 40 deg."""
     from lizard_mj.biomech.study import within_2sd
@@ -243,7 +263,8 @@ def _fig13_section(out: Path, tag: str, ga: dict, f13: list[dict], trend: dict) 
         "At a held speed the stride length, duration and frequency can move only if the "
         "period moves (the paper's points keep duration = stride / 4 m/s at every amplitude), "
         "so the period is searched with the five leg parameters at every amplitude "
-        f"(`lizard-mj sweep fig13`, bounds {lo_b:g}-{hi_b:g} ms, 3000 steps a period), up "
+        f"(`lizard-mj sweep fig13`, bounds {lo_b:g}-{hi_b:g} ms, {_steps_a_period(fr)} steps a "
+        "period), up "
         f"the amplitudes and back down, each amplitude keeping its better search "
         f"({gain.get('pass2_better', 'n/a')} of {gain.get('amplitudes', 'n/a')} amplitudes "
         "improved on the way down; the stride's Spearman ρ with amplitude is "
@@ -251,7 +272,8 @@ def _fig13_section(out: Path, tag: str, ga: dict, f13: list[dict], trend: dict) 
             f"{v:+.2f} in pass {k} alone"
             for k, v in (gain.get("stride_length_rho_by_pass") or {}).items()
         )
-        + ").",
+        + ")."
+        + _fig13_step_line(fr.get("timestep_check") or {}),
         "",
         f"**Does the torque-minimising stride lengthen with body undulation at a held "
         f"4 m/s?** {verdict}. From {amp0:g}° to {amp1:g}° the stride goes "

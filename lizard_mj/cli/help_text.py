@@ -73,13 +73,15 @@ keeps every finished point (fig13: every finished search), says where, and exits
          (amplitude_deg, stride_length_mm, stride_duration_ms, stride_frequency_hz,
          duty_factor, period_s, speed_m_s, cost_eq21, ...), OUT/fig13.png (Fig 13 b-d
          beside the paper's end points) and OUT/fig13_summary.json (Spearman rho of each
-         quantity against the amplitude, end points).
+         quantity against the amplitude, end points; timestep_check: the kept optima run
+         again at 1e-5 s, their cost and speed differences).
 
 examples:
   lizard-mj sweep fig10 --out results/fig10                 (full 4 x 4 x 40 x 40 grid)
   lizard-mj sweep fig10 --out results/fig10q --resolution 8 --amplitudes 10 40
   lizard-mj sweep fig10 --out results/fig10 --resume        (after a kill or Ctrl-C)
-  lizard-mj sweep fig13 --out results/fig13 --budget 200
+  lizard-mj sweep fig13 --out results/fig13
+  lizard-mj sweep fig13 --out results/fig13q --budget 200 --amplitudes 2 10 20 30 40
   lizard-mj sweep fig13 --out results/fig13-30ms --fixed-period"""
 
 
