@@ -33,7 +33,7 @@ lock: setup
 ## The main job: every study of the paper and $(OUT)/report.md beside the paper's numbers:
 ## the three-link model (section 2, Figs 5-6), the authors' gait on the 33-DOF model (Table 5,
 ## Fig 12), the CMA-ES torque-minimising gait (Eq 21) and the Fig 10 / Fig 13 sweeps.
-## Quick by default (about 6 minutes on 2 cores); `make run QUICK=` runs the full study.
+## Quick by default (about 5 minutes on 2 cores); `make run QUICK=` runs the full study.
 QUICK ?= --quick
 run: setup
 	$(BIN)/lizard-mj reproduce --out $(OUT) $(QUICK)

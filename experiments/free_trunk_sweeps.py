@@ -40,7 +40,9 @@ def _summary(folder: Path, name: str) -> tuple[list[dict], dict, dict]:
 
 
 def _command(meta: dict) -> str:
-    return " ".join(meta.get("command") or [])
+    """The sweep's command line and the step it ran at (a default step may change)."""
+    step = (meta.get("model") or {}).get("timestep") or 1e-5  # None: the model's own 1e-5 s
+    return f"`{' '.join(meta.get('command') or [])}` at {step:g} s"
 
 
 def fig10_section(rail: Path, free: Path) -> list[str]:
@@ -51,8 +53,8 @@ def fig10_section(rail: Path, free: Path) -> list[str]:
     out = [
         "## Fig 10: which of waist and tail matters more?",
         "",
-        f"* rail: `{_command(rmeta)}` ({len(rr)} points, {rs['failed']} not runnable)",
-        f"* free trunk: `{_command(fmeta)}` ({len(fr)} points, {fs['failed']} not runnable: "
+        f"* rail: {_command(rmeta)} ({len(rr)} points, {rs['failed']} not runnable)",
+        f"* free trunk: {_command(fmeta)} ({len(fr)} points, {fs['failed']} not runnable: "
         "the plan refuses them or the trunk falls)",
         "",
         "Both on the authors' legs, waist and tail amplitudes "
@@ -116,7 +118,7 @@ def fig13_section(rail: Path, free: Path) -> list[str]:
         trends[trunk] = (fig13_trend(kept), s, meta, kept)
         st = meta["settings"]
         out.append(
-            f"* {trunk}: `{_command(meta)}` ({st['budget_per_amplitude']} evaluations a search, "
+            f"* {trunk}: {_command(meta)} ({st['budget_per_amplitude']} evaluations a search, "
             f"{len(rows)} searches)"
         )
     out += [

@@ -94,14 +94,14 @@ the authors' sines), the sweeps of Fig 10 and Fig 13 (period free), Table 5 at t
 optimum at 40 deg, then OUT/report.md with every figure and one table: quantity, paper's
 model, real lizard, ours, difference.
 
-  --quick: coarse grids and small budgets (about 6 minutes on 2 cores): three-link variant
+  --quick: coarse grids and small budgets (about 5 minutes on 2 cores): three-link variant
            (a) only, optimize budget {_Q["budget"]} (each of the three searches), free trunk
            {_Q["free"]} each, Fig 10 {_Q["res"]} phases at {_Q["amps10"]} deg, Fig 13 at
            {_Q["n13"]} amplitudes with {_Q["b13"]} evaluations each, two passes.
   full:    all five three-link variants, optimize budget {_F["budget"]} (+ SLSQP polish at
            {_T_MS}), free trunk {_F["free"]} each, Fig 10 at {_F["n10"]} amplitudes x
            {_F["res"]} phases, Fig 13 at {_F["n13"]} amplitudes x {_F["b13"]} evaluations, two
-           passes (about 50 minutes on 2 cores).
+           passes (about 30 minutes on 2 cores).
 
 examples:
   lizard-mj reproduce --out results --quick
