@@ -51,7 +51,7 @@ test-fast: setup
 bench: setup
 	$(BIN)/python experiments/bench.py
 
-## The full study (~45 min on 2 cores), published as docs/results.md with its figures.
+## The full study (~30 min on 2 cores), published as docs/results.md with its figures.
 results: setup
 	$(BIN)/lizard-mj reproduce --out $(OUT)/full --docs docs \
 	  $(if $(wildcard docs/crosscheck/crosscheck.json),--crosscheck docs/crosscheck/crosscheck.json)

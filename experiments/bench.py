@@ -402,13 +402,19 @@ def write_performance(res: dict, path: Path) -> None:
     f13 += f" at {res.get('fig13_timestep_s', 1e-5):g} s ({res.get('fig13_free_period_backend')})"
     timed = res.get("fig13_projection_searches_timed")
     add(f13.format(res.get("fig13_default_budget", 200)), res.get("fig13_free_period_sweep_s"), "s")
-    for key, budget in (
+    # the default budget may be the settled one: one row then, under both keys
+    same = res.get("fig13_default_budget") == res.get("fig13_settled_budget")
+    rows13 = [
         ("fig13_free_period_sweep_projected_s", res.get("fig13_default_budget")),
         ("fig13_settled_sweep_projected_s", res.get("fig13_settled_budget")),
-    ):
+    ]
+    if same:
+        both = "fig13_free_period_sweep_projected_s`, `fig13_settled_sweep_projected_s"
+        rows13 = [(both, res.get("fig13_default_budget"))]
+    for key, budget in rows13:
         add(
             f13.format(budget) + f", projected from its first {timed} searches (`{key}`)",
-            res.get(key),
+            res.get(key.split("`")[0]),
             "s",
         )
     add(
@@ -417,7 +423,7 @@ def write_performance(res: dict, path: Path) -> None:
         res.get("fig13_steps_per_evaluation"),
         "steps",
     )
-    for which in ("default", "settled"):
+    for which in ("default",) if same else ("default", "settled"):
         add(
             f13.format(res.get(f"fig13_{which}_budget"))
             + " at those steps and raw rollout speed on every core (an estimate of its floor: "
