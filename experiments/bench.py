@@ -404,17 +404,18 @@ def write_performance(res: dict, path: Path) -> None:
     add(f13.format(res.get("fig13_default_budget", 200)), res.get("fig13_free_period_sweep_s"), "s")
     # the default budget may be the settled one: one row then, under both keys
     same = res.get("fig13_default_budget") == res.get("fig13_settled_budget")
-    rows13 = [
-        ("fig13_free_period_sweep_projected_s", res.get("fig13_default_budget")),
-        ("fig13_settled_sweep_projected_s", res.get("fig13_settled_budget")),
-    ]
-    if same:
-        both = "fig13_free_period_sweep_projected_s`, `fig13_settled_sweep_projected_s"
-        rows13 = [(both, res.get("fig13_default_budget"))]
-    for key, budget in rows13:
+    keys = ["fig13_free_period_sweep_projected_s", "fig13_settled_sweep_projected_s"]
+    budgets = [res.get("fig13_default_budget"), res.get("fig13_settled_budget")]
+    groups = (
+        [(keys, budgets[0])] if same else [([k], b) for k, b in zip(keys, budgets, strict=True)]
+    )
+    for names, budget in groups:
         add(
-            f13.format(budget) + f", projected from its first {timed} searches (`{key}`)",
-            res.get(key.split("`")[0]),
+            f13.format(budget)
+            + f", projected from its first {timed} searches ("
+            + ", ".join(f"`{k}`" for k in names)
+            + ")",
+            res.get(names[0]),
             "s",
         )
     add(
@@ -504,7 +505,7 @@ def bench_search(
     from lizard_mj.biomech import sweeps
     from lizard_mj.biomech.model import compile_model
     from lizard_mj.biomech.parallel import BACKENDS, EvalSpec, Evaluator
-    from lizard_mj.reproduce import FIG10_TIMESTEP
+    from lizard_mj.defaults import FIG10_TIMESTEP
 
     cores = os.cpu_count() or 1
     grid = sweeps.fig10_points(sweeps.FIG10_AMPLITUDES_DEG, sweeps.FIG10_RESOLUTION)
@@ -632,13 +633,13 @@ def bench_fig10_chains(spec, backend: str, base, grid: list, raw_steps_per_s: fl
     Rows spread over the grid, each a chain of its tail phases, on ``backend``; the steps a
     point takes (one row in this process) and the floor: those steps at raw rollout speed.
     """
-    from lizard_mj.biomech import sweeps
+    from lizard_mj.biomech import sweep_checks, sweeps
     from lizard_mj.biomech.parallel import Evaluator
     from lizard_mj.biomech.warm import Chain
 
     res = sweeps.FIG10_RESOLUTION
     cores = os.cpu_count() or 1
-    rows = sweeps.spread(sweeps.fig10_rows(grid, res), FIG10_TIMED_ROWS_PER_CORE * cores)
+    rows = sweep_checks.spread(sweeps.fig10_rows(grid, res), FIG10_TIMED_ROWS_PER_CORE * cores)
     xs = [sweeps.fig10_vector(base, p) for a, b in rows for p in grid[a:b]]
     chains = [(i * res, (i + 1) * res) for i in range(len(rows))]
     with Evaluator(spec, backend) as ev:

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lizard_mj import defaults
 from lizard_mj.biomech.sweeps import best_per_amplitude, fig13_trend
 from lizard_mj.records import versions
 from lizard_mj.report_sections import fig13_verdict
@@ -41,7 +42,7 @@ def _summary(folder: Path, name: str) -> tuple[list[dict], dict, dict]:
 
 def _command(meta: dict) -> str:
     """The sweep's command line and the step it ran at (a default step may change)."""
-    step = (meta.get("model") or {}).get("timestep") or 1e-5  # None: the model's own 1e-5 s
+    step = (meta.get("model") or {}).get("timestep") or defaults.REFERENCE_TIMESTEP
     return f"`{' '.join(meta.get('command') or [])}` at {step:g} s"
 
 

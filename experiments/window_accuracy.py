@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from lizard_mj.biomech import gait as bgait
-from lizard_mj.biomech import sweeps
+from lizard_mj.biomech import sweep_checks, sweeps
 from lizard_mj.biomech.parallel import EvalSpec
 from lizard_mj.biomech.warm import COST_TOL, PERIODIC_TOL, Chain
 from lizard_mj.biomech.window import SETTLE_TOL
@@ -132,7 +132,7 @@ def measure_warm(periods: int) -> list[dict]:
     out = []
     for res, k in WARM_ROWS.items():
         grid = sweeps.fig10_points(sweeps.FIG10_AMPLITUDES_DEG, res)
-        for r0, r1 in sweeps.spread(sweeps.fig10_rows(grid, res), k):
+        for r0, r1 in sweep_checks.spread(sweeps.fig10_rows(grid, res), k):
             pts = grid[r0:r1]
             chain, errs, settled_errs, steps, single = Chain(), [], [], [], 0
             for j, p in enumerate(pts):

@@ -47,11 +47,13 @@ FIG13 = {"budget": 400, "sigma0": 0.08, "seed": 1, "free_period": True, "passes"
 #: ``reproduce``'s (each pass alone gives the trend the kept points give at 200 and at 400 on
 #: the settled evaluation, docs/models.md gives the passes' rho; 400 leaves more margin).
 FIG13_SETTLED_BUDGET = FIG13["budget"]
-#: Fig 13's time step (s) at T = 30 ms: T/1500, each period on 1500 steps (the paper used
-#: T/1000), as Fig 10; ``fig13_summary.json`` (``timestep_check``) re-runs its kept optima
-#: at 1e-5 s and gives the difference (docs/models.md).
+#: The sweeps' time step (s) at T = 30 ms: T/1500, each period on 1500 steps (the paper used
+#: T/1000); ``fig10_summary.json`` and ``fig13_summary.json`` (``timestep_check``) re-run
+#: some of their points at REFERENCE_TIMESTEP and give the difference (docs/models.md).
+FIG10_TIMESTEP = 2e-5
 FIG13_TIMESTEP = 2e-5
-#: The step (s) against which a sweep at a coarser step states its error.
+#: The model file's own step (s; mjcf/lizard.xml), what a spec's ``timestep=None`` means: the
+#: step against which a sweep at a coarser step states its error.
 REFERENCE_TIMESTEP = 1e-5
 
 #: The free trunk's ground (``--trunk free``): MuJoCo's frictional contacts, elliptic cone.

@@ -189,7 +189,7 @@ def fig13_verdict(L: dict, settled: dict, budget) -> str:
 
 def _steps_a_period(summary: dict) -> int:
     """Steps a period of a Fig 13 sweep: the same at every period (``GaitSim.use_period``)."""
-    step = summary.get("timestep_s") or 1e-5  # summaries before it was recorded: 1e-5 s
+    step = summary.get("timestep_s") or defaults.REFERENCE_TIMESTEP  # None: the model's own
     return round(paper.GAIT_PERIOD / step)
 
 

@@ -52,9 +52,6 @@ FULL = {
 }
 #: The real lizard's stride duration (s), Table 5: the held period of one search.
 REAL_PERIOD_S = paper.REAL_STRIDE_DURATION_S
-#: Fig 10's time step (s): T/1500; fig10_summary.json (timestep_check) gives its cost bias
-#: against 1e-5 s.
-FIG10_TIMESTEP = 2e-5
 
 
 @dataclass
@@ -192,7 +189,9 @@ def _fig10(c: Context) -> None:
     from lizard_mj.biomech.parallel import EvalSpec, Evaluator
 
     folder = c.sweep_folder("fig10")
-    with Evaluator(EvalSpec(timestep=FIG10_TIMESTEP), c.backend, c.workers, c.address) as ev:
+    with Evaluator(
+        EvalSpec(timestep=defaults.FIG10_TIMESTEP), c.backend, c.workers, c.address
+    ) as ev:
         sweeps.run_fig10(
             folder,
             ev,

@@ -267,36 +267,35 @@ def optimize_free(
     history, best = [], (authors["f"], x0, authors)
     evaluations = 0
     ctx = mp.get_context("fork")
-    bar = tqdm(total=budget, desc="free-trunk CMA-ES", unit="eval", disable=quiet)
     # Ctrl-C (or SIGTERM) is a flag checked between generations, never a raise inside pycma,
     # whose bare ``except:`` could swallow it: the search then stops and writes nothing
-    pool = ctx.Pool(n, initializer=_init, initargs=(os.getpid(), morph, timestep, mu))
-    try:
-        with interrupts.stop_requests(), pool:
-            while not es.stop() and evaluations < budget:
-                xs = es.ask()
-                results = pool.map(  # one gait a task: no worker idles at a generation's end
-                    _work,
-                    [(full(x), hold, residual_weight, impulse_weight) for x in xs],
-                    chunksize=1,
-                )
-                es.tell(xs, [r["f"] for r in results])
-                evaluations += len(xs)
-                bar.update(len(xs))
-                for x, r in zip(xs, results, strict=True):
-                    if r["f"] < best[0]:
-                        best = (r["f"], full(x), r)
-                history.append(
-                    {
-                        "evaluations": evaluations,
-                        "wall_s": time.perf_counter() - t0,
-                        "best_f": best[0],
-                    }
-                )
-                if interrupts.requested():
-                    raise KeyboardInterrupt
-    finally:
-        bar.close()
+    with (
+        tqdm(total=budget, desc="free-trunk CMA-ES", unit="eval", disable=quiet) as bar,
+        interrupts.stop_requests(),
+        ctx.Pool(n, initializer=_init, initargs=(os.getpid(), morph, timestep, mu)) as pool,
+    ):
+        while not es.stop() and evaluations < budget:
+            xs = es.ask()
+            results = pool.map(  # one gait a task: no worker idles at a generation's end
+                _work,
+                [(full(x), hold, residual_weight, impulse_weight) for x in xs],
+                chunksize=1,
+            )
+            es.tell(xs, [r["f"] for r in results])
+            evaluations += len(xs)
+            bar.update(len(xs))
+            for x, r in zip(xs, results, strict=True):
+                if r["f"] < best[0]:
+                    best = (r["f"], full(x), r)
+            history.append(
+                {
+                    "evaluations": evaluations,
+                    "wall_s": time.perf_counter() - t0,
+                    "best_f": best[0],
+                }
+            )
+            if interrupts.requested():
+                raise KeyboardInterrupt
     wall = time.perf_counter() - t0
     params = GaitParams.from_vector(best[1])
     out = Path(out)

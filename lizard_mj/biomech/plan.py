@@ -184,14 +184,15 @@ def make_plan(
             q[:, j], qd[:, j] = motion[name]
     qpos = np.zeros((n, m.nq))
     qpos[:, layout.hinge_qpos] = q  # the ankle columns of q are still zero here
-    # a fore leg's ankle angles follow from its tibia's frame alone (its foot is held level)
-    fore_in = np.concatenate([q[:, layout.tibia_cols[leg]] for leg in FORE]), dt
-    fore = memo.get("fore") if memo is not None else None
-    if fore is not None and fore[1][1] == dt and np.array_equal(fore[1][0], fore_in[0]):
-        fore_ankles = fore[0]
-    else:
-        fore_ankles = None
-    legs = LEGS if fore_ankles is None else HIND
+    # a fore leg's ankle angles follow from its tibia's frame alone (its foot is held level):
+    # the angles of the hinges above the fore tibias, and the step, key them
+    fore_q = fore = None
+    if memo is not None:
+        fore_q = np.concatenate([q[:, layout.tibia_cols[leg]] for leg in FORE], axis=1)
+        last = memo.get("fore")
+        if last is not None and last["dt"] == dt and np.array_equal(last["q"], fore_q):
+            fore = last["ankles"]
+    legs = LEGS if fore is None else HIND
     tib, ankle = leg_frames(m, layout, qpos, legs)
     body_z = float(m.body_pos[layout.root][2])
     heading = _rz(math.pi)  # the authors' world frame in ours (x tailward -> headward)
@@ -221,15 +222,11 @@ def make_plan(
         cols = layout.ankle_cols[(limb, side)]
         q[:, cols] = ang
         qd[:, cols] = (np.roll(ang, -1, axis=0) - np.roll(ang, 1, axis=0)) / (2 * dt)
-    if fore_ankles is None:
-        fore_ankles = {
-            leg: (q[:, layout.ankle_cols[leg]], qd[:, layout.ankle_cols[leg]]) for leg in FORE
-        }
-        if memo is not None:
-            memo["fore"] = ({k: (a.copy(), b.copy()) for k, (a, b) in fore_ankles.items()}, fore_in)
-    else:
-        for leg, (a, b) in fore_ankles.items():
-            q[:, layout.ankle_cols[leg]], qd[:, layout.ankle_cols[leg]] = a, b
+    fore_cols = [c for leg in FORE for c in layout.ankle_cols[leg]]
+    if fore is not None:
+        q[:, fore_cols], qd[:, fore_cols] = fore
+    elif memo is not None:  # fancy indexing copies: the memo shares nothing with this plan
+        memo["fore"] = {"dt": dt, "q": fore_q, "ankles": (q[:, fore_cols], qd[:, fore_cols])}
     rest = {"stance": stance, "ground": ground, "hip_height": -ground, "swing_toe_z": toe_z}
     if memo is not None:  # kept before the range check: the legs' part is valid either way
         memo.update(key=key, q=q.copy(), qd=qd.copy(), plan=rest)

@@ -25,7 +25,7 @@ import csv
 import math
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +42,7 @@ from lizard_mj.biomech.gait import (
     GaitParams,
 )
 from lizard_mj.biomech.parallel import RESULT_KEYS, Evaluator
+from lizard_mj.biomech.sweep_checks import timestep_check, warm_start_check
 from lizard_mj.biomech.sweep_summary import (  # noqa: F401 (re-exported)
     FIG13_TRENDS,
     LEG_PARAMS,
@@ -99,11 +100,6 @@ def fig10_rows(pts: list[dict], resolution: int) -> list[tuple[int, int]]:
     return [(a, a + resolution) for a in range(0, len(pts), resolution)]
 
 
-def spread(items: Sequence, k: int) -> list:
-    """``k`` of ``items`` evenly spread from the first to the last (all of them if fewer)."""
-    return [items[i] for i in np.linspace(0, len(items) - 1, min(k, len(items))).astype(int)]
-
-
 def fig10_vector(base: np.ndarray, p: dict) -> np.ndarray:
     """The Table 4 vector (rad) of a Fig 10 point: ``base`` with its body motion."""
     x = base.copy()
@@ -138,7 +134,7 @@ def run_fig10(
     progress: bool = True,
     flush_every_s: float = defaults.FIG10_FLUSH_S,
     command: list[str] | None = None,
-    check_timestep: float | None = 1e-5,
+    check_timestep: float | None = defaults.REFERENCE_TIMESTEP,
     check_points: int = 24,
     warm_start: bool = True,
 ) -> dict:
@@ -222,7 +218,9 @@ def run_fig10(
         summary["timestep_s"] = evaluator.spec.timestep  # None: the model's own step
         summary["versions"] = versions()
         if warm_start and check_points > 0:
-            summary["warm_start_check"] = warm_start_check(rows, evaluator, base, check_points)
+            summary["warm_start_check"] = warm_start_check(
+                rows, evaluator, lambda r: fig10_vector(base, r), check_points
+            )
         if check_timestep is not None and check_points > 0:
             summary["timestep_check"] = timestep_check(
                 rows, evaluator, lambda r: fig10_vector(base, r), check_timestep, check_points
@@ -259,62 +257,6 @@ def _stopped(store: ResultStore, kept: int, total: int, what: str) -> interrupts
         f"{kept} of {total} {what} are kept in {store.parts}; rerun with `resume` to finish "
         f"(a finished {store.final.name} already there is untouched)"
     )
-
-
-def warm_start_check(rows: list[dict], evaluator: Evaluator, base: np.ndarray, k: int) -> dict:
-    """Re-run ``k`` evenly spread runnable rows from rest; relative cost differences."""
-    pick = spread([r for r in rows if r["ok"]], k)
-    if not pick:
-        return {}
-    ref = evaluator.map([fig10_vector(base, r) for r in pick])
-    rel = np.array(
-        [r["cost_eq21"] / q["cost_eq21"] - 1.0 for r, q in zip(pick, ref, strict=True) if q["ok"]]
-    )
-    if not rel.size:
-        return {}
-    return {
-        "points": int(rel.size),
-        "rel_diff_max_abs": float(np.abs(rel).max()),
-        "rel_diff_mean": float(rel.mean()),
-        "tolerance": warm.COST_TOL,
-    }
-
-
-def timestep_check(
-    rows: list[dict], evaluator: Evaluator, vector: Callable[[dict], list], timestep: float, k: int
-) -> dict:
-    """Re-run ``k`` evenly spread runnable rows at ``timestep``; relative cost differences.
-
-    ``vector`` gives a row's gait vector; the speed's differences come with the cost's.
-    """
-    from dataclasses import replace
-
-    from scipy.stats import spearmanr
-
-    pick = spread([r for r in rows if r["ok"]], k)
-    if not pick or evaluator.spec.timestep == timestep:
-        return {}
-    spec = replace(evaluator.spec, timestep=timestep)
-    with Evaluator(
-        spec, evaluator.backend if evaluator.backend != "ray" else "threads", evaluator.workers
-    ) as ev:
-        ref = ev.map([vector(r) for r in pick])
-    done = [(r, q) for r, q in zip(pick, ref, strict=True) if q["ok"]]
-    if len(done) < 2:
-        return {}
-    a, b = np.array([(r["cost_eq21"], q["cost_eq21"]) for r, q in done]).T
-    rel = a / b - 1.0
-    speed = np.array([r["speed_m_s"] / q["speed_m_s"] - 1.0 for r, q in done])
-    return {
-        "reference_timestep_s": timestep,
-        "sweep_timestep_s": evaluator.spec.timestep,
-        "points": len(done),
-        "rel_diff_mean": float(rel.mean()),
-        "rel_diff_min": float(rel.min()),
-        "rel_diff_max": float(rel.max()),
-        "spearman": float(spearmanr(a, b)[0]),
-        "speed_rel_diff_max_abs": float(np.abs(speed).max()),
-    }
 
 
 def run_fig13(
@@ -490,8 +432,8 @@ def run_fig13(
             "versions": versions(),
         }
         trend["stride_trend_settled"] = trend_settled(trend, trend["pass_gain"])
+        trend["timestep_s"] = evaluator.spec.timestep  # None: the model's own step
         if check_timestep is not None:
-            trend["timestep_s"] = evaluator.spec.timestep
             trend["timestep_check"] = timestep_check(
                 rows, evaluator, lambda r: [r[n] for n in names], check_timestep, len(rows)
             )

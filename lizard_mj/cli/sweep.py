@@ -192,9 +192,9 @@ def cmd_sweep(args) -> int:
     _sweep_flags(args)
     out = args.out
     command = command_line()
+    free = args.trunk == "free"
     if args.figure == "fig10":
-        free = args.trunk == "free"
-        spec = _free_spec(args) if free else eval_spec(args, 2e-5)
+        spec = _free_spec(args) if free else eval_spec(args, defaults.FIG10_TIMESTEP)
         check_timestep(spec)
         amps = args.amplitudes or sweeps.FIG10_AMPLITUDES_DEG
         with Evaluator(spec, args.backend, args.workers, args.address) as ev:
@@ -219,7 +219,6 @@ def cmd_sweep(args) -> int:
             )
             print(f"wrote {s['table']} and {out / 'fig10.png'}")
         return 0
-    free = args.trunk == "free"
     spec = _free_spec(args) if free else eval_spec(args, defaults.FIG13_TIMESTEP)
     check_timestep(spec)
     amps = args.amplitudes or sweeps.FIG13_AMPLITUDES_DEG
