@@ -13,8 +13,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from lizard_mj.biomech import gait
+from lizard_mj.biomech import free_study, gait
 from lizard_mj.biomech.free import FreeSim
+from lizard_mj.biomech.model import COST_JOINTS
 from lizard_mj.cli import main
 
 STEP = 3e-5  # T / 1000, the authors' step: a quick free run
@@ -52,8 +53,14 @@ def test_the_ground_only_pushes_within_the_cone(free, authors_run):
 
 
 def test_inverse_dynamics_reproduce_the_forward_servo_forces(free, authors_run):
-    """mj_inverse (discrete-time) on the recorded motion gives the servos' forces, contacts on."""
+    """mj_inverse (discrete-time) on the recorded motion gives the servos' forces, contacts on.
+
+    mj_inverse gives a servo's force at the step's start; the run records the force that acts
+    over the step, the start force less the integrator's share.
+    """
     r = authors_run
+    after = np.concatenate([r.qvel[1:], r.qvel[-1:]])  # the last row's end is not kept
+    start_force = r.act_force + free.implicit_share(r.qvel, after)
     m = copy.copy(free.model)
     m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
     d = mujoco.MjData(m)
@@ -66,8 +73,29 @@ def test_inverse_dynamics_reproduce_the_forward_servo_forces(free, authors_run):
         d.qacc[:] = (r.qvel[k + 1] - r.qvel[k]) / free.dt
         mujoco.mj_inverse(m, d)
         fwd = np.zeros(m.nv)
-        np.add.at(fwd, dof, r.act_force[k])
+        np.add.at(fwd, dof, start_force[k])
         assert np.abs(d.qfrc_inverse - fwd).max() < 1e-6 * peak, k
+
+
+def test_the_free_eq21_cost_does_not_depend_on_the_step():
+    """The acting servo forces are the motion's: Eq 21 at T/1500 and T/3000 within 2 %.
+
+    The braced hind ankles' start forces swing from step to step (their mean square falls
+    with the step); the force that acts over a step, the one recorded, does not.
+    """
+    costs = []
+    for step in (2e-5, 1e-5):
+        s = FreeSim(timestep=step)
+        run = s.run(gait.preset("authors"), residual_scale=1.0, periods=3)
+        met = free_study.measure(s, run)
+        start = run.act_force + s.implicit_share(run.qvel, np.roll(run.qvel, -1, axis=0))
+        cost_act = [s.model.actuator(n).id for n in COST_JOINTS]
+        w = slice(run.window.start, run.window.stop - 1)
+        start_cost = float((start[w][:, cost_act] ** 2).sum(axis=1).mean())
+        costs.append((met["cost_eq21"], start_cost))
+    (a, a_start), (b, b_start) = costs
+    assert b == pytest.approx(a, rel=0.02)
+    assert a_start > 3 * a and b_start < 0.7 * a_start  # what the start forces would give
 
 
 def test_free_runs_are_bit_identical(free, authors_run):

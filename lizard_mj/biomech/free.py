@@ -170,6 +170,14 @@ class FreeSim:
                 for a in names
             ]
         )
+        # every servo drives one joint with gear 1: its length rate is that DOF's velocity
+        if not (
+            np.all(m.actuator_trntype == mujoco.mjtTrn.mjTRN_JOINT)
+            and np.all(m.actuator_gear[:, 0] == 1.0)
+        ):
+            raise LizardInputError("the free model's servos must each drive a joint, gear 1")
+        self._act_dof = m.jnt_dofadr[m.actuator_trnid[:, 0]]
+        self.integrator = integrator.lower()
 
     @property
     def dt(self) -> float:
@@ -308,7 +316,8 @@ class FreeSim:
         start = np.concatenate([state0[None], states[:-1]])
         qpos = start[:, 1 : 1 + m.nq]
         qvel = start[:, 1 + m.nq : 1 + m.nq + m.nv]
-        act = sensor[:, self._act_sensor]
+        after = states[:, 1 + m.nq : 1 + m.nq + m.nv]
+        act = sensor[:, self._act_sensor] - self.implicit_share(qvel, after)
         toe = np.stack([self._sensor(sensor, f"hind_{s}_toe") for s in SIDES], axis=1)
         grf = np.zeros((n, 2, 3))
         moment = np.zeros((n, 2, 3))
@@ -348,6 +357,34 @@ class FreeSim:
             warnings=warning_counts([self.data]),
             wall_s=time.perf_counter() - t0,
         )
+
+    def implicit_share(self, qvel: np.ndarray, qvel_after: np.ndarray) -> np.ndarray:
+        """What the integrator takes off each servo's start force over a step (N m), (n, nu).
+
+        As the rail's :meth:`~lizard_mj.biomech.mechanics.Mechanics.implicit_share`, with the
+        free model's own gains (those of the run just made): ``discrete`` applies a servo's
+        force at the state the step ends in, so the force that acts over the step is the
+        start force (the actuator sensor's) less ``kp h (l' + h l'') + kv h l''``; the
+        implicit integrators take off ``kv h l''``, Euler nothing. Without it the braced
+        hind ankles' start forces swing from step to step and their squares, not the motion,
+        make the Eq 21 cost, in proportion to the step.
+
+        Args:
+            qvel: Velocities at the steps' start (n, nv).
+            qvel_after: Velocities at their end (n, nv).
+        """
+        m = self.model
+        h = float(m.opt.timestep)
+        share = np.zeros((len(qvel), m.nu))
+        if self.integrator == "euler":
+            return share
+        lv = qvel[:, self._act_dof]
+        la = (qvel_after[:, self._act_dof] - lv) / h
+        kp, kv = -m.actuator_biasprm[:, 1], -m.actuator_biasprm[:, 2]
+        share[:] = kv * h * la
+        if self.integrator == "discrete":
+            share += kp * h * (lv + h * la)
+        return share
 
     def _sensor(self, sensor: np.ndarray, name: str) -> np.ndarray:
         i = self.model.sensor(name).id
