@@ -109,7 +109,12 @@ class Mechanics:
         model.actuator_biasprm[:] = bias
 
     def implicit_share(
-        self, stance: np.ndarray, qvel: np.ndarray, qacc: np.ndarray, h: float
+        self,
+        stance: np.ndarray,
+        qvel: np.ndarray,
+        qacc: np.ndarray,
+        h: float,
+        cols: np.ndarray | None = None,
     ) -> np.ndarray:
         """What the integrator takes off each servo force over a step (N m), (n, nu).
 
@@ -127,14 +132,21 @@ class Mechanics:
             qvel: Velocities at the steps' start (n, nv).
             qacc: The steps' accelerations, (v' - v) / h (n, nv).
             h: The step (s).
+            cols: Only these actuators' columns (n, len(cols)), the same numbers as theirs
+                in the whole; every actuator when None.
         """
         lay = self.layout
         integ = self.integrator.lower()
-        share = np.zeros((len(qvel), len(lay.act_names)))
+        every = np.arange(len(lay.act_names))
+        want = every if cols is None else np.asarray(cols)
+        share = np.zeros((len(qvel), len(want)))
         if integ == "euler":
             return share
-        lv = lay.on_actuators(qvel[:, lay.hinge_dof])
-        la = lay.on_actuators(qacc[:, lay.hinge_dof])
+        if lay.act_identity:  # each servo on its own hinge: its columns alone
+            lv, la = qvel[:, lay.hinge_dof[want]], qacc[:, lay.hinge_dof[want]]
+        else:
+            lv = lay.on_actuators(qvel[:, lay.hinge_dof])[:, want]
+            la = lay.on_actuators(qacc[:, lay.hinge_dof])[:, want]
         codes = np.asarray(stance, dtype=int) @ np.array([1, 2])
         # each step's gains by its contact phase (code: left 1, right 2), gathered per row
         if self._servo_table is None:
@@ -143,7 +155,7 @@ class Mechanics:
                 np.stack([g[:, 0] for g, _ in phases]),
                 np.stack([-b[:, 2] for _, b in phases]),
             )
-        kp, kv = (t[codes] for t in self._servo_table)
+        kp, kv = (t[:, want][codes] for t in self._servo_table)
         share[:] = kv * h * la
         if integ == "discrete":
             share += kp * h * (lv + h * la)

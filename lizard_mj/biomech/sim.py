@@ -358,10 +358,16 @@ class GaitSim:
         state0 = None if guess is None else self._dev.state(guess, run_plan.q[0], run_plan.qd[0])
         omega = 2 * math.pi / self.cfg.period
 
+        cost_cols, sq_of = self.layout.cost_cols, {}
+
         def window_sq(k, start, after, sensor, stance):  # squared torques of [k - unit, k)
-            a = k - unit
-            acting = self._acting(start[a:k], after[a:k], sensor[a:k], stance[a:k])[2]
-            return acting[:, self.layout.cost_cols] ** 2
+            if k not in sq_of:
+                a = k - unit
+                run = (start[a:k], after[a:k], sensor[a:k], stance[a:k])
+                # column-major, as a column gather of every servo's forces is: the means over
+                # the window's steps then sum in the same order, to the last bit
+                sq_of[k] = np.asfortranarray(self._acting(*run, cols=cost_cols)[2]) ** 2
+            return sq_of[k]
 
         def end_dev(k, after):  # the deviation at step k, at the first window's foot
             dev = self._dev.of(after[k - 1], run_plan.q[k % n], run_plan.qd[k % n])
@@ -445,17 +451,23 @@ class GaitSim:
         return (after[:, 1 + nq : 1 + nq + nv] - start[:, 1 + nq : 1 + nq + nv]) / self.dt
 
     def _acting(
-        self, start: np.ndarray, after: np.ndarray, sensor: np.ndarray, stance: np.ndarray
+        self,
+        start: np.ndarray,
+        after: np.ndarray,
+        sensor: np.ndarray,
+        stance: np.ndarray,
+        cols: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Each step's acceleration and the servo forces that act over it.
 
         From the forward run's states at the steps' start and end (mjSTATE_FULLPHYSICS rows),
         its sensor rows and stance flags. Returns ``qacc`` (n, nv), the integrator's share
         (:meth:`.Mechanics.implicit_share`, n, nu) and the acting forces, the start forces
-        less it.
+        less it; with ``cols`` those two for these actuators only.
         """
         nq, nv = self.model.nq, self.model.nv
         qvel = start[:, 1 + nq : 1 + nq + nv]
         qacc = self._qacc(start, after)
-        share = self.mech.implicit_share(stance, qvel, qacc, self.dt)
-        return qacc, share, sensor[:, self.layout.act_sensor] - share
+        share = self.mech.implicit_share(stance, qvel, qacc, self.dt, cols)
+        act = self.layout.act_sensor if cols is None else self.layout.act_sensor[cols]
+        return qacc, share, sensor[:, act] - share
