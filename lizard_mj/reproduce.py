@@ -25,7 +25,10 @@ from lizard_mj.report import read_crosscheck, write_report
 
 #: The quick run (``make run``). Fig 13 at 200 evaluations a search, half the settled budget:
 #: at 60 its two passes gave opposite trends (not settled), at 200 each pass gives the full
-#: study's rising stride (docs/results/verdicts_quick.json; a test holds its answers).
+#: study's rising stride (docs/results/verdicts_quick.json; a test holds its answers). The
+#: free trunk's searches at 300: at 200 the body-searched one had not left the authors' basin
+#: (f 7.29 against the straight body's 7.09, the opposite of the full study's answer); at 300
+#: f 1.51 (seed 1, `lizard-mj optimize --trunk free --budget 300 --impulse-weight 100`).
 QUICK = {
     "theory_variants": "a",
     "budget": 300,
@@ -34,7 +37,7 @@ QUICK = {
     "fig13_amplitudes": (2.0, 10.0, 20.0, 30.0, 40.0),
     "fig13_budget": 200,
     "fig13_timestep": defaults.FIG13_TIMESTEP,
-    "free_budget": 200,
+    "free_budget": 300,
     "free_impulse_weight": defaults.REPRODUCE_IMPULSE_WEIGHT,
     "free_bodies": ("free", "straight"),
 }
