@@ -13,7 +13,9 @@ For the authors' gait and the `optimum` preset it measures, side by side:
 
 With ``--optimum DIR`` (repeatable) it adds the free-trunk searches made by
 ``lizard-mj optimize --trunk free --out DIR [--free-period]``: their optimum beside the
-authors' gait, its residuals, ground, Table 5 and Fig 12 extents against the real lizard.
+authors' gait, its residuals, ground, Table 5 and Fig 12 extents against the real lizard,
+and the first body-searched optimum run on softer contacts (time constants 1e-3 to 5e-3 s,
+and 2e-3 s at half the step): how long its sole stays on the floor.
 
 Writes ``docs/free_trunk.md`` (``--doc``) and prints each row.
 
@@ -27,7 +29,7 @@ import math
 from pathlib import Path
 
 from lizard_mj import defaults, paper
-from lizard_mj.biomech import free_study, gait, loads
+from lizard_mj.biomech import free_search, free_study, gait, loads
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.biomech.sim import GaitSim
 from lizard_mj.records import versions
@@ -62,9 +64,9 @@ def rail_row(name: str) -> dict:
     }
 
 
-def free_row(sim: FreeSim, name: str, scale: float) -> dict:
-    """One free-trunk run of a preset at a residual scale (a fall is a row too)."""
-    params = gait.preset(name)
+def free_row(sim: FreeSim, name: str, scale: float, params=None) -> dict:
+    """One free-trunk run of a preset (or ``params``) at a residual scale (a fall is a row)."""
+    params = gait.preset(name) if params is None else params
     run = sim.run(params, residual_scale=scale)
     row = {"gait": name, "scale": scale, "fell": run.fell_at is not None}
     if run.fell_at is not None:
@@ -89,8 +91,67 @@ def free_row(sim: FreeSim, name: str, scale: float) -> dict:
         pitch=met["trunk_excursion"]["pitch_deg"],
         height=met["trunk_excursion"]["height_mm"],
         cost=met["cost_eq21"],
+        effort=free_search.residual_effort(sim, run),
     )
     return row
+
+
+#: Contact time constants (s) and steps (None: the model's) of the softness table.
+SOFTNESS = ((None, None), (1e-3, None), (2e-3, None), (5e-3, None), (2e-3, 5e-6))
+
+
+def softness(folders: list[Path]) -> list[str]:
+    """The ground's softness on the body-searched optimum: does its sole stay down?"""
+    import json
+
+    runs = [json.loads((f / "optimum.json").read_text()) for f in folders]
+    best = next((r for r in runs if r.get("body", "free") == "free"), None)
+    if best is None:
+        return []
+    params = gait.GaitParams(**best["params"])
+    if best["free_period"]:
+        params = params.with_period(best["period_s"])
+    lines = [
+        "",
+        "## The ground's softness on the searched optimum",
+        "",
+        f"The first body-searched optimum above (its search on the default ground, "
+        f"{defaults.FREE_GROUND['timeconst_s']:g} s), residuals x 1, run on softer contacts "
+        "(the time constant of the sole and the floor: a foot pad or a yielding ground), and "
+        "at half the step:",
+        "",
+        "| contact time constant (s) | step (s) | contact share (duty) | Fz max (BW) | feet's "
+        "impulse / m g T | Eq 21 (N^2 m^2) | residual effort R (N^2 m^2) | strides kept "
+        "unaided |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    rows = []
+    for tc, step in SOFTNESS:
+        sim = FreeSim(contact_timeconst=tc, timestep=step)
+        r = free_row(sim, "searched optimum", 1.0, params)
+        print("softness", tc, step, r)
+        un = free_study.unaided(sim, params)
+        if r["fell"]:
+            lines.append(f"| {sim.contact_timeconst:g} | {sim.dt:g} | fell |  |  |  |  |  |")
+            continue
+        rows.append((sim.contact_timeconst, r))
+        lines.append(
+            f"| {sim.contact_timeconst:g} | {sim.dt:g} | {r['contact']:.1%} ({r['duty']:.1%}) | "
+            f"{_f(r['fz_max'])} | {_f(r['impulse'])} | {_f(r['cost'])} | {_f(r['effort'])} | "
+            f"{un['strides_kept']} of {un['periods_run']} |"
+        )
+    if len(rows) >= 2:
+        (tc0, a), (tc1, b) = rows[0], max(rows, key=lambda x: x[0])
+        lines += [
+            "",
+            f"From {tc0:g} s to {tc1:g} s the peak vertical force falls from {_f(a['fz_max'])} "
+            f"to {_f(b['fz_max'])} body weights and the sole touches the floor "
+            f"{b['contact']:.1%} of the period instead of {a['contact']:.1%}, against a bout "
+            f"duty factor of {b['duty']:.1%}: a softer contact takes the peaks off the "
+            "landings but does not keep the foot down; a stance that stays down is the gait's "
+            "to make (touch-down timing, swing-leg retraction, a compliant stance leg).",
+        ]
+    return lines
 
 
 def searches(folders: list[Path]) -> list[str]:
@@ -421,6 +482,7 @@ def main() -> None:
         )
     if args.optimum:
         lines += searches(args.optimum)
+        lines += softness(args.optimum)
     lines += [
         "",
         "## What this says",
