@@ -21,9 +21,14 @@ and for the gait search and sweeps, in one run on the same points:
 * ``evals_per_s``: gait evaluations per second (``Evaluator.map`` of Fig 10 grid points at
   the sweep's time step) for each backend: serial, threads, processes, ray (if installed),
   every core as a worker;
-* ``raw_rollout_evals_per_s``: the same steps per evaluation as one threaded raw
-  ``mujoco.rollout`` call over a batch (every core), controls precomputed: the floor;
-  ``search_ratio_vs_rollout`` = raw / best backend;
+* ``raw_rollout_evals_per_s``: the same number of steps per evaluation as one threaded raw
+  ``mujoco.rollout`` call over a batch (every core) of the authors' gait, controls
+  precomputed: the floor, timed after each of a backend's timings and the best of those
+  beside the best backend kept; ``search_ratio_vs_rollout`` = raw / best backend;
+* ``search_overhead_same_steps``: on one core, a serial pass over the same points against
+  its own time inside ``mujoco.rollout`` (the very steps it takes, not the authors' gait's):
+  what the pipeline adds to MuJoCo's stepping, with ``search_eval_ms_serial`` and
+  ``search_rollout_ms_serial``;
 * ``fig10_projected_s``: the full Fig 10 grid (4 x 4 panels x 40 x 40) as ``sweep fig10``
   runs it (each panel row a chain of warm starts), projected from rows spread over the grid
   on the fastest local backend (not Ray, whose own processes share one machine's cores),
@@ -358,6 +363,12 @@ def write_performance(res: dict, path: Path) -> None:
         add(f"gait evaluations, backend {b}", v, "per s")
     add("gait evaluations: raw rollout / best backend", res.get("search_ratio_vs_rollout"), "x")
     add(
+        "gait evaluations on one core / their own steps in mujoco.rollout "
+        "(`search_overhead_same_steps`)",
+        res.get("search_overhead_same_steps"),
+        "x",
+    )
+    add(
         "Fig 10 full grid as `sweep fig10` runs it (warm-started rows), projected "
         f"from {res.get('fig10_rows_timed')} rows on {res.get('fig10_projected_backend')} "
         "(`fig10_projected_s`)",
@@ -513,19 +524,6 @@ def bench_search(
     base = bgait.preset("authors").vector()
     xs = [sweeps.fig10_vector(base, p) for p in pick]
     spec = EvalSpec(timestep=FIG10_TIMESTEP)
-    rates: dict[str, float] = {}
-    for backend in BACKENDS:
-        if backend == "ray" and importlib.util.find_spec("ray") is None:
-            continue
-        with Evaluator(spec, backend, None if backend != "serial" else 1) as ev:
-            ev.map(xs[: 2 * ev.workers])  # every worker builds its simulator
-            best_s = float("inf")
-            for _ in range(SEARCH_REPEATS):  # best of N, as the raw floor below
-                t = time.perf_counter()
-                ev.map(xs)
-                best_s = min(best_s, time.perf_counter() - t)
-            rates[backend] = len(xs) / best_s
-        print(f"  {backend:10s} {rates[backend]:7.1f} evaluations/s")
     # The raw floor: the same steps per evaluation as one threaded rollout call.
     gs = spec.build()
     n_steps = []  # an evaluation's steps: from its start until two windows agree
@@ -542,16 +540,33 @@ def bench_search(
     datas = [mujoco.MjData(m) for _ in range(cores)]
     inits = np.repeat(init[None], nb, axis=0)
     ctrl = np.repeat(control[None, :nstep], nb, axis=0)
+    raw_best: dict[str, float] = {}  # the floor's best timing beside each backend's
+    rates: dict[str, float] = {}
     with rollout.Rollout(nthread=cores) as r:
-        r.rollout(m, datas, inits, ctrl, control_spec=bsim.CONTROL_SPEC)
-        raw_s = float("inf")
-        for _ in range(SEARCH_REPEATS):  # best of N: a busy neighbour slows one call, not the floor
+
+        def raw() -> float:  # one timing of the floor's batch
             t = time.perf_counter()
             r.rollout(m, datas, inits, ctrl, control_spec=bsim.CONTROL_SPEC)
-            raw_s = min(raw_s, time.perf_counter() - t)
-        raw_rate = nb / raw_s
-    gs.set_phase((False, False))
+            return time.perf_counter() - t
+
+        raw()
+        for backend in BACKENDS:
+            if backend == "ray" and importlib.util.find_spec("ray") is None:
+                continue
+            with Evaluator(spec, backend, None if backend != "serial" else 1) as ev:
+                ev.map(xs[: 2 * ev.workers])  # every worker builds its simulator
+                best_s = raw_s = float("inf")
+                for _ in range(SEARCH_REPEATS):  # best of N each, interleaved with the floor's
+                    t = time.perf_counter()
+                    ev.map(xs)
+                    best_s = min(best_s, time.perf_counter() - t)
+                    raw_s = min(raw_s, raw())
+                rates[backend], raw_best[backend] = len(xs) / best_s, raw_s
+            print(f"  {backend:10s} {rates[backend]:7.1f} evaluations/s")
     best = max(rates, key=rates.get)
+    raw_rate = nb / raw_best[best]  # timed beside the best backend: the same machine state
+    out_same = same_steps_overhead(spec, xs)
+    gs.set_phase((False, False))
     n_fig10 = len(grid)
     out = {
         "evals_per_s": rates,
@@ -562,6 +577,7 @@ def bench_search(
         "search_ratio_vs_rollout": raw_rate / rates[best],
         "fig10_points": n_fig10,
         "fig10_cold_projected_s": n_fig10 / rates[best],
+        **out_same,
     }
     print(
         f"  raw rollout {raw_rate:7.1f} evaluations/s ({nstep} steps each, {cores} threads): "
@@ -621,6 +637,61 @@ def bench_search(
     if not skip_fig13:
         out.update(bench_fig13(fast, full_fig13, raw_rate * nstep))
     return out
+
+
+def same_steps_overhead(spec, xs: list) -> dict:
+    """One core: the evaluations of ``xs`` against MuJoCo's stepping of their very own steps.
+
+    The raw floor above steps the authors' gait for as many steps as an evaluation takes; the
+    grid's gaits cost another amount a step. Here every ``mujoco.rollout`` call of a serial
+    pass over ``xs`` is timed within the pass (best of :data:`SEARCH_REPEATS` passes), so
+    ``search_overhead_same_steps`` = a pass's wall time over its time inside those calls:
+    what the pipeline adds (plan, contact switches, window checks, Python) to exactly the
+    steps MuJoCo takes for it.
+    """
+    from lizard_mj.biomech import forward
+
+    gs = spec.build()
+    params = [bgait.GaitParams.from_vector(x) for x in xs]
+    inside = [0.0]
+    plain = forward.rollout.rollout
+
+    def timed(*args, **kwargs):
+        t = time.perf_counter()
+        try:
+            return plain(*args, **kwargs)
+        finally:
+            inside[0] += time.perf_counter() - t
+
+    def one_pass() -> None:
+        for p in params:
+            try:
+                gs.evaluate(p)
+            except LizardInputError:
+                pass
+
+    one_pass()  # warm up
+    best = (float("inf"), 1.0)
+    forward.rollout.rollout = timed
+    try:
+        for _ in range(SEARCH_REPEATS):
+            inside[0] = 0.0
+            t = time.perf_counter()
+            one_pass()
+            wall = time.perf_counter() - t
+            best = min(best, (wall, inside[0]))
+    finally:
+        forward.rollout.rollout = plain
+    wall, mj = best
+    print(
+        f"  one core, the same steps: {1e3 * wall / len(xs):.2f} ms an evaluation, "
+        f"{1e3 * mj / len(xs):.2f} ms of it in mujoco.rollout (ratio {wall / mj:.2f})"
+    )
+    return {
+        "search_overhead_same_steps": wall / mj,
+        "search_eval_ms_serial": 1e3 * wall / len(xs),
+        "search_rollout_ms_serial": 1e3 * mj / len(xs),
+    }
 
 
 #: Panel rows of the grid a projected Fig 10 sweep times (per core), spread over the grid.
