@@ -128,9 +128,16 @@ def test_copy_with_a_shared_model_does_not_share_the_mutated_model(task):
 
 
 def test_force_limits_are_their_derivation():
-    """The table compiled into the task models is what the gait model gives (strength.derive)."""
+    """The table compiled into the task models is what the gait model gives (strength.derive).
+
+    To 1e-9 of each limit: MuJoCo's arithmetic differs in the last bits between processors
+    (3e-13 of a limit between two of these machines), a changed derivation by far more.
+    """
     for stance, table in strength.FORCE_LIMITS.items():
-        assert table == strength.derive(stance), stance
+        derived = strength.derive(stance)
+        assert table.keys() == derived.keys(), stance
+        for name, limit in table.items():
+            assert derived[name] == pytest.approx(limit, rel=1e-9, abs=0.0), (stance, name)
     for task, stance in (("run", "connect"), ("undulate", "weld")):
         m = envs.load(task).physics.model.ptr
         names = [m.actuator(i).name for i in range(m.nu)]
