@@ -565,7 +565,7 @@ def bench_search(
             print(f"  {backend:10s} {rates[backend]:7.1f} evaluations/s")
     best = max(rates, key=rates.get)
     raw_rate = nb / raw_best[best]  # timed beside the best backend: the same machine state
-    out_same = same_steps_overhead(spec, xs)
+    out_same = same_steps_overhead(gs, xs)
     gs.set_phase((False, False))
     n_fig10 = len(grid)
     out = {
@@ -639,8 +639,8 @@ def bench_search(
     return out
 
 
-def same_steps_overhead(spec, xs: list) -> dict:
-    """One core: the evaluations of ``xs`` against MuJoCo's stepping of their very own steps.
+def same_steps_overhead(gs, xs: list) -> dict:
+    """One core: ``gs``'s evaluations of ``xs`` against MuJoCo's stepping of their own steps.
 
     The raw floor above steps the authors' gait for as many steps as an evaluation takes; the
     grid's gaits cost another amount a step. Here every ``mujoco.rollout`` call of a serial
@@ -651,7 +651,6 @@ def same_steps_overhead(spec, xs: list) -> dict:
     """
     from lizard_mj.biomech import forward
 
-    gs = spec.build()
     params = [bgait.GaitParams.from_vector(x) for x in xs]
     inside = [0.0]
     plain = forward.rollout.rollout

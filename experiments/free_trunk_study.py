@@ -25,6 +25,7 @@ Usage: python experiments/free_trunk_study.py [--doc FILE] [--optimum DIR ...]
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from pathlib import Path
 
@@ -100,12 +101,9 @@ def free_row(sim: FreeSim, name: str, scale: float, params=None) -> dict:
 SOFTNESS = ((None, None), (1e-3, None), (2e-3, None), (5e-3, None), (2e-3, 5e-6))
 
 
-def softness(folders: list[Path]) -> list[str]:
+def softness(optima: list[tuple[Path, dict]]) -> list[str]:
     """The ground's softness on the body-searched optimum: does its sole stay down?"""
-    import json
-
-    runs = [json.loads((f / "optimum.json").read_text()) for f in folders]
-    best = next((r for r in runs if r.get("body", "free") == "free"), None)
+    best = next((r for _, r in optima if r.get("body", "free") == "free"), None)
     if best is None:
         return []
     params = gait.GaitParams(**best["params"])
@@ -130,10 +128,10 @@ def softness(folders: list[Path]) -> list[str]:
         sim = FreeSim(contact_timeconst=tc, timestep=step)
         r = free_row(sim, "searched optimum", 1.0, params)
         print("softness", tc, step, r)
-        un = free_study.unaided(sim, params)
         if r["fell"]:
             lines.append(f"| {sim.contact_timeconst:g} | {sim.dt:g} | fell |  |  |  |  |  |")
             continue
+        un = free_study.unaided(sim, params)
         rows.append((sim.contact_timeconst, r))
         lines.append(
             f"| {sim.contact_timeconst:g} | {sim.dt:g} | {r['contact']:.1%} ({r['duty']:.1%}) | "
@@ -154,10 +152,8 @@ def softness(folders: list[Path]) -> list[str]:
     return lines
 
 
-def searches(folders: list[Path]) -> list[str]:
+def searches(optima: list[tuple[Path, dict]]) -> list[str]:
     """The section on the free-trunk searches, from their ``optimum.json`` files."""
-    import json
-
     from lizard_mj.paper import FIG12_REAL_MM
 
     lines = [
@@ -175,8 +171,7 @@ def searches(folders: list[Path]) -> list[str]:
         "unaided | Table 5 within 2 SD | Fig 12 x / y / z (mm) |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for folder in folders:
-        r = json.loads((folder / "optimum.json").read_text())
+    for _, r in optima:
         res, gr, un = r["residuals"], r["ground"], r["without_residuals"]
         bw = res["body_weight_N"]
         e = r["tiptoe_extent_mm"]
@@ -206,9 +201,8 @@ def searches(folders: list[Path]) -> list[str]:
         f"{FIG12_REAL_MM['z']:g} mm. The searches, as each `optimum.json` records its command:",
         "",
     ]
-    for folder in folders:
-        cmd = json.loads((folder / "optimum.json").read_text())["command"]
-        cmd = ["DIR" if c == str(folder) else c for c in cmd]
+    for folder, r in optima:
+        cmd = ["DIR" if c == str(folder) else c for c in r["command"]]
         lines.append(f"* `{' '.join(cmd)}`")
     return lines
 
@@ -222,12 +216,10 @@ def _change(a: float, b: float) -> str:
     return f"{(1 - a / b) * 100:.0f} % lower" if a < b else f"{(a / b - 1) * 100:.0f} % higher"
 
 
-def undulation(folders: list[Path]) -> list[str]:
+def undulation(optima: list[tuple[Path, dict]]) -> list[str]:
     """The paper's question (i) on the free trunk: the searches with the body free, straight
     and at the authors' sines, at the same period setting."""
-    import json
-
-    runs = [json.loads((f / "optimum.json").read_text()) for f in folders]
+    runs = [r for _, r in optima]
     out = []
 
     def setting(r: dict) -> tuple:
@@ -259,12 +251,10 @@ def undulation(folders: list[Path]) -> list[str]:
     return out
 
 
-def priced(folders: list[Path]) -> list[str]:
+def priced(optima: list[tuple[Path, dict]]) -> list[str]:
     """What pricing the residuals' impulse (w_J) changes: each priced search beside the
     unpriced one of the same body and period setting."""
-    import json
-
-    runs = [json.loads((f / "optimum.json").read_text()) for f in folders]
+    runs = [r for _, r in optima]
     out = []
     for p in (r for r in runs if r.get("impulse_weight")):
         same = [
@@ -300,18 +290,15 @@ def priced(folders: list[Path]) -> list[str]:
     return out
 
 
-def verdict(folders: list[Path]) -> list[str]:
+def verdict(optima: list[tuple[Path, dict]]) -> list[str]:
     """What the searches say (or that none was given)."""
-    import json
-
-    if not folders:
+    if not optima:
         return [
             "* No free-trunk search is in this document (`--optimum DIR` adds one made by "
             "`lizard-mj optimize --trunk free --out DIR`)."
         ]
     out = []
-    for folder in folders:
-        r = json.loads((folder / "optimum.json").read_text())
+    for _, r in optima:
         res, gr, un = r["residuals"], r["ground"], r["without_residuals"]
         th = res["thresholds"]
         within = [k.split("_")[0] for k in ("vertical_force_peak_within", "roll_moment_rms_within",
@@ -331,8 +318,8 @@ def verdict(folders: list[Path]) -> list[str]:
             f"{', '.join(within) or 'none'}; without its residuals it keeps "
             f"{un['strides_kept']} stride{'' if un['strides_kept'] == 1 else 's'}."
         )
-    out += undulation(folders)
-    out += priced(folders)
+    out += undulation(optima)
+    out += priced(optima)
     out.append(
         "* So the search moves toward a lizard that carries itself, and has not reached one: a "
         "gait that keeps its stride with no residual at all (a periodic orbit, or a balance "
@@ -364,6 +351,8 @@ def main() -> None:
         help="a finished `lizard-mj optimize --trunk free --out DIR` folder (repeatable)",
     )
     args = ap.parse_args()
+    # each search's optimum.json, read once
+    optima = [(f, json.loads((f / "optimum.json").read_text())) for f in args.optimum]
     lines = [
         "# The lizard carrying its own weight",
         "",
@@ -480,9 +469,9 @@ def main() -> None:
             f"| {label} | {r['contact']:.1%} | {_f(r['impulse'])} | {_f(r['vertical_bw_peak'])} | "
             f"{_f(r['cost'])} |"
         )
-    if args.optimum:
-        lines += searches(args.optimum)
-        lines += softness(args.optimum)
+    if optima:
+        lines += searches(optima)
+        lines += softness(optima)
     lines += [
         "",
         "## What this says",
@@ -500,7 +489,7 @@ def main() -> None:
         f"{_f(settings['mu 2'].get('impulse'))} (the table above). A gait that is a steady "
         "stride on this ground would show whether the model, not the gait, is the sensitive "
         "part.",
-        *verdict(args.optimum),
+        *verdict(optima),
         "",
         "Versions: "
         + ", ".join(f"{k} {v}" for k, v in versions().items() if k in ("lizard_mj", "mujoco"))

@@ -33,6 +33,7 @@ from mujoco import rollout
 from lizard_mj import defaults
 from lizard_mj.biomech.gait import GaitConfig, GaitParams
 from lizard_mj.biomech.inertias import weld_stance_inertia
+from lizard_mj.biomech.mechanics import servo_share
 from lizard_mj.biomech.model import (
     INTEGRATORS,
     MORPHOLOGIES,
@@ -177,7 +178,6 @@ class FreeSim:
         ):
             raise LizardInputError("the free model's servos must each drive a joint, gear 1")
         self._act_dof = m.jnt_dofadr[m.actuator_trnid[:, 0]]
-        self.integrator = integrator.lower()
 
     @property
     def dt(self) -> float:
@@ -375,16 +375,10 @@ class FreeSim:
         """
         m = self.model
         h = float(m.opt.timestep)
-        share = np.zeros((len(qvel), m.nu))
-        if self.integrator == "euler":
-            return share
         lv = qvel[:, self._act_dof]
         la = (qvel_after[:, self._act_dof] - lv) / h
         kp, kv = -m.actuator_biasprm[:, 1], -m.actuator_biasprm[:, 2]
-        share[:] = kv * h * la
-        if self.integrator == "discrete":
-            share += kp * h * (lv + h * la)
-        return share
+        return servo_share(self.rail.integrator, kp, kv, lv, la, h)
 
     def _sensor(self, sensor: np.ndarray, name: str) -> np.ndarray:
         i = self.model.sensor(name).id

@@ -30,6 +30,32 @@ from lizard_mj.errors import LizardInputError
 Stance = tuple[bool, bool]
 
 
+def servo_share(
+    integrator: str, kp: np.ndarray, kv: np.ndarray, lv: np.ndarray, la: np.ndarray, h: float
+) -> np.ndarray:
+    """What the integrator takes off position servos' start forces over a step (N m).
+
+    ``discrete``: ``kp h (l' + h l'') + kv h l''``; ``implicitfast`` and ``implicit``:
+    ``kv h l''``; Euler: nothing (:meth:`Mechanics.implicit_share` says why).
+
+    Args:
+        integrator: MuJoCo integrator name (any case).
+        kp: Position gains (N m / rad), broadcast against ``lv``.
+        kv: Damping gains (N m s / rad), likewise.
+        lv: The servos' length rates at the steps' start (n, k).
+        la: Their accelerations over the steps (n, k).
+        h: The step (s).
+    """
+    integ = integrator.lower()
+    share = np.zeros(np.shape(lv))
+    if integ == "euler":
+        return share
+    share[:] = kv * h * la
+    if integ == "discrete":
+        share += kp * h * (lv + h * la)
+    return share
+
+
 class Mechanics:
     """The servo set-up of each contact phase and the stance contact events of one model.
 
@@ -136,12 +162,7 @@ class Mechanics:
                 in the whole; every actuator when None.
         """
         lay = self.layout
-        integ = self.integrator.lower()
-        every = np.arange(len(lay.act_names))
-        want = every if cols is None else np.asarray(cols)
-        share = np.zeros((len(qvel), len(want)))
-        if integ == "euler":
-            return share
+        want = np.arange(len(lay.act_names)) if cols is None else np.asarray(cols)
         if lay.act_identity:  # each servo on its own hinge: its columns alone
             lv, la = qvel[:, lay.hinge_dof[want]], qacc[:, lay.hinge_dof[want]]
         else:
@@ -156,10 +177,7 @@ class Mechanics:
                 np.stack([-b[:, 2] for _, b in phases]),
             )
         kp, kv = (t[:, want][codes] for t in self._servo_table)
-        share[:] = kv * h * la
-        if integ == "discrete":
-            share += kp * h * (lv + h * la)
-        return share
+        return servo_share(self.integrator, kp, kv, lv, la, h)
 
     # -------------------------------------------------------------- contacts
     def initial_state(self, m: mujoco.MjModel, d: mujoco.MjData, plan: Plan, speed: float) -> None:

@@ -348,7 +348,7 @@ class GaitSim:
         params.validate()
         plan = self.plan(params)
         win = self.eval_window(plan)
-        unit, n, costs = win.unit, self.n_period, {}
+        unit, n = win.unit, self.n_period
         key = (win.first, unit, self.cfg.period, plan.hip_height, plan.stance.tobytes())
         if chain is not None and (same := chain.repeat(key, plan.q, plan.qd)) is not None:
             return same
@@ -377,10 +377,8 @@ class GaitSim:
             if guess is not None and k == unit:  # one window: periodic from the guess?
                 gap = self._dev.mismatch(end_dev(k, arrays[1]), guess, omega)
                 return bool(linear and gap <= PERIODIC_TOL)
-            for end in (k - unit, k):
-                if end not in costs:
-                    costs[end] = float(window_sq(end, *arrays).sum(axis=1).mean())
-            return abs(costs[k] - costs[k - unit]) <= SETTLE_TOL * abs(costs[k])
+            now, before = (float(window_sq(e, *arrays).sum(axis=1).mean()) for e in (k, k - unit))
+            return abs(now - before) <= SETTLE_TOL * abs(now)
 
         marks = run.marks(1 if guess is not None else 2)
         # the run's arrays live in buffers kept from one evaluation to the next (nothing of
