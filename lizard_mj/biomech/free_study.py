@@ -202,20 +202,25 @@ def unaided(sim: FreeSim, params: GaitParams, periods: int = UNAIDED_PERIODS) ->
     """
     run = sim.run(params, residual_scale=0.0, periods=periods)
     n = sim.rail.n_period
-    bouts = stance_bouts(run.stance, n)
-    kept = 0
-    for k in range(len(run.t) // n):
-        if not bouts[k * n : (k + 1) * n].any(axis=0).all():
-            break
-        kept += 1
     return {
         "periods_run": periods,
-        "strides_kept": kept,
+        "strides_kept": strides_kept(run, n),
         "periods_up": len(run.t) / n,
         "fell": run.fell_at is not None,
         "fall_reason": run.fall_reason,
         "peak_height_mm": float(run.com[:, 2].max() * 1e3),
     }
+
+
+def strides_kept(run: FreeRun, n_period: int) -> int:
+    """Whole periods from the start in each of which both hind feet have a stance."""
+    bouts = stance_bouts(run.stance, n_period)
+    kept = 0
+    for k in range(len(run.t) // n_period):
+        if not bouts[k * n_period : (k + 1) * n_period].any(axis=0).all():
+            break
+        kept += 1
+    return kept
 
 
 def run_free_gait(
