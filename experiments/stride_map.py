@@ -68,28 +68,41 @@ def page(rec: dict, folder: Path, params: GaitParams) -> str:
         f"changes less than {rec['scan_settings']['steady_closure']:g}.",
         "",
         "| residuals x | up (periods) | strides kept | change over the last period | feet's "
-        "impulse / m g T | residuals' impulse / m g T | speed (m/s) | Hicks thresholds met |",
-        "|---|---|---|---|---|---|---|---|",
+        "impulse / m g T | residuals' impulse / m g T | speed (m/s) | its change over the last "
+        "period (m/s) | Hicks thresholds met |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in scan:
         if r["fell"]:
             lines.append(
                 f"| {r['residual_scale']:g} | {r['periods_up']:.2f} ({r['fall_reason']}) | "
-                f"{r['strides_kept']} | {_f(r['last_period_change'])} |  |  |  |  |"
+                f"{r['strides_kept']} | {_f(r['last_period_change'])} |  |  |  |  |  |"
             )
             continue
         lines.append(
             f"| {r['residual_scale']:g} | {r['periods_up']:.0f} | {r['strides_kept']} | "
             f"{_f(r['last_period_change'])} | {_f(r['feet_impulse_over_mgT'])} | "
-            f"{_f(r['residual_impulse_over_mgT'])} | {_f(r['speed_m_s'])} | {_hicks(r)} |"
+            f"{_f(r['residual_impulse_over_mgT'])} | {_f(r['speed_m_s'])} | "
+            f"{_f(r['speed_change_last_period_m_s'])} | {_hicks(r)} |"
         )
     lines += [
         "",
         f"The search measures the gait's period {win['periods']} with the residuals x 1: "
         f"there its feet carry {_f(win.get('feet_impulse_over_mgT'))} of m g T at "
         f"{_f(win.get('speed_m_s'))} m/s; after {periods} periods they carry "
-        f"{_f(one.get('feet_impulse_over_mgT'))} at {_f(one.get('speed_m_s'))} m/s. The "
-        "search's stride is not yet the steady one.",
+        f"{_f(one.get('feet_impulse_over_mgT'))} at {_f(one.get('speed_m_s'))} m/s. Period "
+        "by period, residuals x 1 (the feet's vertical impulse over m g T, the speed in m/s):",
+        "",
+        "| period | " + " | ".join(str(p["period"]) for p in rec["aided_by_period"]) + " |",
+        "|---|" + "---|" * len(rec["aided_by_period"]),
+        "| feet's impulse / m g T | "
+        + " | ".join(_f(p["feet_impulse_over_mgT"]) for p in rec["aided_by_period"])
+        + " |",
+        "| speed (m/s) | " + " | ".join(_f(p["speed_m_s"]) for p in rec["aided_by_period"]) + " |",
+        "",
+        "The search's stride is not yet the steady one: its measured period is still on the way, "
+        "and at 20 periods the speed still drifts (the table above: the state's change over a "
+        "period weighs a rate by the period, so a slow drift of the speed passes as steady).",
         "",
     ]
     least = rec["least_help_scale"]

@@ -123,3 +123,15 @@ def test_smoothness_reads_a_smooth_map_s_gain_at_every_size():
 def test_a_residual_scale_outside_0_1_is_refused(smap, scale):
     with pytest.raises(LizardInputError, match="residual scale"):
         smap.at_scale(scale)
+
+
+def test_by_period_s_last_period_is_the_measured_one(smap):
+    from lizard_mj.biomech import free_study
+
+    sim = smap.sim
+    run = sim.run(smap.params, residual_scale=1.0, periods=2)
+    rows = shooting.by_period(sim, run)
+    assert [r["period"] for r in rows] == [1, 2]
+    gr = free_study.ground(sim, run)
+    assert rows[-1]["feet_impulse_over_mgT"] == pytest.approx(gr["vertical_impulse_over_mgT"])
+    assert rows[-1]["speed_m_s"] == pytest.approx(free_study.measure(sim, run)["speed_m_s"])

@@ -297,9 +297,30 @@ def scan(
             row["feet_impulse_over_mgT"] = gr["vertical_impulse_over_mgT"]
             row["residual_impulse_over_mgT"] = res["vertical_impulse_over_mgT"]
             row["speed_m_s"] = free_study.measure(sim, run)["speed_m_s"]
+            last = by_period(sim, run)[-2:]
+            row["speed_change_last_period_m_s"] = last[1]["speed_m_s"] - last[0]["speed_m_s"]
             states[s] = starts[-1]
         rows.append(row)
     return rows, states
+
+
+def by_period(sim: FreeSim, run) -> list[dict]:
+    """Each whole period of a run: the feet's vertical impulse over m g T and the mean speed."""
+    from lizard_mj.biomech.loads import body_weight
+
+    n = sim.rail.n_period
+    mgt = body_weight(sim) * n * sim.dt
+    out = []
+    for k in range(len(run.t) // n):
+        w = slice(k * n, (k + 1) * n)
+        out.append(
+            {
+                "period": k + 1,
+                "feet_impulse_over_mgT": float(run.grf[w][:, :, 2].sum() * sim.dt / mgt),
+                "speed_m_s": float(np.linalg.norm(run.com_vel[w][:, :2].mean(axis=0))),
+            }
+        )
+    return out
 
 
 def smoothness(
@@ -357,6 +378,7 @@ def study(sim: FreeSim, params: GaitParams, progress=None) -> dict:
 
     rows, states = scan(sim, params)
     say(f"scan: {len(rows)} scales")
+    aided = by_period(sim, sim.run(params, residual_scale=1.0, periods=SCAN["periods"]))
     run = sim.run(params, residual_scale=1.0)  # the search's own run (the config's periods)
     window = {"periods": sim.cfg.periods, "fell": run.fell_at is not None}
     if run.fell_at is None:
@@ -372,6 +394,7 @@ def study(sim: FreeSim, params: GaitParams, progress=None) -> dict:
     out = {
         "scan": rows,
         "search_window": window,
+        "aided_by_period": aided,
         "scan_settings": dict(SCAN),
         "shooting_settings": dict(SHOOTING),
     }
@@ -423,6 +446,7 @@ __all__ = [
     "SHOOTING",
     "Branch",
     "StrideMap",
+    "by_period",
     "decay",
     "floquet",
     "follow",
