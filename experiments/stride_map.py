@@ -1,13 +1,15 @@
 """The free-trunk optimum's stride map: how much help its stride needs, and shooting for none.
 
-Reads a finished ``lizard-mj optimize --trunk free --out DIR`` folder and runs
-:func:`lizard_mj.biomech.shooting.study` on its optimum: forward runs of 20 periods with the
-residual servos at 1 down to 0 times their gains; the least help that keeps a steady stride;
+Reads finished ``lizard-mj optimize --trunk free --out DIR`` folders and runs
+:func:`lizard_mj.biomech.shooting.study` on each optimum (a section each): forward runs of
+20 periods with the residual servos at 1 down to 0 times their gains; the least help that
+keeps a steady stride;
 Newton's method on the stride map there; continuation toward no residual; Newton with none;
 the map's smoothness and the decay of a small change of the start. Writes one page
-(``--doc``) and the study's record (``--json``), and prints each stage.
+(``--doc``) and the studies' records (``--json``), and prints each stage.
 
-Usage: python experiments/stride_map.py --optimum DIR [--doc FILE] [--json FILE]
+Usage: python experiments/stride_map.py --optimum DIR [--optimum DIR ...] [--doc FILE]
+       [--json FILE]
 """
 
 from __future__ import annotations
@@ -41,25 +43,27 @@ HICKS = {
 }
 
 
+#: A map whose gain at some size of change is this many times its gain at the smallest has a
+#: jump there (a smooth map's gain is about the same at every small size).
+JUMP_RATIO = 10.0
+
+
 def _hicks(row: dict) -> str:
     return ", ".join(name for key, name in HICKS.items() if row["hicks"].get(key)) or "none"
 
 
-def page(rec: dict, folder: Path, params: GaitParams) -> str:
-    """The markdown page of one study record."""
+def section(rec: dict, params: GaitParams) -> list[str]:
+    """The markdown section of one study record."""
     scan, win = rec["scan"], rec["search_window"]
     periods = rec["scan_settings"]["periods"]
     one = next(r for r in scan if r["residual_scale"] == 1.0)
     lines = [
-        "# The free-trunk optimum's stride map",
+        f"## `{' '.join(rec['search_command'])}`",
         "",
-        f"Written by `python experiments/stride_map.py --optimum {folder} --doc "
-        "docs/free_trunk_orbit.md`; every number below is from that run "
-        f"({rec['wall_s']:.0f} s). The gait: the optimum of `{' '.join(rec['search_command'])}`"
-        f" (Eq 21 {rec['search_cost_eq21']:.4g} N^2 m^2; docs/free_trunk.md); the tools: "
-        "`lizard_mj.biomech.shooting`.",
+        f"Its optimum: Eq 21 {rec['search_cost_eq21']:.4g} N^2 m^2, each candidate measured "
+        f"at its period {win['periods']}; this study {rec['wall_s']:.0f} s.",
         "",
-        f"## Forward runs, {periods} periods, residual servos scaled",
+        f"### Forward runs, {periods} periods, residual servos scaled",
         "",
         "The residual servos' gains (trunk height, roll, pitch, and the GRM yaw servo) times "
         "the scale; the same open-loop targets for every joint. *Change over the last "
@@ -108,14 +112,56 @@ def page(rec: dict, folder: Path, params: GaitParams) -> str:
     least = rec["least_help_scale"]
     if least is None:
         lines += ["No scale keeps a steady stride: there is no orbit to shoot from.", ""]
-        return "\n".join(lines)
+        return lines
     row = next(r for r in scan if r["residual_scale"] == least)
     nl, fine = rec["newton_least_help"], rec["newton_least_help_fd_1e-6"]
     sm, dec, fo, un = rec["smoothness"], rec["decay"], rec["follow"], rec["newton_unaided"]
     st = rec["shooting_settings"]
-    jump = max(sm, key=lambda e: e["gain_max"] * e["change"])
+    jumpy = max(e["gain_max"] for e in sm) / sm[0]["gain_max"]
+    worst = max(sm, key=lambda e: e["gain_max"])
+    if jumpy > JUMP_RATIO:
+        smooth = (
+            f"The map is not smooth at that orbit: at {worst['change']:g} the image moves "
+            f"{jumpy:.0f} times as much per unit of change as at {sm[0]['change']:g}, a jump "
+            f"of up to {_f(worst['gain_max'] * worst['change'])} (scaled): a contact that comes "
+            "or goes between two nearby starts, which no Jacobian describes."
+        )
+    else:
+        smooth = (
+            f"Between changes of {sm[0]['change']:g} and {sm[-1]['change']:g} the map's gain "
+            f"stays within a factor {jumpy:.1f} (no jump larger than the sizes tried)."
+        )
+    closed_here = nl["closure_history"][-1] < st["tol"]
+    if fo["failed_at"] == least:
+        cont = (
+            f"Newton does not close the orbit at x {least:g} itself to the tolerance: there is "
+            "no continuation toward no residual."
+        )
+    else:
+        cont = (
+            "Continuation toward no residual (steps from 0.005, halved down to 0.0005): closed "
+            f"at the scales {', '.join(f'{v:g}' for v in fo['scales_closed'])}; the step to "
+            f"{_f(fo['failed_at'])} stalls at closure {_f(fo['failed_closure'])} "
+            f"({fo['map_evaluations']} periods simulated, {fo['wall_s']:.0f} s)."
+        )
+    if math.isinf(un["closure_history"][0]):
+        unaided = (
+            f"With no residual at all, from the orbit at x {un['from_scale']:g}, the lizard "
+            "falls within one period: there is no Newton step to take."
+        )
+    else:
+        unaided = (
+            f"Newton with no residual at all, from the orbit at x {un['from_scale']:g}: closure "
+            + " -> ".join(_f(c) for c in un["closure_history"])
+            + "."
+        )
+    found = un["closure_history"][-1] < st["tol"]
+    lightest = min(
+        (r for r in scan if r["residual_scale"] in rec["steady_scales"]),
+        key=lambda r: abs(r["residual_impulse_over_mgT"]),
+    )
     lines += [
-        "## Shooting",
+        "### Shooting",
         "",
         f"The least help that keeps a steady stride: residuals x {least:g}; the residual "
         f"servos then carry {_f(row['residual_impulse_over_mgT'])} of m g T and the feet "
@@ -124,77 +170,111 @@ def page(rec: dict, folder: Path, params: GaitParams) -> str:
         f"* Newton's method on P(z) - z there (forward-difference step {st['fd_step']:g}, "
         f"trust region {st['max_step']:g}, tolerance {st['tol']:g}): closure "
         + " -> ".join(_f(c) for c in nl["closure_history"])
-        + "; largest multipliers of that Jacobian "
+        + f" ({'closed' if closed_here else 'not closed'}); largest multipliers of that "
+        "Jacobian "
         + ", ".join(_f(v) for v in nl["multipliers_abs_top"])
         + "; with the step 1e-6 "
         + ", ".join(_f(v) for v in fine["multipliers_abs_top"])
         + ".",
-        "* The map is not smooth at that orbit. Image change over start change (median / "
-        "largest of 6 random changes): "
+        "* "
+        + smooth
+        + " Image change over start change (median / largest of 6 random changes): "
         + "; ".join(f"{e['change']:g}: {_f(e['gain_median'])} / {_f(e['gain_max'])}" for e in sm)
-        + f". At {jump['change']:g} the image jumps by up to "
-        f"{_f(jump['gain_max'] * jump['change'])} (scaled), a contact that comes or goes "
-        "between two nearby starts: no Jacobian describes the map across it, and the two "
-        "steps' multipliers above disagree.",
-        "* Forward, the orbit is stable: a change of 1e-6 of the start is, stride after "
-        "stride, " + ", ".join(_f(v) for v in dec) + " times its size.",
-        f"* Continuation toward no residual (steps from 0.005, halved down to 0.0005): closed "
-        f"at the scales {', '.join(f'{s:g}' for s in fo['scales_closed'])}; the step to "
-        f"{_f(fo['failed_at'])} stalls at closure {_f(fo['failed_closure'])} "
-        f"({fo['map_evaluations']} periods simulated, {fo['wall_s']:.0f} s).",
-        f"* Newton with no residual at all, from the orbit at x {un['from_scale']:g}: closure "
-        + " -> ".join(_f(c) for c in un["closure_history"])
         + ".",
+        f"* Forward, a change of 1e-6 of the start {'dies out' if dec and dec[-1] < 1 else 'grows'}"
+        ": stride after stride it is " + ", ".join(_f(v) for v in dec) + " times its size.",
+        "* " + cont,
+        "* " + unaided,
         "",
-        "## What this says",
+        "### What this says",
         "",
         f"* With the residual servos at {least:g} of their gains the optimum keeps a steady "
         f"stride, and those servos still carry {_f(row['residual_impulse_over_mgT'])} of its "
-        "weight over the period: a softer servo lets the trunk sink until it pulls as much. "
-        "Below that the stride is lost (a foot stops stepping, or the trunk tips over).",
-        "* Shooting finds no unaided orbit near it: the stride map jumps where the sole's "
-        "contact comes or goes, so Newton stalls at the size of the jumps and the orbit "
-        "cannot be followed to no residual. A stride that carries itself needs a stance that "
-        "stays down (no grazing contact), or a balance feedback whose torque counts in Eq 21.",
+        "weight over the period. Below that the stride is lost (a foot stops stepping, the "
+        "lizard slows, or the trunk tips over).",
+        f"* Of the steady strides (residuals x {', '.join(f'{v:g}' for v in rec['steady_scales'])})"
+        f", the one that leaves the least of the weight to the residual servos is at x "
+        f"{lightest['residual_scale']:g}: they carry {_f(lightest['residual_impulse_over_mgT'])}"
+        f" of m g T, the feet {_f(lightest['feet_impulse_over_mgT'])}; its Hicks thresholds "
+        f"met: {_hicks(lightest)}.",
+        "* "
+        + (
+            "Shooting finds an unaided orbit."
+            if found
+            else "Shooting finds no unaided orbit near it"
+            + (
+                ": the stride map jumps where a sole's contact comes or goes, so Newton "
+                "stalls at the size of the jumps."
+                if jumpy > JUMP_RATIO
+                else "."
+            )
+            + " A stride that carries itself needs a stance that stays down (no grazing "
+            "contact), or a balance feedback whose torque counts in Eq 21."
+        ),
         "",
         f"The gait's parameters: {json.dumps(params.as_dict())}.",
         "",
-        "Versions: " + ", ".join(f"{k} {v}" for k, v in versions().items()) + ".",
-        "",
     ]
-    return "\n".join(lines)
+    return lines
+
+
+def _load(folder: Path) -> tuple[dict, GaitParams]:
+    """A free-trunk search's optimum.json and its gait."""
+    best = read_json(folder / "optimum.json", "the optimum")
+    if best.get("trunk") != "free":
+        raise LizardInputError(f"{folder} is not a free-trunk search (trunk {best.get('trunk')})")
+    params = GaitParams(**best["params"])
+    if best.get("free_period"):
+        params = params.with_period(best["period_s"])
+    return best, params
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--optimum", type=Path, required=True, help="an optimize --trunk free folder")
+    ap.add_argument(
+        "--optimum",
+        type=Path,
+        action="append",
+        required=True,
+        help="an optimize --trunk free folder (repeatable: a section each)",
+    )
     ap.add_argument("--doc", type=Path, default=None, help="write this markdown file")
-    ap.add_argument("--json", type=Path, default=None, help="write the study's record here")
+    ap.add_argument("--json", type=Path, default=None, help="write the studies' records here")
     a = ap.parse_args()
     try:
-        best = read_json(a.optimum / "optimum.json", "the optimum")
-        if best.get("trunk") != "free":
-            raise LizardInputError(
-                f"{a.optimum} is not a free-trunk search (trunk {best.get('trunk')})"
-            )
-        params = GaitParams(**best["params"])
-        if best.get("free_period"):
-            params = params.with_period(best["period_s"])
+        searches = [(f, *_load(f)) for f in a.optimum]
     except LizardInputError as exc:
         print(f"stride_map: {exc}", file=sys.stderr)
         sys.exit(2)
     t0 = time.perf_counter()
-    rec = shooting.study(
-        FreeSim(), params, progress=lambda s: print(f"{time.perf_counter() - t0:7.1f} s  {s}")
-    )
-    rec["optimum"] = str(a.optimum)
-    rec["search_command"] = best.get("command") or ["(not recorded)"]
-    rec["search_cost_eq21"] = best["cost_eq21"]
-    rec["params"] = params.as_dict()
-    rec["versions"] = versions()
-    text = page(rec, a.optimum, params)
+    lines = [
+        "# The free-trunk optimum's stride map",
+        "",
+        "Written by `python experiments/stride_map.py "
+        + " ".join(f"--optimum {f}" for f in a.optimum)
+        + " --doc docs/free_trunk_orbit.md`; every number below is from that run. The gaits: "
+        "the optima of the `lizard-mj optimize --trunk free` searches named in each section "
+        "(docs/free_trunk.md has the first); the tools: `lizard_mj.biomech.shooting`.",
+        "",
+    ]
+    records = []
+    for folder, best, params in searches:
+        rec = shooting.study(
+            FreeSim(periods=best.get("periods")),
+            params,
+            progress=lambda s: print(f"{time.perf_counter() - t0:7.1f} s  {s}"),
+        )
+        rec["optimum"] = str(folder)
+        rec["search_command"] = best.get("command") or ["(not recorded)"]
+        rec["search_cost_eq21"] = best["cost_eq21"]
+        rec["params"] = params.as_dict()
+        records.append(rec)
+        lines += section(rec, params)
+    lines += ["Versions: " + ", ".join(f"{k} {v}" for k, v in versions().items()) + ".", ""]
+    text = "\n".join(lines)
     if a.json:
-        write_atomic(a.json, json.dumps(rec, indent=1, default=float) + "\n")
+        blob = {"studies": records, "versions": versions()}
+        write_atomic(a.json, json.dumps(blob, indent=1, default=float) + "\n")
     if a.doc:
         write_atomic(a.doc, text)
     else:

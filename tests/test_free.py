@@ -17,6 +17,7 @@ from lizard_mj.biomech import free_study, gait
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.biomech.model import COST_JOINTS
 from lizard_mj.cli import main
+from lizard_mj.errors import LizardInputError
 
 STEP = 3e-5  # T / 1000, the authors' step: a quick free run
 
@@ -154,9 +155,12 @@ def test_optimize_trunk_free_writes_the_optimum_and_its_gait(tmp_path):
     """A short free-trunk search: optimum.json with the rail's keys and the free trunk's."""
     out = tmp_path / "opt"
     argv = ["optimize", "--trunk", "free", "--budget", "12", "--timestep", str(STEP)]
-    assert main([*argv, "--workers", "2", "--out", str(out), "--quiet"]) == 0
+    assert main([*argv, "--workers", "2", "--periods", "3", "--out", str(out), "--quiet"]) == 0
     rec = json.loads((out / "optimum.json").read_text())
     assert rec["trunk"] == "free" and rec["evaluations"] >= 12
+    assert rec["periods"] == 3  # each candidate's free run, and the optimum's
+    gait_rec = json.loads((out / "gait" / "gait.json").read_text())
+    assert gait_rec["config"]["periods"] == 3 and gait_rec["steps_run"] == 3 * 1000
     for key in ("periodicity_error", "residuals", "ground", "table5_within_2sd", "params"):
         assert key in rec, key
     assert rec["objective"] <= rec["authors"]["f"]  # the start is the authors' gait
@@ -320,4 +324,13 @@ def test_free_trunk_options_on_the_rail_are_refused(tmp_path, capsys):
     assert main(["optimize", "--impulse-weight", "10", "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["lizard-mj: error: --impulse-weight: for --trunk free only"]
+    assert main(["optimize", "--periods", "8", "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["lizard-mj: error: --periods: for --trunk free only"]
     assert not out.exists()
+
+
+@pytest.mark.parametrize("periods", [1, 1001, 2.5, True])
+def test_a_free_run_s_periods_are_checked(periods):
+    with pytest.raises(LizardInputError, match="periods"):
+        FreeSim(timestep=STEP, periods=periods)

@@ -106,6 +106,8 @@ class FreeSim:
         mu: Friction coefficient of the ground (> 0).
         contact_timeconst: The contact's time constant (s, at least two steps); the
             default's (:data:`~lizard_mj.defaults.FREE_GROUND`) when None.
+        periods: Periods a free run takes from the rail's state, the last measured (2 to
+            1000); the config's when None (the rail's run to its start keeps the config's).
     """
 
     def __init__(
@@ -117,8 +119,14 @@ class FreeSim:
         timestep: float | None = None,
         mu: float = defaults.FREE_GROUND["mu"],
         contact_timeconst: float | None = None,
+        periods: int | None = None,
     ) -> None:
         self.rail = GaitSim(morph, cfg, integrator=integrator, timestep=timestep)
+        if periods is not None and not (
+            isinstance(periods, int) and not isinstance(periods, bool) and 2 <= periods <= 1000
+        ):
+            raise LizardInputError(f"periods must be an integer in [2, 1000], got {periods}")
+        self.periods = periods if periods is not None else self.rail.cfg.periods
         self.morph, self.cfg, self.mu = self.rail.morph, self.rail.cfg, float(mu)
         spec = make_spec(morph, trunk="free", mu=mu)
         set_integration(spec, integrator, timestep, INTEGRATORS)
@@ -228,7 +236,7 @@ class FreeSim:
     def run(
         self, params: GaitParams, *, residual_scale: float = 1.0, periods: int | None = None
     ) -> FreeRun:
-        """Run ``params`` for ``periods`` (the config's when None) from the rail's state.
+        """Run ``params`` for ``periods`` (:attr:`periods` when None) from the rail's state.
 
         One :func:`mujoco.rollout.rollout` a period; the run stops after the period in which
         it fell, at the step it fell.
@@ -260,7 +268,7 @@ class FreeSim:
         m.body_pos[:] = rm.body_pos  # the body plane at the plan's hip height
         self.set_residuals(residual_scale)
         n_period = self.rail.n_period
-        nstep = n_period * (periods or self.cfg.periods)
+        nstep = n_period * (periods or self.periods)
         ctrl = np.zeros((nstep, m.nu))
         one = lay.servo_inputs(plan.q, plan.qd)
         ctrl[:, : rm.nu] = one[(k0 + np.arange(nstep)) % n_period]  # residual targets: 0

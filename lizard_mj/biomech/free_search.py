@@ -191,9 +191,9 @@ class FreePoint:
 _WORKER: dict = {}
 
 
-def _init(parent: int, morph: str, timestep: float | None, mu: float) -> None:
+def _init(parent: int, morph: str, timestep: float | None, mu: float, periods: int) -> None:
     worker_init(parent)  # dies with the parent; Ctrl-C is the parent's
-    _WORKER["sim"] = FreeSim(morphology(morph), timestep=timestep, mu=mu)
+    _WORKER["sim"] = FreeSim(morphology(morph), timestep=timestep, mu=mu, periods=periods)
 
 
 def _work(args) -> dict:
@@ -221,11 +221,15 @@ def optimize_free(
     morph: str = "paper",
     timestep: float | None = None,
     mu: float = defaults.FREE_GROUND["mu"],
+    periods: int | None = None,
     workers: int | None = None,
     quiet: bool = False,
     command: list[str] | None = None,
 ) -> dict:
-    """CMA-ES for the free-trunk optimum; ``optimum.json`` and its ``gait/`` into ``out``."""
+    """CMA-ES for the free-trunk optimum; ``optimum.json`` and its ``gait/`` into ``out``.
+
+    ``periods``: each candidate's free run (:class:`~.free.FreeSim`), the last measured.
+    """
     if not (math.isfinite(residual_weight) and residual_weight >= 0):
         raise LizardInputError(f"residual weight must be >= 0, got {residual_weight}")
     if not (math.isfinite(impulse_weight) and impulse_weight >= 0):
@@ -234,7 +238,7 @@ def optimize_free(
         raise LizardInputError(f"body must be one of {', '.join(BODIES)}, got {body!r}")
     hold = (hold or SpeedHold()).validate()
     t0 = time.perf_counter()
-    sim = FreeSim(morphology(morph), timestep=timestep, mu=mu)
+    sim = FreeSim(morphology(morph), timestep=timestep, mu=mu, periods=periods)
     lo, hi = param_bounds(sim.rail.model, period=free_period)
     start = preset("authors")
     x0 = start.vector() if not free_period else np.append(start.vector(), sim.cfg.period)
@@ -272,7 +276,9 @@ def optimize_free(
     with (
         tqdm(total=budget, desc="free-trunk CMA-ES", unit="eval", disable=quiet) as bar,
         interrupts.stop_requests(),
-        ctx.Pool(n, initializer=_init, initargs=(os.getpid(), morph, timestep, mu)) as pool,
+        ctx.Pool(
+            n, initializer=_init, initargs=(os.getpid(), morph, timestep, mu, sim.periods)
+        ) as pool,
     ):
         while not es.stop() and evaluations < budget:
             xs = es.ask()
@@ -335,6 +341,7 @@ def optimize_free(
             "workers": n,
             "morphology": sim.morph.as_dict(),
             "timestep_s": sim.dt,
+            "periods": sim.periods,
             "ground_model": {
                 **defaults.FREE_GROUND,
                 "mu": sim.mu,

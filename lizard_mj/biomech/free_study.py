@@ -262,7 +262,7 @@ def run_free_gait(
         "morphology": sim.morph.as_dict(),
         "config": {
             "period_s": sim.rail.cfg.period,
-            "periods": sim.cfg.periods,
+            "periods": sim.periods,
             "start": "the rail model's periodic state of the same gait",
             "ground": {**defaults.FREE_GROUND, "mu": sim.mu, "timeconst_s": sim.contact_timeconst},
             "fall_tilt_deg": defaults.FREE_FALL_TILT_DEG,

@@ -248,12 +248,14 @@ def follow(
     return br
 
 
-#: Residual scales of :func:`scan`, periods each run, and the largest change of the state over
-#: the last period (scaled) of a run that counts as a steady stride.
+#: Residual scales of :func:`scan`, periods each run; a steady stride keeps both feet stepping
+#: every period, changes by less than ``steady_closure`` (scaled) over its last period, and
+#: runs within ``speed_share`` of the speed it has with the residual servos at full gains.
 SCAN = {
     "scales": (1.0, 0.5, 0.25, 0.1, 0.07, 0.05, 0.04, 0.03, 0.02, 0.01, 0.0),
     "periods": 20,
     "steady_closure": 1e-2,
+    "speed_share": 0.1,
 }
 
 
@@ -380,19 +382,23 @@ def study(sim: FreeSim, params: GaitParams, progress=None) -> dict:
     say(f"scan: {len(rows)} scales")
     aided = by_period(sim, sim.run(params, residual_scale=1.0, periods=SCAN["periods"]))
     run = sim.run(params, residual_scale=1.0)  # the search's own run (the config's periods)
-    window = {"periods": sim.cfg.periods, "fell": run.fell_at is not None}
+    window = {"periods": sim.periods, "fell": run.fell_at is not None}
     if run.fell_at is None:
         window["feet_impulse_over_mgT"] = free_study.ground(sim, run)["vertical_impulse_over_mgT"]
         window["speed_m_s"] = free_study.measure(sim, run)["speed_m_s"]
+    full = next((r for r in rows if r["residual_scale"] == 1.0 and not r["fell"]), None)
     steady = [
         r["residual_scale"]
         for r in rows
-        if not r["fell"]
+        if full is not None
+        and not r["fell"]
         and r["strides_kept"] == SCAN["periods"]
         and r["last_period_change"] < SCAN["steady_closure"]
+        and abs(r["speed_m_s"] - full["speed_m_s"]) <= SCAN["speed_share"] * full["speed_m_s"]
     ]
     out = {
         "scan": rows,
+        "steady_scales": steady,
         "search_window": window,
         "aided_by_period": aided,
         "scan_settings": dict(SCAN),

@@ -87,6 +87,7 @@ def optimize_free(args, hold) -> int:
         morph=args.morphology,
         timestep=args.timestep,
         mu=args.mu,
+        periods=args.periods,
         workers=args.workers,
         quiet=args.quiet,
         command=command_line(),

@@ -111,6 +111,13 @@ def add_parsers(sub) -> None:
         "lower Eq 21?)",
     )
     o.add_argument(
+        "--periods",
+        type=integer("--periods", 2, 1000),
+        default=None,
+        help="--trunk free: stride periods each candidate runs from the rail's state, the "
+        "last measured (2-1000; default 4, the rail's)",
+    )
+    o.add_argument(
         "--mu",
         type=number("--mu"),
         default=defaults.FREE_GROUND["mu"],
@@ -134,6 +141,7 @@ def cmd_optimize(args) -> int:
             ("--impulse-weight", args.impulse_weight, 0.0),
             ("--body", args.body, "free"),
             ("--mu", args.mu, defaults.FREE_GROUND["mu"]),
+            ("--periods", args.periods, None),
         )
         if value != default
     ]
