@@ -33,6 +33,7 @@ from lizard_mj import defaults, paper
 from lizard_mj.biomech import free_search, free_study, gait, loads
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.biomech.sim import GaitSim
+from lizard_mj.outputs import write_atomic
 from lizard_mj.records import versions
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -290,6 +291,27 @@ def priced(optima: list[tuple[Path, dict]]) -> list[str]:
     return out
 
 
+def settling(r: dict) -> str:
+    """The search's optimum run longer: the feet's share of the weight at its end."""
+    params = gait.GaitParams(**r["params"])
+    if r["free_period"]:
+        params = params.with_period(r["period_s"])
+    sim = FreeSim(timestep=r["timestep_s"], mu=r["ground_model"]["mu"])
+    st = r.get("settled") or free_study.settled(sim, params)  # older records lack it
+    if st["fell"]:
+        return f"Run {st['periods']} periods, it falls."
+    moved = abs(st["feet_impulse_over_mgT"] - r["ground"]["vertical_impulse_over_mgT"]) > 0.01
+    return (
+        f"Run {st['periods']} periods instead of its {r.get('periods', sim.cfg.periods)}, its "
+        f"feet carry {st['feet_impulse_over_mgT']:.2f} of m g T at {st['speed_m_s']:.2f} m/s: "
+        + (
+            "the measured stride was still settling ([free_trunk_orbit.md](free_trunk_orbit.md))."
+            if moved
+            else "the measured stride had settled (within 0.01 of m g T)."
+        )
+    )
+
+
 def verdict(optima: list[tuple[Path, dict]]) -> list[str]:
     """What the searches say (or that none was given)."""
     if not optima:
@@ -316,14 +338,18 @@ def verdict(optima: list[tuple[Path, dict]]) -> list[str]:
             f"carry {gr['vertical_impulse_over_mgT']:.2f} of m g T; of the Hicks thresholds "
             "(vertical force, roll, pitch and yaw moments) it meets "
             f"{', '.join(within) or 'none'}; without its residuals it keeps "
-            f"{un['strides_kept']} stride{'' if un['strides_kept'] == 1 else 's'}."
+            f"{un['strides_kept']} stride{'' if un['strides_kept'] == 1 else 's'}. " + settling(r)
         )
     out += undulation(optima)
     out += priced(optima)
     out.append(
         "* So the search moves toward a lizard that carries itself, and has not reached one: a "
         "gait that keeps its stride with no residual at all (a periodic orbit, or a balance "
-        "feedback whose torque counts in Eq 21) is still to find. The paper's question (i) is "
+        "feedback whose torque counts in Eq 21) is still to find. Shooting for a periodic "
+        "orbit from the body-searched optimum's stride finds none "
+        "([free_trunk_orbit.md](free_trunk_orbit.md): the stride map jumps where a sole's "
+        "contact comes or goes, and the orbit is lost well before the residual servos are "
+        "gone). The paper's question (i) is "
         "asked above of gaits that still lean on their residuals; (ii), whether the stride "
         "lengthens with the undulation, and (iii), waist against tail, are asked of such "
         "gaits in [free_trunk_sweeps.md](free_trunk_sweeps.md) (`lizard-mj sweep fig13|fig10 "
@@ -499,7 +525,7 @@ def main() -> None:
     text = "\n".join(lines)
     if args.doc is not None:
         path = args.doc if args.doc.is_absolute() else ROOT / args.doc
-        path.write_text(text, encoding="utf-8")
+        write_atomic(path, text)
         print(f"wrote {path}")
 
 

@@ -52,6 +52,7 @@ def _column(op: dict, gait: dict, *, free: bool) -> dict:
         "duty": gait["duty_factor"],
         "kept": (gait.get("without_residuals") or {}).get("strides_kept") if free else None,
         "periods_unaided": (gait.get("without_residuals") or {}).get("periods_run"),
+        "settled": op.get("settled") if free else None,
     }
 
 
@@ -215,11 +216,24 @@ def _carries_line(cols: dict[str, dict]) -> str:
         )
         if h[key]
     ]
-    carried = len(met) == 4 and abs(b["impulse"] - 1.0) <= 0.01
+    st = b.get("settled")
+    later = ""
+    if st and not st["fell"]:
+        moved = abs(st["feet_impulse_over_mgT"] - b["impulse"]) > 0.01
+        later = (
+            f", and {st['feet_impulse_over_mgT']:.3g} over the {st['periods']}th period of a "
+            "longer run"
+            + (" (the measured period has not settled: docs/free_trunk_orbit.md)" if moved else "")
+        )
+    elif st:
+        later = f", and a longer run of {st['periods']} periods falls"
+    steady = st is None or (not st["fell"] and abs(st["feet_impulse_over_mgT"] - 1.0) <= 0.01)
+    carried = len(met) == 4 and abs(b["impulse"] - 1.0) <= 0.01 and steady
     return (
         f"- **Does the free-trunk optimum carry itself?** {'Yes' if carried else 'Not yet'}: "
         f"of the four Hicks thresholds it meets {len(met)} ({', '.join(met) or 'none'}); its "
-        f"feet carry {b['impulse']:.3g} of m g T over the period (target 1 within 1 %); with "
+        f"feet carry {b['impulse']:.3g} of m g T over the measured period (target 1 within "
+        f"1 %){later}; with "
         f"its residual servos taken away it keeps {b['kept']} of {b['periods_unaided']} "
         "strides. The rail's optimum is a minimum over forces the ground cannot give: its "
         "feet are pulled on for the share of stance in the table, and its slides carry the "

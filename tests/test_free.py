@@ -159,6 +159,9 @@ def test_optimize_trunk_free_writes_the_optimum_and_its_gait(tmp_path):
     rec = json.loads((out / "optimum.json").read_text())
     assert rec["trunk"] == "free" and rec["evaluations"] >= 12
     assert rec["periods"] == 3  # each candidate's free run, and the optimum's
+    assert rec["settled"]["periods"] == 20  # and the optimum run longer
+    if not rec["settled"]["fell"]:
+        assert rec["settled"]["feet_impulse_over_mgT"] > 0 and rec["settled"]["speed_m_s"] > 0
     gait_rec = json.loads((out / "gait" / "gait.json").read_text())
     assert gait_rec["config"]["periods"] == 3 and gait_rec["steps_run"] == 3 * 1000
     for key in ("periodicity_error", "residuals", "ground", "table5_within_2sd", "params"):

@@ -263,4 +263,8 @@ def test_the_free_trunk_section_answers_from_its_own_searches(tmp_path):
     # the weight's impulse is priced in both searches, and the objective is written with it
     assert all(op["impulse_weight"] == 100.0 for op in ops.values())
     assert "f = Eq 21 + w R + 100 J² + the speed penalty" in text
+    st = ops["free"]["settled"]  # the optimum run longer, beside its measured period
+    assert st["periods"] == 20
+    if not st["fell"]:
+        assert f"{st['feet_impulse_over_mgT']:.3g} over the 20th period" in text
     assert report_free.free_section(tmp_path / "nowhere") == []

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from lizard_mj.biomech import gait, shooting
+from lizard_mj.biomech import free_study, gait, shooting
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.errors import LizardInputError
 
@@ -126,11 +126,9 @@ def test_a_residual_scale_outside_0_1_is_refused(smap, scale):
 
 
 def test_by_period_s_last_period_is_the_measured_one(smap):
-    from lizard_mj.biomech import free_study
-
     sim = smap.sim
     run = sim.run(smap.params, residual_scale=1.0, periods=2)
-    rows = shooting.by_period(sim, run)
+    rows = free_study.by_period(sim, run)
     assert [r["period"] for r in rows] == [1, 2]
     gr = free_study.ground(sim, run)
     assert rows[-1]["feet_impulse_over_mgT"] == pytest.approx(gr["vertical_impulse_over_mgT"])

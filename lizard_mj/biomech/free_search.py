@@ -310,6 +310,7 @@ def optimize_free(
         gait_rec = free_study.run_free_gait(
             params, preset=None, sim=sim, out_dir=files.sub("gait"), command=command
         )
+        settled = free_study.settled(sim, params)
         rec = {
             "trunk": "free",
             "body": body,
@@ -362,6 +363,7 @@ def optimize_free(
                     "contact_share",
                 )
             },
+            "settled": settled,
             "history": history,
             "versions": versions(),
             "command": command if command is not None else sys.argv,

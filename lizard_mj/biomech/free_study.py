@@ -223,6 +223,37 @@ def strides_kept(run: FreeRun, n_period: int) -> int:
     return kept
 
 
+def by_period(sim: FreeSim, run) -> list[dict]:
+    """Each whole period of a run: the feet's vertical impulse over m g T and the mean speed."""
+    n = sim.rail.n_period
+    mgt = body_weight(sim) * n * sim.dt
+    out = []
+    for k in range(len(run.t) // n):
+        w = slice(k * n, (k + 1) * n)
+        out.append(
+            {
+                "period": k + 1,
+                "feet_impulse_over_mgT": float(run.grf[w][:, :, 2].sum() * sim.dt / mgt),
+                "speed_m_s": float(np.linalg.norm(run.com_vel[w][:, :2].mean(axis=0))),
+            }
+        )
+    return out
+
+
+#: Periods of the longer run that shows whether a gait's measured period has settled.
+SETTLE_PERIODS = 20
+
+
+def settled(sim: FreeSim, params: GaitParams, periods: int = SETTLE_PERIODS) -> dict:
+    """The gait run ``periods`` with the residual servos at full gains: its last period."""
+    run = sim.run(params, residual_scale=1.0, periods=periods)
+    out = {"periods": periods, "fell": run.fell_at is not None}
+    if run.fell_at is None:
+        out.update(by_period(sim, run)[-1])
+        del out["period"]
+    return out
+
+
 def run_free_gait(
     params: GaitParams,
     *,

@@ -37,6 +37,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from lizard_mj.biomech import free_study
 from lizard_mj.biomech.free import CTRL, STATE, FreeSim
 from lizard_mj.biomech.gait import GaitParams
 from lizard_mj.errors import LizardInputError
@@ -271,8 +272,6 @@ def scan(
     whole period, and for a run that stays up its residuals against the Hicks thresholds
     and the feet's vertical impulse) and each standing run's state at its last period's start.
     """
-    from lizard_mj.biomech import free_study
-
     n = sim.rail.n_period
     base = StrideMap(sim, params)
     rows, states = [], {}
@@ -299,30 +298,11 @@ def scan(
             row["feet_impulse_over_mgT"] = gr["vertical_impulse_over_mgT"]
             row["residual_impulse_over_mgT"] = res["vertical_impulse_over_mgT"]
             row["speed_m_s"] = free_study.measure(sim, run)["speed_m_s"]
-            last = by_period(sim, run)[-2:]
+            last = free_study.by_period(sim, run)[-2:]
             row["speed_change_last_period_m_s"] = last[1]["speed_m_s"] - last[0]["speed_m_s"]
             states[s] = starts[-1]
         rows.append(row)
     return rows, states
-
-
-def by_period(sim: FreeSim, run) -> list[dict]:
-    """Each whole period of a run: the feet's vertical impulse over m g T and the mean speed."""
-    from lizard_mj.biomech.loads import body_weight
-
-    n = sim.rail.n_period
-    mgt = body_weight(sim) * n * sim.dt
-    out = []
-    for k in range(len(run.t) // n):
-        w = slice(k * n, (k + 1) * n)
-        out.append(
-            {
-                "period": k + 1,
-                "feet_impulse_over_mgT": float(run.grf[w][:, :, 2].sum() * sim.dt / mgt),
-                "speed_m_s": float(np.linalg.norm(run.com_vel[w][:, :2].mean(axis=0))),
-            }
-        )
-    return out
 
 
 def smoothness(
@@ -376,11 +356,9 @@ def study(sim: FreeSim, params: GaitParams, progress=None) -> dict:
     """
     t0 = time.perf_counter()
     say = progress or (lambda text: None)
-    from lizard_mj.biomech import free_study
-
     rows, states = scan(sim, params)
     say(f"scan: {len(rows)} scales")
-    aided = by_period(sim, sim.run(params, residual_scale=1.0, periods=SCAN["periods"]))
+    aided = free_study.by_period(sim, sim.run(params, residual_scale=1.0, periods=SCAN["periods"]))
     run = sim.run(params, residual_scale=1.0)  # the search's own run (the config's periods)
     window = {"periods": sim.periods, "fell": run.fell_at is not None}
     if run.fell_at is None:
@@ -452,7 +430,6 @@ __all__ = [
     "SHOOTING",
     "Branch",
     "StrideMap",
-    "by_period",
     "decay",
     "floquet",
     "follow",
