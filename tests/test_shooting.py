@@ -42,6 +42,9 @@ def test_the_stride_map_is_deterministic_whatever_runs_beside_it(smap):
     other = z + 1e-3 * smap.scale
     beside, _ = smap(np.stack([other, z, other]))
     assert np.array_equal(alone[0], beside[1])
+    smap.sim.run(gait.preset("authors"), residual_scale=0.5, periods=2)  # another gait between
+    again, _ = smap(z[None])
+    assert np.array_equal(alone[0], again[0])
 
 
 def test_with_no_residual_the_stride_turns_with_the_floor(smap):

@@ -48,27 +48,33 @@ from lizard_mj.errors import LizardInputError
 SHOOTING = {"tol": 2e-3, "max_iter": 8, "fd_step": 1e-3, "max_step": 0.3, "halvings": 8}
 
 
+def _scale(residual_scale: float) -> float:
+    """A residual scale, checked to lie in [0, 1]."""
+    if not (math.isfinite(residual_scale) and 0.0 <= residual_scale <= 1.0):
+        raise LizardInputError(f"residual scale must be in [0, 1], got {residual_scale}")
+    return float(residual_scale)
+
+
 class StrideMap:
-    """The unaided free lizard's stride map for one gait, batched over start states.
+    """The free lizard's stride map for one gait and residual scale, batched over starts.
 
     Args:
         sim: The free-trunk simulator.
         params: The gait (its plan and start come from :meth:`.FreeSim.start_state`).
+        residual_scale: The residual servos' gains, times their full gains (0: none).
         nthread: Threads of the batched rollouts (default 2).
     """
 
     def __init__(
         self, sim: FreeSim, params: GaitParams, residual_scale: float = 0.0, nthread: int = 2
     ) -> None:
-        if not (math.isfinite(residual_scale) and 0.0 <= residual_scale <= 1.0):
-            raise LizardInputError(f"residual scale must be in [0, 1], got {residual_scale}")
-        self.sim, self.params, self.residual_scale = sim, params, float(residual_scale)
+        self.sim, self.params, self.residual_scale = sim, params, _scale(residual_scale)
         plan, k0, _, _ = sim.start_state(params)
         self.plan, self.k0 = plan, k0
         rm, m, lay = sim.rail.model, sim.model, sim.rail.layout
-        m.opt.timestep = rm.opt.timestep
-        m.body_pos[:] = rm.body_pos
-        sim.set_residuals(self.residual_scale)
+        # the gait's step and the body plane at its hip height, set again before each batch
+        self._setup = (float(rm.opt.timestep), rm.body_pos.copy())
+        self._apply()
         self.n = n = sim.rail.n_period
         self.period_s = n * float(m.opt.timestep)
         ctrl = np.zeros((n, m.nu))
@@ -83,12 +89,16 @@ class StrideMap:
         self.datas = [mujoco.MjData(m) for _ in range(max(1, nthread))]
         self.evaluations = 0
 
+    def _apply(self) -> None:
+        """The simulator's model set up for this map (another run may have changed it)."""
+        m = self.sim.model
+        m.opt.timestep, m.body_pos[:] = self._setup
+        self.sim.set_residuals(self.residual_scale)
+
     def at_scale(self, residual_scale: float) -> StrideMap:
         """The same gait's map with the residual servos at another scale (no new plan)."""
-        if not (math.isfinite(residual_scale) and 0.0 <= residual_scale <= 1.0):
-            raise LizardInputError(f"residual scale must be in [0, 1], got {residual_scale}")
         other = copy.copy(self)
-        other.residual_scale, other.evaluations = float(residual_scale), 0
+        other.residual_scale, other.evaluations = _scale(residual_scale), 0
         return other
 
     def z_of(self, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
@@ -108,7 +118,7 @@ class StrideMap:
     def __call__(self, zs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Images P(z) of start states (b, nz), and whether each run fell (b,)."""
         m, d = self.sim.model, self.datas[0]
-        self.sim.set_residuals(self.residual_scale)  # another map may share the simulator
+        self._apply()
         zs = np.atleast_2d(zs)
         states = np.zeros((len(zs), mujoco.mj_stateSize(m, STATE)))
         for i, z in enumerate(zs):
