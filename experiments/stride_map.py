@@ -175,7 +175,11 @@ def section(rec: dict, params: GaitParams) -> list[str]:
         + ", ".join(_f(v) for v in nl["multipliers_abs_top"])
         + "; with the step 1e-6 "
         + ", ".join(_f(v) for v in fine["multipliers_abs_top"])
-        + ".",
+        + (
+            " (across the jumps below these are not the orbit's Floquet multipliers)."
+            if jumpy > JUMP_RATIO
+            else " (the orbit's Floquet multipliers where the two agree)."
+        ),
         "* "
         + smooth
         + " Image change over start change (median / largest of 6 random changes): "
