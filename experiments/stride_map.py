@@ -52,6 +52,31 @@ def _hicks(row: dict) -> str:
     return ", ".join(name for key, name in HICKS.items() if row["hicks"].get(key)) or "none"
 
 
+#: A speed change over the last period (m/s) and a change of the feet's share of m g T from
+#: the measured period to the last that say the stride has not settled.
+SETTLED = {"speed_m_s": 0.005, "feet_share": 0.01}
+
+
+def settled_text(win: dict, one: dict) -> str:
+    """Whether the search's measured stride is the steady one, from the 20-period run."""
+    drift = one["speed_change_last_period_m_s"]
+    moved = abs(win.get("feet_impulse_over_mgT", math.nan) - one["feet_impulse_over_mgT"])
+    if abs(drift) <= SETTLED["speed_m_s"] and moved <= SETTLED["feet_share"]:
+        return (
+            f"The measured stride has settled: over the last period the speed changes by "
+            f"{_f(drift)} m/s, and the feet's share is within {SETTLED['feet_share']:g} of it."
+        )
+    parts = []
+    if moved > SETTLED["feet_share"]:
+        parts.append(f"its feet's share moves by {_f(moved)} of m g T after the measured period")
+    parts.append(
+        f"the speed still changes by {_f(drift)} m/s a period at the end (the state's change "
+        "over a period weighs a rate by the period, so a slow drift of the speed can pass as "
+        "steady in the table above)"
+    )
+    return "The search's stride is not yet the steady one: " + "; ".join(parts) + "."
+
+
 def section(rec: dict, params: GaitParams) -> list[str]:
     """The markdown section of one study record."""
     scan, win = rec["scan"], rec["search_window"]
@@ -104,9 +129,7 @@ def section(rec: dict, params: GaitParams) -> list[str]:
         + " |",
         "| speed (m/s) | " + " | ".join(_f(p["speed_m_s"]) for p in rec["aided_by_period"]) + " |",
         "",
-        "The search's stride is not yet the steady one: its measured period is still on the way, "
-        "and at 20 periods the speed still drifts (the table above: the state's change over a "
-        "period weighs a rate by the period, so a slow drift of the speed passes as steady).",
+        settled_text(win, one),
         "",
     ]
     least = rec["least_help_scale"]
@@ -222,6 +245,36 @@ def section(rec: dict, params: GaitParams) -> list[str]:
     return lines
 
 
+def summary(records: list[dict]) -> list[str]:
+    """One row a search: its measured period, the 20-period run, the help, shooting unaided."""
+    out = [
+        "| search's measured period | Eq 21 (N^2 m^2) | feet's impulse / m g T, measured / "
+        "20th period | speed change over the 20th (m/s) | least help (residuals x) | "
+        "no residual: up (periods), strides | Newton's closure, no residual |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for rec in records:
+        win = rec["search_window"]
+        one = next(r for r in rec["scan"] if r["residual_scale"] == 1.0)
+        zero = next(r for r in rec["scan"] if r["residual_scale"] == 0.0)
+        un = rec.get("newton_unaided", {}).get("closure_history")
+        out.append(
+            f"| {win['periods']} | {rec['search_cost_eq21']:.4g} | "
+            f"{_f(win.get('feet_impulse_over_mgT'))} / {_f(one.get('feet_impulse_over_mgT'))} | "
+            f"{_f(one.get('speed_change_last_period_m_s'))} | {_f(rec['least_help_scale'])} | "
+            f"{zero['periods_up']:.2f}, {zero['strides_kept']} | "
+            + (
+                "n/a (no steady stride to start from)"
+                if un is None
+                else " -> ".join(_f(c) for c in un)
+                if math.isfinite(un[0])
+                else "falls in a period"
+            )
+            + " |"
+        )
+    return [*out, ""]
+
+
 def _load(folder: Path) -> tuple[dict, GaitParams]:
     """A free-trunk search's optimum.json and its gait."""
     best = read_json(folder / "optimum.json", "the optimum")
@@ -261,7 +314,7 @@ def main() -> None:
         "(docs/free_trunk.md has the first); the tools: `lizard_mj.biomech.shooting`.",
         "",
     ]
-    records = []
+    records, sections = [], []
     for folder, best, params in searches:
         rec = shooting.study(
             FreeSim(periods=best.get("periods")),
@@ -273,7 +326,8 @@ def main() -> None:
         rec["search_cost_eq21"] = best["cost_eq21"]
         rec["params"] = params.as_dict()
         records.append(rec)
-        lines += section(rec, params)
+        sections += section(rec, params)
+    lines += summary(records) + sections
     lines += ["Versions: " + ", ".join(f"{k} {v}" for k, v in versions().items()) + ".", ""]
     text = "\n".join(lines)
     if a.json:
