@@ -293,21 +293,20 @@ def priced(optima: list[tuple[Path, dict]]) -> list[str]:
 
 def settling(r: dict) -> str:
     """The search's optimum run longer: the feet's share of the weight at its end."""
-    params = gait.GaitParams(**r["params"])
-    if r["free_period"]:
-        params = params.with_period(r["period_s"])
-    sim = FreeSim(timestep=r["timestep_s"], mu=r["ground_model"]["mu"])
-    st = r.get("settled") or free_study.settled(sim, params)  # older records lack it
+    st = r.get("settled")
+    if st is None:  # older records lack it
+        sim = FreeSim(timestep=r["timestep_s"], mu=r["ground_model"]["mu"])
+        st = free_study.settled(sim, gait.GaitParams.from_mapping(r["params"]))
     if st["fell"]:
         return f"Run {st['periods']} periods, it falls."
-    moved = abs(st["feet_impulse_over_mgT"] - r["ground"]["vertical_impulse_over_mgT"]) > 0.01
     return (
-        f"Run {st['periods']} periods instead of its {r.get('periods', sim.cfg.periods)}, its "
-        f"feet carry {st['feet_impulse_over_mgT']:.2f} of m g T at {st['speed_m_s']:.2f} m/s: "
+        f"Run {st['periods']} periods instead of its {r.get('periods', gait.GaitConfig().periods)}"
+        f", its feet carry {st['feet_impulse_over_mgT']:.2f} of m g T at "
+        f"{st['speed_m_s']:.2f} m/s: "
         + (
             "the measured stride was still settling ([free_trunk_orbit.md](free_trunk_orbit.md))."
-            if moved
-            else "the measured stride had settled (within 0.01 of m g T)."
+            if free_study.has_moved(st, r["ground"]["vertical_impulse_over_mgT"])
+            else f"the measured stride had settled (within {free_study.SETTLE_TOL:g} of m g T)."
         )
     )
 

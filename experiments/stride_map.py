@@ -21,7 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-from lizard_mj.biomech import shooting
+from lizard_mj.biomech import free_study, shooting
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.biomech.gait import GaitParams
 from lizard_mj.errors import LizardInputError
@@ -54,7 +54,7 @@ def _hicks(row: dict) -> str:
 
 #: A speed change over the last period (m/s) and a change of the feet's share of m g T from
 #: the measured period to the last that say the stride has not settled.
-SETTLED = {"speed_m_s": 0.005, "feet_share": 0.01}
+SETTLED = {"speed_m_s": 0.005, "feet_share": free_study.SETTLE_TOL}
 
 
 def settled_text(win: dict, one: dict) -> str:
@@ -280,10 +280,7 @@ def _load(folder: Path) -> tuple[dict, GaitParams]:
     best = read_json(folder / "optimum.json", "the optimum")
     if best.get("trunk") != "free":
         raise LizardInputError(f"{folder} is not a free-trunk search (trunk {best.get('trunk')})")
-    params = GaitParams(**best["params"])
-    if best.get("free_period"):
-        params = params.with_period(best["period_s"])
-    return best, params
+    return best, GaitParams.from_mapping(best["params"])  # with its period_s, if searched
 
 
 def main() -> None:

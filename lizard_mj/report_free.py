@@ -216,14 +216,19 @@ def _carries_line(cols: dict[str, dict]) -> str:
         )
         if h[key]
     ]
+    from lizard_mj.biomech.free_study import has_moved
+
     st = b.get("settled")
     later = ""
     if st and not st["fell"]:
-        moved = abs(st["feet_impulse_over_mgT"] - b["impulse"]) > 0.01
         later = (
             f", and {st['feet_impulse_over_mgT']:.3g} over the {st['periods']}th period of a "
             "longer run"
-            + (" (the measured period has not settled: docs/free_trunk_orbit.md)" if moved else "")
+            + (
+                " (the measured period has not settled: docs/free_trunk_orbit.md)"
+                if has_moved(st, b["impulse"])
+                else ""
+            )
         )
     elif st:
         later = f", and a longer run of {st['periods']} periods falls"

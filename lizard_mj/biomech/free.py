@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
@@ -122,10 +122,8 @@ class FreeSim:
         periods: int | None = None,
     ) -> None:
         self.rail = GaitSim(morph, cfg, integrator=integrator, timestep=timestep)
-        if periods is not None and not (
-            isinstance(periods, int) and not isinstance(periods, bool) and 2 <= periods <= 1000
-        ):
-            raise LizardInputError(f"periods must be an integer in [2, 1000], got {periods}")
+        if periods is not None:  # the config's own check of a number of periods
+            replace(self.rail.cfg, periods=periods).validate()
         self.periods = periods if periods is not None else self.rail.cfg.periods
         self.morph, self.cfg, self.mu = self.rail.morph, self.rail.cfg, float(mu)
         spec = make_spec(morph, trunk="free", mu=mu)

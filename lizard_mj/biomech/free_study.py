@@ -81,15 +81,21 @@ def ground(sim: FreeSim, run: FreeRun) -> dict:
             "mu_used_max": float((tang[push] / g[push, 2]).max()) if push.any() else 0.0,
             "yaw_moment_peak_Nm": float(np.abs(run.foot_moment[w][s, i, 2]).max()),
         }
-    duration = (w.stop - w.start) * sim.dt
-    impulse = float(run.grf[w][:, :, 2].sum() * sim.dt)
+    impulse, share = _feet_impulse(sim, run, w, bw)
     return {
         "body_weight_N": bw,
         "mu": sim.mu,
         "feet": feet,
         "vertical_impulse_N_s": impulse,
-        "vertical_impulse_over_mgT": impulse / (bw * duration),
+        "vertical_impulse_over_mgT": share,
     }
+
+
+def _feet_impulse(sim: FreeSim, run: FreeRun, w: slice, bw: float) -> tuple[float, float]:
+    """Both feet's vertical impulse over the steps ``w`` (N s), and over m g times their span."""
+    impulse = float(run.grf[w][:, :, 2].sum() * sim.dt)
+    duration = (w.stop - w.start) * sim.dt
+    return impulse, impulse / (bw * duration)
 
 
 #: Contact gaps shorter than this share of the period join their bouts (a sole that chatters
@@ -225,23 +231,29 @@ def strides_kept(run: FreeRun, n_period: int) -> int:
 
 def by_period(sim: FreeSim, run) -> list[dict]:
     """Each whole period of a run: the feet's vertical impulse over m g T and the mean speed."""
-    n = sim.rail.n_period
-    mgt = body_weight(sim) * n * sim.dt
+    n, bw = sim.rail.n_period, body_weight(sim)
     out = []
     for k in range(len(run.t) // n):
         w = slice(k * n, (k + 1) * n)
         out.append(
             {
                 "period": k + 1,
-                "feet_impulse_over_mgT": float(run.grf[w][:, :, 2].sum() * sim.dt / mgt),
+                "feet_impulse_over_mgT": _feet_impulse(sim, run, w, bw)[1],
                 "speed_m_s": float(np.linalg.norm(run.com_vel[w][:, :2].mean(axis=0))),
             }
         )
     return out
 
 
-#: Periods of the longer run that shows whether a gait's measured period has settled.
+#: Periods of the longer run that shows whether a gait's measured period has settled, and
+#: how far (share of m g T) the feet's impulse may move from the measured period's to its last.
 SETTLE_PERIODS = 20
+SETTLE_TOL = 0.01
+
+
+def has_moved(settled_rec: dict, measured_share: float) -> bool:
+    """Whether a :func:`settled` run's feet carry another share of m g T than the measured one."""
+    return abs(settled_rec["feet_impulse_over_mgT"] - measured_share) > SETTLE_TOL
 
 
 def settled(sim: FreeSim, params: GaitParams, periods: int = SETTLE_PERIODS) -> dict:

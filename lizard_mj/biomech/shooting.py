@@ -80,8 +80,8 @@ class StrideMap:
         ctrl = np.zeros((n, m.nu))
         ctrl[:, : rm.nu] = lay.servo_inputs(plan.q, plan.qd)[(k0 + np.arange(n)) % n]
         self.ctrl = ctrl
-        xy = {m.jnt_qposadr[m.joint(j).id] for j in ("root_x", "root_y")}
-        self.q_keep = np.array([i for i in range(m.nq) if i not in xy])
+        self.q_xy = np.array([m.jnt_qposadr[m.joint(j).id] for j in ("root_x", "root_y")])
+        self.q_keep = np.setdiff1d(np.arange(m.nq), self.q_xy)
         self.nz = len(self.q_keep) + m.nv
         # scaled units (z = scale * x): positions as they are (m, rad), velocities times the
         # period (the distance they carry a coordinate in one period)
@@ -111,8 +111,7 @@ class StrideMap:
         qpos = np.zeros(m.nq)
         qpos[self.q_keep] = z[: len(self.q_keep)]
         if xy is not None:
-            keep = set(self.q_keep.tolist())
-            qpos[[i for i in range(m.nq) if i not in keep]] = xy
+            qpos[self.q_xy] = xy
         return qpos, z[len(self.q_keep) :].copy()
 
     def __call__(self, zs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -271,24 +270,25 @@ SCAN = {
 
 
 def scan(
-    sim: FreeSim,
-    params: GaitParams,
-    scales=SCAN["scales"],
-    periods: int = SCAN["periods"],
-) -> tuple[list[dict], dict[float, np.ndarray]]:
-    """Forward runs of ``params`` with the residual servos at each scale, from the rail's state.
+    smap: StrideMap, scales=SCAN["scales"], periods: int = SCAN["periods"]
+) -> tuple[list[dict], dict[float, np.ndarray], dict[float, list[dict]]]:
+    """Forward runs of the map's gait with the residual servos at each scale, from the rail's state.
 
     Returns a row a scale (fell, periods up, strides kept, the state's change over the last
     whole period, and for a run that stays up its residuals against the Hicks thresholds
-    and the feet's vertical impulse) and each standing run's state at its last period's start.
+    and the feet's vertical impulse), each standing run's state at its last period's start,
+    and each run period by period (:func:`~.free_study.by_period`) up to the period it fell in.
     """
+    sim, params = smap.sim, smap.params
     n = sim.rail.n_period
-    base = StrideMap(sim, params)
-    rows, states = [], {}
+    rows, states, series = [], {}, {}
     for s in scales:
         run = sim.run(params, residual_scale=s, periods=periods)
-        smap = base.at_scale(s)
         starts = [smap.z_of(run.qpos[k], run.qvel[k]) for k in range(0, len(run.t), n)]
+        # the whole periods before the one it fell in, if it fell
+        series[s] = free_study.by_period(sim, run)[
+            : None if run.fell_at is None else run.fell_at // n
+        ]
         row = {
             "residual_scale": s,
             "fell": run.fell_at is not None,
@@ -307,12 +307,12 @@ def scan(
             row["vertical_force_peak_bw"] = res["vertical_force_bw"]["peak"]
             row["feet_impulse_over_mgT"] = gr["vertical_impulse_over_mgT"]
             row["residual_impulse_over_mgT"] = res["vertical_impulse_over_mgT"]
-            row["speed_m_s"] = free_study.measure(sim, run)["speed_m_s"]
-            last = free_study.by_period(sim, run)[-2:]
+            last = series[s][-2:]  # the last period's speed is the measured one's
+            row["speed_m_s"] = last[1]["speed_m_s"]
             row["speed_change_last_period_m_s"] = last[1]["speed_m_s"] - last[0]["speed_m_s"]
             states[s] = starts[-1]
         rows.append(row)
-    return rows, states
+    return rows, states, series
 
 
 def smoothness(
@@ -359,6 +359,27 @@ def _top(mult: np.ndarray, k: int = 4) -> list[float]:
     return [float(v) for v in np.abs(mult[:k])]
 
 
+def _search_window(sim: FreeSim, params: GaitParams, aided: list[dict]) -> dict:
+    """The search's own measured period (residuals x 1, the simulator's periods).
+
+    A run of fewer periods is the first periods of the scan's, bit for bit (one rollout a
+    period from the same state): read from ``aided`` where it reaches that far.
+    """
+    n = sim.periods
+    if n > len(aided):
+        run = sim.run(params, residual_scale=1.0)
+        if run.fell_at is not None:
+            return {"periods": n, "fell": True}
+        aided = free_study.by_period(sim, run)
+    last = aided[n - 1]
+    return {
+        "periods": n,
+        "fell": False,
+        "feet_impulse_over_mgT": last["feet_impulse_over_mgT"],
+        "speed_m_s": last["speed_m_s"],
+    }
+
+
 def study(sim: FreeSim, params: GaitParams, progress=None) -> dict:
     """The stride map of one gait: :func:`scan`, the least help, shooting toward none.
 
@@ -366,15 +387,12 @@ def study(sim: FreeSim, params: GaitParams, progress=None) -> dict:
     """
     t0 = time.perf_counter()
     say = progress or (lambda text: None)
-    rows, states = scan(sim, params)
+    base = StrideMap(sim, params)
+    rows, states, series = scan(base)
     say(f"scan: {len(rows)} scales")
-    aided = free_study.by_period(sim, sim.run(params, residual_scale=1.0, periods=SCAN["periods"]))
-    run = sim.run(params, residual_scale=1.0)  # the search's own run (the config's periods)
-    window = {"periods": sim.periods, "fell": run.fell_at is not None}
-    if run.fell_at is None:
-        window["feet_impulse_over_mgT"] = free_study.ground(sim, run)["vertical_impulse_over_mgT"]
-        window["speed_m_s"] = free_study.measure(sim, run)["speed_m_s"]
     full = next((r for r in rows if r["residual_scale"] == 1.0 and not r["fell"]), None)
+    aided = series.get(1.0, [])  # the scan's own run, residuals x 1
+    window = _search_window(sim, params, aided)
     steady = [
         r["residual_scale"]
         for r in rows
@@ -398,7 +416,7 @@ def study(sim: FreeSim, params: GaitParams, progress=None) -> dict:
         return out
     least = min(steady)
     out["least_help_scale"] = least
-    smap = StrideMap(sim, params, least)
+    smap = base.at_scale(least)
     z, cl, jac = newton(smap, states[least])
     out["newton_least_help"] = {
         "closure_history": cl,

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from lizard_mj import defaults
+from lizard_mj.biomech.gait import GaitConfig
 from lizard_mj.cli.argtypes import integer, number, seed
 from lizard_mj.cli.common import command_line
 from lizard_mj.cli.help_text import HELP_OPTIMIZE
@@ -115,7 +116,7 @@ def add_parsers(sub) -> None:
         type=integer("--periods", 2, 1000),
         default=None,
         help="--trunk free: stride periods each candidate runs from the rail's state, the "
-        "last measured (2-1000; default 4, the rail's)",
+        f"last measured (2-1000; default {GaitConfig().periods}, the rail's)",
     )
     o.add_argument(
         "--mu",
