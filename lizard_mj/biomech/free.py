@@ -13,7 +13,10 @@ paper's family on it:
 * the run starts on the rail model's periodic state of the same gait (its last period's
   first step), the held DOFs at their rail values;
 * the residual servos (and the GRM servo) act at ``residual_scale`` times their gains: 1 is
-  close to the rail, 0 takes them away and the yaw too is left to the body and the feet.
+  close to the rail, 0 takes them away and the yaw too is left to the body and the feet;
+* :attr:`FreeSim.stance` (:class:`~.compliant.Stance`) can make the planned stance compliant
+  (a share of the leg servos' gains) and pressed (the toe planned below the floor); then each
+  contact phase of the plan is its own rollout.
 
 A run that tips the trunk past :data:`~lizard_mj.defaults.FREE_FALL_TILT_DEG` in roll or
 pitch, or puts a trunk segment on the ground (or an end of one below it), has fallen; it stops
@@ -22,6 +25,7 @@ there.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -31,6 +35,7 @@ import numpy as np
 from mujoco import rollout
 
 from lizard_mj import defaults
+from lizard_mj.biomech.compliant import Stance, set_phase_gains
 from lizard_mj.biomech.gait import GaitConfig, GaitParams
 from lizard_mj.biomech.inertias import weld_stance_inertia
 from lizard_mj.biomech.mechanics import servo_share
@@ -69,7 +74,8 @@ class FreeRun:
     head, the root body's origin; world frame); ``axes`` (n, 2, 3) root_roll's and
     root_pitch's axes;
     ``fell_at`` the step the run fell at (None: it did not); ``window`` the last whole period
-    run (or what there is of it).
+    run (or what there is of it); ``gain_scale`` (n, nu) each step's share of every servo's
+    gains where a compliant stance (:class:`~.compliant.Stance`) changed them, else None.
     """
 
     params: GaitParams
@@ -92,6 +98,7 @@ class FreeRun:
     fall_reason: str = ""
     warnings: dict[str, int] = field(default_factory=dict)
     wall_s: float = 0.0
+    gain_scale: np.ndarray | None = None
 
 
 class FreeSim:
@@ -184,6 +191,13 @@ class FreeSim:
         ):
             raise LizardInputError("the free model's servos must each drive a joint, gear 1")
         self._act_dof = m.jnt_dofadr[m.actuator_trnid[:, 0]]
+        self._hind_act = [
+            np.array([a for a in range(nu) if m.actuator(a).name.startswith(f"hind_{s}_")])
+            for s in SIDES
+        ]
+        #: The hind legs' stance set-up of the runs (:class:`~.compliant.Stance`; the default:
+        #: braced, the toe planned on the floor).
+        self.stance = Stance()
 
     @property
     def dt(self) -> float:
@@ -220,7 +234,7 @@ class FreeSim:
         rail's run stops at ``k0``: the steps before it are those of its whole run, bit for bit.
         """
         params.validate()
-        plan = self.rail.plan(params)
+        plan = self.rail.plan(params, self.stance.validate().depth_m)
         k0 = self.rail.window.start
         start = self.rail.forward(plan, k0 + 1).start[k0]
         nq, nv = self.rail.model.nq, self.rail.model.nv
@@ -278,26 +292,48 @@ class FreeSim:
         states = np.empty((nstep, len(state0)))
         sensor = np.empty((nstep, m.nsensordata))
         fell, reason, n = None, "", nstep
+        soft = self.stance.validate().stiffness < 1.0
+        scale = np.ones((nstep, m.nu)) if soft else None
+        base = (m.actuator_gainprm[:, 0].copy(), m.actuator_biasprm[:, 1:3].copy())
         for c0 in range(0, nstep, n_period):
             c1 = min(c0 + n_period, nstep)
-            start = state0 if c0 == 0 else states[c0 - 1]
-            rollout.rollout(
-                [m],
-                [d],
-                start[None],
-                ctrl[None, c0:c1],
-                control_spec=CTRL,
-                nstep=c1 - c0,
-                state=states[None, c0:c1],
-                sensordata=sensor[None, c0:c1],
-            )
-            fell, reason = self._fall(states[c0:c1], sensor[c0:c1])
+            # a compliant stance: a rollout from each switch of the planned stance to the next
+            cuts = [c0, c1]
+            if soft:
+                flags = plan.stance[(k0 + np.arange(c0, c1)) % n_period]
+                moved = np.flatnonzero((flags[1:] != flags[:-1]).any(axis=1)) + 1
+                cuts = [c0, *(c0 + moved).tolist(), c1]
+            for a, b in itertools.pairwise(cuts):
+                warm = None
+                if soft:
+                    flags = plan.stance[(k0 + a) % n_period]
+                    set_phase_gains(m, base, self._hind_act, flags, self.stance, scale[a:b])
+                    # the solver goes on warm across a switch within a period
+                    warm = d.qacc_warmstart[None].copy() if a > c0 else None
+                start = state0 if a == 0 else states[a - 1]
+                rollout.rollout(
+                    [m],
+                    [d],
+                    start[None],
+                    ctrl[None, a:b],
+                    control_spec=CTRL,
+                    nstep=b - a,
+                    state=states[None, a:b],
+                    sensordata=sensor[None, a:b],
+                    initial_warmstart=warm,
+                )
+                fell, reason = self._fall(states[a:b], sensor[a:b])
+                if fell is not None:
+                    fell += a
+                    n = fell + 1
+                    break
             if fell is not None:
-                fell += c0
-                n = fell + 1
                 break
+        if soft:
+            m.actuator_gainprm[:, 0], m.actuator_biasprm[:, 1:3] = base
+            scale = scale[:n]
         return self._record(
-            params, residual_scale, state0, states[:n], sensor[:n], fell, reason, t0
+            params, residual_scale, state0, states[:n], sensor[:n], fell, reason, t0, scale
         )
 
     def _fall(self, states: np.ndarray, sensor: np.ndarray) -> tuple[int | None, str]:
@@ -315,15 +351,20 @@ class FreeSim:
         first = [(int(np.argmax(hit)), why) for hit, why in checks if hit.any()]
         return min(first) if first else (None, "")
 
-    def _record(self, params, scale, state0, states, sensor, fell, reason, t0) -> FreeRun:
-        """A :class:`FreeRun` from a rollout's states (after each step) and sensors."""
+    def _record(
+        self, params, scale, state0, states, sensor, fell, reason, t0, gain_scale=None
+    ) -> FreeRun:
+        """A :class:`FreeRun` from a rollout's states (after each step) and sensors.
+
+        ``gain_scale`` (n, nu): each step's share of every servo's gains (a compliant stance).
+        """
         m = self.model
         n = len(states)
         start = np.concatenate([state0[None], states[:-1]])
         qpos = start[:, 1 : 1 + m.nq]
         qvel = start[:, 1 + m.nq : 1 + m.nq + m.nv]
         after = states[:, 1 + m.nq : 1 + m.nq + m.nv]
-        act = sensor[:, self._act_sensor] - self.implicit_share(qvel, after)
+        act = sensor[:, self._act_sensor] - self.implicit_share(qvel, after, gain_scale)
         toe = np.stack([self._sensor(sensor, f"hind_{s}_toe") for s in SIDES], axis=1)
         grf = np.zeros((n, 2, 3))
         moment = np.zeros((n, 2, 3))
@@ -360,11 +401,14 @@ class FreeSim:
             window=slice(max(0, n - self.rail.n_period), n),
             fell_at=fell,
             fall_reason=reason,
+            gain_scale=gain_scale,
             warnings=warning_counts([self.data]),
             wall_s=time.perf_counter() - t0,
         )
 
-    def implicit_share(self, qvel: np.ndarray, qvel_after: np.ndarray) -> np.ndarray:
+    def implicit_share(
+        self, qvel: np.ndarray, qvel_after: np.ndarray, gain_scale: np.ndarray | None = None
+    ) -> np.ndarray:
         """What the integrator takes off each servo's start force over a step (N m), (n, nu).
 
         As the rail's :meth:`~lizard_mj.biomech.mechanics.Mechanics.implicit_share`, with the
@@ -378,12 +422,16 @@ class FreeSim:
         Args:
             qvel: Velocities at the steps' start (n, nv).
             qvel_after: Velocities at their end (n, nv).
+            gain_scale: Each step's share of every servo's gains (n, nu), where the run
+                changed them (a compliant stance); the model's gains as they are when None.
         """
         m = self.model
         h = float(m.opt.timestep)
         lv = qvel[:, self._act_dof]
         la = (qvel_after[:, self._act_dof] - lv) / h
         kp, kv = -m.actuator_biasprm[:, 1], -m.actuator_biasprm[:, 2]
+        if gain_scale is not None:
+            kp, kv = kp * gain_scale, kv * gain_scale
         return servo_share(self.rail.integrator, kp, kv, lv, la, h)
 
     def _sensor(self, sensor: np.ndarray, name: str) -> np.ndarray:

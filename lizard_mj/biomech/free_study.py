@@ -309,6 +309,7 @@ def run_free_gait(
             "start": "the rail model's periodic state of the same gait",
             "ground": {**defaults.FREE_GROUND, "mu": sim.mu, "timeconst_s": sim.contact_timeconst},
             "fall_tilt_deg": defaults.FREE_FALL_TILT_DEG,
+            "stance": sim.stance.as_dict(),
         },
         "versions": versions(),
         "command": command if command is not None else sys.argv,

@@ -141,6 +141,7 @@ def make_plan(
     n: int,
     hind_foot_len: float,
     memo: dict | None = None,
+    stance_depth: float = 0.0,
 ) -> Plan:
     """Kinematic plan of one period of ``n`` steps; raises on a joint driven past its range.
 
@@ -159,6 +160,9 @@ def make_plan(
             one's (the same angles on every hinge from the root to their tibias: a Fig 13
             search varies the hind legs only) reuses their ankle angles; the same numbers
             as computing them again.
+        stance_depth: How far below the ground the stance ankle puts the toe (m, >= 0):
+            0 is the paper's (the toe on the ground); the free trunk's compliant stance
+            (:class:`~lizard_mj.biomech.free.Stance`) presses it in.
     """
     t = dt * np.arange(n)
     m.body_pos[layout.root][2] = layout.root_z0
@@ -166,7 +170,7 @@ def make_plan(
     if memo is not None:
         # everything but the tail's motion sets the legs' frames, so the ankles and stance
         legs = (replace(params, tail_amplitude=0.0, tail_phase=0.0), cfg.period)
-        key = (legs, cfg.pelvis_amplitude, cfg.hind_ankle_angle, dt, n, hind_foot_len)
+        key = (legs, cfg.pelvis_amplitude, cfg.hind_ankle_angle, dt, n, hind_foot_len, stance_depth)
         if memo.get("key") == key:
             q, qd = memo["q"].copy(), memo["qd"].copy()
             tail = layout.hinge_names.index("tail")
@@ -213,7 +217,8 @@ def make_plan(
         if limb == "hind":
             i = SIDES.index(side)
             za = ankle[(limb, side)][:, 2] - body_z
-            s = np.clip((za - ground) / lh, -1.0, 1.0)
+            below = ground - stance_depth if stance_depth else ground
+            s = np.clip((za - below) / lh, -1.0, 1.0)
             theta = math.pi - np.arcsin(s)
             k = stance[:, i]
             R_abs[k] = heading @ _ry(theta[k])

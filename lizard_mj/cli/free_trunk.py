@@ -15,12 +15,18 @@ from lizard_mj.errors import LizardInputError
 def gait_free(args, params, morph, cfg) -> int:
     """``lizard-mj gait --trunk free``."""
     from lizard_mj.biomech import free, free_study
+    from lizard_mj.biomech.compliant import Stance
 
     if not (0.0 <= args.residuals <= 1.0):
         raise LizardInputError(f"--residuals must be in [0, 1], got {args.residuals:g}")
     if args.grm_at != "root":
         raise LizardInputError("--trunk free takes the GRM at the root (--grm-at root)")
     sim = free.FreeSim(morph, cfg, integrator=args.integrator, timestep=args.timestep, mu=args.mu)
+    base = Stance()
+    sim.stance = Stance(
+        stiffness=base.stiffness if args.stance_stiffness is None else args.stance_stiffness,
+        depth_m=base.depth_m if args.stance_depth is None else args.stance_depth,
+    ).validate()
     rec = free_study.run_free_gait(
         params,
         preset=args.preset,
@@ -36,6 +42,11 @@ def gait_free(args, params, morph, cfg) -> int:
         r, g, u = rec["residuals"], rec["ground"], rec["without_residuals"]
         print(
             f"gait: {args.preset or args.params} on the free trunk, residuals x{args.residuals:g}"
+            + (
+                ""
+                if sim.stance == base
+                else f", stance stiffness {sim.stance.stiffness:g}, depth {sim.stance.depth_m:g} m"
+            )
         )
         print(study.table5(rec))
         print(

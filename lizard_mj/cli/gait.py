@@ -8,7 +8,14 @@ from pathlib import Path
 from lizard_mj.cli.argtypes import integer, number
 from lizard_mj.cli.common import add_gait_source, command_line, gait_params
 from lizard_mj.cli.options import PERIOD_RANGE, T, add_model, add_period
-from lizard_mj.defaults import FREE_FALL_TILT_DEG, FREE_GROUND, FREE_RESIDUAL_SCALE, INTEGRATORS
+from lizard_mj.defaults import (
+    FREE_FALL_TILT_DEG,
+    FREE_GROUND,
+    FREE_RESIDUAL_SCALE,
+    FREE_STANCE_BOUNDS,
+    INTEGRATORS,
+)
+from lizard_mj.errors import LizardInputError
 
 HELP_GAIT = f"""\
 Biomechanical model (paper sections 3-4, appendix A2): 15 bodies, 33 DOFs, run forward in
@@ -93,6 +100,23 @@ def add_parsers(sub) -> None:
         help="--trunk free: the residual servos' gains, times the servos' own (0 to 1; "
         "default %(default)s)",
     )
+    lo, hi = FREE_STANCE_BOUNDS["stiffness"]
+    g.add_argument(
+        "--stance-stiffness",
+        type=number("--stance-stiffness"),
+        default=None,
+        metavar="SHARE",
+        help=f"--trunk free: the share of their gains the hind legs' servos keep in their "
+        f"planned stance ({lo:g} to {hi:g}, dimensionless; default 1, braced)",
+    )
+    g.add_argument(
+        "--stance-depth",
+        type=number("--stance-depth"),
+        default=None,
+        metavar="M",
+        help="--trunk free: how far below the floor the stance ankle plans the toe (m, 0 to "
+        f"{FREE_STANCE_BOUNDS['depth_m'][1]:g}; default 0, on the floor)",
+    )
     g.add_argument("--no-figures", action="store_true", help="write no figures")
     g.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
@@ -109,6 +133,9 @@ def cmd_gait(args) -> int:
         periods=args.periods, yaw_hold=args.yaw_hold, stance=args.stance
     ).validate()
     out = args.out
+    for flag in ("stance_stiffness", "stance_depth"):  # ignored on the rail: refused instead
+        if args.trunk == "rail" and getattr(args, flag) is not None:
+            raise LizardInputError(f"--{flag.replace('_', '-')}: for --trunk free only")
     if args.trunk == "free":
         from lizard_mj.cli.free_trunk import gait_free
 

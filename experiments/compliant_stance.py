@@ -1,0 +1,268 @@
+"""The free lizard with no residual servo: a compliant stance, and a search for a stride.
+
+Reads a finished ``lizard-mj optimize --trunk free --out DIR`` (its optimum is the start),
+shows where the weight goes in its planned stance (the toe's height and the feet's force),
+runs :func:`lizard_mj.biomech.compliant.search` (CMA-ES over Table 4 and the hind legs'
+stance stiffness and depth, every candidate with the residual servos taken away), and runs
+the best gait longer with and without its stance. Writes one page (``--doc``) and the
+records (``--json``); every number on the page is from this run.
+
+Usage: python experiments/compliant_stance.py --optimum DIR [--budget N] [--periods N]
+       [--check-periods N] [--doc FILE] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from lizard_mj.biomech import compliant, free_study
+from lizard_mj.biomech.compliant import Stance
+from lizard_mj.biomech.free import FreeSim
+from lizard_mj.biomech.gait import GaitParams
+from lizard_mj.biomech.model import compile_model
+from lizard_mj.biomech.optimize import param_bounds
+from lizard_mj.errors import LizardInputError
+from lizard_mj.jsonfile import read_json
+from lizard_mj.mjutil import quiet_mujoco
+from lizard_mj.outputs import write_atomic
+from lizard_mj.records import versions
+
+#: The stance the search starts from: a tenth of the braced gains, the toe 0.1 mm in.
+START = Stance(stiffness=0.1, depth_m=1e-4)
+
+
+def _f(v, digits: int = 3) -> str:
+    return "n/a" if v is None or not math.isfinite(v) else f"{v:.{digits}g}"
+
+
+def skim(sim: FreeSim, params: GaitParams) -> dict:
+    """The search's optimum, residuals x 1, last period: the planned-stance toe and its force."""
+    run = sim.run(params, residual_scale=1.0)
+    plan, k0, _, _ = sim.start_state(params)
+    w, n = run.window, sim.rail.n_period
+    planned = plan.stance[(k0 + np.arange(w.start, w.stop)) % n]
+    out = {}
+    for i, side in enumerate(("left", "right")):
+        s = planned[:, i]
+        toe = run.toe[w][s, i, 2]
+        touch = run.stance[w][s, i]
+        out[side] = {
+            "planned_stance_share": float(s.mean()),
+            "touching_share_of_planned": float(touch.mean()),
+            "toe_height_median_mm": float(np.median(toe) * 1e3),
+            "toe_height_max_mm": float(toe.max() * 1e3),
+        }
+    out["rows"] = compliant.period_rows(sim, run)[-1:]
+    return out
+
+
+def row_table(rows: list[dict]) -> list[str]:
+    """Markdown rows, a period each."""
+    out = [
+        "| period | feet's impulse / m g T | speed (m/s) | trunk height range (mm) | roll / "
+        "pitch range (deg) | contact share | Fz max (BW) | Eq 21 (N^2 m^2) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        out.append(
+            f"| {r['period']} | {_f(r['feet_impulse_over_mgT'])} | {_f(r['speed_m_s'])} | "
+            f"{_f(r['height_range_mm'])} | {_f(r['roll_range_deg'], 2)} / "
+            f"{_f(r['pitch_range_deg'], 2)} | {_f(r['contact_share'], 2)} | "
+            f"{_f(r['fz_max_bw'])} | {_f(r['cost_eq21'])} |"
+        )
+    return out
+
+
+def run_summary(sim: FreeSim, params: GaitParams, stance: Stance, periods: int) -> dict:
+    """An unaided run of ``periods``: how long it stays up, strides kept, its period rows."""
+    run = compliant.unaided_run(sim, params, stance, periods)
+    n = sim.rail.n_period
+    return {
+        "stance": stance.as_dict(),
+        "periods_run": periods,
+        "periods_up": len(run.t) / n,
+        "fell": run.fell_at is not None,
+        "fall_reason": run.fall_reason,
+        "strides_kept": free_study.strides_kept(run, n),
+        "rows": compliant.period_rows(sim, run),
+        "warnings": run.warnings,
+    }
+
+
+def verdict(longer: dict, braced: dict) -> str:
+    """What the compliant stance's longer run says, from its numbers."""
+    rows = longer["rows"]
+    if not rows:
+        return (
+            f"* The search's best gait falls within its first period with no residual servo "
+            f"(the braced stance: up {_f(braced['periods_up'])} periods)."
+        )
+    share = float(np.mean([r["contact_share"] for r in rows]))
+    peak = max(r["fz_max_bw"] for r in rows)
+    speeds = [r["speed_m_s"] for r in rows]
+    gain = "longer than" if longer["periods_up"] > braced["periods_up"] else "no longer than"
+    return (
+        f"* With the compliant, pressed stance the search's gait runs "
+        f"{_f(longer['periods_up'])} periods with no residual servo at all, {gain} the same gait "
+        f"braced ({_f(braced['periods_up'])}). It is not yet a lizard's stance: the feet touch "
+        f"the floor {_f(share, 2)} of the time (mean of its periods), their largest force is "
+        f"{_f(peak)} body weights, and its speed goes from {_f(speeds[0])} to {_f(speeds[-1])} "
+        "m/s. The open-loop servos give no steady stride here; what would: a score that prices "
+        "the contact's share and its peaks, or a feedback through the stance legs whose torque "
+        "counts in Eq 21."
+    )
+
+
+def page(rec: dict, command: str) -> str:
+    sk, res = rec["skim"], rec["search"]
+    longer, braced = rec["best_unaided"], rec["best_braced"]
+    start = rec["start_unaided"]
+    st = res["stance"]
+    left = sk["left"]
+    ok = [r for r in longer["rows"] if abs(r["feet_impulse_over_mgT"] - 1) <= 0.2]
+    lines = [
+        "# The free lizard with no residual servo: a compliant stance",
+        "",
+        f"Written by `{command}`; every number below is from that run (its wall time "
+        f"{rec['wall_s']:.0f} s). Tools: `lizard_mj.biomech.compliant`.",
+        "",
+        "## Where the weight goes in the planned stance",
+        "",
+        f"The start is the optimum of `{' '.join(rec['optimum_command'])}`. Run with its "
+        "residual servos (x 1), over its last period the plan has the left foot in stance "
+        f"{_f(100 * left['planned_stance_share'])} % of the time; in that stance the toe "
+        f"stands {_f(left['toe_height_median_mm'])} mm above the floor (median; at most "
+        f"{_f(left['toe_height_max_mm'])} mm) and touches it "
+        f"{_f(100 * left['touching_share_of_planned'])} % of the planned stance. The plan "
+        "puts the toe on the floor and the braced servos hold it there, so the foot skims "
+        "the floor with no force: the feet carry the weight by the impacts of their "
+        f"touch-downs (Fz max {_f(sk['rows'][0]['fz_max_bw'])} BW, contact share "
+        f"{_f(sk['rows'][0]['contact_share'], 2)}). Taken away the residual servos, it stays "
+        f"up {_f(start['periods_up'])} periods ({start['fall_reason'] or 'up'}), "
+        f"{start['strides_kept']} strides kept.",
+        "",
+        "## A compliant, pressed stance",
+        "",
+        "`lizard_mj.biomech.compliant.Stance`: while the plan has a foot in stance its leg's "
+        "servos keep a share of their gains (`stiffness`) and the stance ankle plans the toe "
+        "`depth_m` below the floor. The search: CMA-ES over the nine Table 4 parameters, "
+        "log10 of the stiffness and the depth, every candidate run with no residual servo for "
+        f"{res['settings']['periods']} periods from the rail's state and scored (module "
+        "docstring of `lizard_mj.biomech.compliant`) on the periods it stays up and, period "
+        "by period, the feet's impulse against m g T, the speed against 4 m/s, and the "
+        f"trunk's height and tilt ranges; {res['evaluations']} evaluations, "
+        f"{res['wall_s']:.0f} s, seed {res['settings']['seed']}, from stiffness "
+        f"{rec['start_stance']['stiffness']:g} and depth "
+        f"{1e3 * rec['start_stance']['depth_m']:g} mm.",
+        "",
+        f"Its best: stiffness {_f(st['stiffness'])} of the braced gains, the toe "
+        f"{_f(st['depth_m'] * 1e3)} mm into the floor, score {_f(res['best']['score'])}. Run "
+        f"{longer['periods_run']} periods with no residual servo it stays up "
+        f"{_f(longer['periods_up'])} periods ({longer['fall_reason'] or 'to the end'}) and "
+        f"keeps {longer['strides_kept']} strides; in {len(ok)} of its "
+        f"{len(longer['rows'])} whole periods the feet carry m g T within 20 %. Period by "
+        "period:",
+        "",
+        *row_table(longer["rows"]),
+        "",
+        f"The same gait with the braced stance (stiffness 1, toe on the floor): up "
+        f"{_f(braced['periods_up'])} periods ({braced['fall_reason'] or 'to the end'}), "
+        f"{braced['strides_kept']} strides kept.",
+        "",
+        "## What this says",
+        "",
+        "* The plan's stance carries no weight on the free trunk: the toe is planned on the "
+        "floor and held there, so force comes only from the touch-downs' impacts. With the "
+        "residual servos taken away that gait falls within a few periods.",
+        verdict(longer, braced),
+        "",
+        f"The gait: {json.dumps(res['params'].as_dict())}; its stance: {json.dumps(st)}.",
+        "",
+        "Versions: " + ", ".join(f"{k} {v}" for k, v in rec["versions"].items()) + ".",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--optimum", type=Path, required=True, help="an optimize --trunk free folder")
+    ap.add_argument(
+        "--budget",
+        type=int,
+        default=compliant.UNAIDED_SEARCH["budget"],
+        help="CMA-ES evaluations (default %(default)s)",
+    )
+    ap.add_argument(
+        "--periods",
+        type=int,
+        default=compliant.UNAIDED_SEARCH["periods"],
+        help="periods a candidate runs, scored (default %(default)s)",
+    )
+    ap.add_argument(
+        "--check-periods",
+        type=int,
+        default=30,
+        help="periods the best gait runs afterwards (default %(default)s)",
+    )
+    ap.add_argument("--doc", type=Path, default=None, help="write this markdown file")
+    ap.add_argument("--json", type=Path, default=None, help="write the records here")
+    a = ap.parse_args()
+    try:
+        if a.budget < 1 or not 2 <= a.periods <= 1000 or not 2 <= a.check_periods <= 1000:
+            raise LizardInputError("budget must be >= 1 and periods in [2, 1000]")
+        best = read_json(a.optimum / "optimum.json", "the optimum")
+        if best.get("trunk") != "free":
+            raise LizardInputError(f"{a.optimum} is not a free-trunk search")
+        params = GaitParams.from_mapping(best["params"])
+    except LizardInputError as exc:
+        print(f"compliant_stance: {exc}", file=sys.stderr)
+        sys.exit(2)
+    quiet_mujoco()
+    t0 = time.perf_counter()
+    sim = FreeSim(periods=best.get("periods"))
+    settings = {**compliant.UNAIDED_SEARCH, "budget": a.budget, "periods": a.periods}
+    rec = {"optimum": str(a.optimum), "optimum_command": best.get("command") or ["?"]}
+    rec["skim"] = skim(sim, params)
+    rec["start_unaided"] = run_summary(sim, params, Stance(), a.check_periods)
+    rec["start_stance"] = START.as_dict()
+    res = compliant.search(
+        sim,
+        params,
+        START,
+        param_bounds(compile_model()),
+        settings,
+        progress=lambda e, f: print(
+            f"{time.perf_counter() - t0:7.1f} s  {e:5d} evaluations, best score {f:.4g}", flush=True
+        ),
+    )
+    rec["search"] = res
+    rec["best_unaided"] = run_summary(sim, res["params"], res["stance"], a.check_periods)
+    rec["best_braced"] = run_summary(sim, res["params"], Stance(), a.check_periods)
+    rec["versions"] = versions()
+    rec["wall_s"] = time.perf_counter() - t0
+    res["stance"] = res["stance"].as_dict()
+    command = (
+        "python experiments/compliant_stance.py --optimum "
+        + str(a.optimum)
+        + (f" --budget {a.budget}" if a.budget != compliant.UNAIDED_SEARCH["budget"] else "")
+        + (f" --periods {a.periods}" if a.periods != compliant.UNAIDED_SEARCH["periods"] else "")
+    )
+    text = page(rec, command + (f" --doc {a.doc}" if a.doc else ""))
+    res["params"] = res["params"].as_dict()
+    if a.json:
+        write_atomic(a.json, json.dumps(rec, indent=1) + "\n")
+    if a.doc:
+        write_atomic(a.doc, text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

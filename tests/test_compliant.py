@@ -1,0 +1,182 @@
+"""The free trunk's compliant stance and the unaided search (lizard_mj.biomech.compliant)."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from lizard_mj.biomech import compliant, free_study, gait
+from lizard_mj.biomech.compliant import Stance
+from lizard_mj.biomech.free import FreeSim
+from lizard_mj.biomech.model import compile_model
+from lizard_mj.biomech.optimize import param_bounds
+from lizard_mj.biomech.sim import GaitSim
+from lizard_mj.cli import main
+from lizard_mj.errors import LizardInputError
+
+STEP = 3e-5  # T / 1000, the authors' step: a quick free run
+SOFT = Stance(stiffness=0.2, depth_m=2e-4)
+
+
+@pytest.fixture(scope="module")
+def free():
+    return FreeSim(timestep=STEP)
+
+
+@pytest.fixture(scope="module")
+def soft_run(free):
+    free.stance = SOFT
+    try:
+        return free.run(gait.preset("authors"), residual_scale=1.0, periods=2)
+    finally:
+        free.stance = Stance()
+
+
+@pytest.mark.parametrize("depth", [0.0, 3e-4])
+def test_the_stance_ankle_plans_the_toe_that_deep_below_the_floor(depth):
+    """MuJoCo's kinematics of the planned stance posture: the toe at -depth, every step."""
+    sim = GaitSim()
+    lay = sim.layout
+    plan = sim.plan(gait.preset("authors"), stance_depth=depth)
+    m = sim.model
+    d = mujoco.MjData(m)
+    m.body_pos[lay.root][2] = plan.hip_height  # the body plane: the floor at z = 0
+    for k in np.flatnonzero(plan.stance[:, 0])[::25]:
+        d.qpos[:] = 0.0
+        d.qpos[lay.hinge_qpos] = plan.q[k]
+        mujoco.mj_kinematics(m, d)
+        assert d.site_xpos[lay.toe_site[0]][2] == pytest.approx(-depth, abs=1e-12)
+
+
+def test_inverse_dynamics_reproduce_the_compliant_stance_s_servo_forces(free, soft_run):
+    """The servo gains change with the planned stance; the recorded forces are still theirs."""
+    r = soft_run
+    assert r.gain_scale is not None
+    hind = [a for a in range(free.model.nu) if free.model.actuator(a).name.startswith("hind_")]
+    assert set(np.unique(r.gain_scale[:, hind])) == {SOFT.stiffness, 1.0}
+    after = np.concatenate([r.qvel[1:], r.qvel[-1:]])
+    start_force = r.act_force + free.implicit_share(r.qvel, after, r.gain_scale)
+    m = copy.copy(free.model)
+    m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
+    d = mujoco.MjData(m)
+    dof = np.array([m.jnt_dofadr[m.actuator_trnid[a, 0]] for a in range(m.nu)])
+    touching = np.flatnonzero(r.stance[:-1].any(axis=1))
+    assert len(touching), "the feet never touched"
+    steps = [*range(50, len(r.t) - 1, 211), *touching[:: max(1, len(touching) // 20)]]
+    peak = np.abs(r.act_force).max()
+    kp, bias = m.actuator_gainprm[:, 0].copy(), m.actuator_biasprm[:, 1:3].copy()
+    for k in steps:
+        # the discrete-time inverse takes the servos' implicit part from the step's gains
+        m.actuator_gainprm[:, 0] = kp * r.gain_scale[k]
+        m.actuator_biasprm[:, 1:3] = bias * r.gain_scale[k][:, None]
+        d.qpos[:], d.qvel[:] = r.qpos[k], r.qvel[k]
+        d.qacc[:] = (r.qvel[k + 1] - r.qvel[k]) / free.dt
+        mujoco.mj_inverse(m, d)
+        fwd = np.zeros(m.nv)
+        np.add.at(fwd, dof, start_force[k])
+        assert np.abs(d.qfrc_inverse - fwd).max() < 1e-6 * peak, k
+
+
+def test_a_stance_a_hair_off_braced_runs_as_the_braced_one(free):
+    """Rollouts cut at each stance switch, the solver warm across: the same motion to 1e-6."""
+    p = gait.preset("authors")
+    braced = free.run(p, residual_scale=1.0, periods=2)
+    free.stance = Stance(stiffness=1.0 - 1e-12)
+    try:
+        cut = free.run(p, residual_scale=1.0, periods=2)
+    finally:
+        free.stance = Stance()
+    assert braced.gain_scale is None and cut.gain_scale is not None
+    span = np.ptp(braced.qpos, axis=0).max()
+    assert np.abs(cut.qpos - braced.qpos).max() < 1e-6 * span
+    # the braced gains are back after the run
+    again = free.run(p, residual_scale=1.0, periods=2)
+    np.testing.assert_array_equal(again.qpos, braced.qpos)
+
+
+@pytest.mark.parametrize(
+    "stance",
+    [
+        Stance(stiffness=0.0),
+        Stance(stiffness=1.5),
+        Stance(stiffness=math.nan),
+        Stance(depth_m=-1e-4),
+        Stance(depth_m=2e-3),
+    ],
+)
+def test_a_stance_out_of_bounds_is_refused(free, stance):
+    free.stance = stance
+    try:
+        with pytest.raises(LizardInputError, match="stance"):
+            free.run(gait.preset("authors"), residual_scale=1.0, periods=2)
+    finally:
+        free.stance = Stance()
+
+
+def test_period_rows_carry_the_by_period_numbers(free, soft_run):
+    rows = compliant.period_rows(free, soft_run)
+    ref = free_study.by_period(free, soft_run)
+    assert [r["period"] for r in rows] == [r["period"] for r in ref]
+    for a, b in zip(rows, ref, strict=True):
+        assert a["feet_impulse_over_mgT"] == pytest.approx(b["feet_impulse_over_mgT"], rel=1e-12)
+        assert a["speed_m_s"] == b["speed_m_s"]
+        assert 0.0 <= a["contact_share"] <= 1.0
+
+
+def test_the_score_counts_the_periods_missed_and_the_misses_of_each():
+    row = {
+        "feet_impulse_over_mgT": 1.0,
+        "speed_m_s": 4.0,
+        "height_range_mm": 0.0,
+        "roll_range_deg": 0.0,
+        "pitch_range_deg": 0.0,
+    }
+    assert compliant.score([row] * 3, 3.0, 3) == 0.0
+    assert compliant.score([row] * 2, 2.5, 3) == pytest.approx(0.5)
+    low = {**row, "feet_impulse_over_mgT": 0.5, "height_range_mm": 5.0}
+    assert compliant.score([low], 1.0, 1) == pytest.approx(0.25 + 1.0)
+    assert compliant.score([], 0.4, 3) > 3.0
+
+
+def test_the_unaided_search_is_deterministic_and_keeps_its_bounds(free):
+    settings = {**compliant.UNAIDED_SEARCH, "budget": 8, "popsize": 4, "periods": 2}
+    bounds = param_bounds(compile_model())
+    runs = [
+        compliant.search(free, gait.preset("authors"), Stance(0.1, 1e-4), bounds, settings)
+        for _ in range(2)
+    ]
+    assert runs[0]["x"] == runs[1]["x"]
+    assert runs[0]["evaluations"] == 8
+    st = runs[0]["stance"].validate()
+    assert 1e-3 <= st.stiffness <= 1.0 and 0.0 <= st.depth_m <= 1e-3
+    assert math.isfinite(runs[0]["best"]["score"])
+
+
+def test_gait_trunk_free_takes_the_stance_and_records_it(tmp_path, capsys):
+    out = tmp_path / "g"
+    argv = ["gait", "--preset", "authors", "--trunk", "free", "--timestep", str(STEP)]
+    argv += ["--stance-stiffness", "0.2", "--stance-depth", "2e-4", "--no-figures", "--quiet"]
+    assert main([*argv, "--out", str(out)]) == 0
+    rec = json.loads((out / "gait.json").read_text())
+    assert rec["config"]["stance"] == {"stiffness": 0.2, "depth_m": 2e-4}
+
+
+@pytest.mark.parametrize(
+    ("extra", "says"),
+    [
+        (["--stance-depth", "1e-4"], "--stance-depth: for --trunk free only"),
+        (["--trunk", "free", "--stance-stiffness", "0"], "stance stiffness must be in"),
+        (["--trunk", "free", "--stance-depth", "nan"], "--stance-depth"),
+    ],
+)
+def test_bad_stance_input_is_one_line(extra, says, tmp_path, capsys):
+    out = tmp_path / "g"
+    assert main(["gait", "--preset", "authors", "--out", str(out), "--quiet", *extra]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and says in err[0]
+    assert not out.exists()
