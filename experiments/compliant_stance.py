@@ -2,13 +2,14 @@
 
 Reads a finished ``lizard-mj optimize --trunk free --out DIR`` (its optimum is the start),
 shows where the weight goes in its planned stance (the toe's height and the feet's force),
-runs :func:`lizard_mj.biomech.compliant.search` (CMA-ES over Table 4 and the hind legs'
+runs :func:`lizard_mj.biomech.unaided_search.search` (CMA-ES over Table 4 and the hind legs'
 stance stiffness and depth, every candidate with the residual servos taken away), and runs
 the best gait longer with and without its stance. Writes one page (``--doc``) and the
 records (``--json``); every number on the page is from this run.
 
 Usage: python experiments/compliant_stance.py --optimum DIR [--budget N] [--periods N]
        [--check-periods N] [--doc FILE] [--json FILE]
+       python experiments/compliant_stance.py --from-json FILE [--doc FILE]
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lizard_mj.biomech import compliant, free_study
+from lizard_mj.biomech import free_study, unaided_search
 from lizard_mj.biomech.compliant import Stance
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.biomech.gait import GaitParams
@@ -36,6 +37,10 @@ from lizard_mj.records import versions
 
 #: The stance the search starts from: a tenth of the braced gains, the toe 0.1 mm in.
 START = Stance(stiffness=0.1, depth_m=1e-4)
+#: A planned stance in which the toe touches the floor less than this share of the time skims.
+SKIM_SHARE = 0.2
+#: Periods the best gait, and the start, run with no residual servo after the search.
+CHECK_PERIODS = 30
 
 
 def _f(v, digits: int = 3) -> str:
@@ -59,7 +64,7 @@ def skim(sim: FreeSim, params: GaitParams) -> dict:
             "toe_height_median_mm": float(np.median(toe) * 1e3),
             "toe_height_max_mm": float(toe.max() * 1e3),
         }
-    out["rows"] = compliant.period_rows(sim, run)[-1:]
+    out["rows"] = unaided_search.period_rows(sim, run)[-1:]
     return out
 
 
@@ -82,7 +87,7 @@ def row_table(rows: list[dict]) -> list[str]:
 
 def run_summary(sim: FreeSim, params: GaitParams, stance: Stance, periods: int) -> dict:
     """An unaided run of ``periods``: how long it stays up, strides kept, its period rows."""
-    run = compliant.unaided_run(sim, params, stance, periods)
+    run = unaided_search.unaided_run(sim, params, stance, periods)
     n = sim.rail.n_period
     return {
         "stance": stance.as_dict(),
@@ -91,7 +96,7 @@ def run_summary(sim: FreeSim, params: GaitParams, stance: Stance, periods: int) 
         "fell": run.fell_at is not None,
         "fall_reason": run.fall_reason,
         "strides_kept": free_study.strides_kept(run, n),
-        "rows": compliant.period_rows(sim, run),
+        "rows": unaided_search.period_rows(sim, run),
         "warnings": run.warnings,
     }
 
@@ -131,7 +136,8 @@ def page(rec: dict, command: str) -> str:
         "# The free lizard with no residual servo: a compliant stance",
         "",
         f"Written by `{command}`; every number below is from that run (its wall time "
-        f"{rec['wall_s']:.0f} s). Tools: `lizard_mj.biomech.compliant`.",
+        f"{rec['wall_s']:.0f} s). Tools: `lizard_mj.biomech.compliant` and "
+        "`lizard_mj.biomech.unaided_search`.",
         "",
         "## Where the weight goes in the planned stance",
         "",
@@ -140,13 +146,18 @@ def page(rec: dict, command: str) -> str:
         f"{_f(100 * left['planned_stance_share'])} % of the time; in that stance the toe "
         f"stands {_f(left['toe_height_median_mm'])} mm above the floor (median; at most "
         f"{_f(left['toe_height_max_mm'])} mm) and touches it "
-        f"{_f(100 * left['touching_share_of_planned'])} % of the planned stance. The plan "
-        "puts the toe on the floor and the braced servos hold it there, so the foot skims "
-        "the floor with no force: the feet carry the weight by the impacts of their "
-        f"touch-downs (Fz max {_f(sk['rows'][0]['fz_max_bw'])} BW, contact share "
+        f"{_f(100 * left['touching_share_of_planned'])} % of the planned stance"
+        + (
+            ". The plan puts the toe on the floor and the braced servos hold it there, so the "
+            "foot skims the floor with no force: the feet carry the weight by the impacts of "
+            "their touch-downs"
+            if left["touching_share_of_planned"] < SKIM_SHARE
+            else ""
+        )
+        + f" (Fz max {_f(sk['rows'][0]['fz_max_bw'])} BW, contact share "
         f"{_f(sk['rows'][0]['contact_share'], 2)}). Taken away the residual servos, it stays "
-        f"up {_f(start['periods_up'])} periods ({start['fall_reason'] or 'up'}), "
-        f"{start['strides_kept']} strides kept.",
+        f"up {_f(start['periods_up'])} of {start['periods_run']} periods "
+        f"({start['fall_reason'] or 'to the end'}), strides kept: {start['strides_kept']}.",
         "",
         "## A compliant, pressed stance",
         "",
@@ -155,18 +166,22 @@ def page(rec: dict, command: str) -> str:
         "`depth_m` below the floor. The search: CMA-ES over the nine Table 4 parameters, "
         "log10 of the stiffness and the depth, every candidate run with no residual servo for "
         f"{res['settings']['periods']} periods from the rail's state and scored (module "
-        "docstring of `lizard_mj.biomech.compliant`) on the periods it stays up and, period "
+        "docstring of `lizard_mj.biomech.unaided_search`) on the strides it keeps and, period "
         "by period, the feet's impulse against m g T, the speed against 4 m/s, and the "
-        f"trunk's height and tilt ranges; {res['evaluations']} evaluations, "
-        f"{res['wall_s']:.0f} s, seed {res['settings']['seed']}, from stiffness "
+        f"trunk's height and tilt ranges; {res['evaluations']} evaluations in "
+        f"{res['settings'].get('restarts', 1)} independent runs (seeds from "
+        f"{res['settings']['seed']}; their best scores "
+        + ", ".join(_f(v) for v in res["restart_best_scores"])
+        + f"), "
+        f"{res['wall_s']:.0f} s, from stiffness "
         f"{rec['start_stance']['stiffness']:g} and depth "
         f"{1e3 * rec['start_stance']['depth_m']:g} mm.",
         "",
         f"Its best: stiffness {_f(st['stiffness'])} of the braced gains, the toe "
         f"{_f(st['depth_m'] * 1e3)} mm into the floor, score {_f(res['best']['score'])}. Run "
         f"{longer['periods_run']} periods with no residual servo it stays up "
-        f"{_f(longer['periods_up'])} periods ({longer['fall_reason'] or 'to the end'}) and "
-        f"keeps {longer['strides_kept']} strides; in {len(ok)} of its "
+        f"{_f(longer['periods_up'])} periods ({longer['fall_reason'] or 'to the end'}), "
+        f"strides kept: {longer['strides_kept']}; in {len(ok)} of its "
         f"{len(longer['rows'])} whole periods the feet carry m g T within 20 %. Period by "
         "period:",
         "",
@@ -174,16 +189,25 @@ def page(rec: dict, command: str) -> str:
         "",
         f"The same gait with the braced stance (stiffness 1, toe on the floor): up "
         f"{_f(braced['periods_up'])} periods ({braced['fall_reason'] or 'to the end'}), "
-        f"{braced['strides_kept']} strides kept.",
+        f"strides kept: {braced['strides_kept']}.",
         "",
         "## What this says",
         "",
-        "* The plan's stance carries no weight on the free trunk: the toe is planned on the "
-        "floor and held there, so force comes only from the touch-downs' impacts. With the "
-        "residual servos taken away that gait falls within a few periods.",
+        (
+            "* The plan's stance carries no weight on the free trunk: the toe is planned on "
+            "the floor and held there, so force comes only from the touch-downs' impacts."
+            if left["touching_share_of_planned"] < SKIM_SHARE
+            else "* The start's planned stance keeps its foot on the floor."
+        )
+        + (
+            f" With the residual servos taken away it falls after {_f(start['periods_up'])} "
+            "periods."
+            if start["fell"]
+            else ""
+        ),
         verdict(longer, braced),
         "",
-        f"The gait: {json.dumps(res['params'].as_dict())}; its stance: {json.dumps(st)}.",
+        f"The gait: {json.dumps(res['params'])}; its stance: {json.dumps(st)}.",
         "",
         "Versions: " + ", ".join(f"{k} {v}" for k, v in rec["versions"].items()) + ".",
         "",
@@ -193,29 +217,48 @@ def page(rec: dict, command: str) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--optimum", type=Path, required=True, help="an optimize --trunk free folder")
+    ap.add_argument("--optimum", type=Path, help="an optimize --trunk free folder")
     ap.add_argument(
         "--budget",
         type=int,
-        default=compliant.UNAIDED_SEARCH["budget"],
+        default=unaided_search.UNAIDED_SEARCH["budget"],
         help="CMA-ES evaluations (default %(default)s)",
     )
     ap.add_argument(
         "--periods",
         type=int,
-        default=compliant.UNAIDED_SEARCH["periods"],
+        default=unaided_search.UNAIDED_SEARCH["periods"],
         help="periods a candidate runs, scored (default %(default)s)",
     )
     ap.add_argument(
         "--check-periods",
         type=int,
-        default=30,
+        default=CHECK_PERIODS,
         help="periods the best gait runs afterwards (default %(default)s)",
     )
     ap.add_argument("--doc", type=Path, default=None, help="write this markdown file")
     ap.add_argument("--json", type=Path, default=None, help="write the records here")
+    ap.add_argument(
+        "--from-json",
+        type=Path,
+        default=None,
+        help="write the page of a saved record (--json of an earlier run) without running",
+    )
     a = ap.parse_args()
+    if a.from_json is not None:
+        try:
+            rec = read_json(a.from_json, "the record")
+            text = page(rec, rec["command"] + (f" --doc {a.doc}" if a.doc else ""))
+        except (LizardInputError, KeyError) as exc:
+            print(f"compliant_stance: {a.from_json}: not a record ({exc})", file=sys.stderr)
+            sys.exit(2)
+        if a.doc:
+            write_atomic(a.doc, text)
+        print(text)
+        return
     try:
+        if a.optimum is None:
+            raise LizardInputError("--optimum DIR is needed (or --from-json FILE)")
         if a.budget < 1 or not 2 <= a.periods <= 1000 or not 2 <= a.check_periods <= 1000:
             raise LizardInputError("budget must be >= 1 and periods in [2, 1000]")
         best = read_json(a.optimum / "optimum.json", "the optimum")
@@ -228,35 +271,41 @@ def main() -> None:
     quiet_mujoco()
     t0 = time.perf_counter()
     sim = FreeSim(periods=best.get("periods"))
-    settings = {**compliant.UNAIDED_SEARCH, "budget": a.budget, "periods": a.periods}
+    settings = {**unaided_search.UNAIDED_SEARCH, "budget": a.budget, "periods": a.periods}
     rec = {"optimum": str(a.optimum), "optimum_command": best.get("command") or ["?"]}
     rec["skim"] = skim(sim, params)
     rec["start_unaided"] = run_summary(sim, params, Stance(), a.check_periods)
     rec["start_stance"] = START.as_dict()
-    res = compliant.search(
-        sim,
-        params,
-        START,
-        param_bounds(compile_model()),
-        settings,
-        progress=lambda e, f: print(
-            f"{time.perf_counter() - t0:7.1f} s  {e:5d} evaluations, best score {f:.4g}", flush=True
-        ),
-    )
+    try:
+        res = unaided_search.search(
+            sim,
+            params,
+            START,
+            param_bounds(compile_model()),
+            settings,
+            progress=lambda e, f: print(
+                f"{time.perf_counter() - t0:7.1f} s  {e:5d} evaluations, best score {f:.4g}",
+                flush=True,
+            ),
+        )
+    except LizardInputError as exc:
+        print(f"compliant_stance: {exc}", file=sys.stderr)
+        sys.exit(2)
     rec["search"] = res
     rec["best_unaided"] = run_summary(sim, res["params"], res["stance"], a.check_periods)
     rec["best_braced"] = run_summary(sim, res["params"], Stance(), a.check_periods)
     rec["versions"] = versions()
     rec["wall_s"] = time.perf_counter() - t0
-    res["stance"] = res["stance"].as_dict()
-    command = (
+    res["stance"], res["params"] = res["stance"].as_dict(), res["params"].as_dict()
+    given = unaided_search.UNAIDED_SEARCH
+    rec["command"] = (
         "python experiments/compliant_stance.py --optimum "
         + str(a.optimum)
-        + (f" --budget {a.budget}" if a.budget != compliant.UNAIDED_SEARCH["budget"] else "")
-        + (f" --periods {a.periods}" if a.periods != compliant.UNAIDED_SEARCH["periods"] else "")
+        + (f" --budget {a.budget}" if a.budget != given["budget"] else "")
+        + (f" --periods {a.periods}" if a.periods != given["periods"] else "")
+        + (f" --check-periods {a.check_periods}" if a.check_periods != CHECK_PERIODS else "")
     )
-    text = page(rec, command + (f" --doc {a.doc}" if a.doc else ""))
-    res["params"] = res["params"].as_dict()
+    text = page(rec, rec["command"] + (f" --doc {a.doc}" if a.doc else ""))
     if a.json:
         write_atomic(a.json, json.dumps(rec, indent=1) + "\n")
     if a.doc:

@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from lizard_mj.biomech import compliant, free_study, gait
+from lizard_mj.biomech import free_study, gait, unaided_search
 from lizard_mj.biomech.compliant import Stance
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.biomech.model import compile_model
@@ -119,7 +119,7 @@ def test_a_stance_out_of_bounds_is_refused(free, stance):
 
 
 def test_period_rows_carry_the_by_period_numbers(free, soft_run):
-    rows = compliant.period_rows(free, soft_run)
+    rows = unaided_search.period_rows(free, soft_run)
     ref = free_study.by_period(free, soft_run)
     assert [r["period"] for r in rows] == [r["period"] for r in ref]
     for a, b in zip(rows, ref, strict=True):
@@ -128,7 +128,7 @@ def test_period_rows_carry_the_by_period_numbers(free, soft_run):
         assert 0.0 <= a["contact_share"] <= 1.0
 
 
-def test_the_score_counts_the_periods_missed_and_the_misses_of_each():
+def test_the_score_counts_the_strides_missed_and_the_misses_of_each_period():
     row = {
         "feet_impulse_over_mgT": 1.0,
         "speed_m_s": 4.0,
@@ -136,22 +136,25 @@ def test_the_score_counts_the_periods_missed_and_the_misses_of_each():
         "roll_range_deg": 0.0,
         "pitch_range_deg": 0.0,
     }
-    assert compliant.score([row] * 3, 3.0, 3) == 0.0
-    assert compliant.score([row] * 2, 2.5, 3) == pytest.approx(0.5)
-    low = {**row, "feet_impulse_over_mgT": 0.5, "height_range_mm": 5.0}
-    assert compliant.score([low], 1.0, 1) == pytest.approx(0.25 + 1.0)
-    assert compliant.score([], 0.4, 3) > 3.0
+    assert unaided_search.score([row] * 3, 3, 3) == 0.0
+    assert unaided_search.score([row] * 2, 1, 3) == pytest.approx(2.0)
+    low = {**row, "feet_impulse_over_mgT": 0.5, "height_range_mm": 5.0, "speed_m_s": 3.0}
+    assert unaided_search.score([low], 1, 1) == pytest.approx(0.25 + 1.0 + 0.0625)
+    assert unaided_search.score([], 0, 3) > 3.0
 
 
 def test_the_unaided_search_is_deterministic_and_keeps_its_bounds(free):
-    settings = {**compliant.UNAIDED_SEARCH, "budget": 8, "popsize": 4, "periods": 2}
+    settings = {**unaided_search.UNAIDED_SEARCH, "budget": 8, "restarts": 2, "popsize": 4}
+    settings["periods"] = 2
     bounds = param_bounds(compile_model())
     runs = [
-        compliant.search(free, gait.preset("authors"), Stance(0.1, 1e-4), bounds, settings)
+        unaided_search.search(free, gait.preset("authors"), Stance(0.1, 1e-4), bounds, settings)
         for _ in range(2)
     ]
     assert runs[0]["x"] == runs[1]["x"]
     assert runs[0]["evaluations"] == 8
+    assert [h["restart"] for h in runs[0]["history"]] == [0, 1]  # a generation each
+    assert min(runs[0]["restart_best_scores"]) == runs[0]["best"]["score"]
     st = runs[0]["stance"].validate()
     assert 1e-3 <= st.stiffness <= 1.0 and 0.0 <= st.depth_m <= 1e-3
     assert math.isfinite(runs[0]["best"]["score"])
@@ -180,3 +183,11 @@ def test_bad_stance_input_is_one_line(extra, says, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and says in err[0]
     assert not out.exists()
+
+
+def test_a_budget_too_small_for_its_restarts_is_refused(free):
+    settings = {**unaided_search.UNAIDED_SEARCH, "budget": 20, "restarts": 4, "popsize": 12}
+    with pytest.raises(LizardInputError, match="budget"):
+        unaided_search.search(
+            free, gait.preset("authors"), Stance(), param_bounds(compile_model()), settings
+        )

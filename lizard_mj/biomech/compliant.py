@@ -1,33 +1,23 @@
-"""A compliant stance for the free trunk, and a search for a stride with no residual at all.
+"""A compliant stance for the free trunk: a leg spring instead of a brace, a toe pressed in.
 
 With the plan of section 3B the stance toe is planned *on* the floor and the hind legs'
 servos are braced stiff: the foot then skims the floor with no force and the weight is
 carried by the touch-downs' impacts (docs/free_trunk_compliant.md measures it). A
 :class:`Stance` changes two things while the plan has a foot in stance: the leg's servos keep
 a share of their gains (a leg spring instead of a brace) and the toe is planned a little
-below the floor (the spring's preload). :func:`search` then asks CMA-ES for a gait of the
-Table 4 family and such a stance that the lizard runs with the residual servos taken away:
-period after period its feet carry m g T at 4 m/s, its trunk level.
-
-The score of a candidate run for ``periods`` periods (it stops where it falls):
-``(periods - periods_up) + mean over its whole periods of [(J - 1)^2 + ((v - v0) / v0)^2
-+ (height range / 5 mm)^2 + (larger of roll and pitch range / 0.35 rad)^2]``, J the feet's
-vertical impulse over m g T in the period, v its speed, v0 = 4 m/s (section 3).
+below the floor (the spring's preload). :class:`~lizard_mj.biomech.free.FreeSim` runs it
+(:attr:`~lizard_mj.biomech.free.FreeSim.stance`); :mod:`.unaided_search` searches for a gait
+and a stance that run with no residual servo.
 """
 
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
-import cma
 import numpy as np
 
 from lizard_mj import defaults
-from lizard_mj.biomech.gait import GaitParams
-from lizard_mj.biomech.loads import body_weight
-from lizard_mj.biomech.model import COST_JOINTS
 from lizard_mj.errors import LizardInputError
 
 
@@ -78,179 +68,4 @@ def set_phase_gains(m, base: tuple, hind_act: list, flags, stance: Stance, scale
     scale[:] = share
 
 
-#: The unaided search: periods a candidate runs (it is scored on all of them), CMA-ES budget,
-#: population, initial step (share of each coordinate's box), seed; the score's speed target
-#: (m/s, section 3) and its scales of the trunk's height range (m) and tilt range (rad).
-UNAIDED_SEARCH = {
-    "periods": 10,
-    "budget": 600,
-    "popsize": 12,
-    "sigma0": 0.15,
-    "seed": 1,
-    "speed_m_s": 4.0,
-    "height_scale_m": 0.005,
-    "tilt_scale_rad": 0.35,
-}
-
-#: The score of a candidate that cannot run (a joint driven past its range): above any run's.
-FAIL_SCORE = 1e3
-
-
-def period_rows(sim, run) -> list[dict]:
-    """Each whole period of a free run: weight, speed, trunk, contact, Eq 21.
-
-    ``feet_impulse_over_mgT`` (the feet's vertical impulse over m g T), ``speed_m_s`` (mean
-    horizontal centre-of-mass speed), ``height_range_mm`` and ``roll_range_deg`` /
-    ``pitch_range_deg`` (the trunk's), ``contact_share`` (share of the period a hind foot
-    touches, mean of the two), ``fz_max_bw`` (the feet's largest vertical force, BW),
-    ``cost_eq21`` (mean summed squared torques of q4..q33, N^2 m^2).
-    """
-    n, bw, m = sim.rail.n_period, body_weight(sim), sim.model
-    cost = [m.actuator(j).id for j in COST_JOINTS]
-    z, roll, pitch = sim.held_q
-    rows = []
-    for k in range(len(run.t) // n):
-        w = slice(k * n, (k + 1) * n)
-        fz = run.grf[w][:, :, 2].sum(axis=1)
-        q = run.qpos[w]
-        rows.append(
-            {
-                "period": k + 1,
-                "feet_impulse_over_mgT": float(fz.sum() / (bw * n)),
-                "speed_m_s": float(np.linalg.norm(run.com_vel[w][:, :2].mean(axis=0))),
-                "height_range_mm": float(np.ptp(q[:, z]) * 1e3),
-                "roll_range_deg": float(np.degrees(np.ptp(q[:, roll]))),
-                "pitch_range_deg": float(np.degrees(np.ptp(q[:, pitch]))),
-                "contact_share": float(run.stance[w].mean()),
-                "fz_max_bw": float(fz.max() / bw),
-                "cost_eq21": float((run.act_force[w][:, cost] ** 2).sum(axis=1).mean()),
-            }
-        )
-    return rows
-
-
-def score(rows: list[dict], periods_up: float, periods: int, settings=UNAIDED_SEARCH) -> float:
-    """The unaided search's score of a run (module docstring); lower is better."""
-    v0 = settings["speed_m_s"]
-    pen = [
-        (r["feet_impulse_over_mgT"] - 1.0) ** 2
-        + ((r["speed_m_s"] - v0) / v0) ** 2
-        + (r["height_range_mm"] * 1e-3 / settings["height_scale_m"]) ** 2
-        + (
-            math.radians(max(r["roll_range_deg"], r["pitch_range_deg"]))
-            / settings["tilt_scale_rad"]
-        )
-        ** 2
-        for r in rows
-    ]
-    return (periods - min(periods_up, periods)) + (float(np.mean(pen)) if pen else FAIL_SCORE)
-
-
-def unaided_run(sim, params: GaitParams, stance: Stance, periods: int):
-    """``params`` run ``periods`` periods with no residual servo, the hind legs' ``stance``."""
-    kept = sim.stance
-    sim.stance = stance.validate()
-    try:
-        return sim.run(params, residual_scale=0.0, periods=periods)
-    finally:
-        sim.stance = kept
-
-
-def to_x(params: GaitParams, stance: Stance) -> np.ndarray:
-    """The search's coordinates: Table 4 (rad), log10 of the stiffness, the depth (mm)."""
-    tail = [math.log10(stance.stiffness), stance.depth_m * 1e3]
-    return np.concatenate([params.vector()[:9], tail])
-
-
-def from_x(x: np.ndarray, period_s: float | None = None) -> tuple[GaitParams, Stance]:
-    """The gait and stance of search coordinates (:func:`to_x`)."""
-    params = replace(GaitParams.from_vector(x[:9]), period_s=period_s)
-    return params, Stance(stiffness=float(10.0 ** x[9]), depth_m=float(x[10]) * 1e-3)
-
-
-def evaluate(sim, x: np.ndarray, periods: int, settings=UNAIDED_SEARCH, period_s=None) -> dict:
-    """One candidate's unaided run: its score, periods up, strides kept and period rows."""
-    params, stance = from_x(x, period_s)
-    try:
-        run = unaided_run(sim, params, stance, periods)
-    except LizardInputError as exc:
-        return {"score": FAIL_SCORE, "periods_up": 0.0, "rows": [], "error": str(exc)}
-    if run.warnings:  # the step cannot follow this gait: no numbers from it
-        raised = ", ".join(f"{k} x{v}" for k, v in run.warnings.items())
-        return {"score": FAIL_SCORE, "periods_up": 0.0, "rows": [], "error": raised}
-    rows = period_rows(sim, run)
-    up = len(run.t) / sim.rail.n_period
-    return {
-        "score": score(rows, up, periods, settings),
-        "periods_up": up,
-        "fell": run.fell_at is not None,
-        "fall_reason": run.fall_reason,
-        "rows": rows,
-    }
-
-
-def search(
-    sim, params0: GaitParams, stance0: Stance, bounds, settings=UNAIDED_SEARCH, progress=None
-) -> dict:
-    """CMA-ES over Table 4 and the stance for an unaided stride (module docstring).
-
-    ``bounds``: Table 4's box (:func:`~lizard_mj.biomech.optimize.param_bounds`); the
-    stance's is :data:`~lizard_mj.defaults.FREE_STANCE_BOUNDS` (stiffness on a log scale).
-    ``progress(evaluations, best score)`` after each generation. The gait keeps
-    ``params0``'s period.
-    """
-    t0 = time.perf_counter()
-    sb = defaults.FREE_STANCE_BOUNDS
-    lo = np.concatenate([bounds[0], [math.log10(sb["stiffness"][0]), 0.0]])
-    hi = np.concatenate([bounds[1], [0.0, sb["depth_m"][1] * 1e3]])
-    x0 = np.clip(to_x(params0, stance0), lo, hi)
-    es = cma.CMAEvolutionStrategy(
-        x0,
-        settings["sigma0"],
-        {
-            "bounds": [lo.tolist(), hi.tolist()],
-            "CMA_stds": (hi - lo).tolist(),
-            "popsize": settings["popsize"],
-            "seed": settings["seed"],
-            "verbose": -9,
-            "maxfevals": settings["budget"],
-        },
-    )
-    best, history, evals = None, [], 0
-    while evals < settings["budget"]:
-        xs = es.ask()
-        recs = [evaluate(sim, x, settings["periods"], settings, params0.period_s) for x in xs]
-        es.tell(xs, [r["score"] for r in recs])
-        evals += len(xs)
-        for x, r in zip(xs, recs, strict=True):
-            if best is None or r["score"] < best[1]["score"]:
-                best = (np.array(x), r)
-        history.append({"evaluations": evals, "best_score": best[1]["score"]})
-        if progress is not None:
-            progress(evals, best[1]["score"])
-    params, stance = from_x(best[0], params0.period_s)
-    return {
-        "params": params,
-        "stance": stance,
-        "best": best[1],
-        "x": best[0].tolist(),
-        "evaluations": evals,
-        "history": history,
-        "settings": dict(settings),
-        "wall_s": time.perf_counter() - t0,
-    }
-
-
-__all__ = [
-    "FAIL_SCORE",
-    "UNAIDED_SEARCH",
-    "Stance",
-    "evaluate",
-    "from_x",
-    "period_rows",
-    "score",
-    "search",
-    "set_phase_gains",
-    "to_x",
-    "unaided_run",
-]
+__all__ = ["Stance", "set_phase_gains"]
