@@ -41,6 +41,8 @@ START = Stance(stiffness=0.1, depth_m=1e-4)
 SKIM_SHARE = 0.2
 #: Periods the best gait, and the start, run with no residual servo after the search.
 CHECK_PERIODS = 30
+#: A speed change over the last period (m/s) within which the stride's speed has settled.
+STEADY_SPEED_M_S = 0.005
 
 
 def _f(v, digits: int = 3) -> str:
@@ -112,16 +114,29 @@ def verdict(longer: dict, braced: dict) -> str:
     share = float(np.mean([r["contact_share"] for r in rows]))
     peak = max(r["fz_max_bw"] for r in rows)
     speeds = [r["speed_m_s"] for r in rows]
-    gain = "longer than" if longer["periods_up"] > braced["periods_up"] else "no longer than"
+    gain = "more than" if longer["strides_kept"] > braced["strides_kept"] else "no more than"
+    last = rows[-1]
+    steady = (
+        longer["strides_kept"] >= longer["periods_run"]
+        and abs(last["feet_impulse_over_mgT"] - 1.0) <= free_study.SETTLE_TOL
+        and len(speeds) > 1
+        and abs(speeds[-1] - speeds[-2]) <= STEADY_SPEED_M_S
+    )
     return (
-        f"* With the compliant, pressed stance the search's gait runs "
-        f"{_f(longer['periods_up'])} periods with no residual servo at all, {gain} the same gait "
-        f"braced ({_f(braced['periods_up'])}). It is not yet a lizard's stance: the feet touch "
-        f"the floor {_f(share, 2)} of the time (mean of its periods), their largest force is "
-        f"{_f(peak)} body weights, and its speed goes from {_f(speeds[0])} to {_f(speeds[-1])} "
-        "m/s. The open-loop servos give no steady stride here; what would: a score that prices "
-        "the contact's share and its peaks, or a feedback through the stance legs whose torque "
-        "counts in Eq 21."
+        f"* With the compliant, pressed stance the search's gait keeps "
+        f"{longer['strides_kept']} strides with no residual servo at all, {gain} the same gait "
+        f"braced ({braced['strides_kept']}). Its feet touch the floor {_f(share, 2)} of the "
+        f"time (mean of its periods), their largest force is {_f(peak)} body weights, and its "
+        f"speed goes from {_f(speeds[0])} to {_f(speeds[-1])} m/s. "
+        + (
+            "That is a steady stride: both feet step every period, the last period's feet "
+            "carry m g T within 1 % and its speed has settled."
+            if steady
+            else "That is no steady stride (both feet stepping every period, m g T within 1 % "
+            "and the speed settled); what would make one: a score that prices the contact's "
+            "share and its peaks, or a feedback through the stance legs whose torque counts in "
+            "Eq 21."
+        )
     )
 
 
