@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import copy
 import json
 import math
 
+import free_helpers
 import mujoco
 import numpy as np
 import pytest
@@ -59,27 +59,7 @@ def test_inverse_dynamics_reproduce_the_compliant_stance_s_servo_forces(free, so
     assert r.gain_scale is not None
     hind = [a for a in range(free.model.nu) if free.model.actuator(a).name.startswith("hind_")]
     assert set(np.unique(r.gain_scale[:, hind])) == {SOFT.stiffness, 1.0}
-    after = np.concatenate([r.qvel[1:], r.qvel[-1:]])
-    start_force = r.act_force + free.implicit_share(r.qvel, after, r.gain_scale)
-    m = copy.copy(free.model)
-    m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
-    d = mujoco.MjData(m)
-    dof = np.array([m.jnt_dofadr[m.actuator_trnid[a, 0]] for a in range(m.nu)])
-    touching = np.flatnonzero(r.stance[:-1].any(axis=1))
-    assert len(touching), "the feet never touched"
-    steps = [*range(50, len(r.t) - 1, 211), *touching[:: max(1, len(touching) // 20)]]
-    peak = np.abs(r.act_force).max()
-    kp, bias = m.actuator_gainprm[:, 0].copy(), m.actuator_biasprm[:, 1:3].copy()
-    for k in steps:
-        # the discrete-time inverse takes the servos' implicit part from the step's gains
-        m.actuator_gainprm[:, 0] = kp * r.gain_scale[k]
-        m.actuator_biasprm[:, 1:3] = bias * r.gain_scale[k][:, None]
-        d.qpos[:], d.qvel[:] = r.qpos[k], r.qvel[k]
-        d.qacc[:] = (r.qvel[k + 1] - r.qvel[k]) / free.dt
-        mujoco.mj_inverse(m, d)
-        fwd = np.zeros(m.nv)
-        np.add.at(fwd, dof, start_force[k])
-        assert np.abs(d.qfrc_inverse - fwd).max() < 1e-6 * peak, k
+    free_helpers.assert_inverse_reproduces_servo_forces(free, r)
 
 
 def test_a_stance_a_hair_off_braced_runs_as_the_braced_one(free):

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import copy
 import json
 import signal
 import time
 from pathlib import Path
 
 import faults_helpers
-import mujoco
+import free_helpers
 import numpy as np
 import pytest
 
@@ -54,28 +53,9 @@ def test_the_ground_only_pushes_within_the_cone(free, authors_run):
 
 
 def test_inverse_dynamics_reproduce_the_forward_servo_forces(free, authors_run):
-    """mj_inverse (discrete-time) on the recorded motion gives the servos' forces, contacts on.
-
-    mj_inverse gives a servo's force at the step's start; the run records the force that acts
-    over the step, the start force less the integrator's share.
-    """
-    r = authors_run
-    after = np.concatenate([r.qvel[1:], r.qvel[-1:]])  # the last row's end is not kept
-    start_force = r.act_force + free.implicit_share(r.qvel, after)
-    m = copy.copy(free.model)
-    m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
-    d = mujoco.MjData(m)
-    dof = np.array([m.jnt_dofadr[m.actuator_trnid[a, 0]] for a in range(m.nu)])
-    touching = np.flatnonzero(r.stance[:-1].any(axis=1))
-    steps = [*range(50, len(r.t) - 1, 211), *touching[:: max(1, len(touching) // 20)]]
-    peak = np.abs(r.act_force).max()
-    for k in steps:
-        d.qpos[:], d.qvel[:] = r.qpos[k], r.qvel[k]
-        d.qacc[:] = (r.qvel[k + 1] - r.qvel[k]) / free.dt
-        mujoco.mj_inverse(m, d)
-        fwd = np.zeros(m.nv)
-        np.add.at(fwd, dof, start_force[k])
-        assert np.abs(d.qfrc_inverse - fwd).max() < 1e-6 * peak, k
+    """mj_inverse (discrete-time) on the recorded motion gives the servos' forces, contacts on."""
+    assert authors_run.gain_scale is None  # the braced stance: the model's gains throughout
+    free_helpers.assert_inverse_reproduces_servo_forces(free, authors_run)
 
 
 def test_the_free_eq21_cost_does_not_depend_on_the_step():
