@@ -72,12 +72,12 @@ FREE_RESIDUAL_SCALE = 1.0
 #: A free-trunk gait falls over when the trunk's roll or pitch passes this (deg) or a trunk
 #: segment's end goes below the ground.
 FREE_FALL_TILT_DEG = 60.0
-#: The free trunk's compliant stance (lizard_mj.biomech.free.Stance): the share of their
+#: The free trunk's compliant stance (lizard_mj.biomech.compliant.Stance): the share of their
 #: braced servo gains the hind legs keep in their planned stance (1: all, the default), and
 #: how far below the floor the stance ankle puts the toe (m; 0: on it, the default). The
-#: bounds a search of them keeps: gains from 1/1000 of the braced ones (a leg spring of about
-#: 0.1 N/m at the toe) to all of them; a toe pressed in up to 1 mm, a quarter of the swing
-#: toe's lowest clearance above the ground (half the foot's vertical extent, 4.6 mm).
+#: bounds a search of them keeps: gains from 1/1000 of the braced ones to all of them; a toe
+#: pressed in up to 1 mm, under a quarter of the swing toe's lowest clearance above the ground
+#: (half the hind foot's vertical extent, 13 mm x sin 135 deg / 2 = 4.6 mm, section 3B).
 FREE_STANCE_BOUNDS = {"stiffness": (1e-3, 1.0), "depth_m": (0.0, 1e-3)}
 #: ``lizard-mj optimize --trunk free``: CMA-ES evaluations, and the residual weight w of
 #: f = Eq 21 + w R (R the residual effort, N^2 m^2; lizard_mj.biomech.free_search): a residual

@@ -171,3 +171,15 @@ def test_a_budget_too_small_for_its_restarts_is_refused(free):
         unaided_search.search(
             free, gait.preset("authors"), Stance(), param_bounds(compile_model()), settings
         )
+
+
+def test_the_stride_map_refuses_a_compliant_stance(free):
+    """Its batched rollouts run a whole period on one set of gains: the braced stance's."""
+    from lizard_mj.biomech.shooting import StrideMap
+
+    free.stance = SOFT
+    try:
+        with pytest.raises(LizardInputError, match="braced stance only"):
+            StrideMap(free, gait.preset("authors"))
+    finally:
+        free.stance = Stance()

@@ -162,7 +162,7 @@ def make_plan(
             as computing them again.
         stance_depth: How far below the ground the stance ankle puts the toe (m, >= 0):
             0 is the paper's (the toe on the ground); the free trunk's compliant stance
-            (:class:`~lizard_mj.biomech.free.Stance`) presses it in.
+            (:class:`~lizard_mj.biomech.compliant.Stance`) presses it in.
     """
     t = dt * np.arange(n)
     m.body_pos[layout.root][2] = layout.root_z0

@@ -38,6 +38,7 @@ import numpy as np
 from mujoco import rollout
 
 from lizard_mj.biomech import free_study
+from lizard_mj.biomech.compliant import Stance
 from lizard_mj.biomech.free import CTRL, STATE, FreeSim
 from lizard_mj.biomech.gait import GaitParams
 from lizard_mj.errors import LizardInputError
@@ -68,6 +69,8 @@ class StrideMap:
     def __init__(
         self, sim: FreeSim, params: GaitParams, residual_scale: float = 0.0, nthread: int = 2
     ) -> None:
+        if sim.stance != Stance():  # one rollout a period: the braced stance's gains only
+            raise LizardInputError("the stride map runs the braced stance only (FreeSim.stance)")
         self.sim, self.params, self.residual_scale = sim, params, _scale(residual_scale)
         plan, k0, _, _ = sim.start_state(params)
         self.plan, self.k0 = plan, k0

@@ -32,9 +32,8 @@ from lizard_mj.errors import LizardInputError
 
 #: The unaided search: periods a candidate runs (it is scored on all of them), CMA-ES budget,
 #: independent restarts sharing it, population, initial step (share of each coordinate's
-#: box), seed of the first; the score's speed target
-#: (m/s, section 3) and its scales of the speed's miss (m/s), the trunk's height range (m)
-#: and tilt range (rad).
+#: box), seed of the first; the score's speed target (m/s, section 3) and its scales of the
+#: speed's miss (m/s), the trunk's height range (m) and tilt range (rad).
 UNAIDED_SEARCH = {
     "periods": 10,
     "budget": 1200,
