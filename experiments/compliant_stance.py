@@ -41,8 +41,6 @@ START = Stance(stiffness=0.1, depth_m=1e-4)
 SKIM_SHARE = 0.2
 #: Periods the best gait, and the start, run with no residual servo after the search.
 CHECK_PERIODS = 30
-#: A speed change over the last period (m/s) within which the stride's speed has settled.
-STEADY_SPEED_M_S = 0.005
 
 
 def _f(v, digits: int = 3) -> str:
@@ -51,8 +49,8 @@ def _f(v, digits: int = 3) -> str:
 
 def skim(sim: FreeSim, params: GaitParams) -> dict:
     """The search's optimum, residuals x 1, last period: the planned-stance toe and its force."""
-    run = sim.run(params, residual_scale=1.0)
-    plan, k0, _, _ = sim.start_state(params)
+    plan, k0, qpos, qvel = sim.start_state(params)
+    run = sim.run_from(plan, k0, qpos, qvel, params, residual_scale=1.0)
     w, n = run.window, sim.rail.n_period
     planned = plan.stance[(k0 + np.arange(w.start, w.stop)) % n]
     out = {}
@@ -90,14 +88,9 @@ def row_table(rows: list[dict]) -> list[str]:
 def run_summary(sim: FreeSim, params: GaitParams, stance: Stance, periods: int) -> dict:
     """An unaided run of ``periods``: how long it stays up, strides kept, its period rows."""
     run = unaided_search.unaided_run(sim, params, stance, periods)
-    n = sim.rail.n_period
     return {
         "stance": stance.as_dict(),
-        "periods_run": periods,
-        "periods_up": len(run.t) / n,
-        "fell": run.fell_at is not None,
-        "fall_reason": run.fall_reason,
-        "strides_kept": free_study.strides_kept(run, n),
+        **free_study.unaided_record(sim, run, periods),
         "rows": unaided_search.period_rows(sim, run),
         "warnings": run.warnings,
     }
@@ -120,7 +113,7 @@ def verdict(longer: dict, braced: dict) -> str:
         longer["strides_kept"] >= longer["periods_run"]
         and abs(last["feet_impulse_over_mgT"] - 1.0) <= free_study.SETTLE_TOL
         and len(speeds) > 1
-        and abs(speeds[-1] - speeds[-2]) <= STEADY_SPEED_M_S
+        and abs(speeds[-1] - speeds[-2]) <= free_study.SETTLE_SPEED_M_S
     )
     return (
         f"* With the compliant, pressed stance the search's gait keeps "

@@ -54,7 +54,7 @@ def _hicks(row: dict) -> str:
 
 #: A speed change over the last period (m/s) and a change of the feet's share of m g T from
 #: the measured period to the last that say the stride has not settled.
-SETTLED = {"speed_m_s": 0.005, "feet_share": free_study.SETTLE_TOL}
+SETTLED = {"speed_m_s": free_study.SETTLE_SPEED_M_S, "feet_share": free_study.SETTLE_TOL}
 
 
 def settled_text(win: dict, one: dict) -> str:

@@ -293,21 +293,20 @@ class FreeSim:
         sensor = np.empty((nstep, m.nsensordata))
         fell, reason, n = None, "", nstep
         soft = self.stance.validate().stiffness < 1.0
-        scale = np.ones((nstep, m.nu)) if soft else None
-        base = (m.actuator_gainprm[:, 0].copy(), m.actuator_biasprm[:, 1:3].copy())
+        scale = flags = switch = None
+        if soft:  # a compliant stance: a rollout from each switch of the planned stance on
+            scale = np.ones((nstep, m.nu))
+            base = (m.actuator_gainprm[:, 0].copy(), m.actuator_biasprm[:, 1:3].copy())
+            # a period's flags from the run's first step; every period runs from such a step
+            flags = plan.stance[(k0 + np.arange(n_period)) % n_period]
+            switch = np.flatnonzero((flags[1:] != flags[:-1]).any(axis=1)) + 1
         for c0 in range(0, nstep, n_period):
             c1 = min(c0 + n_period, nstep)
-            # a compliant stance: a rollout from each switch of the planned stance to the next
-            cuts = [c0, c1]
-            if soft:
-                flags = plan.stance[(k0 + np.arange(c0, c1)) % n_period]
-                moved = np.flatnonzero((flags[1:] != flags[:-1]).any(axis=1)) + 1
-                cuts = [c0, *(c0 + moved).tolist(), c1]
+            cuts = [c0, c1] if not soft else [c0, *(c0 + switch[switch < c1 - c0]).tolist(), c1]
             for a, b in itertools.pairwise(cuts):
                 warm = None
                 if soft:
-                    flags = plan.stance[(k0 + a) % n_period]
-                    set_phase_gains(m, base, self._hind_act, flags, self.stance, scale[a:b])
+                    set_phase_gains(m, base, self._hind_act, flags[a - c0], self.stance, scale[a:b])
                     # the solver goes on warm across a switch within a period
                     warm = d.qacc_warmstart[None].copy() if a > c0 else None
                 start = state0 if a == 0 else states[a - 1]

@@ -206,7 +206,11 @@ def unaided(sim: FreeSim, params: GaitParams, periods: int = UNAIDED_PERIODS) ->
     and the lizard has not fallen; ``periods_up`` is how long it ran before falling (it may
     fly without a stride: a gait that launches the body keeps no stride).
     """
-    run = sim.run(params, residual_scale=0.0, periods=periods)
+    return unaided_record(sim, sim.run(params, residual_scale=0.0, periods=periods), periods)
+
+
+def unaided_record(sim: FreeSim, run: FreeRun, periods: int) -> dict:
+    """:func:`unaided`'s record of a run of ``periods`` periods with no residual servo."""
     n = sim.rail.n_period
     return {
         "periods_run": periods,
@@ -245,10 +249,12 @@ def by_period(sim: FreeSim, run) -> list[dict]:
     return out
 
 
-#: Periods of the longer run that shows whether a gait's measured period has settled, and
-#: how far (share of m g T) the feet's impulse may move from the measured period's to its last.
+#: Periods of the longer run that shows whether a gait's measured period has settled, how far
+#: (share of m g T) the feet's impulse may move from the measured period's to its last, and
+#: by how much (m/s) a settled stride's speed may still change over its last period.
 SETTLE_PERIODS = 20
 SETTLE_TOL = 0.01
+SETTLE_SPEED_M_S = 0.005
 
 
 def has_moved(settled_rec: dict, measured_share: float) -> bool:

@@ -71,6 +71,9 @@ def period_rows(sim, run) -> list[dict]:
         rows.append(
             {
                 "period": k + 1,
+                # summed so, not as free_study.by_period sums it (grf * dt over m g n dt): the
+                # two differ in the last bit in about half the periods, and a seeded search
+                # follows its scores' last bits
                 "feet_impulse_over_mgT": float(fz.sum() / (bw * n)),
                 "speed_m_s": float(np.linalg.norm(run.com_vel[w][:, :2].mean(axis=0))),
                 "height_range_mm": float(np.ptp(q[:, z]) * 1e3),
@@ -134,15 +137,8 @@ def evaluate(sim, x: np.ndarray, periods: int, settings=UNAIDED_SEARCH, period_s
         raised = ", ".join(f"{k} x{v}" for k, v in run.warnings.items())
         return {"score": FAIL_SCORE, "periods_up": 0.0, "rows": [], "error": raised}
     rows = period_rows(sim, run)
-    strides = free_study.strides_kept(run, sim.rail.n_period)
-    return {
-        "score": score(rows, strides, periods, settings),
-        "periods_up": len(run.t) / sim.rail.n_period,
-        "strides_kept": strides,
-        "fell": run.fell_at is not None,
-        "fall_reason": run.fall_reason,
-        "rows": rows,
-    }
+    rec = free_study.unaided_record(sim, run, periods)
+    return {"score": score(rows, rec["strides_kept"], periods, settings), **rec, "rows": rows}
 
 
 def search(
@@ -170,6 +166,7 @@ def search(
         )
     best, history, evals, each = None, [], 0, []
     for r in range(restarts):
+        each.append(math.inf)  # this restart's best score
         es = cma.CMAEvolutionStrategy(
             x0,
             settings["sigma0"],
@@ -190,8 +187,6 @@ def search(
             for x, rec in zip(xs, recs, strict=True):
                 if best is None or rec["score"] < best[1]["score"]:
                     best = (np.array(x), rec, r)
-                if len(each) == r:
-                    each.append(rec["score"])
                 each[r] = min(each[r], rec["score"])
             history.append({"restart": r, "evaluations": evals, "best_score": best[1]["score"]})
             if progress is not None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from lizard_mj.errors import LizardInputError
 from lizard_mj.records import command_line  # noqa: F401 (the commands' import)
 
 PRESET_HELP = (
@@ -37,3 +38,14 @@ def gait_params(args):
     from lizard_mj.biomech import gait
 
     return gait.preset(args.preset) if args.preset else gait.GaitParams.from_json(args.params)
+
+
+def refuse_free_only(given) -> None:
+    """Refuse the free trunk's options set on the rail, where they would be ignored.
+
+    ``given``: ``(flag, value, default)`` triples; those whose value is not the default are
+    named in one line (:class:`~lizard_mj.errors.LizardInputError`).
+    """
+    set_ = [flag for flag, value, default in given if value != default]
+    if set_:
+        raise LizardInputError(f"{', '.join(set_)}: for --trunk free only")

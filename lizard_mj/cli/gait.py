@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from lizard_mj.cli.argtypes import integer, number
-from lizard_mj.cli.common import add_gait_source, command_line, gait_params
+from lizard_mj.cli.common import add_gait_source, command_line, gait_params, refuse_free_only
 from lizard_mj.cli.options import PERIOD_RANGE, T, add_model, add_period
 from lizard_mj.defaults import (
     FREE_FALL_TILT_DEG,
@@ -15,7 +15,6 @@ from lizard_mj.defaults import (
     FREE_STANCE_BOUNDS,
     INTEGRATORS,
 )
-from lizard_mj.errors import LizardInputError
 
 HELP_GAIT = f"""\
 Biomechanical model (paper sections 3-4, appendix A2): 15 bodies, 33 DOFs, run forward in
@@ -133,9 +132,13 @@ def cmd_gait(args) -> int:
         periods=args.periods, yaw_hold=args.yaw_hold, stance=args.stance
     ).validate()
     out = args.out
-    for flag in ("stance_stiffness", "stance_depth"):  # ignored on the rail: refused instead
-        if args.trunk == "rail" and getattr(args, flag) is not None:
-            raise LizardInputError(f"--{flag.replace('_', '-')}: for --trunk free only")
+    if args.trunk == "rail":
+        refuse_free_only(
+            (
+                ("--stance-stiffness", args.stance_stiffness, None),
+                ("--stance-depth", args.stance_depth, None),
+            )
+        )
     if args.trunk == "free":
         from lizard_mj.cli.free_trunk import gait_free
 

@@ -12,7 +12,7 @@ from pathlib import Path
 from lizard_mj import defaults
 from lizard_mj.biomech.gait import GaitConfig
 from lizard_mj.cli.argtypes import integer, number, seed
-from lizard_mj.cli.common import command_line
+from lizard_mj.cli.common import command_line, refuse_free_only
 from lizard_mj.cli.help_text import HELP_OPTIMIZE
 from lizard_mj.cli.options import (
     PERIOD_RANGE,
@@ -23,7 +23,6 @@ from lizard_mj.cli.options import (
     eval_spec,
     speed_hold,
 )
-from lizard_mj.errors import LizardInputError
 
 _OPT = defaults.OPTIMIZE
 
@@ -135,19 +134,15 @@ def cmd_optimize(args) -> int:
         from lizard_mj.cli.free_trunk import optimize_free
 
         return optimize_free(args, speed_hold(args))
-    given = [  # the free trunk's options, set on the rail, would be ignored: refused instead
-        flag
-        for flag, value, default in (
+    refuse_free_only(
+        (
             ("--residual-weight", args.residual_weight, defaults.FREE_SEARCH["residual_weight"]),
             ("--impulse-weight", args.impulse_weight, 0.0),
             ("--body", args.body, "free"),
             ("--mu", args.mu, defaults.FREE_GROUND["mu"]),
             ("--periods", args.periods, None),
         )
-        if value != default
-    ]
-    if given:
-        raise LizardInputError(f"{', '.join(given)}: for --trunk free only")
+    )
 
     spec = eval_spec(args, None)
     hold = speed_hold(args)
