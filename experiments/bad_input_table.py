@@ -233,6 +233,11 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
             {},
         ),
         (
+            "rail search given a free yaw",
+            ["optimize", "--free-yaw", "--out", o],
+            {},
+        ),
+        (
             "free trunk, a gait that falls over",
             ["gait", "--preset", "optimum", "--trunk", "free", "--residuals", "0", "--out", o],
             {},

@@ -278,7 +278,7 @@ def main() -> None:
         sys.exit(2)
     quiet_mujoco()
     t0 = time.perf_counter()
-    sim = FreeSim(periods=best.get("periods"))
+    sim = FreeSim(periods=best.get("periods"), free_yaw=best.get("free_yaw", False))
     settings = {**unaided_search.UNAIDED_SEARCH, "budget": a.budget, "periods": a.periods}
     rec = {"optimum": str(a.optimum), "optimum_command": best.get("command") or ["?"]}
     rec["skim"] = skim(sim, params)

@@ -182,6 +182,7 @@ def searches(optima: list[tuple[Path, dict]]) -> list[str]:
             + "period "
             + ("searched" if r["free_period"] else "held")
             + f" ({1e3 * r['period_s']:.1f} ms)"
+            + (", yaw free" if r.get("free_yaw") else "")
         )
         if r["evaluations"] < r["budget"]:  # CMA-ES stopped itself before the budget
             label += f"; CMA-ES stopped: {', '.join(r['stop'])}"
@@ -295,7 +296,11 @@ def settling(r: dict) -> str:
     """The search's optimum run longer: the feet's share of the weight at its end."""
     st = r.get("settled")
     if st is None:  # older records lack it
-        sim = FreeSim(timestep=r["timestep_s"], mu=r["ground_model"]["mu"])
+        sim = FreeSim(
+            timestep=r["timestep_s"],
+            mu=r["ground_model"]["mu"],
+            free_yaw=r.get("free_yaw", False),
+        )
         st = free_study.settled(sim, gait.GaitParams.from_mapping(r["params"]))
     if st["fell"]:
         return f"Run {st['periods']} periods, it falls."

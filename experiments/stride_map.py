@@ -314,7 +314,7 @@ def main() -> None:
     records, sections = [], []
     for folder, best, params in searches:
         rec = shooting.study(
-            FreeSim(periods=best.get("periods")),
+            FreeSim(periods=best.get("periods"), free_yaw=best.get("free_yaw", False)),
             params,
             progress=lambda s: print(f"{time.perf_counter() - t0:7.1f} s  {s}"),
         )

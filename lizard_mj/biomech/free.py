@@ -14,6 +14,7 @@ paper's family on it:
   first step), the held DOFs at their rail values;
 * the residual servos (and the GRM servo) act at ``residual_scale`` times their gains: 1 is
   close to the rail, 0 takes them away and the yaw too is left to the body and the feet;
+  :attr:`FreeSim.free_yaw` takes the GRM servo away at any scale (no moment prescribes yaw);
 * :attr:`FreeSim.stance` (:class:`~.compliant.Stance`) can make the planned stance compliant
   (a share of the leg servos' gains) and pressed (the toe planned below the floor); then each
   contact phase of the plan is its own rollout.
@@ -115,6 +116,8 @@ class FreeSim:
             default's (:data:`~lizard_mj.defaults.FREE_GROUND`) when None.
         periods: Periods a free run takes from the rail's state, the last measured (2 to
             1000); the config's when None (the rail's run to its start keeps the config's).
+        free_yaw: The GRM servo off at every residual scale: the residuals hold the trunk's
+            height, roll and pitch only, and no external moment holds its yaw.
     """
 
     def __init__(
@@ -127,12 +130,15 @@ class FreeSim:
         mu: float = defaults.FREE_GROUND["mu"],
         contact_timeconst: float | None = None,
         periods: int | None = None,
+        free_yaw: bool = False,
     ) -> None:
         self.rail = GaitSim(morph, cfg, integrator=integrator, timestep=timestep)
         if periods is not None:  # the config's own check of a number of periods
             replace(self.rail.cfg, periods=periods).validate()
         self.periods = periods if periods is not None else self.rail.cfg.periods
         self.morph, self.cfg, self.mu = self.rail.morph, self.rail.cfg, float(mu)
+        #: The GRM servo off at every residual scale (the yaw left to the body and the feet).
+        self.free_yaw = bool(free_yaw)
         spec = make_spec(morph, trunk="free", mu=mu)
         set_integration(spec, integrator, timestep, INTEGRATORS)
         self.model = m = compile_spec(spec)
@@ -222,8 +228,9 @@ class FreeSim:
         m.actuator_gainprm[:nu, 0] = kp
         m.actuator_biasprm[:nu, 1] = -kp
         m.actuator_biasprm[:nu, 2] = -kv
-        m.actuator_gainprm[lay.yaw_act] *= scale
-        m.actuator_biasprm[lay.yaw_act] *= scale
+        yaw_scale = 0.0 if self.free_yaw else scale
+        m.actuator_gainprm[lay.yaw_act] *= yaw_scale
+        m.actuator_biasprm[lay.yaw_act] *= yaw_scale
         m.actuator_gainprm[self.residual_act] = self._base_residual[0] * scale
         m.actuator_biasprm[self.residual_act] = self._base_residual[1] * scale
 

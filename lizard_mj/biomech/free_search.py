@@ -191,9 +191,13 @@ class FreePoint:
 _WORKER: dict = {}
 
 
-def _init(parent: int, morph: str, timestep: float | None, mu: float, periods: int) -> None:
+def _init(
+    parent: int, morph: str, timestep: float | None, mu: float, periods: int, free_yaw: bool
+) -> None:
     worker_init(parent)  # dies with the parent; Ctrl-C is the parent's
-    _WORKER["sim"] = FreeSim(morphology(morph), timestep=timestep, mu=mu, periods=periods)
+    _WORKER["sim"] = FreeSim(
+        morphology(morph), timestep=timestep, mu=mu, periods=periods, free_yaw=free_yaw
+    )
 
 
 def _work(args) -> dict:
@@ -222,13 +226,15 @@ def optimize_free(
     timestep: float | None = None,
     mu: float = defaults.FREE_GROUND["mu"],
     periods: int | None = None,
+    free_yaw: bool = False,
     workers: int | None = None,
     quiet: bool = False,
     command: list[str] | None = None,
 ) -> dict:
     """CMA-ES for the free-trunk optimum; ``optimum.json`` and its ``gait/`` into ``out``.
 
-    ``periods``: each candidate's free run (:class:`~.free.FreeSim`), the last measured.
+    ``periods``: each candidate's free run (:class:`~.free.FreeSim`), the last measured;
+    ``free_yaw``: no GRM servo (:attr:`~.free.FreeSim.free_yaw`), so R has no yaw term.
     """
     if not (math.isfinite(residual_weight) and residual_weight >= 0):
         raise LizardInputError(f"residual weight must be >= 0, got {residual_weight}")
@@ -238,7 +244,7 @@ def optimize_free(
         raise LizardInputError(f"body must be one of {', '.join(BODIES)}, got {body!r}")
     hold = (hold or SpeedHold()).validate()
     t0 = time.perf_counter()
-    sim = FreeSim(morphology(morph), timestep=timestep, mu=mu, periods=periods)
+    sim = FreeSim(morphology(morph), timestep=timestep, mu=mu, periods=periods, free_yaw=free_yaw)
     lo, hi = param_bounds(sim.rail.model, period=free_period)
     start = preset("authors")
     x0 = start.vector() if not free_period else np.append(start.vector(), sim.cfg.period)
@@ -277,7 +283,7 @@ def optimize_free(
         tqdm(total=budget, desc="free-trunk CMA-ES", unit="eval", disable=quiet) as bar,
         interrupts.stop_requests(),
         ctx.Pool(
-            n, initializer=_init, initargs=(os.getpid(), morph, timestep, mu, sim.periods)
+            n, initializer=_init, initargs=(os.getpid(), morph, timestep, mu, sim.periods, free_yaw)
         ) as pool,
     ):
         while not es.stop() and evaluations < budget:
@@ -343,6 +349,7 @@ def optimize_free(
             "morphology": sim.morph.as_dict(),
             "timestep_s": sim.dt,
             "periods": sim.periods,
+            "free_yaw": sim.free_yaw,
             "ground_model": {
                 **defaults.FREE_GROUND,
                 "mu": sim.mu,

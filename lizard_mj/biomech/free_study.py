@@ -316,6 +316,7 @@ def run_free_gait(
             "ground": {**defaults.FREE_GROUND, "mu": sim.mu, "timeconst_s": sim.contact_timeconst},
             "fall_tilt_deg": defaults.FREE_FALL_TILT_DEG,
             "stance": sim.stance.as_dict(),
+            "free_yaw": sim.free_yaw,
         },
         "versions": versions(),
         "command": command if command is not None else sys.argv,

@@ -21,7 +21,14 @@ def gait_free(args, params, morph, cfg) -> int:
         raise LizardInputError(f"--residuals must be in [0, 1], got {args.residuals:g}")
     if args.grm_at != "root":
         raise LizardInputError("--trunk free takes the GRM at the root (--grm-at root)")
-    sim = free.FreeSim(morph, cfg, integrator=args.integrator, timestep=args.timestep, mu=args.mu)
+    sim = free.FreeSim(
+        morph,
+        cfg,
+        integrator=args.integrator,
+        timestep=args.timestep,
+        mu=args.mu,
+        free_yaw=args.free_yaw,
+    )
     base = Stance()
     sim.stance = Stance(
         stiffness=base.stiffness if args.stance_stiffness is None else args.stance_stiffness,
@@ -47,6 +54,7 @@ def gait_free(args, params, morph, cfg) -> int:
                 if sim.stance == base
                 else f", stance stiffness {sim.stance.stiffness:g}, depth {sim.stance.depth_m:g} m"
             )
+            + (", the yaw free (no GRM servo)" if sim.free_yaw else "")
         )
         print(study.table5(rec))
         print(
@@ -99,6 +107,7 @@ def optimize_free(args, hold) -> int:
         timestep=args.timestep,
         mu=args.mu,
         periods=args.periods,
+        free_yaw=args.free_yaw,
         workers=args.workers,
         quiet=args.quiet,
         command=command_line(),

@@ -116,6 +116,13 @@ def add_parsers(sub) -> None:
         help="--trunk free: how far below the floor the stance ankle plans the toe (m, 0 to "
         f"{FREE_STANCE_BOUNDS['depth_m'][1]:g}; default 0, on the floor)",
     )
+    g.add_argument(
+        "--free-yaw",
+        action="store_true",
+        help="--trunk free: no GRM servo at any --residuals: the residuals hold the trunk's "
+        "height, roll and pitch only, and the yaw is what the body and the feet's friction "
+        "make of it",
+    )
     g.add_argument("--no-figures", action="store_true", help="write no figures")
     g.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
@@ -137,6 +144,7 @@ def cmd_gait(args) -> int:
             (
                 ("--stance-stiffness", args.stance_stiffness, None),
                 ("--stance-depth", args.stance_depth, None),
+                ("--free-yaw", args.free_yaw, False),
             )
         )
     if args.trunk == "free":

@@ -118,6 +118,12 @@ def add_parsers(sub) -> None:
         f"last measured (2-1000; default {GaitConfig().periods}, the rail's)",
     )
     o.add_argument(
+        "--free-yaw",
+        action="store_true",
+        help="--trunk free: no GRM servo: the residuals hold the trunk's height, roll and "
+        "pitch only, and the yaw is what the body and the feet's friction make of it",
+    )
+    o.add_argument(
         "--mu",
         type=number("--mu"),
         default=defaults.FREE_GROUND["mu"],
@@ -141,6 +147,7 @@ def cmd_optimize(args) -> int:
             ("--body", args.body, "free"),
             ("--mu", args.mu, defaults.FREE_GROUND["mu"]),
             ("--periods", args.periods, None),
+            ("--free-yaw", args.free_yaw, False),
         )
     )
 
