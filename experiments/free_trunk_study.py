@@ -182,6 +182,7 @@ def searches(optima: list[tuple[Path, dict]]) -> list[str]:
             + "period "
             + ("searched" if r["free_period"] else "held")
             + f" ({1e3 * r['period_s']:.1f} ms)"
+            + (f", {r['periods']} periods a candidate" if r.get("periods", 4) != 4 else "")
             + (", yaw free" if r.get("free_yaw") else "")
         )
         if r["evaluations"] < r["budget"]:  # CMA-ES stopped itself before the budget
@@ -224,11 +225,14 @@ def undulation(optima: list[tuple[Path, dict]]) -> list[str]:
     runs = [r for _, r in optima]
     out = []
 
-    def setting(r: dict) -> tuple:
-        return r["free_period"], r.get("impulse_weight") or 0.0, r["residual_weight"], r["budget"]
+    def setting(r: dict) -> tuple:  # searches alike but for the body
+        w_j = r.get("impulse_weight") or 0.0
+        more = (r.get("periods") or 4, bool(r.get("free_yaw")))
+        return r["free_period"], w_j, r["residual_weight"], r["budget"], *more
 
-    for free_period, w_j, w, budget in sorted({setting(r) for r in runs}):
-        by = {r.get("body", "free"): r for r in runs if setting(r) == (free_period, w_j, w, budget)}
+    for key in sorted({setting(r) for r in runs}):
+        free_period, w_j, w = key[:3]
+        by = {r.get("body", "free"): r for r in runs if setting(r) == key}
         if "free" not in by or len(by) < 2:
             continue
         free = by["free"]
@@ -304,6 +308,8 @@ def settling(r: dict) -> str:
         st = free_study.settled(sim, gait.GaitParams.from_mapping(r["params"]))
     if st["fell"]:
         return f"Run {st['periods']} periods, it falls."
+    if r.get("periods", gait.GaitConfig().periods) >= st["periods"]:
+        return f"Its measured period is the {st['periods']}th: no longer run is recorded."
     return (
         f"Run {st['periods']} periods instead of its {r.get('periods', gait.GaitConfig().periods)}"
         f", its feet carry {st['feet_impulse_over_mgT']:.2f} of m g T at "
@@ -314,6 +320,11 @@ def settling(r: dict) -> str:
             else f"the measured stride had settled (within {free_study.SETTLE_TOL:g} of m g T)."
         )
     )
+
+
+#: A foot's vertical force (body weights) past which the page calls the stance impacts: a
+#: running animal's feet peak at a few body weights.
+IMPACT_BW = 10.0
 
 
 def verdict(optima: list[tuple[Path, dict]]) -> list[str]:
@@ -329,9 +340,15 @@ def verdict(optima: list[tuple[Path, dict]]) -> list[str]:
         th = res["thresholds"]
         within = [k.split("_")[0] for k in ("vertical_force_peak_within", "roll_moment_rms_within",
                   "pitch_moment_rms_within", "yaw_moment_rms_within") if th.get(k)]  # fmt: skip
+        fz_max = max(f["fz_max_bw"] for f in gr["feet"].values())
+        net_bw = th["peak_net_external_force_N"] / res["body_weight_N"]
         period = "searched" if r["free_period"] else "held"
         if r.get("impulse_weight"):
             period += f", w_J {r['impulse_weight']:g}"
+        if r.get("periods", 4) != 4:
+            period += f", {r['periods']} periods a candidate"
+        if r.get("free_yaw"):
+            period += ", the yaw free"
         body = r.get("body", "free")
         start = "the authors' gait" if body == "free" else "its start"
         out.append(
@@ -339,11 +356,19 @@ def verdict(optima: list[tuple[Path, dict]]) -> list[str]:
             "residual "
             f"effort from {r['authors']['residual_effort']:.3g} ({start}) to "
             f"{r['residual_effort_N2m2']:.3g} N^2 m^2 at {r['speed_m_s']:.2f} m/s; the feet then "
-            f"carry {gr['vertical_impulse_over_mgT']:.2f} of m g T; of the Hicks thresholds "
-            "(vertical force, roll, pitch and yaw moments) it meets "
-            f"{', '.join(within) or 'none'}; without its residuals it keeps "
+            f"carry {gr['vertical_impulse_over_mgT']:.2f} of m g T, the left sole on the floor "
+            f"{r['contact_share']:.2%} of the period, the feet's vertical force up to {fz_max:.3g} "
+            "body weights; of the Hicks thresholds (vertical force, roll, pitch and yaw "
+            f"moments; they scale with the peak net external force, {net_bw:.3g} body weights "
+            f"here) it meets {', '.join(within) or 'none'}; without its residuals it keeps "
             f"{un['strides_kept']} stride{'' if un['strides_kept'] == 1 else 's'}. " + settling(r)
         )
+        if len(within) == 4 and fz_max > IMPACT_BW:
+            out[-1] += (
+                " All four thresholds met is not a lizard's stance here: the impacts that carry "
+                "its weight set the peak net external force the thresholds scale with, where a "
+                f"running lizard's feet peak at a few body weights over a duty of {REAL_DUTY:g} %."
+            )
     out += undulation(optima)
     out += priced(optima)
     out.append(
