@@ -193,6 +193,21 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
         ),
         ("free trunk, mu NaN", ["gait", "--trunk", "free", "--mu", "nan", "--out", o], {}),
         (
+            "free trunk, contact time constant 0.02 s",
+            [
+                "gait",
+                "--preset",
+                "authors",
+                "--trunk",
+                "free",
+                "--contact-timeconst",
+                "0.02",
+                "--out",
+                o,
+            ],
+            {},
+        ),
+        (
             "free trunk, residuals 2",
             ["gait", "--preset", "authors", "--trunk", "free", "--residuals", "2", "--out", o],
             {},

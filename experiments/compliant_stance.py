@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lizard_mj.biomech import free_study, unaided_search
+from lizard_mj.biomech import free_search, free_study, unaided_search
 from lizard_mj.biomech.compliant import Stance
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.biomech.gait import GaitParams
@@ -278,7 +278,7 @@ def main() -> None:
         sys.exit(2)
     quiet_mujoco()
     t0 = time.perf_counter()
-    sim = FreeSim(periods=best.get("periods"), free_yaw=best.get("free_yaw", False))
+    sim = FreeSim(**free_search.sim_options(best))
     settings = {**unaided_search.UNAIDED_SEARCH, "budget": a.budget, "periods": a.periods}
     rec = {"optimum": str(a.optimum), "optimum_command": best.get("command") or ["?"]}
     rec["skim"] = skim(sim, params)

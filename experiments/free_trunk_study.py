@@ -184,6 +184,7 @@ def searches(optima: list[tuple[Path, dict]]) -> list[str]:
             + f" ({1e3 * r['period_s']:.1f} ms)"
             + (f", {r['periods']} periods a candidate" if r.get("periods", 4) != 4 else "")
             + (", yaw free" if r.get("free_yaw") else "")
+            + (f", contact {r['ground_model']['timeconst_s']:g} s" if soft(r) else "")
         )
         if r["evaluations"] < r["budget"]:  # CMA-ES stopped itself before the budget
             label += f"; CMA-ES stopped: {', '.join(r['stop'])}"
@@ -214,6 +215,11 @@ def searches(optima: list[tuple[Path, dict]]) -> list[str]:
 BODY_WORDS = {"free": "searched", "straight": "held straight", "authors": "at the authors' sines"}
 
 
+def soft(r: dict) -> bool:
+    """Whether a search ran on a contact other than the default ground's."""
+    return r["ground_model"]["timeconst_s"] != defaults.FREE_GROUND["timeconst_s"]
+
+
 def _change(a: float, b: float) -> str:
     """``a`` against ``b`` in words: "N % lower" or "N % higher"."""
     return f"{(1 - a / b) * 100:.0f} % lower" if a < b else f"{(a / b - 1) * 100:.0f} % higher"
@@ -227,7 +233,7 @@ def undulation(optima: list[tuple[Path, dict]]) -> list[str]:
 
     def setting(r: dict) -> tuple:  # searches alike but for the body
         w_j = r.get("impulse_weight") or 0.0
-        more = (r.get("periods") or 4, bool(r.get("free_yaw")))
+        more = (r.get("periods") or 4, bool(r.get("free_yaw")), r["ground_model"]["timeconst_s"])
         return r["free_period"], w_j, r["residual_weight"], r["budget"], *more
 
     for key in sorted({setting(r) for r in runs}):
@@ -300,11 +306,7 @@ def settling(r: dict) -> str:
     """The search's optimum run longer: the feet's share of the weight at its end."""
     st = r.get("settled")
     if st is None:  # older records lack it
-        sim = FreeSim(
-            timestep=r["timestep_s"],
-            mu=r["ground_model"]["mu"],
-            free_yaw=r.get("free_yaw", False),
-        )
+        sim = FreeSim(timestep=r["timestep_s"], **free_search.sim_options(r))
         st = free_study.settled(sim, gait.GaitParams.from_mapping(r["params"]))
     if st["fell"]:
         return f"Run {st['periods']} periods, it falls."
@@ -349,6 +351,8 @@ def verdict(optima: list[tuple[Path, dict]]) -> list[str]:
             period += f", {r['periods']} periods a candidate"
         if r.get("free_yaw"):
             period += ", the yaw free"
+        if soft(r):
+            period += f", on a contact of {r['ground_model']['timeconst_s']:g} s"
         body = r.get("body", "free")
         start = "the authors' gait" if body == "free" else "its start"
         out.append(

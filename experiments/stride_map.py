@@ -21,7 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-from lizard_mj.biomech import free_study, shooting
+from lizard_mj.biomech import free_search, free_study, shooting
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.biomech.gait import GaitParams
 from lizard_mj.errors import LizardInputError
@@ -314,7 +314,7 @@ def main() -> None:
     records, sections = [], []
     for folder, best, params in searches:
         rec = shooting.study(
-            FreeSim(periods=best.get("periods"), free_yaw=best.get("free_yaw", False)),
+            FreeSim(**free_search.sim_options(best)),
             params,
             progress=lambda s: print(f"{time.perf_counter() - t0:7.1f} s  {s}"),
         )

@@ -65,6 +65,10 @@ REFERENCE_TIMESTEP = 1e-5
 #: model's 1e-5 s step (docs/free_trunk.md measures the results' change with it);
 #: ``dampratio``: critical.
 FREE_GROUND = {"mu": 1.0, "timeconst_s": 2e-4, "dampratio": 1.0}
+#: The softest contact a free run takes (s): a third of the 30 ms period, the stance of a
+#: duty factor near the real lizard's (Table 5); a ground slower than that cannot return a
+#: foot within its stance.
+FREE_TIMECONST_MAX_S = 0.01
 #: The free trunk's residual actuators (OpenSim's residual reduction): PD servos on root_z,
 #: root_roll and root_pitch toward the rail's values (and the GRM servo on root_yaw), at the
 #: other servos' bandwidth times ``--residuals`` (1: nearly the rail; 0: none, the trunk free).

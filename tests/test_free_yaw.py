@@ -82,22 +82,38 @@ def test_gait_free_yaw_is_recorded_and_refused_on_the_rail(tmp_path, capsys):
         < 0.05 * rec["residuals"]["thresholds"]["rms_moment_limit_Nm"]
     )
     for cmd in (argv, ["optimize"]):
-        bad = tmp_path / "bad"
-        assert main([*cmd, "--free-yaw", "--out", str(bad), "--quiet"]) == 2
-        err = capsys.readouterr().err.strip().splitlines()
-        assert err == ["lizard-mj: error: --free-yaw: for --trunk free only"]
-        assert not bad.exists()
+        for flag in (["--free-yaw"], ["--contact-timeconst", "1e-3"]):
+            bad = tmp_path / "bad"
+            assert main([*cmd, *flag, "--out", str(bad), "--quiet"]) == 2
+            err = capsys.readouterr().err.strip().splitlines()
+            assert err == [f"lizard-mj: error: {flag[0]}: for --trunk free only"]
+            assert not bad.exists()
 
 
-def test_a_free_yaw_search_s_workers_run_the_yaw_free(tmp_path):
-    """The pool's candidates are scored on the free-yaw model: its optimum scores the same here."""
+@pytest.mark.parametrize("tc", ["1e-5", "0.02", "nan"])
+def test_a_contact_time_constant_off_its_bounds_is_one_line(tc, tmp_path, capsys):
+    out = tmp_path / "o"
+    argv = ["gait", "--preset", "authors", "--trunk", "free", "--contact-timeconst", tc]
+    assert main([*argv, "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "contact" in err[0] and err[0].startswith("lizard-mj: error:")
+    assert not out.exists()
+
+
+def test_a_free_yaw_search_s_workers_run_the_yaw_free_on_its_ground(tmp_path):
+    """The pool's candidates are scored on the search's model (the yaw free, a softer ground):
+    its optimum scores the same here."""
     out = tmp_path / "opt"
+    soft = {"free_yaw": True, "contact_timeconst": 2e-3}
     rec = free_search.optimize_free(
-        out, budget=20, timestep=STEP, periods=3, free_yaw=True, workers=2, quiet=True
+        out, budget=20, timestep=STEP, periods=3, workers=2, quiet=True, **soft
     )
-    assert rec["free_yaw"] is True
-    assert json.loads((out / "gait" / "gait.json").read_text())["config"]["free_yaw"] is True
-    sim = FreeSim(timestep=STEP, periods=3, free_yaw=True)
+    assert rec["free_yaw"] is True and rec["ground_model"]["timeconst_s"] == 2e-3
+    gait_rec = json.loads((out / "gait" / "gait.json").read_text())
+    assert gait_rec["config"]["free_yaw"] is True
+    assert gait_rec["config"]["ground"]["timeconst_s"] == 2e-3
+    assert free_search.sim_options(rec) == {"periods": 3, "mu": 1.0, **soft}
+    sim = FreeSim(timestep=STEP, **free_search.sim_options(rec))
     x = gait.GaitParams.from_mapping(rec["params"]).vector()
     again = free_search.evaluate(sim, x, SpeedHold(), rec["residual_weight"])
     assert rec["objective"] < rec["authors"]["f"]  # the best is a pool worker's candidate

@@ -112,8 +112,9 @@ class FreeSim:
         integrator: MuJoCo integrator (:data:`~lizard_mj.biomech.model.INTEGRATORS`).
         timestep: Step (s); the model's 1e-5 s when None.
         mu: Friction coefficient of the ground (> 0).
-        contact_timeconst: The contact's time constant (s, at least two steps); the
-            default's (:data:`~lizard_mj.defaults.FREE_GROUND`) when None.
+        contact_timeconst: The contact's time constant (s, two steps to
+            :data:`~lizard_mj.defaults.FREE_TIMECONST_MAX_S`; a foot pad or a yielding
+            ground); the default's (:data:`~lizard_mj.defaults.FREE_GROUND`) when None.
         periods: Periods a free run takes from the rail's state, the last measured (2 to
             1000); the config's when None (the rail's run to its start keeps the config's).
         free_yaw: The GRM servo off at every residual scale: the residuals hold the trunk's
@@ -145,10 +146,11 @@ class FreeSim:
         self.sole = np.array([m.geom(f"hind_{s}_sole").id for s in SIDES])
         self.floor = m.geom("floor").id
         if contact_timeconst is not None:
-            if not (math.isfinite(contact_timeconst) and contact_timeconst >= 2 * m.opt.timestep):
+            lo, hi = 2 * m.opt.timestep, defaults.FREE_TIMECONST_MAX_S
+            if not (math.isfinite(contact_timeconst) and lo <= contact_timeconst <= hi):
                 raise LizardInputError(
-                    f"contact time constant must be >= 2 steps ({2 * m.opt.timestep:g} s), "
-                    f"got {contact_timeconst:g}"
+                    f"contact time constant must be in [{lo:g}, {hi:g}] s (2 steps to a "
+                    f"stance), got {contact_timeconst:g}"
                 )
             m.geom_solref[[*self.sole, self.floor], 0] = contact_timeconst
         self.contact_timeconst = float(m.geom_solref[self.floor, 0])

@@ -76,6 +76,22 @@ def residual_effort(sim: FreeSim, run, wrench: tuple | None = None) -> float:
     return float(np.mean((force[:, 2] * h) ** 2 + (moment**2).sum(axis=1)))
 
 
+def sim_options(rec: dict) -> dict:
+    """The :class:`~.free.FreeSim` options an ``optimum.json`` was searched with.
+
+    Periods a candidate, the free yaw, the ground's friction and contact time constant (each
+    None or the default where the record has none or the default's).
+    """
+    ground = rec.get("ground_model", {})
+    tc = ground.get("timeconst_s")
+    return {
+        "periods": rec.get("periods"),
+        "free_yaw": bool(rec.get("free_yaw", False)),
+        "mu": ground.get("mu", defaults.FREE_GROUND["mu"]),
+        "contact_timeconst": None if tc in (None, defaults.FREE_GROUND["timeconst_s"]) else tc,
+    }
+
+
 #: What a free-trunk sweep point records beyond the rail's
 #: :data:`~lizard_mj.biomech.parallel.RESULT_KEYS`: R (N^2 m^2), the left foot's share of the
 #: period on the ground, the residual servos' vertical force peak (body weights).
@@ -192,11 +208,11 @@ _WORKER: dict = {}
 
 
 def _init(
-    parent: int, morph: str, timestep: float | None, mu: float, periods: int, free_yaw: bool
+    parent: int, morph: str, timestep: float | None, periods: int, free_yaw: bool, ground: dict
 ) -> None:
     worker_init(parent)  # dies with the parent; Ctrl-C is the parent's
     _WORKER["sim"] = FreeSim(
-        morphology(morph), timestep=timestep, mu=mu, periods=periods, free_yaw=free_yaw
+        morphology(morph), timestep=timestep, periods=periods, free_yaw=free_yaw, **ground
     )
 
 
@@ -226,6 +242,7 @@ def optimize_free(
     timestep: float | None = None,
     mu: float = defaults.FREE_GROUND["mu"],
     periods: int | None = None,
+    contact_timeconst: float | None = None,
     free_yaw: bool = False,
     workers: int | None = None,
     quiet: bool = False,
@@ -234,6 +251,7 @@ def optimize_free(
     """CMA-ES for the free-trunk optimum; ``optimum.json`` and its ``gait/`` into ``out``.
 
     ``periods``: each candidate's free run (:class:`~.free.FreeSim`), the last measured;
+    ``contact_timeconst`` (s): the soles' contact (:class:`~.free.FreeSim`; None: the default);
     ``free_yaw``: no GRM servo (:attr:`~.free.FreeSim.free_yaw`), so R has no yaw term.
     """
     if not (math.isfinite(residual_weight) and residual_weight >= 0):
@@ -244,7 +262,10 @@ def optimize_free(
         raise LizardInputError(f"body must be one of {', '.join(BODIES)}, got {body!r}")
     hold = (hold or SpeedHold()).validate()
     t0 = time.perf_counter()
-    sim = FreeSim(morphology(morph), timestep=timestep, mu=mu, periods=periods, free_yaw=free_yaw)
+    ground = {"mu": mu, "contact_timeconst": contact_timeconst}
+    sim = FreeSim(
+        morphology(morph), timestep=timestep, periods=periods, free_yaw=free_yaw, **ground
+    )
     lo, hi = param_bounds(sim.rail.model, period=free_period)
     start = preset("authors")
     x0 = start.vector() if not free_period else np.append(start.vector(), sim.cfg.period)
@@ -283,7 +304,9 @@ def optimize_free(
         tqdm(total=budget, desc="free-trunk CMA-ES", unit="eval", disable=quiet) as bar,
         interrupts.stop_requests(),
         ctx.Pool(
-            n, initializer=_init, initargs=(os.getpid(), morph, timestep, mu, sim.periods, free_yaw)
+            n,
+            initializer=_init,
+            initargs=(os.getpid(), morph, timestep, sim.periods, free_yaw, ground),
         ) as pool,
     ):
         while not es.stop() and evaluations < budget:

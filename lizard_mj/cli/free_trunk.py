@@ -27,6 +27,7 @@ def gait_free(args, params, morph, cfg) -> int:
         integrator=args.integrator,
         timestep=args.timestep,
         mu=args.mu,
+        contact_timeconst=args.contact_timeconst,
         free_yaw=args.free_yaw,
     )
     base = Stance()
@@ -107,6 +108,7 @@ def optimize_free(args, hold) -> int:
         timestep=args.timestep,
         mu=args.mu,
         periods=args.periods,
+        contact_timeconst=args.contact_timeconst,
         free_yaw=args.free_yaw,
         workers=args.workers,
         quiet=args.quiet,

@@ -13,6 +13,7 @@ from lizard_mj.defaults import (
     FREE_GROUND,
     FREE_RESIDUAL_SCALE,
     FREE_STANCE_BOUNDS,
+    FREE_TIMECONST_MAX_S,
     INTEGRATORS,
 )
 
@@ -92,6 +93,15 @@ def add_parsers(sub) -> None:
         "%(default)s, MuJoCo's)",
     )
     g.add_argument(
+        "--contact-timeconst",
+        type=number("--contact-timeconst"),
+        default=None,
+        metavar="S",
+        help="--trunk free: the time constant of the soles' contact with the floor (s, 2 steps "
+        f"to {FREE_TIMECONST_MAX_S:g}: a foot pad or a yielding ground; default "
+        f"{FREE_GROUND['timeconst_s']:g})",
+    )
+    g.add_argument(
         "--residuals",
         type=number("--residuals"),
         default=FREE_RESIDUAL_SCALE,
@@ -145,6 +155,7 @@ def cmd_gait(args) -> int:
                 ("--stance-stiffness", args.stance_stiffness, None),
                 ("--stance-depth", args.stance_depth, None),
                 ("--free-yaw", args.free_yaw, False),
+                ("--contact-timeconst", args.contact_timeconst, None),
             )
         )
     if args.trunk == "free":

@@ -118,6 +118,15 @@ def add_parsers(sub) -> None:
         f"last measured (2-1000; default {GaitConfig().periods}, the rail's)",
     )
     o.add_argument(
+        "--contact-timeconst",
+        type=number("--contact-timeconst"),
+        default=None,
+        metavar="S",
+        help="--trunk free: the time constant of the soles' contact with the floor (s, 2 steps "
+        f"to {defaults.FREE_TIMECONST_MAX_S:g}: a foot pad or a yielding ground; default "
+        f"{defaults.FREE_GROUND['timeconst_s']:g})",
+    )
+    o.add_argument(
         "--free-yaw",
         action="store_true",
         help="--trunk free: no GRM servo: the residuals hold the trunk's height, roll and "
@@ -148,6 +157,7 @@ def cmd_optimize(args) -> int:
             ("--mu", args.mu, defaults.FREE_GROUND["mu"]),
             ("--periods", args.periods, None),
             ("--free-yaw", args.free_yaw, False),
+            ("--contact-timeconst", args.contact_timeconst, None),
         )
     )
 
