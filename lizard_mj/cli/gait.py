@@ -7,13 +7,12 @@ from pathlib import Path
 
 from lizard_mj.cli.argtypes import integer, number
 from lizard_mj.cli.common import add_gait_source, command_line, gait_params, refuse_free_only
-from lizard_mj.cli.options import PERIOD_RANGE, T, add_model, add_period
+from lizard_mj.cli.options import PERIOD_RANGE, T, add_free_model, add_model, add_period
 from lizard_mj.defaults import (
     FREE_FALL_TILT_DEG,
     FREE_GROUND,
     FREE_RESIDUAL_SCALE,
     FREE_STANCE_BOUNDS,
-    FREE_TIMECONST_MAX_S,
     INTEGRATORS,
 )
 
@@ -93,15 +92,6 @@ def add_parsers(sub) -> None:
         "%(default)s, MuJoCo's)",
     )
     g.add_argument(
-        "--contact-timeconst",
-        type=number("--contact-timeconst"),
-        default=None,
-        metavar="S",
-        help="--trunk free: the time constant of the soles' contact with the floor (s, 2 steps "
-        f"to {FREE_TIMECONST_MAX_S:g}: a foot pad or a yielding ground; default "
-        f"{FREE_GROUND['timeconst_s']:g})",
-    )
-    g.add_argument(
         "--residuals",
         type=number("--residuals"),
         default=FREE_RESIDUAL_SCALE,
@@ -126,13 +116,7 @@ def add_parsers(sub) -> None:
         help="--trunk free: how far below the floor the stance ankle plans the toe (m, 0 to "
         f"{FREE_STANCE_BOUNDS['depth_m'][1]:g}; default 0, on the floor)",
     )
-    g.add_argument(
-        "--free-yaw",
-        action="store_true",
-        help="--trunk free: no GRM servo at any --residuals: the residuals hold the trunk's "
-        "height, roll and pitch only, and the yaw is what the body and the feet's friction "
-        "make of it",
-    )
+    add_free_model(g)
     g.add_argument("--no-figures", action="store_true", help="write no figures")
     g.add_argument("--quiet", action="store_true", help="print nothing but errors")
 

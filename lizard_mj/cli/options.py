@@ -20,6 +20,26 @@ PERIOD_RANGE_MS = f"{1e3 * PERIOD_BOUNDS_S[0]:g}-{1e3 * PERIOD_BOUNDS_S[1]:g} ms
 T = paper.GAIT_PERIOD
 
 
+def add_free_model(p) -> None:
+    """``--contact-timeconst`` and ``--free-yaw``: the free trunk's ground and yaw."""
+    p.add_argument(
+        "--contact-timeconst",
+        type=number("--contact-timeconst"),
+        default=None,
+        metavar="S",
+        help="--trunk free: the time constant of the soles' contact with the floor (s, 2 steps "
+        f"to {defaults.FREE_TIMECONST_MAX_S:g} s: a foot pad or a yielding ground; default "
+        f"{defaults.FREE_GROUND['timeconst_s']:g})",
+    )
+    p.add_argument(
+        "--free-yaw",
+        action="store_true",
+        help="--trunk free: no GRM servo at any --residuals: the residuals hold the trunk's "
+        "height, roll and pitch only, and the yaw is what the body and the feet's friction "
+        "make of it",
+    )
+
+
 def add_backend(p: argparse.ArgumentParser) -> None:
     """``--backend``, ``--workers``, ``--address``: where the gait evaluations run."""
     p.add_argument(

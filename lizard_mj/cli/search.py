@@ -18,6 +18,7 @@ from lizard_mj.cli.options import (
     PERIOD_RANGE,
     T,
     add_engine,
+    add_free_model,
     add_period,
     add_speed,
     eval_spec,
@@ -117,21 +118,7 @@ def add_parsers(sub) -> None:
         help="--trunk free: stride periods each candidate runs from the rail's state, the "
         f"last measured (2-1000; default {GaitConfig().periods}, the rail's)",
     )
-    o.add_argument(
-        "--contact-timeconst",
-        type=number("--contact-timeconst"),
-        default=None,
-        metavar="S",
-        help="--trunk free: the time constant of the soles' contact with the floor (s, 2 steps "
-        f"to {defaults.FREE_TIMECONST_MAX_S:g}: a foot pad or a yielding ground; default "
-        f"{defaults.FREE_GROUND['timeconst_s']:g})",
-    )
-    o.add_argument(
-        "--free-yaw",
-        action="store_true",
-        help="--trunk free: no GRM servo: the residuals hold the trunk's height, roll and "
-        "pitch only, and the yaw is what the body and the feet's friction make of it",
-    )
+    add_free_model(o)
     o.add_argument(
         "--mu",
         type=number("--mu"),
