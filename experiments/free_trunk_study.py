@@ -329,6 +329,21 @@ def settling(r: dict) -> str:
 IMPACT_BW = 10.0
 
 
+def impacts(optima: list[tuple[Path, dict]]) -> list[str]:
+    """How every search's optimum carries its weight: by a stance or by impacts."""
+    peaks = [max(f["fz_max_bw"] for f in r["ground"]["feet"].values()) for _, r in optima]
+    shares = [r["contact_share"] for _, r in optima]
+    if len(optima) < 2 or min(peaks) <= IMPACT_BW:
+        return []
+    return [
+        f"* Every one of these {len(optima)} searches carries its weight by impacts: the left "
+        f"sole is on the floor {min(shares):.2%} to {max(shares):.2%} of the period and the "
+        f"feet's force peaks at {min(peaks):.3g} to {max(peaks):.3g} body weights. The search's "
+        "f prices Eq 21 and the residuals, not the contact, and with this gait family's braced "
+        "servo legs the optima it finds are gaits whose feet tap the floor."
+    ]
+
+
 def verdict(optima: list[tuple[Path, dict]]) -> list[str]:
     """What the searches say (or that none was given)."""
     if not optima:
@@ -373,6 +388,7 @@ def verdict(optima: list[tuple[Path, dict]]) -> list[str]:
                 "its weight set the peak net external force the thresholds scale with, where a "
                 f"running lizard's feet peak at a few body weights over a duty of {REAL_DUTY:g} %."
             )
+    out += impacts(optima)
     out += undulation(optima)
     out += priced(optima)
     out.append(

@@ -121,6 +121,11 @@ def optimize_free(args, hold) -> int:
             f"Eq 21 {rec['cost_eq21']:.4g} N^2 m^2, residual effort "
             f"{rec['residual_effort_N2m2']:.4g} N^2 m^2 at {rec['speed_m_s']:.3f} m/s; "
             f"{rec['evaluations']} evaluations in {rec['wall_s']:.1f} s"
+            + (
+                f" (CMA-ES stopped itself before the budget: {', '.join(rec['stop'])})"
+                if rec["evaluations"] < rec["budget"]
+                else ""
+            )
         )
         print(
             f"residual vertical peak {r['vertical_force_bw']['peak']:.3g} BW (Hicks limit "
