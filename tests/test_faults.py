@@ -6,6 +6,7 @@ tests/test_sweep_faults.py)."""
 from __future__ import annotations
 
 import json
+import shutil
 import signal
 import subprocess
 import sys
@@ -96,6 +97,8 @@ def test_optimize_killed_mid_commit_never_mixes_runs(tmp_path):
     _cli(*args, "--seed", "1", "--out", out)
     names = ["optimum.json", "convergence.png", *(f"gait/{n}" for n in GAIT_SET)]
     old = _hashes(out, names)
+    finished = tmp_path / "finished"  # the old run's folder as it left it, byte for byte
+    shutil.copytree(out, finished)
     ref = tmp_path / "ref"
     _cli(*args, "--seed", "2", "--out", ref)
     new = _hashes(ref, names)
@@ -108,7 +111,8 @@ def test_optimize_killed_mid_commit_never_mixes_runs(tmp_path):
         rec = json.loads((out / "optimum.json").read_text())
         gait = json.loads((out / "gait" / "gait.json").read_text())
         assert rec["params"] == gait["params"]  # optimum.json describes this gait/
-        _cli(*args, "--seed", "1", "--out", out)  # back to the old set for the next kill
+        shutil.rmtree(out)  # back to the old set for the next kill
+        shutil.copytree(finished, out)
 
 
 def test_ctrl_c_during_optimize_keeps_the_finished_result_byte_for_byte(tmp_path):
