@@ -120,7 +120,11 @@ def verdict(longer: dict, braced: dict) -> str:
         f"{longer['strides_kept']} strides with no residual servo at all, {gain} the same gait "
         f"braced ({braced['strides_kept']}). Its feet touch the floor {_f(share, 2)} of the "
         f"time (mean of its periods), their largest force is {_f(peak)} body weights, and its "
-        f"speed goes from {_f(speeds[0])} to {_f(speeds[-1])} m/s. "
+        + (
+            f"speed goes from {_f(speeds[0])} to {_f(speeds[-1])} m/s. "
+            if len(speeds) > 1
+            else f"speed over its one whole period is {_f(speeds[0])} m/s. "
+        )
         + (
             "That is a steady stride: both feet step every period, the last period's feet "
             "carry m g T within 1 % and its speed has settled."
