@@ -30,7 +30,7 @@ import math
 from pathlib import Path
 
 from lizard_mj import defaults, paper
-from lizard_mj.biomech import free_search, free_study, gait, loads
+from lizard_mj.biomech import free_search, free_study, gait, loads, standing
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.biomech.sim import GaitSim
 from lizard_mj.outputs import write_atomic
@@ -38,6 +38,8 @@ from lizard_mj.records import versions
 
 ROOT = Path(__file__).resolve().parent.parent
 PRESETS = ("authors", "optimum")
+#: The periods a free-trunk search's candidate runs unless told (the gait config's).
+DEFAULT_PERIODS = gait.GaitConfig().periods
 #: The real lizard's duty factor (%), Table 5.
 REAL_DUTY = next(r[4] for r in paper.TABLE5 if r[0] == "duty_factor")
 SCALES = (1.0, 0.5, 0.25, 0.0)
@@ -182,7 +184,7 @@ def searches(optima: list[tuple[Path, dict]]) -> list[str]:
             + "period "
             + ("searched" if r["free_period"] else "held")
             + f" ({1e3 * r['period_s']:.1f} ms)"
-            + (f", {r['periods']} periods a candidate" if r.get("periods", 4) != 4 else "")
+            + (f", {r['periods']} periods a candidate" if _periods(r) != DEFAULT_PERIODS else "")
             + (", yaw free" if r.get("free_yaw") else "")
             + (f", contact {r['ground_model']['timeconst_s']:g} s" if soft(r) else "")
         )
@@ -215,6 +217,16 @@ def searches(optima: list[tuple[Path, dict]]) -> list[str]:
 BODY_WORDS = {"free": "searched", "straight": "held straight", "authors": "at the authors' sines"}
 
 
+def _peak_bw(r: dict) -> float:
+    """The feet's largest vertical force over the measured period (body weights)."""
+    return max(f["fz_max_bw"] for f in r["ground"]["feet"].values())
+
+
+def _periods(r: dict) -> int:
+    """The periods each candidate of a search ran (older records: the config's)."""
+    return r.get("periods") or DEFAULT_PERIODS
+
+
 def soft(r: dict) -> bool:
     """Whether a search ran on a contact other than the default ground's."""
     return r["ground_model"]["timeconst_s"] != defaults.FREE_GROUND["timeconst_s"]
@@ -233,7 +245,7 @@ def undulation(optima: list[tuple[Path, dict]]) -> list[str]:
 
     def setting(r: dict) -> tuple:  # searches alike but for the body
         w_j = r.get("impulse_weight") or 0.0
-        more = (r.get("periods") or 4, bool(r.get("free_yaw")), r["ground_model"]["timeconst_s"])
+        more = (_periods(r), bool(r.get("free_yaw")), r["ground_model"]["timeconst_s"])
         return r["free_period"], w_j, r["residual_weight"], r["budget"], *more
 
     for key in sorted({setting(r) for r in runs}):
@@ -310,10 +322,10 @@ def settling(r: dict) -> str:
         st = free_study.settled(sim, gait.GaitParams.from_mapping(r["params"]))
     if st["fell"]:
         return f"Run {st['periods']} periods, it falls."
-    if r.get("periods", gait.GaitConfig().periods) >= st["periods"]:
+    if _periods(r) >= st["periods"]:
         return f"Its measured period is the {st['periods']}th: no longer run is recorded."
     return (
-        f"Run {st['periods']} periods instead of its {r.get('periods', gait.GaitConfig().periods)}"
+        f"Run {st['periods']} periods instead of its {_periods(r)}"
         f", its feet carry {st['feet_impulse_over_mgT']:.2f} of m g T at "
         f"{st['speed_m_s']:.2f} m/s: "
         + (
@@ -331,7 +343,7 @@ IMPACT_BW = 10.0
 
 def impacts(optima: list[tuple[Path, dict]]) -> list[str]:
     """How every search's optimum carries its weight: by a stance or by impacts."""
-    peaks = [max(f["fz_max_bw"] for f in r["ground"]["feet"].values()) for _, r in optima]
+    peaks = [_peak_bw(r) for _, r in optima]
     shares = [r["contact_share"] for _, r in optima]
     if len(optima) < 2 or min(peaks) <= IMPACT_BW:
         return []
@@ -357,12 +369,12 @@ def verdict(optima: list[tuple[Path, dict]]) -> list[str]:
         th = res["thresholds"]
         within = [k.split("_")[0] for k in ("vertical_force_peak_within", "roll_moment_rms_within",
                   "pitch_moment_rms_within", "yaw_moment_rms_within") if th.get(k)]  # fmt: skip
-        fz_max = max(f["fz_max_bw"] for f in gr["feet"].values())
+        fz_max = _peak_bw(r)
         net_bw = th["peak_net_external_force_N"] / res["body_weight_N"]
         period = "searched" if r["free_period"] else "held"
         if r.get("impulse_weight"):
             period += f", w_J {r['impulse_weight']:g}"
-        if r.get("periods", 4) != 4:
+        if _periods(r) != DEFAULT_PERIODS:
             period += f", {r['periods']} periods a candidate"
         if r.get("free_yaw"):
             period += ", the yaw free"
@@ -454,7 +466,7 @@ def main() -> None:
         "trunk on the ground.",
         "",
     ]
-    stand = FreeSim().stand(0.2)
+    stand = standing.stand(FreeSim(), 0.2)
     lines += [
         "## Standing",
         "",

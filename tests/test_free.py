@@ -12,7 +12,7 @@ import free_helpers
 import numpy as np
 import pytest
 
-from lizard_mj.biomech import free_study, gait
+from lizard_mj.biomech import free_study, gait, standing
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.biomech.model import COST_JOINTS
 from lizard_mj.cli import main
@@ -34,7 +34,7 @@ def authors_run(free):
 def test_a_standing_lizard_puts_its_weight_on_its_feet():
     """Servos hold a standing posture; nothing else acts: the feet carry m g, the body is still."""
     s = FreeSim()  # the model's own step
-    r = s.stand(0.2)
+    r = standing.stand(s, 0.2)
     assert r["vertical_force_N"] == pytest.approx(r["body_weight_N"], rel=1e-4)
     assert r["least_normal_force_N"] >= 0.0
     assert r["tilt_max_rad"] < 1e-3

@@ -7,7 +7,14 @@ from pathlib import Path
 
 from lizard_mj.cli.argtypes import integer, number
 from lizard_mj.cli.common import add_gait_source, command_line, gait_params, refuse_free_only
-from lizard_mj.cli.options import PERIOD_RANGE, T, add_free_model, add_model, add_period
+from lizard_mj.cli.options import (
+    PERIOD_RANGE,
+    T,
+    add_free_model,
+    add_model,
+    add_period,
+    free_model_given,
+)
 from lizard_mj.defaults import (
     FREE_FALL_TILT_DEG,
     FREE_GROUND,
@@ -138,8 +145,7 @@ def cmd_gait(args) -> int:
             (
                 ("--stance-stiffness", args.stance_stiffness, None),
                 ("--stance-depth", args.stance_depth, None),
-                ("--free-yaw", args.free_yaw, False),
-                ("--contact-timeconst", args.contact_timeconst, None),
+                *free_model_given(args),
             )
         )
     if args.trunk == "free":

@@ -40,6 +40,14 @@ def add_free_model(p) -> None:
     )
 
 
+def free_model_given(args) -> tuple:
+    """:func:`add_free_model`'s flags as ``(flag, value, default)`` for ``refuse_free_only``."""
+    return (
+        ("--free-yaw", args.free_yaw, False),
+        ("--contact-timeconst", args.contact_timeconst, None),
+    )
+
+
 def add_backend(p: argparse.ArgumentParser) -> None:
     """``--backend``, ``--workers``, ``--address``: where the gait evaluations run."""
     p.add_argument(

@@ -22,6 +22,7 @@ from lizard_mj.cli.options import (
     add_period,
     add_speed,
     eval_spec,
+    free_model_given,
     speed_hold,
 )
 
@@ -143,8 +144,7 @@ def cmd_optimize(args) -> int:
             ("--body", args.body, "free"),
             ("--mu", args.mu, defaults.FREE_GROUND["mu"]),
             ("--periods", args.periods, None),
-            ("--free-yaw", args.free_yaw, False),
-            ("--contact-timeconst", args.contact_timeconst, None),
+            *free_model_given(args),
         )
     )
 
