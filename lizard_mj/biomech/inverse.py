@@ -108,45 +108,61 @@ class InversePass:
         m.opt.timestep = self.model.opt.timestep  # the gait's period (use_period)
         m.eq_solref[:] = self.model.eq_solref
         m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)  # not read here
-        k0 = run.first
         mujoco.mj_resetData(m, d)
-        phase = None
         # Per step, the stance equalities' row forces in a fixed layout (three slots per
         # equality, in equality order) and the foot sites; the wrench follows after the loop.
         efc = np.zeros((b - a, 3 * m.neq))
         sites = np.concatenate([lay.toe_site, lay.lateral_site])
         where = np.zeros((b - a, 4, 3))
-        src = dst = np.zeros(0, dtype=int)
         eq, eq_twist, mocap = lay.eq, lay.eq_twist, lay.mocap
-        for r in range(a, b):
-            k = k0 + r
-            d.qpos[:] = run.qpos[k]
-            d.qvel[:] = run.qvel[k]
-            d.qacc[:] = run.qacc[k]
-            st = (bool(run.stance[k, 0]), bool(run.stance[k, 1]))
-            new_phase = st != phase
-            if new_phase:  # servos and equalities change only at contact switches
-                phase = st
-                mech.set_phase(m, st)
-                d.eq_active[eq] = st
-                d.eq_active[eq_twist] = [v and mech.weld for v in st]
-                d.mocap_pos[mocap] = run.anchors[k]
-                d.mocap_quat[mocap] = run.anchor_quat[k]
+        first = run.first + a
+        stance = run.stance[first : run.first + b]
+        # the block in runs of one contact phase: servos and equalities change only between
+        cuts = (1 + np.flatnonzero(np.any(stance[1:] != stance[:-1], axis=1))).tolist()
+        qpos, qvel, qacc, qfrc, site_xpos = d.qpos, d.qvel, d.qacc, d.qfrc_inverse, d.site_xpos
+        for lo, hi in itertools.pairwise([0, *cuts, b - a]):
+            st = (bool(stance[lo, 0]), bool(stance[lo, 1]))
+            mech.set_phase(m, st)
+            d.eq_active[eq] = st
+            d.eq_active[eq_twist] = [v and mech.weld for v in st]
+            d.mocap_pos[mocap] = run.anchors[first + lo]
+            d.mocap_quat[mocap] = run.anchor_quat[first + lo]
+            rows = slice(first + lo, first + hi)
+            Q, V, A, tau_run = run.qpos[rows], run.qvel[rows], run.qacc[rows], tau[a + lo : a + hi]
+            qpos[:], qvel[:], qacc[:] = Q[0], V[0], A[0]
             mujoco.mj_inverse(m, d)
-            tau[r] = d.qfrc_inverse
-            if new_phase:  # where each equality's rows are (equality rows come first)
-                rows = np.flatnonzero(d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
-                ids = d.efc_id[rows]
-                src = np.concatenate([rows[ids == e] for e in range(m.neq)])
-                dst = np.concatenate([3 * e + np.arange((ids == e).sum()) for e in range(m.neq)])
-            if src.size:
-                efc[r - a, dst] = d.efc_force[src]
-                where[r - a] = d.site_xpos[sites]
+            tau_run[0] = qfrc
+            src, dst = _equality_rows(m, d)  # where each equality's rows are, for the run
+            if not src.size:  # no foot held: the torques alone
+                for i in range(1, hi - lo):
+                    qpos[:], qvel[:], qacc[:] = Q[i], V[i], A[i]
+                    mujoco.mj_inverse(m, d)
+                    tau_run[i] = qfrc
+                continue
+            nrow = int(src.max()) + 1  # the equality rows come first: efc_force[:nrow]
+            forces, xpos = np.empty((hi - lo, nrow)), np.empty((hi - lo, *site_xpos.shape))
+            forces[0], xpos[0] = d.efc_force[:nrow], site_xpos
+            for i in range(1, hi - lo):
+                qpos[:], qvel[:], qacc[:] = Q[i], V[i], A[i]
+                mujoco.mj_inverse(m, d)
+                tau_run[i] = qfrc
+                forces[i], xpos[i] = d.efc_force[:nrow], site_xpos
+            efc[lo:hi, dst] = forces[:, src]  # copies: the numbers of a gather at every step
+            where[lo:hi] = xpos[:, sites]
         for i in range(2):
             f_toe = efc[:, 3 * lay.eq[i] : 3 * lay.eq[i] + 3]
             f_lat = efc[:, 3 * lay.eq_twist[i] : 3 * lay.eq_twist[i] + 3]
             grf[a:b, i] = f_toe + f_lat
             moment[a:b, i] = np.cross(where[:, 2 + i] - where[:, i], f_lat)
+
+
+def _equality_rows(m: mujoco.MjModel, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+    """The equality rows of ``d``'s constraints and their slots, three an equality, in order."""
+    kind = d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+    rows, ids = np.flatnonzero(kind), d.efc_id[: d.nefc][kind]
+    src = np.concatenate([rows[ids == e] for e in range(m.neq)])
+    dst = np.concatenate([3 * e + np.arange((ids == e).sum()) for e in range(m.neq)])
+    return src, dst
 
 
 class Pipeline:
