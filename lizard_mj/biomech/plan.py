@@ -44,13 +44,18 @@ def _ry(a) -> np.ndarray:
 
 
 def _tmul(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """A^T B for stacks (n, 3, 3), summed in the order of ``einsum("nji,njk->nik")``."""
-    A, B = np.ascontiguousarray(A), np.ascontiguousarray(B)
-    return (
-        A[:, 0, :, None] * B[:, 0, None, :]
-        + A[:, 1, :, None] * B[:, 1, None, :]
-        + A[:, 2, :, None] * B[:, 2, None, :]
+    """A^T B for stacks (n, 3, 3), summed in the order of ``einsum("nji,njk->nik")``.
+
+    Worked on the stacks laid out entry-major, (3, 3, n), so every product and sum runs over
+    n contiguous numbers: the same operations, element for element, as on (n, 3, 3).
+    """
+    a, b = np.ascontiguousarray(A.transpose(1, 2, 0)), np.ascontiguousarray(B.transpose(1, 2, 0))
+    out = (
+        a[0, :, None, :] * b[0, None, :, :]
+        + a[1, :, None, :] * b[1, None, :, :]
+        + a[2, :, None, :] * b[2, None, :, :]
     )
+    return np.ascontiguousarray(out.transpose(2, 0, 1))
 
 
 def _unwrap(ang: np.ndarray) -> np.ndarray:
