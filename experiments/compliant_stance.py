@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pages
 
 from lizard_mj.biomech import free_search, free_study, unaided_search
 from lizard_mj.biomech.compliant import Stance
@@ -32,7 +33,6 @@ from lizard_mj.biomech.optimize import param_bounds
 from lizard_mj.errors import LizardInputError
 from lizard_mj.jsonfile import read_json
 from lizard_mj.mjutil import quiet_mujoco
-from lizard_mj.outputs import write_atomic
 from lizard_mj.records import versions
 
 #: The stance the search starts from: a tenth of the braced gains, the toe 0.1 mm in.
@@ -258,15 +258,7 @@ def main() -> None:
     )
     a = ap.parse_args()
     if a.from_json is not None:
-        try:
-            rec = read_json(a.from_json, "the record")
-            text = page(rec, rec["command"] + (f" --doc {a.doc}" if a.doc else ""))
-        except (LizardInputError, KeyError) as exc:
-            print(f"compliant_stance: {a.from_json}: not a record ({exc})", file=sys.stderr)
-            sys.exit(2)
-        if a.doc:
-            write_atomic(a.doc, text)
-        print(text)
+        pages.rerender("compliant_stance", a.from_json, a.doc, page)
         return
     try:
         if a.optimum is None:
@@ -318,11 +310,7 @@ def main() -> None:
         + (f" --check-periods {a.check_periods}" if a.check_periods != CHECK_PERIODS else "")
     )
     text = page(rec, rec["command"] + (f" --doc {a.doc}" if a.doc else ""))
-    if a.json:
-        write_atomic(a.json, json.dumps(rec, indent=1) + "\n")
-    if a.doc:
-        write_atomic(a.doc, text)
-    print(text)
+    pages.publish(rec, text, a.doc, a.json)
 
 
 if __name__ == "__main__":

@@ -17,7 +17,10 @@ paper's family on it:
   :attr:`FreeSim.free_yaw` takes the GRM servo away at any scale (no moment prescribes yaw);
 * :attr:`FreeSim.stance` (:class:`~.compliant.Stance`) can make the planned stance compliant
   (a share of the leg servos' gains) and pressed (the toe planned below the floor); then each
-  contact phase of the plan is its own rollout.
+  contact phase of the plan is its own rollout;
+* :attr:`FreeSim.balance` (:class:`~.balance.Balance`) closes a loop through the hind legs
+  instead of the residuals: every tick the stance leg's targets shift with the trunk's height,
+  roll and pitch.
 
 A run that tips the trunk past :data:`~lizard_mj.defaults.FREE_FALL_TILT_DEG` in roll or
 pitch, or puts a trunk segment on the ground (or an end of one below it), has fallen; it stops
@@ -36,6 +39,7 @@ import numpy as np
 from mujoco import rollout
 
 from lizard_mj import defaults
+from lizard_mj.biomech.balance import Balance, Feedback
 from lizard_mj.biomech.compliant import Stance, set_phase_gains
 from lizard_mj.biomech.gait import GaitConfig, GaitParams
 from lizard_mj.biomech.inertias import weld_stance_inertia
@@ -206,6 +210,8 @@ class FreeSim:
         #: The hind legs' stance set-up of the runs (:class:`~.compliant.Stance`; the default:
         #: braced, the toe planned on the floor).
         self.stance = Stance()
+        #: A balance feedback through the hind legs (:class:`~.balance.Balance`; None: none).
+        self.balance: Balance | None = None
 
     @property
     def dt(self) -> float:
@@ -309,16 +315,24 @@ class FreeSim:
             # a period's flags from the run's first step; every period runs from such a step
             flags = plan.stance[(k0 + np.arange(n_period)) % n_period]
             switch = np.flatnonzero((flags[1:] != flags[:-1]).any(axis=1)) + 1
+        feedback = tick = None
+        if self.balance is not None:  # the stance of every step of the run, as planned
+            planned = plan.stance[(k0 + np.arange(nstep)) % n_period]
+            feedback = Feedback(self, self.balance, planned, qpos0)
+            tick = self.balance.ticks(m.opt.timestep)
         for c0 in range(0, nstep, n_period):
             c1 = min(c0 + n_period, nstep)
             cuts = [c0, c1] if not soft else [c0, *(c0 + switch[switch < c1 - c0]).tolist(), c1]
+            if feedback is not None:
+                cuts = sorted({*cuts, *range(c0, c1, tick)})
             for a, b in itertools.pairwise(cuts):
-                warm = None
                 if soft:
                     set_phase_gains(m, base, self._hind_act, flags[a - c0], self.stance, scale[a:b])
-                    # the solver goes on warm across a switch within a period
-                    warm = d.qacc_warmstart[None].copy() if a > c0 else None
+                # the solver goes on warm across a cut within a period
+                warm = d.qacc_warmstart[None].copy() if a > c0 else None
                 start = state0 if a == 0 else states[a - 1]
+                if feedback is not None:
+                    feedback.shift(a, b, start, ctrl)
                 rollout.rollout(
                     [m],
                     [d],

@@ -1,0 +1,246 @@
+"""The free lizard with no residual servo, balanced through its hind legs: a feedback searched.
+
+Reads a finished ``lizard-mj optimize --trunk free --out DIR`` (its gait, braced stance) or,
+with ``--compliant FILE``, the record of ``experiments/compliant_stance.py --json FILE`` (its
+searched gait and compliant stance), and searches the seven gains of a
+:class:`lizard_mj.biomech.balance.Balance` (CMA-ES in units of each gain's scale, bounded,
+seeded) with the residual servos taken away. The score of a run of ``--periods`` periods:
+``(periods - strides kept) + (1 - periods up / periods)``: 0 when every stride is kept and the
+lizard never falls. The best feedback and no feedback are then run again, each period
+measured (the feet's impulse, speed, contact, peak force, Eq 21 with the feedback's torques
+in it). Writes one page (``--doc``) and the record (``--json``); every number on the page is
+from this run.
+
+Usage: python experiments/balance_feedback.py --optimum DIR [--compliant FILE] [--budget N]
+       [--periods N] [--tick S] [--seed N] [--sigma0 X] [--doc FILE] [--json FILE]
+       python experiments/balance_feedback.py --from-json FILE [--doc FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import cma
+import numpy as np
+import pages
+
+from lizard_mj.biomech import free_search, free_study, unaided_search
+from lizard_mj.biomech.balance import GAIN_BOUND, GAIN_SCALES, GAINS, Balance
+from lizard_mj.biomech.compliant import Stance
+from lizard_mj.biomech.free import FreeSim
+from lizard_mj.biomech.gait import GaitParams
+from lizard_mj.errors import LizardInputError
+from lizard_mj.jsonfile import read_json
+from lizard_mj.mjutil import quiet_mujoco
+from lizard_mj.records import versions
+
+#: CMA-ES population, and its initial step's default (in units of each gain's scale).
+POPSIZE, SIGMA0 = 10, 0.5
+
+
+def _f(v, digits: int = 3) -> str:
+    return "n/a" if v is None or not math.isfinite(v) else f"{v:.{digits}g}"
+
+
+def balanced_run(sim: FreeSim, params, stance: Stance, balance: Balance | None, periods: int):
+    """``params`` with no residual servo, ``stance`` and ``balance`` on the hind legs."""
+    kept = sim.balance
+    sim.balance = balance
+    try:
+        return unaided_search.unaided_run(sim, params, stance, periods)
+    finally:
+        sim.balance = kept
+
+
+def score(sim: FreeSim, run, periods: int) -> float:
+    """The search's score of a run (see the module's text): 0 is every stride, never fallen."""
+    rec = free_study.unaided_record(sim, run, periods)
+    return (periods - rec["strides_kept"]) + (1.0 - rec["periods_up"] / periods)
+
+
+def summary(sim: FreeSim, run, periods: int, balance: Balance | None) -> dict:
+    """A run's record, its periods' rows and the feedback it ran with."""
+    return {
+        "balance": None if balance is None else balance.as_dict(),
+        **free_study.unaided_record(sim, run, periods),
+        "rows": unaided_search.period_rows(sim, run),
+        "warnings": run.warnings,
+    }
+
+
+def search(
+    sim, params, stance, periods: int, budget: int, tick: float, seed: int, sigma0: float, t0
+) -> dict:
+    """CMA-ES over the seven gains (scaled), the best run's gains and score."""
+    scales = np.array(GAIN_SCALES)
+    opts = {"bounds": [-GAIN_BOUND, GAIN_BOUND], "seed": seed, "popsize": POPSIZE}
+    es = cma.CMAEvolutionStrategy(np.zeros(len(GAINS)), sigma0, {**opts, "verbose": -9})
+    best_u = np.zeros(len(GAINS))  # the start, no feedback: the search reports no worse
+    best_f = score(sim, balanced_run(sim, params, stance, None, periods), periods)
+    evals, history = 1, [[1, best_f]]
+    while evals < budget and not es.stop():
+        xs = es.ask()
+        fs = []
+        for u in xs:
+            bal = Balance.from_vector(np.asarray(u) * scales, tick_s=tick)
+            f = score(sim, balanced_run(sim, params, stance, bal, periods), periods)
+            fs.append(f)
+            evals += 1
+            if f < best_f:
+                best_f, best_u = f, np.asarray(u).copy()
+        es.tell(xs, fs)
+        history.append([evals, best_f])
+        print(f"{time.perf_counter() - t0:7.1f} s  {evals:4d} evaluations, best {best_f:.4g}")
+    return {
+        "balance": Balance.from_vector(best_u * scales, tick_s=tick),
+        "score": best_f,
+        "evaluations": evals,
+        "sigma0": sigma0,
+        "stop": {k: str(v) for k, v in es.stop().items()},
+        "history": history,
+    }
+
+
+def _row(label: str, r: dict) -> str:
+    rows = r["rows"]
+    kept = rows[: r["strides_kept"]] or rows
+    mean = (lambda k: float(np.mean([x[k] for x in kept]))) if kept else (lambda k: math.nan)
+    peak = max((x["fz_max_bw"] for x in rows), default=math.nan)
+    last = rows[-1]["feet_impulse_over_mgT"] if rows else math.nan
+    speed = f"{_f(rows[0]['speed_m_s'])} -> {_f(rows[-1]['speed_m_s'])}" if rows else "n/a"
+    return (
+        f"| {label} | {r['strides_kept']} | {_f(r['periods_up'])} | {r['fall_reason'] or '-'} "
+        f"| {_f(mean('contact_share'), 2)} | {_f(peak)} | {_f(last)} | {speed} "
+        f"| {_f(mean('cost_eq21'))} |"
+    )
+
+
+def verdict(rec: dict, gains: str, gain: int) -> str:
+    """What the search found, from its numbers."""
+    none, best = rec["without"], rec["with"]
+    if not any(best["balance"][g] for g in GAINS):
+        return (
+            f"* No feedback of this family does better than none: in "
+            f"{rec['search']['evaluations']} evaluations (CMA-ES from zero gains, step "
+            f"{_f(rec['search']['sigma0'])} of each gain's scale) none kept more strides, or as "
+            f"many and stayed up longer, than the gait alone ({none['strides_kept']} strides of "
+            f"{rec['periods']})."
+        )
+    return (
+        f"* The searched feedback ({gains}; tick {_f(best['balance']['tick_s'])} s) keeps "
+        f"{best['strides_kept']} strides of {rec['periods']} where the same gait without it "
+        f"keeps {none['strides_kept']} ({'+' if gain >= 0 else ''}{gain})."
+        + (
+            " It keeps every stride it is run for."
+            if best["strides_kept"] >= rec["periods"]
+            else " A feedback through the stance legs alone does not give this gait a steady "
+            "stride."
+        )
+    )
+
+
+def page(rec: dict, command: str) -> str:
+    """The markdown page of a run's record."""
+    none, best = rec["without"], rec["with"]
+    gains = ", ".join(f"{g} {_f(best['balance'][g])}" for g in GAINS)
+    gain = best["strides_kept"] - none["strides_kept"]
+    return "\n".join(
+        [
+            "# The free lizard balanced through its hind legs",
+            "",
+            f"`{command}` ({_f(rec['wall_s'])} s). The residual servos are taken away; a "
+            "feedback shifts the stance leg's hip and knee targets with the trunk's pitch, roll, "
+            "height and speed every tick (`lizard_mj.biomech.balance`), so its torques are joint "
+            "torques, counted in Eq 21, and the ground is the only external force. "
+            f"The gait: {rec['start']}.",
+            "",
+            f"CMA-ES over the seven gains: {rec['search']['evaluations']} evaluations of "
+            f"{rec['periods']} periods each, best score {_f(rec['search']['score'])} (0: every "
+            "stride kept, never fallen).",
+            "",
+            "| run | strides kept | periods up | why it stopped | contact share (mean over the "
+            "kept periods) | feet's peak vertical force (BW) | feet's impulse / m g T, last "
+            "period | speed, first -> last period (m/s) | Eq 21 (N^2 m^2, mean over the kept "
+            "periods) |",
+            "|---|---|---|---|---|---|---|---|---|",
+            _row("no feedback", none),
+            _row("the searched feedback", best),
+            "",
+            "## What this says",
+            "",
+            verdict(rec, gains, gain),
+            "",
+            f"Versions: {', '.join(f'{k} {v}' for k, v in rec['versions'].items())}.",
+            "",
+        ]
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--optimum", type=Path, help="an optimize --trunk free --out DIR")
+    ap.add_argument("--compliant", type=Path, help="a compliant_stance.py --json record")
+    ap.add_argument("--budget", type=int, default=120, help="CMA-ES evaluations (default 120)")
+    ap.add_argument("--periods", type=int, default=20, help="periods a run (default 20)")
+    ap.add_argument("--tick", type=float, default=2.5e-4, help="feedback tick, s (2.5e-4)")
+    ap.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default 1)")
+    ap.add_argument(
+        "--sigma0", type=float, default=SIGMA0, help=f"CMA-ES step, gain scales ({SIGMA0})"
+    )
+    ap.add_argument("--doc", type=Path, help="write this markdown file")
+    ap.add_argument("--json", type=Path, help="write the record here")
+    ap.add_argument("--from-json", type=Path, help="write the page of a saved record, no run")
+    a = ap.parse_args()
+    if a.from_json is not None:
+        pages.rerender("balance_feedback", a.from_json, a.doc, page)
+        return
+    try:
+        if a.optimum is None:
+            raise LizardInputError("--optimum DIR is needed (or --from-json FILE)")
+        if a.budget < 1 or not 2 <= a.periods <= 1000:
+            raise LizardInputError("budget must be >= 1 and periods in [2, 1000]")
+        if not (math.isfinite(a.sigma0) and 0.0 < a.sigma0 <= GAIN_BOUND):
+            raise LizardInputError(f"sigma0 must be in (0, {GAIN_BOUND:g}], got {a.sigma0:g}")
+        Balance(tick_s=a.tick).validate()
+        best = read_json(a.optimum / "optimum.json", "the optimum")
+        if best.get("trunk") != "free":
+            raise LizardInputError(f"{a.optimum} is not a free-trunk search")
+        params, stance = GaitParams.from_mapping(best["params"]), Stance()
+        start = f"the optimum of {a.optimum}, braced"
+        if a.compliant is not None:
+            found = read_json(a.compliant, "the compliant-stance record")["search"]
+            params = GaitParams.from_mapping(found["params"])
+            stance = Stance(**found["stance"]).validate()
+            start = f"the compliant-stance search's best of {a.compliant}, its stance"
+    except (LizardInputError, KeyError, TypeError) as exc:
+        print(f"balance_feedback: {exc}", file=sys.stderr)
+        sys.exit(2)
+    quiet_mujoco()
+    t0 = time.perf_counter()
+    sim = FreeSim(**free_search.sim_options(best))
+    res = search(sim, params, stance, a.periods, a.budget, a.tick, a.seed, a.sigma0, t0)
+    bal = res["balance"]
+    rec = {"optimum": str(a.optimum), "start": start, "periods": a.periods}
+    rec["stance"], rec["params"] = stance.as_dict(), params.as_dict()
+    for key, b in (("without", None), ("with", bal)):
+        rec[key] = summary(sim, balanced_run(sim, params, stance, b, a.periods), a.periods, b)
+    res["balance"] = bal.as_dict()
+    rec["search"] = res
+    rec["versions"] = versions()
+    rec["wall_s"] = time.perf_counter() - t0
+    rec["command"] = " ".join(
+        ["python experiments/balance_feedback.py --optimum", str(a.optimum)]
+        + ([f"--compliant {a.compliant}"] if a.compliant else [])
+        + [f"--budget {a.budget} --periods {a.periods} --tick {a.tick:g} --seed {a.seed}"]
+        + [f"--sigma0 {a.sigma0:g}"]
+    )
+    text = page(rec, rec["command"] + (f" --doc {a.doc}" if a.doc else ""))
+    pages.publish(rec, text, a.doc, a.json)
+
+
+if __name__ == "__main__":
+    main()
