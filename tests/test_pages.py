@@ -1,0 +1,27 @@
+"""The free-trunk pages that experiments write from a record: the committed page is the record's."""
+
+from __future__ import annotations
+
+import importlib
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.parametrize(
+    ("script", "name"),
+    [("compliant_stance", "free_trunk_compliant"), ("balance_feedback", "free_trunk_balance")],
+)
+def test_a_committed_page_is_its_record_rendered(script, name, monkeypatch):
+    """Not re-typed: the page in docs/ is what its experiment writes from docs/results/."""
+    monkeypatch.syspath_prepend(str(ROOT / "experiments"))
+    module = importlib.import_module(script)
+    rec = json.loads((ROOT / "docs" / "results" / f"{name}.json").read_text())
+    doc = f"docs/{name}.md"
+    page = module.page(rec, rec["command"] + f" --doc {doc}")
+    assert page == (ROOT / doc).read_text()
+    sys.modules.pop(script, None)
