@@ -27,6 +27,7 @@ from pathlib import Path
 import cma
 import numpy as np
 import pages
+from pages import fmt as _f
 
 from lizard_mj.biomech import free_search, free_study, unaided_search
 from lizard_mj.biomech.balance import GAIN_BOUND, GAIN_SCALES, GAINS, Balance
@@ -42,10 +43,6 @@ from lizard_mj.records import versions
 POPSIZE, SIGMA0 = 10, 0.5
 
 
-def _f(v, digits: int = 3) -> str:
-    return "n/a" if v is None or not math.isfinite(v) else f"{v:.{digits}g}"
-
-
 def balanced_run(sim: FreeSim, params, stance: Stance, balance: Balance | None, periods: int):
     """``params`` with no residual servo, ``stance`` and ``balance`` on the hind legs."""
     kept = sim.balance
@@ -56,10 +53,10 @@ def balanced_run(sim: FreeSim, params, stance: Stance, balance: Balance | None, 
         sim.balance = kept
 
 
-def score(sim: FreeSim, run, periods: int) -> float:
-    """The search's score of a run (see the module's text): 0 is every stride, never fallen."""
-    rec = free_study.unaided_record(sim, run, periods)
-    return (periods - rec["strides_kept"]) + (1.0 - rec["periods_up"] / periods)
+def score(unaided: dict) -> float:
+    """The search's score of a run's unaided record (the module's text): 0 is every stride."""
+    periods = unaided["periods_run"]
+    return (periods - unaided["strides_kept"]) + (1.0 - unaided["periods_up"] / periods)
 
 
 def summary(sim: FreeSim, run, periods: int, balance: Balance | None) -> dict:
@@ -72,37 +69,44 @@ def summary(sim: FreeSim, run, periods: int, balance: Balance | None) -> dict:
     }
 
 
-def search(
-    sim, params, stance, periods: int, budget: int, tick: float, seed: int, sigma0: float, t0
-) -> dict:
-    """CMA-ES over the seven gains (scaled), the best run's gains and score."""
+def search(sim, run_with, periods: int, budget: int, tick: float, seed: int, sigma0, t0):
+    """CMA-ES over the seven gains (scaled) from zero, ``run_with(balance)`` a candidate's run.
+
+    Returns the search's record and the records of the start's run (no feedback) and the
+    best's, each run once.
+    """
     scales = np.array(GAIN_SCALES)
     opts = {"bounds": [-GAIN_BOUND, GAIN_BOUND], "seed": seed, "popsize": POPSIZE}
     es = cma.CMAEvolutionStrategy(np.zeros(len(GAINS)), sigma0, {**opts, "verbose": -9})
-    best_u = np.zeros(len(GAINS))  # the start, no feedback: the search reports no worse
-    best_f = score(sim, balanced_run(sim, params, stance, None, periods), periods)
+    # the start, no feedback, counts: the search reports no worse
+    without = summary(sim, run_with(None), periods, None)
+    best_u, best_f, best = np.zeros(len(GAINS)), score(without), None
     evals, history = 1, [[1, best_f]]
     while evals < budget and not es.stop():
         xs = es.ask()
         fs = []
         for u in xs:
             bal = Balance.from_vector(np.asarray(u) * scales, tick_s=tick)
-            f = score(sim, balanced_run(sim, params, stance, bal, periods), periods)
-            fs.append(f)
+            rec = summary(sim, run_with(bal), periods, bal)
+            fs.append(score(rec))
             evals += 1
-            if f < best_f:
-                best_f, best_u = f, np.asarray(u).copy()
+            if fs[-1] < best_f:
+                best_f, best_u, best = fs[-1], np.asarray(u).copy(), rec
         es.tell(xs, fs)
         history.append([evals, best_f])
         print(f"{time.perf_counter() - t0:7.1f} s  {evals:4d} evaluations, best {best_f:.4g}")
-    return {
-        "balance": Balance.from_vector(best_u * scales, tick_s=tick),
+    balance = Balance.from_vector(best_u * scales, tick_s=tick)
+    if best is None:  # no candidate beat the start: its run is the best's, zero gains
+        best = {**without, "balance": balance.as_dict()}
+    res = {
+        "balance": balance.as_dict(),
         "score": best_f,
         "evaluations": evals,
         "sigma0": sigma0,
         "stop": {k: str(v) for k, v in es.stop().items()},
         "history": history,
     }
+    return res, without, best
 
 
 def _row(label: str, r: dict) -> str:
@@ -119,9 +123,11 @@ def _row(label: str, r: dict) -> str:
     )
 
 
-def verdict(rec: dict, gains: str, gain: int) -> str:
+def verdict(rec: dict) -> str:
     """What the search found, from its numbers."""
     none, best = rec["without"], rec["with"]
+    gains = ", ".join(f"{g} {_f(best['balance'][g])}" for g in GAINS)
+    gain = best["strides_kept"] - none["strides_kept"]
     if not any(best["balance"][g] for g in GAINS):
         return (
             f"* No feedback of this family does better than none: in "
@@ -145,9 +151,6 @@ def verdict(rec: dict, gains: str, gain: int) -> str:
 
 def page(rec: dict, command: str) -> str:
     """The markdown page of a run's record."""
-    none, best = rec["without"], rec["with"]
-    gains = ", ".join(f"{g} {_f(best['balance'][g])}" for g in GAINS)
-    gain = best["strides_kept"] - none["strides_kept"]
     return "\n".join(
         [
             "# The free lizard balanced through its hind legs",
@@ -167,12 +170,12 @@ def page(rec: dict, command: str) -> str:
             "period | speed, first -> last period (m/s) | Eq 21 (N^2 m^2, mean over the kept "
             "periods) |",
             "|---|---|---|---|---|---|---|---|---|",
-            _row("no feedback", none),
-            _row("the searched feedback", best),
+            _row("no feedback", rec["without"]),
+            _row("the searched feedback", rec["with"]),
             "",
             "## What this says",
             "",
-            verdict(rec, gains, gain),
+            verdict(rec),
             "",
             f"Versions: {', '.join(f'{k} {v}' for k, v in rec['versions'].items())}.",
             "",
@@ -222,14 +225,19 @@ def main() -> None:
     quiet_mujoco()
     t0 = time.perf_counter()
     sim = FreeSim(**free_search.sim_options(best))
-    res = search(sim, params, stance, a.periods, a.budget, a.tick, a.seed, a.sigma0, t0)
-    bal = res["balance"]
+    res, without, best = search(
+        sim,
+        lambda b: balanced_run(sim, params, stance, b, a.periods),
+        a.periods,
+        a.budget,
+        a.tick,
+        a.seed,
+        a.sigma0,
+        t0,
+    )
     rec = {"optimum": str(a.optimum), "start": start, "periods": a.periods}
     rec["stance"], rec["params"] = stance.as_dict(), params.as_dict()
-    for key, b in (("without", None), ("with", bal)):
-        rec[key] = summary(sim, balanced_run(sim, params, stance, b, a.periods), a.periods, b)
-    res["balance"] = bal.as_dict()
-    rec["search"] = res
+    rec["without"], rec["with"], rec["search"] = without, best, res
     rec["versions"] = versions()
     rec["wall_s"] = time.perf_counter() - t0
     rec["command"] = " ".join(

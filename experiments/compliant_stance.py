@@ -16,13 +16,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pages
+from pages import fmt as _f
 
 from lizard_mj.biomech import free_search, free_study, unaided_search
 from lizard_mj.biomech.compliant import Stance
@@ -41,10 +41,6 @@ START = Stance(stiffness=0.1, depth_m=1e-4)
 SKIM_SHARE = 0.2
 #: Periods the best gait, and the start, run with no residual servo after the search.
 CHECK_PERIODS = 30
-
-
-def _f(v, digits: int = 3) -> str:
-    return "n/a" if v is None or not math.isfinite(v) else f"{v:.{digits}g}"
 
 
 def skim(sim: FreeSim, params: GaitParams) -> dict:

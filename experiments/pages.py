@@ -7,6 +7,7 @@ as scripts, so this folder is on their path).
 from __future__ import annotations
 
 import json
+import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -14,6 +15,11 @@ from pathlib import Path
 from lizard_mj.errors import LizardInputError
 from lizard_mj.jsonfile import read_json
 from lizard_mj.outputs import write_atomic
+
+
+def fmt(v, digits: int = 3) -> str:
+    """A number for a page, ``digits`` significant; "n/a" for None, NaN or inf."""
+    return "n/a" if v is None or not math.isfinite(v) else f"{v:.{digits}g}"
 
 
 def publish(rec: dict, text: str, doc: Path | None, record: Path | None) -> None:
@@ -25,7 +31,7 @@ def publish(rec: dict, text: str, doc: Path | None, record: Path | None) -> None
     print(text)
 
 
-def rerender(name: str, source: Path, doc: Path | None, page: Callable[[dict, str], str]):
+def rerender(name: str, source: Path, doc: Path | None, page: Callable[[dict, str], str]) -> None:
     """Write the page of a saved record (``--from-json``); one line and exit 2 if it is none."""
     try:
         rec = read_json(source, "the record")

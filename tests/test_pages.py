@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import importlib
+import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import pytest
@@ -18,10 +17,11 @@ ROOT = Path(__file__).resolve().parent.parent
 )
 def test_a_committed_page_is_its_record_rendered(script, name, monkeypatch):
     """Not re-typed: the page in docs/ is what its experiment writes from docs/results/."""
-    monkeypatch.syspath_prepend(str(ROOT / "experiments"))
-    module = importlib.import_module(script)
+    monkeypatch.syspath_prepend(str(ROOT / "experiments"))  # where their ``pages`` is
+    spec = importlib.util.spec_from_file_location(script, ROOT / "experiments" / f"{script}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
     rec = json.loads((ROOT / "docs" / "results" / f"{name}.json").read_text())
     doc = f"docs/{name}.md"
     page = module.page(rec, rec["command"] + f" --doc {doc}")
     assert page == (ROOT / doc).read_text()
-    sys.modules.pop(script, None)

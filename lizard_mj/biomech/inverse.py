@@ -129,26 +129,20 @@ class InversePass:
             d.mocap_quat[mocap] = run.anchor_quat[first + lo]
             rows = slice(first + lo, first + hi)
             Q, V, A, tau_run = run.qpos[rows], run.qvel[rows], run.qacc[rows], tau[a + lo : a + hi]
-            qpos[:], qvel[:], qacc[:] = Q[0], V[0], A[0]
-            mujoco.mj_inverse(m, d)
-            tau_run[0] = qfrc
-            src, dst = _equality_rows(m, d)  # where each equality's rows are, for the run
-            if not src.size:  # no foot held: the torques alone
-                for i in range(1, hi - lo):
-                    qpos[:], qvel[:], qacc[:] = Q[i], V[i], A[i]
-                    mujoco.mj_inverse(m, d)
-                    tau_run[i] = qfrc
-                continue
-            nrow = int(src.max()) + 1  # the equality rows come first: efc_force[:nrow]
-            forces, xpos = np.empty((hi - lo, nrow)), np.empty((hi - lo, *site_xpos.shape))
-            forces[0], xpos[0] = d.efc_force[:nrow], site_xpos
-            for i in range(1, hi - lo):
+            for i in range(hi - lo):
                 qpos[:], qvel[:], qacc[:] = Q[i], V[i], A[i]
                 mujoco.mj_inverse(m, d)
                 tau_run[i] = qfrc
-                forces[i], xpos[i] = d.efc_force[:nrow], site_xpos
-            efc[lo:hi, dst] = forces[:, src]  # copies: the numbers of a gather at every step
-            where[lo:hi] = xpos[:, sites]
+                if i == 0:  # where each equality's rows are, for the whole run
+                    src, dst = _equality_rows(m, d)
+                    # the equality rows come first: their forces are efc_force[:nrow]
+                    nrow = int(src.max()) + 1 if src.size else 0
+                    forces, xpos = np.empty((hi - lo, nrow)), np.empty((hi - lo, *site_xpos.shape))
+                if nrow:
+                    forces[i], xpos[i] = d.efc_force[:nrow], site_xpos
+            if nrow:  # copies: the numbers of a gather at every step
+                efc[lo:hi, dst] = forces[:, src]
+                where[lo:hi] = xpos[:, sites]
         for i in range(2):
             f_toe = efc[:, 3 * lay.eq[i] : 3 * lay.eq[i] + 3]
             f_lat = efc[:, 3 * lay.eq_twist[i] : 3 * lay.eq_twist[i] + 3]
