@@ -2,17 +2,19 @@
 
 Reads a finished ``lizard-mj optimize --trunk free --out DIR`` (its gait, braced stance) or,
 with ``--compliant FILE``, the record of ``experiments/compliant_stance.py --json FILE`` (its
-searched gait and compliant stance), and searches the seven gains of a
+searched gait and compliant stance), and searches the gains of a
 :class:`lizard_mj.biomech.balance.Balance` (CMA-ES in units of each gain's scale, bounded,
-seeded) with the residual servos taken away. The score of a run of ``--periods`` periods:
-``(periods - strides kept) + (1 - periods up / periods)``: 0 when every stride is kept and the
-lizard never falls. The best feedback and no feedback are then run again, each period
-measured (the feet's impulse, speed, contact, peak force, Eq 21 with the feedback's torques
-in it). Writes one page (``--doc``) and the record (``--json``); every number on the page is
-from this run.
+seeded) with the residual servos taken away: ``--gains stance`` the stance leg's seven (the
+default), ``swing`` the swing leg's five (its foot placement), ``all`` the twelve. The score
+of a run of ``--periods`` periods: ``(periods - strides kept) + (1 - periods up / periods)``:
+0 when every stride is kept and the lizard never falls. The start (no feedback) and the best
+are each measured period by period (the feet's impulse, speed, contact, peak force, Eq 21
+with the feedback's torques in it) from the run the search scored. Writes one page
+(``--doc``) and the record (``--json``); every number on the page is from this run.
 
 Usage: python experiments/balance_feedback.py --optimum DIR [--compliant FILE] [--budget N]
-       [--periods N] [--tick S] [--seed N] [--sigma0 X] [--doc FILE] [--json FILE]
+       [--periods N] [--tick S] [--seed N] [--sigma0 X] [--gains stance|swing|all]
+       [--doc FILE] [--json FILE]
        python experiments/balance_feedback.py --from-json FILE [--doc FILE]
 """
 
@@ -30,7 +32,14 @@ import pages
 from pages import fmt as _f
 
 from lizard_mj.biomech import free_search, free_study, unaided_search
-from lizard_mj.biomech.balance import GAIN_BOUND, GAIN_SCALES, GAINS, Balance
+from lizard_mj.biomech.balance import (
+    GAIN_BOUND,
+    GAIN_SCALES,
+    GAINS,
+    STANCE_GAINS,
+    SWING_GAINS,
+    Balance,
+)
 from lizard_mj.biomech.compliant import Stance
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.biomech.gait import GaitParams
@@ -41,6 +50,9 @@ from lizard_mj.records import versions
 
 #: CMA-ES population, and its initial step's default (in units of each gain's scale).
 POPSIZE, SIGMA0 = 10, 0.5
+#: The gains ``--gains`` searches (the others stay zero).
+GAIN_SETS = {"stance": STANCE_GAINS, "swing": SWING_GAINS, "all": GAINS}
+_COUNT = {5: "five", 7: "seven", 12: "twelve"}
 
 
 def balanced_run(sim: FreeSim, params, stance: Stance, balance: Balance | None, periods: int):
@@ -69,24 +81,26 @@ def summary(sim: FreeSim, run, periods: int, balance: Balance | None) -> dict:
     }
 
 
-def search(sim, run_with, periods: int, budget: int, tick: float, seed: int, sigma0, t0):
-    """CMA-ES over the seven gains (scaled) from zero, ``run_with(balance)`` a candidate's run.
+def search(
+    sim, run_with, periods: int, budget: int, tick: float, seed: int, sigma0, t0, names=GAINS
+):
+    """CMA-ES over the gains ``names`` (scaled) from zero, ``run_with(balance)`` a candidate's run.
 
     Returns the search's record and the records of the start's run (no feedback) and the
     best's, each run once.
     """
-    scales = np.array(GAIN_SCALES)
+    scales = np.array([GAIN_SCALES[GAINS.index(g)] for g in names])
     opts = {"bounds": [-GAIN_BOUND, GAIN_BOUND], "seed": seed, "popsize": POPSIZE}
-    es = cma.CMAEvolutionStrategy(np.zeros(len(GAINS)), sigma0, {**opts, "verbose": -9})
+    es = cma.CMAEvolutionStrategy(np.zeros(len(names)), sigma0, {**opts, "verbose": -9})
     # the start, no feedback, counts: the search reports no worse
     without = summary(sim, run_with(None), periods, None)
-    best_u, best_f, best = np.zeros(len(GAINS)), score(without), None
+    best_u, best_f, best = np.zeros(len(names)), score(without), None
     evals, history = 1, [[1, best_f]]
     while evals < budget and not es.stop():
         xs = es.ask()
         fs = []
         for u in xs:
-            bal = Balance.from_vector(np.asarray(u) * scales, tick_s=tick)
+            bal = Balance.from_vector(np.asarray(u) * scales, tick_s=tick, names=names)
             rec = summary(sim, run_with(bal), periods, bal)
             fs.append(score(rec))
             evals += 1
@@ -95,7 +109,7 @@ def search(sim, run_with, periods: int, budget: int, tick: float, seed: int, sig
         es.tell(xs, fs)
         history.append([evals, best_f])
         print(f"{time.perf_counter() - t0:7.1f} s  {evals:4d} evaluations, best {best_f:.4g}")
-    balance = Balance.from_vector(best_u * scales, tick_s=tick)
+    balance = Balance.from_vector(best_u * scales, tick_s=tick, names=names)
     if best is None:  # no candidate beat the start: its run is the best's, zero gains
         best = {**without, "balance": balance.as_dict()}
     res = {
@@ -103,6 +117,7 @@ def search(sim, run_with, periods: int, budget: int, tick: float, seed: int, sig
         "score": best_f,
         "evaluations": evals,
         "sigma0": sigma0,
+        **({} if names == STANCE_GAINS else {"gains": list(names)}),
         "stop": {k: str(v) for k, v in es.stop().items()},
         "history": history,
     }
@@ -116,19 +131,32 @@ def _row(label: str, r: dict) -> str:
     peak = max((x["fz_max_bw"] for x in rows), default=math.nan)
     last = rows[-1]["feet_impulse_over_mgT"] if rows else math.nan
     speed = f"{_f(rows[0]['speed_m_s'])} -> {_f(rows[-1]['speed_m_s'])}" if rows else "n/a"
+    slip = [x["toe_slip_m_s"] for x in kept if x.get("toe_slip_m_s") is not None]
     return (
         f"| {label} | {r['strides_kept']} | {_f(r['periods_up'])} | {r['fall_reason'] or '-'} "
         f"| {_f(mean('contact_share'), 2)} | {_f(peak)} | {_f(last)} | {speed} "
         f"| {_f(mean('cost_eq21'))} |"
+        + (
+            f" {_f(mean('ground_push_m_s'))} | {_f(float(np.median(slip))) if slip else '-'} |"
+            if rows and "ground_push_m_s" in rows[0]
+            else ""
+        )
     )
+
+
+def searched(rec: dict) -> tuple[str, ...]:
+    """The gains a record's search varied (a record without the key: the stance leg's)."""
+    return tuple(rec["search"].get("gains", STANCE_GAINS))
 
 
 def verdict(rec: dict) -> str:
     """What the search found, from its numbers."""
     none, best = rec["without"], rec["with"]
-    gains = ", ".join(f"{g} {_f(best['balance'][g])}" for g in GAINS)
+    names = searched(rec)
+    gains = ", ".join(f"{g} {_f(best['balance'][g])}" for g in names)
     gain = best["strides_kept"] - none["strides_kept"]
-    if not any(best["balance"][g] for g in GAINS):
+    legs = "the stance legs" if names == STANCE_GAINS else "the hind legs"
+    if not any(best["balance"][g] for g in names):
         return (
             f"* No feedback of this family does better than none: in "
             f"{rec['search']['evaluations']} evaluations (CMA-ES from zero gains, step "
@@ -143,7 +171,7 @@ def verdict(rec: dict) -> str:
         + (
             " It keeps every stride it is run for."
             if best["strides_kept"] >= rec["periods"]
-            else " A feedback through the stance legs alone does not give this gait a steady "
+            else f" A feedback of this family through {legs} does not give this gait a steady "
             "stride."
         )
     )
@@ -151,31 +179,51 @@ def verdict(rec: dict) -> str:
 
 def page(rec: dict, command: str) -> str:
     """The markdown page of a run's record."""
+    names = searched(rec)
+    pushes = "ground_push_m_s" in (rec["without"]["rows"] or [{}])[0]
+    what = (
+        "shifts the stance leg's hip and knee targets with the trunk's pitch, roll, height and "
+        "speed every tick"
+        if names == STANCE_GAINS
+        else "shifts the hind legs' hip and knee targets every tick: the stance leg's with the "
+        "trunk's pitch, roll, height and speed, the swing leg's hips with its pitch, roll and "
+        "speed, to place the foot for the next touch-down"
+        if names == GAINS
+        else "shifts the swing leg's hip targets with the trunk's pitch, roll and speed every "
+        "tick, to place the foot for the next touch-down"
+    )
     return "\n".join(
         [
             "# The free lizard balanced through its hind legs",
             "",
             f"`{command}` ({_f(rec['wall_s'])} s). The residual servos are taken away; a "
-            "feedback shifts the stance leg's hip and knee targets with the trunk's pitch, roll, "
-            "height and speed every tick (`lizard_mj.biomech.balance`), so its torques are joint "
+            f"feedback {what} (`lizard_mj.biomech.balance`), so its torques are joint "
             "torques, counted in Eq 21, and the ground is the only external force. "
             f"The gait: {rec['start']}.",
             "",
-            f"CMA-ES over the seven gains: {rec['search']['evaluations']} evaluations of "
+            f"CMA-ES over the {_COUNT[len(names)]} gains: {rec['search']['evaluations']} "
+            "evaluations of "
             f"{rec['periods']} periods each, best score {_f(rec['search']['score'])} (0: every "
             "stride kept, never fallen).",
             "",
             "| run | strides kept | periods up | why it stopped | contact share (mean over the "
             "kept periods) | feet's peak vertical force (BW) | feet's impulse / m g T, last "
             "period | speed, first -> last period (m/s) | Eq 21 (N^2 m^2, mean over the kept "
-            "periods) |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "periods) |"
+            + (
+                " ground's push (m/s a period, mean over the kept periods) | toe's slip (m/s, "
+                "median of the kept periods' medians in contact) |"
+                if pushes
+                else ""
+            ),
+            "|---|---|---|---|---|---|---|---|---|" + ("---|---|" if pushes else ""),
             _row("no feedback", rec["without"]),
             _row("the searched feedback", rec["with"]),
             "",
             "## What this says",
             "",
             verdict(rec),
+            *([why] if (why := pages.skid(rec["without"]["rows"])) else []),
             "",
             f"Versions: {', '.join(f'{k} {v}' for k, v in rec['versions'].items())}.",
             "",
@@ -193,6 +241,12 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default 1)")
     ap.add_argument(
         "--sigma0", type=float, default=SIGMA0, help=f"CMA-ES step, gain scales ({SIGMA0})"
+    )
+    ap.add_argument(
+        "--gains",
+        choices=tuple(GAIN_SETS),
+        default="stance",
+        help="the gains searched: the stance leg's, the swing leg's or all (default stance)",
     )
     ap.add_argument("--doc", type=Path, help="write this markdown file")
     ap.add_argument("--json", type=Path, help="write the record here")
@@ -234,6 +288,7 @@ def main() -> None:
         a.seed,
         a.sigma0,
         t0,
+        GAIN_SETS[a.gains],
     )
     rec = {"optimum": str(a.optimum), "start": start, "periods": a.periods}
     rec["stance"], rec["params"] = stance.as_dict(), params.as_dict()
@@ -245,6 +300,7 @@ def main() -> None:
         + ([f"--compliant {a.compliant}"] if a.compliant else [])
         + [f"--budget {a.budget} --periods {a.periods} --tick {a.tick:g} --seed {a.seed}"]
         + [f"--sigma0 {a.sigma0:g}"]
+        + ([f"--gains {a.gains}"] if a.gains != "stance" else [])
     )
     text = page(rec, rec["command"] + (f" --doc {a.doc}" if a.doc else ""))
     pages.publish(rec, text, a.doc, a.json)

@@ -3,12 +3,13 @@
 Reads a finished ``lizard-mj optimize --trunk free --out DIR`` (its optimum is the start),
 shows where the weight goes in its planned stance (the toe's height and the feet's force),
 runs :func:`lizard_mj.biomech.unaided_search.search` (CMA-ES over Table 4 and the hind legs'
-stance stiffness and depth, every candidate with the residual servos taken away), and runs
+stance stiffness and depth, with ``--sweep-phase`` also the phase of their fore-aft sweep,
+every candidate with the residual servos taken away), and runs
 the best gait longer with and without its stance. Writes one page (``--doc``) and the
 records (``--json``); every number on the page is from this run.
 
 Usage: python experiments/compliant_stance.py --optimum DIR [--budget N] [--periods N]
-       [--check-periods N] [--doc FILE] [--json FILE]
+       [--check-periods N] [--sweep-phase] [--doc FILE] [--json FILE]
        python experiments/compliant_stance.py --from-json FILE [--doc FILE]
 """
 
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -65,11 +67,13 @@ def skim(sim: FreeSim, params: GaitParams) -> dict:
 
 
 def row_table(rows: list[dict]) -> list[str]:
-    """Markdown rows, a period each."""
+    """Markdown rows, a period each (the ground's push and the toe's slip where recorded)."""
+    slip = bool(rows) and "toe_slip_m_s" in rows[0]
     out = [
         "| period | feet's impulse / m g T | speed (m/s) | trunk height range (mm) | roll / "
-        "pitch range (deg) | contact share | Fz max (BW) | Eq 21 (N^2 m^2) |",
-        "|---|---|---|---|---|---|---|---|",
+        "pitch range (deg) | contact share | Fz max (BW) | Eq 21 (N^2 m^2) |"
+        + (" ground's push (m/s) | toe's slip (m/s, median in contact) |" if slip else ""),
+        "|---|---|---|---|---|---|---|---|" + ("---|---|" if slip else ""),
     ]
     for r in rows:
         out.append(
@@ -77,6 +81,12 @@ def row_table(rows: list[dict]) -> list[str]:
             f"{_f(r['height_range_mm'])} | {_f(r['roll_range_deg'], 2)} / "
             f"{_f(r['pitch_range_deg'], 2)} | {_f(r['contact_share'], 2)} | "
             f"{_f(r['fz_max_bw'])} | {_f(r['cost_eq21'])} |"
+            + (
+                f" {_f(r['ground_push_m_s'])} | "
+                f"{'-' if r['toe_slip_m_s'] is None else _f(r['toe_slip_m_s'])} |"
+                if slip
+                else ""
+            )
         )
     return out
 
@@ -171,8 +181,17 @@ def page(rec: dict, command: str) -> str:
         "",
         "`lizard_mj.biomech.compliant.Stance`: while the plan has a foot in stance its leg's "
         "servos keep a share of their gains (`stiffness`) and the stance ankle plans the toe "
-        "`depth_m` below the floor. The search: CMA-ES over the nine Table 4 parameters, "
-        "log10 of the stiffness and the depth, every candidate run with no residual servo for "
+        "`depth_m` below the floor"
+        + (
+            "; `sweep_phase` turns the phase of the hind legs' fore-aft sweep (hip z) against "
+            "the stance the hip x and knee make (touch-down timing)"
+            if rec.get("sweep")
+            else ""
+        )
+        + ". The search: CMA-ES over the nine Table 4 parameters, "
+        "log10 of the stiffness and the depth"
+        + (" and the sweep phase" if rec.get("sweep") else "")
+        + ", every candidate run with no residual servo for "
         f"{res['settings']['periods']} periods from the rail's state and scored (module "
         "docstring of `lizard_mj.biomech.unaided_search`) on the strides it keeps and, period "
         "by period, the feet's impulse against m g T, the speed against 4 m/s, and the "
@@ -186,7 +205,13 @@ def page(rec: dict, command: str) -> str:
         f"{1e3 * rec['start_stance']['depth_m']:g} mm.",
         "",
         f"Its best: stiffness {_f(st['stiffness'])} of the braced gains, the toe "
-        f"{_f(st['depth_m'] * 1e3)} mm into the floor, score {_f(res['best']['score'])}. Run "
+        f"{_f(st['depth_m'] * 1e3)} mm into the floor"
+        + (
+            f", the sweep turned by {_f(math.degrees(st.get('sweep_phase', 0.0)))} deg"
+            if rec.get("sweep")
+            else ""
+        )
+        + f", score {_f(res['best']['score'])}. Run "
         f"{longer['periods_run']} periods with no residual servo it stays up "
         f"{_f(longer['periods_up'])} periods ({longer['fall_reason'] or 'to the end'}), "
         f"strides kept: {longer['strides_kept']}; in {len(ok)} of its "
@@ -195,7 +220,9 @@ def page(rec: dict, command: str) -> str:
         "",
         *row_table(longer["rows"]),
         "",
-        f"The same gait with the braced stance (stiffness 1, toe on the floor): up "
+        "The same gait with the braced stance (stiffness 1, toe on the floor"
+        + ("; its sweep phase kept" if rec.get("sweep") else "")
+        + "): up "
         f"{_f(braced['periods_up'])} periods ({braced['fall_reason'] or 'to the end'}), "
         f"strides kept: {braced['strides_kept']}.",
         "",
@@ -214,6 +241,7 @@ def page(rec: dict, command: str) -> str:
             else ""
         ),
         verdict(longer, braced),
+        *([why] if (why := pages.skid(longer["rows"])) else []),
         "",
         f"The gait: {json.dumps(res['params'])}; its stance: {json.dumps(st)}.",
         "",
@@ -243,6 +271,11 @@ def main() -> None:
         type=int,
         default=CHECK_PERIODS,
         help="periods the best gait runs afterwards (default %(default)s)",
+    )
+    ap.add_argument(
+        "--sweep-phase",
+        action="store_true",
+        help="search the phase of the hind legs' fore-aft sweep too (rad, default: Table 3's)",
     )
     ap.add_argument("--doc", type=Path, default=None, help="write this markdown file")
     ap.add_argument("--json", type=Path, default=None, help="write the records here")
@@ -276,6 +309,8 @@ def main() -> None:
     rec["skim"] = skim(sim, params)
     rec["start_unaided"] = run_summary(sim, params, Stance(), a.check_periods)
     rec["start_stance"] = START.as_dict()
+    if a.sweep_phase:
+        rec["sweep"] = True
     try:
         res = unaided_search.search(
             sim,
@@ -287,13 +322,15 @@ def main() -> None:
                 f"{time.perf_counter() - t0:7.1f} s  {e:5d} evaluations, best score {f:.4g}",
                 flush=True,
             ),
+            sweep=a.sweep_phase,
         )
     except LizardInputError as exc:
         print(f"compliant_stance: {exc}", file=sys.stderr)
         sys.exit(2)
     rec["search"] = res
     rec["best_unaided"] = run_summary(sim, res["params"], res["stance"], a.check_periods)
-    rec["best_braced"] = run_summary(sim, res["params"], Stance(), a.check_periods)
+    braced = Stance(sweep_phase=res["stance"].sweep_phase)  # the gait's timing kept
+    rec["best_braced"] = run_summary(sim, res["params"], braced, a.check_periods)
     rec["versions"] = versions()
     rec["wall_s"] = time.perf_counter() - t0
     res["stance"], res["params"] = res["stance"].as_dict(), res["params"].as_dict()
@@ -304,6 +341,7 @@ def main() -> None:
         + (f" --budget {a.budget}" if a.budget != given["budget"] else "")
         + (f" --periods {a.periods}" if a.periods != given["periods"] else "")
         + (f" --check-periods {a.check_periods}" if a.check_periods != CHECK_PERIODS else "")
+        + (" --sweep-phase" if a.sweep_phase else "")
     )
     text = page(rec, rec["command"] + (f" --doc {a.doc}" if a.doc else ""))
     pages.publish(rec, text, a.doc, a.json)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import statistics
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -40,3 +41,29 @@ def rerender(name: str, source: Path, doc: Path | None, page: Callable[[dict, st
         print(f"{name}: {source}: not a record ({exc})", file=sys.stderr)
         sys.exit(2)
     publish(rec, text, doc, None)
+
+
+def skid(rows: list[dict]) -> str | None:
+    """Why a free run's speed falls, from its periods' rows; None where they lack the columns.
+
+    The ground's push (``ground_push_m_s``, mean over the rows) and the touching toe's slip
+    (``toe_slip_m_s``, median of the periods' medians) of
+    :func:`lizard_mj.biomech.unaided_search.period_rows`.
+    """
+    if not rows or "ground_push_m_s" not in rows[0]:
+        return None
+    push = sum(r["ground_push_m_s"] for r in rows) / len(rows)
+    slips = [r["toe_slip_m_s"] for r in rows if r["toe_slip_m_s"] is not None]
+    slip = statistics.median(slips) if slips else math.nan
+    return (
+        f"* The ground's part: over these periods its fore-aft force on the feet changes the "
+        f"lizard's speed by {fmt(push)} m/s a period (mean), and a touching toe slides over "
+        f"the floor at {fmt(slip)} m/s (median)"
+        + (
+            ". The feet skid where a runner's stand: while a toe touches, the leg's sweep does "
+            "not carry it back at the trunk's speed, and the friction against the skid brakes "
+            "the run."
+            if push < 0.0 and slip > 0.05  # a toe that slides by more than 5 cm/s
+            else "."
+        )
+    )

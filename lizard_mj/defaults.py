@@ -8,6 +8,8 @@ heavy, so ``lizard-mj --help`` stays fast.
 
 from __future__ import annotations
 
+import math
+
 #: Where batched gait evaluations run (:class:`lizard_mj.biomech.parallel.Evaluator`).
 BACKENDS = ("serial", "threads", "processes", "ray")
 DEFAULT_BACKEND = "threads"
@@ -81,8 +83,13 @@ FREE_FALL_TILT_DEG = 60.0
 #: how far below the floor the stance ankle puts the toe (m; 0: on it, the default). The
 #: bounds a search of them keeps: gains from 1/1000 of the braced ones to all of them; a toe
 #: pressed in up to 1 mm, under a quarter of the swing toe's lowest clearance above the ground
-#: (half the hind foot's vertical extent, 13 mm x sin 135 deg / 2 = 4.6 mm, section 3B).
-FREE_STANCE_BOUNDS = {"stiffness": (1e-3, 1.0), "depth_m": (0.0, 1e-3)}
+#: (half the hind foot's vertical extent, 13 mm x sin 135 deg / 2 = 4.6 mm, section 3B); the
+#: hind legs' fore-aft sweep turned by up to half a period either way (0: Table 3's phase).
+FREE_STANCE_BOUNDS = {
+    "stiffness": (1e-3, 1.0),
+    "depth_m": (0.0, 1e-3),
+    "sweep_phase": (-math.pi, math.pi),
+}
 #: ``lizard-mj optimize --trunk free``: CMA-ES evaluations, and the residual weight w of
 #: f = Eq 21 + w R (R the residual effort, N^2 m^2; lizard_mj.biomech.free_search): a residual
 #: costs this many times a joint torque of the same size.

@@ -11,15 +11,18 @@ import numpy as np
 import pytest
 
 from lizard_mj.biomech import gait
-from lizard_mj.biomech.balance import GAIN_SCALES, GAINS, Balance, Feedback
+from lizard_mj.biomech.balance import GAIN_SCALES, GAINS, STANCE_GAINS, Balance, Feedback
 from lizard_mj.biomech.compliant import Stance
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.errors import LizardInputError
 
 STEP = 3e-5  # T / 1000, the authors' step: a quick free run
 ROOT = Path(__file__).resolve().parent.parent
-#: A feedback of every kind, each gain at a fifth of its scale.
+#: A feedback of every kind, each gain at a fifth of its scale; the stance leg's part alone.
 SOME = Balance.from_vector(0.2 * np.array(GAIN_SCALES), tick_s=3e-4)
+STANCE_ONLY = Balance.from_vector(
+    0.2 * np.array(GAIN_SCALES[: len(STANCE_GAINS)]), tick_s=3e-4, names=STANCE_GAINS
+)
 
 
 @pytest.fixture(scope="module")
@@ -59,13 +62,9 @@ def test_the_feedback_acts_through_the_hind_legs_servos_alone(sim):
     free_helpers.assert_inverse_reproduces_servo_forces(sim, fed)
 
 
-def test_a_tick_shifts_the_stance_legs_targets_by_the_mirrored_law(sim):
+def _state(sim) -> np.ndarray:
+    """A state with the trunk 2 mm up, tilted, turning and 1 m/s under the gait's speed."""
     m = sim.model
-    n = 10
-    stance = np.zeros((n, 2), dtype=bool)
-    stance[:, 0] = True  # the left foot in stance, the right in swing
-    qpos0 = np.zeros(m.nq)
-    fb = Feedback(sim, SOME, stance, qpos0)
     state = np.zeros(1 + m.nq + m.nv)
     z, roll, pitch = sim.held_q
     vz, vroll, vpitch = sim.held_dof
@@ -73,9 +72,20 @@ def test_a_tick_shifts_the_stance_legs_targets_by_the_mirrored_law(sim):
     vel = state[1 + m.nq :]
     vel[[vz, vroll, vpitch]] = 0.1, 0.5, -0.3
     vel[m.jnt_dofadr[m.joint("root_x").id]] = -3.0  # 3 m/s: 1 m/s under the gait's
+    return state
+
+
+def test_a_tick_shifts_the_stance_legs_targets_by_the_mirrored_law(sim):
+    m = sim.model
+    n = 10
+    stance = np.zeros((n, 2), dtype=bool)
+    stance[:, 0] = True  # the left foot in stance, the right in swing
+    qpos0 = np.zeros(m.nq)
+    fb = Feedback(sim, STANCE_ONLY, stance, qpos0)
+    state = _state(sim)
     ctrl = np.zeros((n, m.nu))
     fb.shift(2, 5, state, ctrl)
-    g = SOME
+    g = STANCE_ONLY
     want = {
         "hind_left_hip_y": g.pitch_kp * -0.04 + g.pitch_kd * -0.3,
         "hind_left_hip_x": g.roll_kp * 0.05 + g.roll_kd * 0.5,
@@ -90,11 +100,43 @@ def test_a_tick_shifts_the_stance_legs_targets_by_the_mirrored_law(sim):
     assert not ctrl[:, others].any()  # the swing leg and every other servo: untouched
     stance[:, 1] = True  # both in stance: the right leg's is the mirror image
     ctrl[:] = 0.0
-    Feedback(sim, SOME, stance, qpos0).shift(0, 1, state, ctrl)
+    Feedback(sim, STANCE_ONLY, stance, qpos0).shift(0, 1, state, ctrl)
     for joint, sign in (("hip_y", 1.0), ("hip_x", 1.0), ("knee", -1.0), ("hip_z", -1.0)):
         left = ctrl[0, m.actuator(f"hind_left_{joint}").id]
         right = ctrl[0, m.actuator(f"hind_right_{joint}").id]
         assert right == sign * left, joint
+
+
+def test_a_tick_places_the_swing_foot_by_the_mirrored_law(sim):
+    """The swing leg's hips shift with pitch, roll and speed (foot placement); the knee not."""
+    m = sim.model
+    n = 6
+    qpos0, state = np.zeros(m.nq), _state(sim)
+    g = SOME
+    want = {
+        "hip_y": g.swing_pitch_kp * -0.04 + g.swing_pitch_kd * -0.3,
+        "hip_x": g.swing_roll_kp * 0.05 + g.swing_roll_kd * 0.5,
+        "hip_z": g.swing_speed_kp * (3.0 - sim.cfg.speed),
+    }
+    stance = np.zeros((n, 2), dtype=bool)
+    stance[:, 0] = True  # the left foot in stance, the right in swing
+    ctrl = np.zeros((n, m.nu))
+    Feedback(sim, SOME, stance, qpos0).shift(1, 4, state, ctrl)
+    stance_only = np.zeros((n, m.nu))
+    Feedback(sim, STANCE_ONLY, stance, qpos0).shift(1, 4, state, stance_only)
+    for joint, sign in (("hip_y", 1.0), ("hip_x", 1.0), ("hip_z", -1.0)):
+        col = ctrl[:, m.actuator(f"hind_right_{joint}").id]
+        v = sign * want[joint]
+        assert np.allclose(col[1:4], v, rtol=1e-12) and v != 0.0, joint
+        assert not col[:1].any() and not col[4:].any()
+    assert not ctrl[:, m.actuator("hind_right_knee").id].any()
+    left = [m.actuator(f"hind_left_{j}").id for j in ("hip_y", "hip_x", "knee", "hip_z")]
+    assert np.array_equal(ctrl[:, left], stance_only[:, left])  # the stance leg as before
+    ctrl[:] = 0.0
+    stance[:] = ~stance  # the left leg swings: the right's law mirrored
+    Feedback(sim, SOME, stance, qpos0).shift(1, 4, state, ctrl)
+    for joint, sign in (("hip_y", 1.0), ("hip_x", 1.0), ("hip_z", 1.0)):
+        assert np.allclose(ctrl[1:4, m.actuator(f"hind_left_{joint}").id], sign * want[joint])
 
 
 @pytest.mark.parametrize(
@@ -103,6 +145,7 @@ def test_a_tick_shifts_the_stance_legs_targets_by_the_mirrored_law(sim):
         {"pitch_kp": 6.0},
         {"height_kp": float("nan")},
         {"speed_kp": -0.6},
+        {"swing_speed_kp": 0.6},
         {"tick_s": 1e-6},
         {"tick_s": 0.01},
     ],
@@ -114,9 +157,14 @@ def test_a_feedback_out_of_bounds_is_refused_in_one_line(bad):
 
 
 def test_the_gains_vector_round_trips():
-    b = Balance.from_vector(np.arange(1, 8) * 0.01, tick_s=1e-3)
-    assert np.array_equal(b.vector(), np.arange(1, 8) * 0.01) and len(GAINS) == 7
+    b = Balance.from_vector(np.arange(1, 13) * 0.01, tick_s=1e-3)
+    assert np.array_equal(b.vector(), np.arange(1, 13) * 0.01) and len(GAINS) == 12
     assert b.ticks(1e-5) == 100 and b.as_dict()["tick_s"] == 1e-3
+    stance = Balance.from_vector(np.arange(1, 8) * 0.01, names=STANCE_GAINS)
+    assert np.array_equal(stance.vector()[:7], np.arange(1, 8) * 0.01)
+    assert not stance.vector()[7:].any()  # a gain not named is zero
+    with pytest.raises(LizardInputError):
+        Balance.from_vector(np.zeros(7))
 
 
 @pytest.mark.parametrize(("extra", "word"), [([], "optimum.json"), (["--tick", "0.01"], "tick")])

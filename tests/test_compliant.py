@@ -87,6 +87,8 @@ def test_a_stance_a_hair_off_braced_runs_as_the_braced_one(free):
         Stance(stiffness=math.nan),
         Stance(depth_m=-1e-4),
         Stance(depth_m=2e-3),
+        Stance(sweep_phase=4.0),
+        Stance(sweep_phase=math.inf),
     ],
 )
 def test_a_stance_out_of_bounds_is_refused(free, stance):
@@ -106,6 +108,42 @@ def test_period_rows_carry_the_by_period_numbers(free, soft_run):
         assert a["feet_impulse_over_mgT"] == pytest.approx(b["feet_impulse_over_mgT"], rel=1e-12)
         assert a["speed_m_s"] == b["speed_m_s"]
         assert 0.0 <= a["contact_share"] <= 1.0
+
+
+def test_the_sweep_phase_turns_the_hind_hips_fore_aft_sweep_alone():
+    """Zero is Table 3's plan bit for bit; a phase moves hip z's sine, the rest as planned."""
+    sim = GaitSim()
+    lay, p, phi = sim.layout, gait.preset("authors"), 0.7
+    base = sim.plan(p)
+    sim.forget_plans()
+    assert np.array_equal(sim.plan(p, 0.0, 0.0).q, base.q)
+    sim.forget_plans()
+    turned = sim.plan(p, 0.0, phi)
+    w = 2 * math.pi / sim.cfg.period
+    wt = w * sim.dt * np.arange(sim.n_period)
+    left = lay.hinge_names.index("hind_left_hip_z")
+    right = lay.hinge_names.index("hind_right_hip_z")
+    a, c = p.hip_z_amplitude, p.hip_z_offset
+    np.testing.assert_allclose(turned.q[:, left], a * np.sin(wt + phi) + c, atol=1e-12)
+    np.testing.assert_allclose(turned.q[:, right], -a * np.sin(wt + phi + math.pi) - c, atol=1e-12)
+    ankles = {c for cols in lay.ankle_cols.values() for c in cols}
+    same = [j for j in range(len(lay.hinge_names)) if j not in {left, right, *ankles}]
+    assert np.array_equal(turned.q[:, same], base.q[:, same])
+    assert Stance(sweep_phase=phi).as_dict()["sweep_phase"] == phi
+    assert "sweep_phase" not in Stance().as_dict()  # Table 3's phase: the record as before
+
+
+def test_the_ground_s_push_is_the_speed_the_feet_give(free):
+    """Only the ground pushes the trunk sideways: its fore-aft impulse is the COM's gain."""
+    r = free.run(gait.preset("authors"), residual_scale=1.0, periods=3)
+    n = free.rail.n_period
+    rows = unaided_search.period_rows(free, r)
+    for k, row in enumerate(rows[:-1]):
+        v = r.com_vel[k * n : (k + 1) * n, :2].mean(axis=0)
+        gain = (r.com_vel[(k + 1) * n, :2] - r.com_vel[k * n, :2]) @ (v / np.linalg.norm(v))
+        assert row["ground_push_m_s"] == pytest.approx(gain, rel=0.03, abs=1e-3)
+        assert row["ground_push_m_s"] < 0.0  # the authors' gait on the floor: it brakes
+        assert row["toe_slip_m_s"] > 0.0
 
 
 def test_the_score_counts_the_strides_missed_and_the_misses_of_each_period():
@@ -138,6 +176,13 @@ def test_the_unaided_search_is_deterministic_and_keeps_its_bounds(free):
     st = runs[0]["stance"].validate()
     assert 1e-3 <= st.stiffness <= 1.0 and 0.0 <= st.depth_m <= 1e-3
     assert math.isfinite(runs[0]["best"]["score"])
+    swept = unaided_search.search(
+        free, gait.preset("authors"), Stance(0.1, 1e-4), bounds, settings, sweep=True
+    )
+    phase = swept["stance"].sweep_phase
+    assert len(swept["x"]) == 12 and phase == swept["x"][11] and 0.0 < abs(phase) <= math.pi
+    again = unaided_search.evaluate(free, np.array(swept["x"]), settings["periods"], settings)
+    assert again["score"] == swept["best"]["score"]  # the phase is part of the candidate
 
 
 def test_gait_trunk_free_takes_the_stance_and_records_it(tmp_path, capsys):
@@ -147,6 +192,9 @@ def test_gait_trunk_free_takes_the_stance_and_records_it(tmp_path, capsys):
     assert main([*argv, "--out", str(out)]) == 0
     rec = json.loads((out / "gait.json").read_text())
     assert rec["config"]["stance"] == {"stiffness": 0.2, "depth_m": 2e-4}
+    assert main([*argv, "--stance-sweep-phase", "0.5", "--out", str(tmp_path / "s")]) == 0
+    rec = json.loads((tmp_path / "s" / "gait.json").read_text())
+    assert rec["config"]["stance"] == {"stiffness": 0.2, "depth_m": 2e-4, "sweep_phase": 0.5}
 
 
 @pytest.mark.parametrize(
@@ -155,6 +203,8 @@ def test_gait_trunk_free_takes_the_stance_and_records_it(tmp_path, capsys):
         (["--stance-depth", "1e-4"], "--stance-depth: for --trunk free only"),
         (["--trunk", "free", "--stance-stiffness", "0"], "stance stiffness must be in"),
         (["--trunk", "free", "--stance-depth", "nan"], "--stance-depth"),
+        (["--stance-sweep-phase", "0.5"], "--stance-sweep-phase: for --trunk free only"),
+        (["--trunk", "free", "--stance-sweep-phase", "4"], "stance sweep_phase must be in"),
     ],
 )
 def test_bad_stance_input_is_one_line(extra, says, tmp_path, capsys):

@@ -2,14 +2,21 @@
 
 The residual servos of :class:`~lizard_mj.biomech.free.FreeSim` hold the trunk from outside;
 a lizard has only its legs. A :class:`Balance` closes a loop through them instead: every
-``tick_s`` it reads the trunk's height, roll and pitch (and their rates) and shifts the
-planned targets of the hind leg that the plan has in stance,
+``tick_s`` it reads the trunk's height, roll and pitch (and their rates) and its speed, and
+shifts the planned targets of the hind legs. The hind leg that the plan has in stance shifts
 
 * hip_y by ``pitch_kp`` x pitch + ``pitch_kd`` x pitch rate,
 * hip_x by ``roll_kp`` x roll + ``roll_kd`` x roll rate,
 * the knee by ``height_kp`` x (height - start height) + ``height_kd`` x vertical speed,
 * hip_z (the leg's swing fore and aft) by ``speed_kp`` x (horizontal speed - the gait's
   speed, 4 m/s in section 3),
+
+and the leg the plan has in swing places its foot for the next touch-down (Raibert's foot
+placement for running machines, 1986: where the foot lands sets the next stance's push),
+
+* hip_z by ``swing_speed_kp`` x (horizontal speed - the gait's speed),
+* hip_x by ``swing_roll_kp`` x roll + ``swing_roll_kd`` x roll rate,
+* hip_y by ``swing_pitch_kp`` x pitch + ``swing_pitch_kd`` x pitch rate,
 
 for the left leg, and the mirror image for the right (roll changes sign under the mirror,
 hip_x, hip_z and the knee do too: the right leg shifts hip_x by the same, hip_z and the knee
@@ -30,12 +37,20 @@ import numpy as np
 from lizard_mj.biomech.model import SIDES
 from lizard_mj.errors import LizardInputError
 
-#: The gains' names, in :meth:`Balance.vector` order, and each one's scale (the size of a
-#: gain that shifts a target by about 0.1 rad for a typical error: 0.1 rad of tilt, 1 rad/s of
-#: tilt rate, 2.5 mm of height, 0.25 m/s of vertical speed, 1 m/s of forward speed); units
-#: rad/rad, rad s/rad, rad/m, rad s/m, rad s/m.
-GAINS = ("pitch_kp", "pitch_kd", "roll_kp", "roll_kd", "height_kp", "height_kd", "speed_kp")
-GAIN_SCALES = (1.0, 0.1, 1.0, 0.1, 40.0, 0.4, 0.1)
+#: The stance leg's gains and the swing leg's, in :meth:`Balance.vector` order, and each
+#: one's scale (the size of a gain that shifts a target by about 0.1 rad for a typical error:
+#: 0.1 rad of tilt, 1 rad/s of tilt rate, 2.5 mm of height, 0.25 m/s of vertical speed, 1 m/s
+#: of forward speed); units rad/rad, rad s/rad, rad/m, rad s/m, rad s/m.
+STANCE_GAINS = ("pitch_kp", "pitch_kd", "roll_kp", "roll_kd", "height_kp", "height_kd", "speed_kp")
+SWING_GAINS = (
+    "swing_speed_kp",
+    "swing_roll_kp",
+    "swing_roll_kd",
+    "swing_pitch_kp",
+    "swing_pitch_kd",
+)
+GAINS = (*STANCE_GAINS, *SWING_GAINS)
+GAIN_SCALES = (1.0, 0.1, 1.0, 0.1, 40.0, 0.4, 0.1, 0.1, 1.0, 0.1, 1.0, 0.1)
 #: Each gain's bound, in units of its scale: a shift of about 0.5 rad for the typical error.
 GAIN_BOUND = 5.0
 #: The tick's bounds (s): at least 2 steps of 1e-5 s; at most a tenth of the 30 ms period.
@@ -44,7 +59,7 @@ TICK_BOUNDS = (2e-5, 3e-3)
 
 @dataclass(frozen=True)
 class Balance:
-    """The hind legs' balance feedback: seven gains and the tick (s) of the loop."""
+    """The hind legs' balance feedback: the stance and swing legs' gains, the loop's tick (s)."""
 
     pitch_kp: float = 0.0
     pitch_kd: float = 0.0
@@ -53,15 +68,22 @@ class Balance:
     height_kp: float = 0.0
     height_kd: float = 0.0
     speed_kp: float = 0.0
+    swing_speed_kp: float = 0.0
+    swing_roll_kp: float = 0.0
+    swing_roll_kd: float = 0.0
+    swing_pitch_kp: float = 0.0
+    swing_pitch_kd: float = 0.0
     tick_s: float = 2.5e-4
 
     @classmethod
-    def from_vector(cls, x, tick_s: float = 2.5e-4) -> Balance:
-        """The feedback whose gains are ``x`` (seven, in :data:`GAINS` order, SI units)."""
-        return cls(*map(float, x), tick_s=tick_s)
+    def from_vector(cls, x, tick_s: float = 2.5e-4, names=GAINS) -> Balance:
+        """The feedback whose gains ``names`` are ``x`` (SI units), the others zero."""
+        if len(x) != len(names):
+            raise LizardInputError(f"need {len(names)} balance gains, got {len(x)}")
+        return cls(**dict(zip(names, map(float, x), strict=True)), tick_s=tick_s)
 
     def vector(self) -> np.ndarray:
-        """The seven gains in :data:`GAINS` order (SI units)."""
+        """The gains in :data:`GAINS` order (SI units)."""
         return np.array([getattr(self, g) for g in GAINS])
 
     def validate(self) -> Balance:
@@ -105,6 +127,7 @@ class Feedback:
         self.q, self.v = sim.held_q, sim.held_dof  # height, roll, pitch
         self.xy = np.array([m.jnt_dofadr[m.joint(n).id] for n in ("root_x", "root_y")])
         self.z0, self.speed = float(qpos0[self.q[0]]), float(sim.cfg.speed)
+        self.swing = any(getattr(balance, g) for g in SWING_GAINS)  # else swing legs untouched
         self.act = [
             [m.actuator(f"hind_{s}_{j}").id for j in ("hip_y", "hip_x", "knee", "hip_z")]
             for s in SIDES
@@ -119,14 +142,24 @@ class Feedback:
         d_pitch = g.pitch_kp * pitch + g.pitch_kd * pitch_d
         d_roll = g.roll_kp * roll + g.roll_kd * roll_d
         d_height = g.height_kp * z + g.height_kd * zd
-        d_speed = g.speed_kp * (math.hypot(*v[self.xy]) - self.speed)
+        dv = math.hypot(*v[self.xy]) - self.speed
+        d_speed = g.speed_kp * dv
+        swing = self.swing and (
+            g.swing_pitch_kp * pitch + g.swing_pitch_kd * pitch_d,
+            g.swing_roll_kp * roll + g.swing_roll_kd * roll_d,
+            g.swing_speed_kp * dv,
+        )
         for i, sign in ((0, 1.0), (1, -1.0)):
+            hip_y, hip_x, knee, hip_z = self.act[i]
             if self.stance[a, i]:
-                hip_y, hip_x, knee, hip_z = self.act[i]
                 ctrl[a:b, hip_y] += d_pitch
                 ctrl[a:b, hip_x] += d_roll
                 ctrl[a:b, knee] += sign * d_height
                 ctrl[a:b, hip_z] += sign * d_speed
+            elif swing:
+                ctrl[a:b, hip_y] += swing[0]
+                ctrl[a:b, hip_x] += swing[1]
+                ctrl[a:b, hip_z] += sign * swing[2]
 
 
-__all__ = ["GAINS", "GAIN_SCALES", "Balance", "Feedback"]
+__all__ = ["GAINS", "GAIN_SCALES", "STANCE_GAINS", "SWING_GAINS", "Balance", "Feedback"]

@@ -28,16 +28,19 @@ class Stance:
     ``stiffness``: the share of their servo gains (kp and kv) a hind leg's servos keep while
     the plan has that foot in stance (1: all of them, the braced leg of
     :class:`~lizard_mj.biomech.free.FreeSim`); ``depth_m``: how far below the floor the stance
-    ankle puts the toe (m; 0: on the floor, the plan of section 3B). Bounds:
+    ankle puts the toe (m; 0: on the floor, the plan of section 3B); ``sweep_phase``: the phase
+    of the hind legs' fore-aft sweep (hip z, rad; 0: Table 3's), which times the sweep against
+    the stance (touch-down timing: where in its sweep the foot lands). Bounds:
     :data:`~lizard_mj.defaults.FREE_STANCE_BOUNDS`.
     """
 
     stiffness: float = 1.0
     depth_m: float = 0.0
+    sweep_phase: float = 0.0
 
     def validate(self) -> Stance:
         """Raise :class:`LizardInputError` on a value outside its bounds."""
-        for name, unit in (("stiffness", ""), ("depth_m", " m")):
+        for name, unit in (("stiffness", ""), ("depth_m", " m"), ("sweep_phase", " rad")):
             lo, hi = defaults.FREE_STANCE_BOUNDS[name]
             v = getattr(self, name)
             if not (math.isfinite(v) and lo <= v <= hi):
@@ -47,8 +50,9 @@ class Stance:
         return self
 
     def as_dict(self) -> dict:
-        """The stance as a JSON mapping."""
-        return {"stiffness": self.stiffness, "depth_m": self.depth_m}
+        """The stance as a JSON mapping (``sweep_phase`` where it is not Table 3's)."""
+        out = {"stiffness": self.stiffness, "depth_m": self.depth_m}
+        return {**out, "sweep_phase": self.sweep_phase} if self.sweep_phase else out
 
 
 def set_phase_gains(m, base: tuple, hind_act: list, flags, stance: Stance, scale) -> None:

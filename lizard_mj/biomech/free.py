@@ -249,7 +249,8 @@ class FreeSim:
         rail's run stops at ``k0``: the steps before it are those of its whole run, bit for bit.
         """
         params.validate()
-        plan = self.rail.plan(params, self.stance.validate().depth_m)
+        stance = self.stance.validate()
+        plan = self.rail.plan(params, stance.depth_m, stance.sweep_phase)
         k0 = self.rail.window.start
         start = self.rail.forward(plan, k0 + 1).start[k0]
         nq, nv = self.rail.model.nq, self.rail.model.nv

@@ -287,9 +287,13 @@ def tail_motion(
 
 
 def joint_motion(
-    params: GaitParams, cfg: GaitConfig, t: np.ndarray
+    params: GaitParams, cfg: GaitConfig, t: np.ndarray, sweep_phase: float = 0.0
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Desired angle and rate (rad, rad/s) of every joint but the ankles, at times ``t`` (s).
+
+    ``sweep_phase`` (rad) is the phase of the hind legs' fore-aft sweep (hip z): 0 in Table 3;
+    the free trunk's :class:`~lizard_mj.biomech.compliant.Stance` may turn it, which times the
+    sweep against the stance the hip x and knee make (touch-down timing).
 
     Returns:
         ``{joint name: (q, qdot)}`` for root_yaw, waist, tail and the shoulder, hip and knee
@@ -306,7 +310,7 @@ def joint_motion(
     out["waist"] = waist
     out["tail"] = tail_motion(p, cfg, t)
     left = {
-        "hip_z": (p.hip_z_amplitude, 0.0, p.hip_z_offset),
+        "hip_z": (p.hip_z_amplitude, sweep_phase, p.hip_z_offset),
         "hip_x": (p.hip_x_amplitude, math.pi / 2, p.hip_x_amplitude),
         "hip_y": (p.hip_y_amplitude, 0.0, math.pi / 2),
         "knee": (p.knee_amplitude, 3 * math.pi / 2, -(2 * p.hip_x_amplitude - p.knee_amplitude)),

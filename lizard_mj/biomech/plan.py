@@ -147,6 +147,7 @@ def make_plan(
     hind_foot_len: float,
     memo: dict | None = None,
     stance_depth: float = 0.0,
+    sweep_phase: float = 0.0,
 ) -> Plan:
     """Kinematic plan of one period of ``n`` steps; raises on a joint driven past its range.
 
@@ -168,6 +169,8 @@ def make_plan(
         stance_depth: How far below the ground the stance ankle puts the toe (m, >= 0):
             0 is the paper's (the toe on the ground); the free trunk's compliant stance
             (:class:`~lizard_mj.biomech.compliant.Stance`) presses it in.
+        sweep_phase: The phase of the hind legs' fore-aft sweep (rad; 0: Table 3's), as
+            :func:`~lizard_mj.biomech.gait.joint_motion` takes it.
     """
     t = dt * np.arange(n)
     m.body_pos[layout.root][2] = layout.root_z0
@@ -175,7 +178,16 @@ def make_plan(
     if memo is not None:
         # everything but the tail's motion sets the legs' frames, so the ankles and stance
         legs = (replace(params, tail_amplitude=0.0, tail_phase=0.0), cfg.period)
-        key = (legs, cfg.pelvis_amplitude, cfg.hind_ankle_angle, dt, n, hind_foot_len, stance_depth)
+        key = (
+            legs,
+            cfg.pelvis_amplitude,
+            cfg.hind_ankle_angle,
+            dt,
+            n,
+            hind_foot_len,
+            stance_depth,
+            sweep_phase,
+        )
         if memo.get("key") == key:
             q, qd = memo["q"].copy(), memo["qd"].copy()
             tail = layout.hinge_names.index("tail")
@@ -185,7 +197,7 @@ def make_plan(
                 k: v.copy() if isinstance(v, np.ndarray) else v for k, v in memo["plan"].items()
             }
             return Plan(q=q, qd=qd, **rest)
-    motion = joint_motion(params, cfg, t)
+    motion = joint_motion(params, cfg, t, sweep_phase)
     q = np.zeros((n, len(layout.hinge_names)))
     qd = np.zeros_like(q)
     for j, name in enumerate(layout.hinge_names):

@@ -194,12 +194,13 @@ class GaitSim:
         self.t = dt * np.arange(self.nstep)
 
     # ------------------------------------------------------------------ plan
-    def plan(self, params: GaitParams, stance_depth: float = 0.0) -> Plan:
+    def plan(self, params: GaitParams, stance_depth: float = 0.0, sweep_phase: float = 0.0) -> Plan:
         """Kinematic plan of one period (section 3B); raises on a joint driven past its range.
 
         The gait's own period (``params.period_s``), if it has one, becomes the simulator's
         (:meth:`use_period`); otherwise the base period is restored. ``stance_depth`` (m):
-        the stance toe that far below the ground (:func:`~.plan.make_plan`; 0: the paper's).
+        the stance toe that far below the ground (:func:`~.plan.make_plan`; 0: the paper's);
+        ``sweep_phase`` (rad): the hind legs' fore-aft sweep turned by it (0: Table 3's).
         """
         self.use_period(params.period_s)
         return make_plan(
@@ -212,6 +213,7 @@ class GaitSim:
             self.hind_foot_len,
             self._plan_memo,
             stance_depth,
+            sweep_phase,
         )
 
     def forget_plans(self) -> None:

@@ -1,7 +1,8 @@
 """A search for a free-trunk stride with no residual servo at all, over gait and stance.
 
 CMA-ES over the nine Table 4 parameters and the hind legs' :class:`~.compliant.Stance`
-(log10 of its stiffness, its depth in mm), every candidate run with the residual servos
+(log10 of its stiffness, its depth in mm; with ``sweep`` also the phase of the legs' fore-aft
+sweep, rad), every candidate run with the residual servos
 taken away (:func:`unaided_run`): period after period its feet should carry m g T at 4 m/s,
 its trunk level. docs/free_trunk_compliant.md has the search of the free-trunk optimum.
 
@@ -58,16 +59,26 @@ def period_rows(sim, run) -> list[dict]:
     horizontal centre-of-mass speed), ``height_range_mm`` and ``roll_range_deg`` /
     ``pitch_range_deg`` (the trunk's), ``contact_share`` (share of the period a hind foot
     touches, mean of the two), ``fz_max_bw`` (the feet's largest vertical force, BW),
-    ``cost_eq21`` (mean summed squared torques of q4..q33, N^2 m^2).
+    ``cost_eq21`` (mean summed squared torques of q4..q33, N^2 m^2), ``ground_push_m_s``
+    (the speed the ground's horizontal force on the feet adds over the period, along its mean
+    velocity: the feet's fore-aft impulse over the body's mass, m/s; negative: it brakes) and
+    ``toe_slip_m_s`` (median horizontal speed of a touching toe over the floor, m/s; None
+    where no toe touches): a foot that does not slip has 0.
     """
     n, bw, m = sim.rail.n_period, body_weight(sim), sim.model
     cost = [m.actuator(j).id for j in COST_JOINTS]
     z, roll, pitch = sim.held_q
+    dt, mass = m.opt.timestep, float(m.body_mass.sum())
+    toe_v = np.gradient(run.toe[:, :, :2], dt, axis=0) if len(run.t) > 1 else run.toe[:, :, :2]
     rows = []
     for k in range(len(run.t) // n):
         w = slice(k * n, (k + 1) * n)
         fz = run.grf[w][:, :, 2].sum(axis=1)
         q = run.qpos[w]
+        v = run.com_vel[w][:, :2].mean(axis=0)
+        ahead = v / max(float(np.linalg.norm(v)), 1e-12)
+        touch = run.stance[w]
+        slip = np.linalg.norm(toe_v[w], axis=2)[touch]
         rows.append(
             {
                 "period": k + 1,
@@ -82,6 +93,8 @@ def period_rows(sim, run) -> list[dict]:
                 "contact_share": float(run.stance[w].mean()),
                 "fz_max_bw": float(fz.max() / bw),
                 "cost_eq21": float((run.act_force[w][:, cost] ** 2).sum(axis=1).mean()),
+                "ground_push_m_s": float((run.grf[w][:, :, :2] @ ahead).sum() * dt / mass),
+                "toe_slip_m_s": float(np.median(slip)) if slip.size else None,
             }
         )
     return rows
@@ -114,16 +127,21 @@ def unaided_run(sim, params: GaitParams, stance: Stance, periods: int):
         sim.stance = kept
 
 
-def to_x(params: GaitParams, stance: Stance) -> np.ndarray:
-    """The search's coordinates: Table 4 (rad), log10 of the stiffness, the depth (mm)."""
+def to_x(params: GaitParams, stance: Stance, sweep: bool = False) -> np.ndarray:
+    """The search's coordinates: Table 4 (rad), log10 of the stiffness, the depth (mm).
+
+    With ``sweep``, the stance's sweep phase (rad) last.
+    """
     tail = [math.log10(stance.stiffness), stance.depth_m * 1e3]
+    tail += [stance.sweep_phase] if sweep else []
     return np.concatenate([params.vector()[:9], tail])
 
 
 def from_x(x: np.ndarray, period_s: float | None = None) -> tuple[GaitParams, Stance]:
-    """The gait and stance of search coordinates (:func:`to_x`)."""
+    """The gait and stance of search coordinates (:func:`to_x`; 12 with the sweep phase)."""
     params = replace(GaitParams.from_vector(x[:9]), period_s=period_s)
-    return params, Stance(stiffness=float(10.0 ** x[9]), depth_m=float(x[10]) * 1e-3)
+    phase = {"sweep_phase": float(x[11])} if len(x) > 11 else {}
+    return params, Stance(stiffness=float(10.0 ** x[9]), depth_m=float(x[10]) * 1e-3, **phase)
 
 
 def evaluate(sim, x: np.ndarray, periods: int, settings=UNAIDED_SEARCH, period_s=None) -> dict:
@@ -142,12 +160,19 @@ def evaluate(sim, x: np.ndarray, periods: int, settings=UNAIDED_SEARCH, period_s
 
 
 def search(
-    sim, params0: GaitParams, stance0: Stance, bounds, settings=UNAIDED_SEARCH, progress=None
+    sim,
+    params0: GaitParams,
+    stance0: Stance,
+    bounds,
+    settings=UNAIDED_SEARCH,
+    progress=None,
+    sweep: bool = False,
 ) -> dict:
     """CMA-ES over Table 4 and the stance for an unaided stride (module docstring).
 
     ``bounds``: Table 4's box (:func:`~lizard_mj.biomech.optimize.param_bounds`); the
-    stance's is :data:`~lizard_mj.defaults.FREE_STANCE_BOUNDS` (stiffness on a log scale).
+    stance's is :data:`~lizard_mj.defaults.FREE_STANCE_BOUNDS` (stiffness on a log scale;
+    ``sweep`` searches its sweep phase too, else it is Table 3's, 0).
     ``progress(evaluations, best score)`` after each generation. ``settings["restarts"]``
     (default 1) independent runs from the same start, seeds ``seed``, ``seed + 1``, ...,
     share the budget (the landscape is rugged: one run's answer depends on its seed). The
@@ -157,7 +182,9 @@ def search(
     sb = defaults.FREE_STANCE_BOUNDS
     lo = np.concatenate([bounds[0], [math.log10(sb["stiffness"][0]), 0.0]])
     hi = np.concatenate([bounds[1], [0.0, sb["depth_m"][1] * 1e3]])
-    x0 = np.clip(to_x(params0, stance0), lo, hi)
+    if sweep:
+        lo, hi = np.append(lo, sb["sweep_phase"][0]), np.append(hi, sb["sweep_phase"][1])
+    x0 = np.clip(to_x(params0, stance0, sweep), lo, hi)
     restarts, budget = settings.get("restarts", 1), settings["budget"]
     if restarts < 1 or budget < restarts * settings["popsize"]:
         raise LizardInputError(

@@ -34,6 +34,9 @@ def gait_free(args, params, morph, cfg) -> int:
     sim.stance = Stance(
         stiffness=base.stiffness if args.stance_stiffness is None else args.stance_stiffness,
         depth_m=base.depth_m if args.stance_depth is None else args.stance_depth,
+        sweep_phase=base.sweep_phase
+        if args.stance_sweep_phase is None
+        else args.stance_sweep_phase,
     ).validate()
     rec = free_study.run_free_gait(
         params,

@@ -123,6 +123,14 @@ def add_parsers(sub) -> None:
         help="--trunk free: how far below the floor the stance ankle plans the toe (m, 0 to "
         f"{FREE_STANCE_BOUNDS['depth_m'][1]:g}; default 0, on the floor)",
     )
+    g.add_argument(
+        "--stance-sweep-phase",
+        type=number("--stance-sweep-phase"),
+        default=None,
+        metavar="RAD",
+        help="--trunk free: the phase of the hind legs' fore-aft sweep (hip z) against Table "
+        "3's, the touch-down timing (rad, -pi to pi; default 0, the paper's)",
+    )
     add_free_model(g)
     g.add_argument("--no-figures", action="store_true", help="write no figures")
     g.add_argument("--quiet", action="store_true", help="print nothing but errors")
@@ -145,6 +153,7 @@ def cmd_gait(args) -> int:
             (
                 ("--stance-stiffness", args.stance_stiffness, None),
                 ("--stance-depth", args.stance_depth, None),
+                ("--stance-sweep-phase", args.stance_sweep_phase, None),
                 *free_model_given(args),
             )
         )
