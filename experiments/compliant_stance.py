@@ -4,12 +4,14 @@ Reads a finished ``lizard-mj optimize --trunk free --out DIR`` (its optimum is t
 shows where the weight goes in its planned stance (the toe's height and the feet's force),
 runs :func:`lizard_mj.biomech.unaided_search.search` (CMA-ES over Table 4 and the hind legs'
 stance stiffness and depth, with ``--sweep-phase`` also the phase of their fore-aft sweep,
-every candidate with the residual servos taken away), and runs
+with ``--balance stance|swing|all`` also those gains of a balance feedback through the hind
+legs, every candidate with the residual servos taken away), and runs
 the best gait longer with and without its stance. Writes one page (``--doc``) and the
 records (``--json``); every number on the page is from this run.
 
 Usage: python experiments/compliant_stance.py --optimum DIR [--budget N] [--periods N]
-       [--check-periods N] [--sweep-phase] [--doc FILE] [--json FILE]
+       [--check-periods N] [--sweep-phase] [--balance stance|swing|all] [--doc FILE]
+       [--json FILE]
        python experiments/compliant_stance.py --from-json FILE [--doc FILE]
 """
 
@@ -27,6 +29,7 @@ import pages
 from pages import fmt as _f
 
 from lizard_mj.biomech import free_search, free_study, unaided_search
+from lizard_mj.biomech.balance import GAINS, STANCE_GAINS, SWING_GAINS, Balance
 from lizard_mj.biomech.compliant import Stance
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.biomech.gait import GaitParams
@@ -43,6 +46,8 @@ START = Stance(stiffness=0.1, depth_m=1e-4)
 SKIM_SHARE = 0.2
 #: Periods the best gait, and the start, run with no residual servo after the search.
 CHECK_PERIODS = 30
+#: The balance gains ``--balance`` searches with the gait.
+GAIN_SETS = {"stance": STANCE_GAINS, "swing": SWING_GAINS, "all": GAINS}
 
 
 def skim(sim: FreeSim, params: GaitParams) -> dict:
@@ -91,9 +96,20 @@ def row_table(rows: list[dict]) -> list[str]:
     return out
 
 
-def run_summary(sim: FreeSim, params: GaitParams, stance: Stance, periods: int) -> dict:
-    """An unaided run of ``periods``: how long it stays up, strides kept, its period rows."""
-    run = unaided_search.unaided_run(sim, params, stance, periods)
+def run_summary(
+    sim: FreeSim, params: GaitParams, stance: Stance, periods: int, balance=None
+) -> dict:
+    """An unaided run of ``periods``: how long it stays up, strides kept, its period rows.
+
+    ``balance`` (a :class:`~lizard_mj.biomech.balance.Balance` mapping or None): the
+    feedback it runs with.
+    """
+    kept = sim.balance
+    sim.balance = None if balance is None else Balance(**balance)
+    try:
+        run = unaided_search.unaided_run(sim, params, stance, periods)
+    finally:
+        sim.balance = kept
     return {
         "stance": stance.as_dict(),
         **free_study.unaided_record(sim, run, periods),
@@ -151,7 +167,8 @@ def page(rec: dict, command: str) -> str:
     left = sk["left"]
     ok = [r for r in longer["rows"] if abs(r["feet_impulse_over_mgT"] - 1) <= 0.2]
     lines = [
-        "# The free lizard with no residual servo: a compliant stance",
+        "# The free lizard with no residual servo: a compliant stance"
+        + (", its sweep timed" if rec.get("sweep") else ""),
         "",
         f"Written by `{command}`; every number below is from that run (its wall time "
         f"{rec['wall_s']:.0f} s). Tools: `lizard_mj.biomech.compliant` and "
@@ -191,6 +208,13 @@ def page(rec: dict, command: str) -> str:
         + ". The search: CMA-ES over the nine Table 4 parameters, "
         "log10 of the stiffness and the depth"
         + (" and the sweep phase" if rec.get("sweep") else "")
+        + (
+            f" and the {rec['balance_gains']} gains of a balance feedback through the hind legs "
+            f"(`lizard_mj.biomech.balance`; from zero, within {_f(rec['balance_box'])} of each "
+            "gain's scale; its torques are joint torques)"
+            if rec.get("balance_gains")
+            else ""
+        )
         + ", every candidate run with no residual servo for "
         f"{res['settings']['periods']} periods from the rail's state and scored (module "
         "docstring of `lizard_mj.biomech.unaided_search`) on the strides it keeps and, period "
@@ -209,6 +233,12 @@ def page(rec: dict, command: str) -> str:
         + (
             f", the sweep turned by {_f(math.degrees(st.get('sweep_phase', 0.0)))} deg"
             if rec.get("sweep")
+            else ""
+        )
+        + (
+            ", the feedback "
+            + ", ".join(f"{g} {_f(v)}" for g, v in res["balance"].items() if g != "tick_s" and v)
+            if res.get("balance")
             else ""
         )
         + f", score {_f(res['best']['score'])}. Run "
@@ -277,6 +307,12 @@ def main() -> None:
         action="store_true",
         help="search the phase of the hind legs' fore-aft sweep too (rad, default: Table 3's)",
     )
+    ap.add_argument(
+        "--balance",
+        choices=tuple(GAIN_SETS),
+        default=None,
+        help="search these gains of a balance feedback with the gait (default: no feedback)",
+    )
     ap.add_argument("--doc", type=Path, default=None, help="write this markdown file")
     ap.add_argument("--json", type=Path, default=None, help="write the records here")
     ap.add_argument(
@@ -311,6 +347,9 @@ def main() -> None:
     rec["start_stance"] = START.as_dict()
     if a.sweep_phase:
         rec["sweep"] = True
+    names = GAIN_SETS[a.balance] if a.balance else ()
+    if names:
+        rec["balance_gains"], rec["balance_box"] = a.balance, unaided_search.BALANCE_BOX
     try:
         res = unaided_search.search(
             sim,
@@ -323,14 +362,16 @@ def main() -> None:
                 flush=True,
             ),
             sweep=a.sweep_phase,
+            balance=names,
         )
     except LizardInputError as exc:
         print(f"compliant_stance: {exc}", file=sys.stderr)
         sys.exit(2)
     rec["search"] = res
-    rec["best_unaided"] = run_summary(sim, res["params"], res["stance"], a.check_periods)
+    fed = res["balance"]  # the feedback, if searched, runs in both
+    rec["best_unaided"] = run_summary(sim, res["params"], res["stance"], a.check_periods, fed)
     braced = Stance(sweep_phase=res["stance"].sweep_phase)  # the gait's timing kept
-    rec["best_braced"] = run_summary(sim, res["params"], braced, a.check_periods)
+    rec["best_braced"] = run_summary(sim, res["params"], braced, a.check_periods, fed)
     rec["versions"] = versions()
     rec["wall_s"] = time.perf_counter() - t0
     res["stance"], res["params"] = res["stance"].as_dict(), res["params"].as_dict()
@@ -342,6 +383,7 @@ def main() -> None:
         + (f" --periods {a.periods}" if a.periods != given["periods"] else "")
         + (f" --check-periods {a.check_periods}" if a.check_periods != CHECK_PERIODS else "")
         + (" --sweep-phase" if a.sweep_phase else "")
+        + (f" --balance {a.balance}" if a.balance else "")
     )
     text = page(rec, rec["command"] + (f" --doc {a.doc}" if a.doc else ""))
     pages.publish(rec, text, a.doc, a.json)

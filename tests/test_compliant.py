@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from lizard_mj.biomech import free_study, gait, unaided_search
+from lizard_mj.biomech.balance import GAIN_SCALES, GAINS
 from lizard_mj.biomech.compliant import Stance
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.biomech.model import compile_model
@@ -183,6 +184,22 @@ def test_the_unaided_search_is_deterministic_and_keeps_its_bounds(free):
     assert len(swept["x"]) == 12 and phase == swept["x"][11] and 0.0 < abs(phase) <= math.pi
     again = unaided_search.evaluate(free, np.array(swept["x"]), settings["periods"], settings)
     assert again["score"] == swept["best"]["score"]  # the phase is part of the candidate
+    names = ("swing_speed_kp", "pitch_kp")
+    fed = unaided_search.search(
+        free, gait.preset("authors"), Stance(0.1, 1e-4), bounds, settings, balance=names
+    )
+    assert len(fed["x"]) == 13 and free.balance is None  # the feedback only while it runs
+    gains = {g: v for g, v in fed["balance"].items() if g != "tick_s" and v}
+    scale = dict(zip(GAINS, GAIN_SCALES, strict=True))
+    assert set(gains) <= set(names)
+    assert all(abs(v) <= unaided_search.BALANCE_BOX * scale[g] for g, v in gains.items())
+    x = np.array(fed["x"])
+    again = unaided_search.evaluate(free, x, settings["periods"], settings, None, names)
+    assert again["score"] == fed["best"]["score"]
+    with pytest.raises(LizardInputError, match="unknown balance gain"):
+        unaided_search.search(
+            free, gait.preset("authors"), Stance(), bounds, settings, balance=("k",)
+        )
 
 
 def test_gait_trunk_free_takes_the_stance_and_records_it(tmp_path, capsys):

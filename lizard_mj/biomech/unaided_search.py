@@ -2,7 +2,8 @@
 
 CMA-ES over the nine Table 4 parameters and the hind legs' :class:`~.compliant.Stance`
 (log10 of its stiffness, its depth in mm; with ``sweep`` also the phase of the legs' fore-aft
-sweep, rad), every candidate run with the residual servos
+sweep, rad; with ``balance`` also gains of a :class:`~.balance.Balance`, in units of each
+gain's scale), every candidate run with the residual servos
 taken away (:func:`unaided_run`): period after period its feet should carry m g T at 4 m/s,
 its trunk level. docs/free_trunk_compliant.md has the search of the free-trunk optimum.
 
@@ -25,6 +26,7 @@ import numpy as np
 
 from lizard_mj import defaults
 from lizard_mj.biomech import free_study
+from lizard_mj.biomech.balance import GAIN_SCALES, GAINS, Balance
 from lizard_mj.biomech.compliant import Stance
 from lizard_mj.biomech.gait import GaitParams
 from lizard_mj.biomech.loads import body_weight
@@ -50,6 +52,10 @@ UNAIDED_SEARCH = {
 
 #: The score of a candidate that cannot run (a joint driven past its range): above any run's.
 FAIL_SCORE = 1e3
+#: The box of a searched balance gain, in units of its scale (a shift of about 0.1 rad for a
+#: typical error, :data:`~lizard_mj.biomech.balance.GAIN_SCALES`): gains that small keep the
+#: gait the feedback corrects.
+BALANCE_BOX = 1.0
 
 
 def period_rows(sim, run) -> list[dict]:
@@ -137,20 +143,43 @@ def to_x(params: GaitParams, stance: Stance, sweep: bool = False) -> np.ndarray:
     return np.concatenate([params.vector()[:9], tail])
 
 
-def from_x(x: np.ndarray, period_s: float | None = None) -> tuple[GaitParams, Stance]:
-    """The gait and stance of search coordinates (:func:`to_x`; 12 with the sweep phase)."""
+def from_x(
+    x: np.ndarray, period_s: float | None = None, balance: tuple[str, ...] = ()
+) -> tuple[GaitParams, Stance]:
+    """The gait and stance of search coordinates (:func:`to_x`; 12 with the sweep phase).
+
+    ``balance``: the names of the balance gains that end ``x`` (:func:`balance_of`).
+    """
+    x = x[: len(x) - len(balance)]
     params = replace(GaitParams.from_vector(x[:9]), period_s=period_s)
     phase = {"sweep_phase": float(x[11])} if len(x) > 11 else {}
     return params, Stance(stiffness=float(10.0 ** x[9]), depth_m=float(x[10]) * 1e-3, **phase)
 
 
-def evaluate(sim, x: np.ndarray, periods: int, settings=UNAIDED_SEARCH, period_s=None) -> dict:
-    """One candidate's unaided run: its score, periods up, strides kept and period rows."""
-    params, stance = from_x(x, period_s)
+def balance_of(x: np.ndarray, balance: tuple[str, ...]) -> Balance | None:
+    """The feedback whose gains ``balance`` end ``x`` (scale units); None for no names."""
+    if not balance:
+        return None
+    scales = np.array([GAIN_SCALES[GAINS.index(g)] for g in balance])
+    return Balance.from_vector(np.asarray(x[len(x) - len(balance) :]) * scales, names=balance)
+
+
+def evaluate(
+    sim, x: np.ndarray, periods: int, settings=UNAIDED_SEARCH, period_s=None, balance=()
+) -> dict:
+    """One candidate's unaided run: its score, periods up, strides kept and period rows.
+
+    ``balance``: the names of the feedback gains that end ``x`` (:func:`balance_of`).
+    """
+    params, stance = from_x(x, period_s, balance)
+    kept = sim.balance
+    sim.balance = balance_of(x, balance)
     try:
         run = unaided_run(sim, params, stance, periods)
     except LizardInputError as exc:
         return {"score": FAIL_SCORE, "periods_up": 0.0, "rows": [], "error": str(exc)}
+    finally:
+        sim.balance = kept
     if run.warnings:  # the step cannot follow this gait: no numbers from it
         raised = ", ".join(f"{k} x{v}" for k, v in run.warnings.items())
         return {"score": FAIL_SCORE, "periods_up": 0.0, "rows": [], "error": raised}
@@ -167,12 +196,15 @@ def search(
     settings=UNAIDED_SEARCH,
     progress=None,
     sweep: bool = False,
+    balance: tuple[str, ...] = (),
 ) -> dict:
     """CMA-ES over Table 4 and the stance for an unaided stride (module docstring).
 
     ``bounds``: Table 4's box (:func:`~lizard_mj.biomech.optimize.param_bounds`); the
     stance's is :data:`~lizard_mj.defaults.FREE_STANCE_BOUNDS` (stiffness on a log scale;
-    ``sweep`` searches its sweep phase too, else it is Table 3's, 0).
+    ``sweep`` searches its sweep phase too, else it is Table 3's, 0); ``balance``, names of
+    :data:`~lizard_mj.biomech.balance.GAINS`, searches those feedback gains with them, from
+    zero, each within :data:`BALANCE_BOX` of its scale.
     ``progress(evaluations, best score)`` after each generation. ``settings["restarts"]``
     (default 1) independent runs from the same start, seeds ``seed``, ``seed + 1``, ...,
     share the budget (the landscape is rugged: one run's answer depends on its seed). The
@@ -184,7 +216,13 @@ def search(
     hi = np.concatenate([bounds[1], [0.0, sb["depth_m"][1] * 1e3]])
     if sweep:
         lo, hi = np.append(lo, sb["sweep_phase"][0]), np.append(hi, sb["sweep_phase"][1])
-    x0 = np.clip(to_x(params0, stance0, sweep), lo, hi)
+    unknown = sorted(set(balance) - set(GAINS))
+    if unknown:
+        raise LizardInputError(f"unknown balance gain {unknown[0]!r}: the gains are {GAINS}")
+    balance = tuple(balance)
+    lo = np.append(lo, [-BALANCE_BOX] * len(balance))
+    hi = np.append(hi, [BALANCE_BOX] * len(balance))
+    x0 = np.clip(np.append(to_x(params0, stance0, sweep), np.zeros(len(balance))), lo, hi)
     restarts, budget = settings.get("restarts", 1), settings["budget"]
     if restarts < 1 or budget < restarts * settings["popsize"]:
         raise LizardInputError(
@@ -208,7 +246,10 @@ def search(
         stop = (r + 1) * budget // restarts  # whole generations: a restart may end past it
         while evals < stop:
             xs = es.ask()
-            recs = [evaluate(sim, x, settings["periods"], settings, params0.period_s) for x in xs]
+            recs = [
+                evaluate(sim, x, settings["periods"], settings, params0.period_s, balance)
+                for x in xs
+            ]
             es.tell(xs, [rec["score"] for rec in recs])
             evals += len(xs)
             for x, rec in zip(xs, recs, strict=True):
@@ -218,10 +259,12 @@ def search(
             history.append({"restart": r, "evaluations": evals, "best_score": best[1]["score"]})
             if progress is not None:
                 progress(evals, best[1]["score"])
-    params, stance = from_x(best[0], params0.period_s)
+    params, stance = from_x(best[0], params0.period_s, balance)
+    fed = balance_of(best[0], balance)
     return {
         "params": params,
         "stance": stance,
+        "balance": None if fed is None else fed.as_dict(),
         "best": best[1],
         "best_restart": best[2],
         "restart_best_scores": each,
@@ -234,8 +277,10 @@ def search(
 
 
 __all__ = [
+    "BALANCE_BOX",
     "FAIL_SCORE",
     "UNAIDED_SEARCH",
+    "balance_of",
     "evaluate",
     "from_x",
     "period_rows",
