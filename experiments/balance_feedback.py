@@ -194,7 +194,8 @@ def page(rec: dict, command: str) -> str:
     )
     return "\n".join(
         [
-            "# The free lizard balanced through its hind legs",
+            "# The free lizard balanced through its hind legs"
+            + (": the swing foot placed" if names == SWING_GAINS else ""),
             "",
             f"`{command}` ({_f(rec['wall_s'])} s). The residual servos are taken away; a "
             f"feedback {what} (`lizard_mj.biomech.balance`), so its torques are joint "

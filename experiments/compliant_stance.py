@@ -4,13 +4,13 @@ Reads a finished ``lizard-mj optimize --trunk free --out DIR`` (its optimum is t
 shows where the weight goes in its planned stance (the toe's height and the feet's force),
 runs :func:`lizard_mj.biomech.unaided_search.search` (CMA-ES over Table 4 and the hind legs'
 stance stiffness and depth, with ``--sweep-phase`` also the phase of their fore-aft sweep,
-with ``--balance stance|swing|all`` also those gains of a balance feedback through the hind
+with ``--balance stance|swing|all|kp`` also those gains of a balance feedback through the hind
 legs, every candidate with the residual servos taken away), and runs
 the best gait longer with and without its stance. Writes one page (``--doc``) and the
 records (``--json``); every number on the page is from this run.
 
 Usage: python experiments/compliant_stance.py --optimum DIR [--budget N] [--periods N]
-       [--check-periods N] [--sweep-phase] [--balance stance|swing|all] [--doc FILE]
+       [--check-periods N] [--sweep-phase] [--balance stance|swing|all|kp] [--doc FILE]
        [--json FILE]
        python experiments/compliant_stance.py --from-json FILE [--doc FILE]
 """
@@ -46,8 +46,15 @@ START = Stance(stiffness=0.1, depth_m=1e-4)
 SKIM_SHARE = 0.2
 #: Periods the best gait, and the start, run with no residual servo after the search.
 CHECK_PERIODS = 30
-#: The balance gains ``--balance`` searches with the gait.
-GAIN_SETS = {"stance": STANCE_GAINS, "swing": SWING_GAINS, "all": GAINS}
+#: The balance gains ``--balance`` searches with the gait; ``kp``: the proportional ones alone
+#: (a rate gain a tenth of its scale already makes a discrete loop at the 2.5e-4 s tick
+#: unstable on some gaits: the touch-downs' impacts spike the trunk's roll rate).
+GAIN_SETS = {
+    "stance": STANCE_GAINS,
+    "swing": SWING_GAINS,
+    "all": GAINS,
+    "kp": tuple(g for g in GAINS if g.endswith("_kp")),
+}
 
 
 def skim(sim: FreeSim, params: GaitParams) -> dict:
@@ -152,9 +159,9 @@ def verdict(longer: dict, braced: dict) -> str:
             "carry m g T within 1 % and its speed has settled."
             if steady
             else "That is no steady stride (both feet stepping every period, m g T within 1 % "
-            "and the speed settled); what would make one: a score that prices the contact's "
-            "share and its peaks, or a feedback through the stance legs whose torque counts in "
-            "Eq 21."
+            "and the speed settled); what would make one: a stance whose toe stands still on "
+            "the floor while it touches, and a balance the legs keep (a feedback whose torque "
+            "counts in Eq 21)."
         )
     )
 

@@ -13,7 +13,12 @@ ROOT = Path(__file__).resolve().parent.parent
 
 @pytest.mark.parametrize(
     ("script", "name"),
-    [("compliant_stance", "free_trunk_compliant"), ("balance_feedback", "free_trunk_balance")],
+    [
+        ("compliant_stance", "free_trunk_compliant"),
+        ("compliant_stance", "free_trunk_timed"),
+        ("balance_feedback", "free_trunk_balance"),
+        ("balance_feedback", "free_trunk_placement"),
+    ],
 )
 def test_a_committed_page_is_its_record_rendered(script, name, monkeypatch):
     """Not re-typed: the page in docs/ is what its experiment writes from docs/results/."""
