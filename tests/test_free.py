@@ -107,6 +107,9 @@ def test_gait_trunk_free_writes_the_rail_keys_and_its_own(tmp_path, capsys):
         assert key in rec, key
     assert rec["residuals"]["thresholds"]["peak_force_limit_N"] > 0
     assert rec["ground"]["feet"]["left"]["stance_share_pulling"] == 0.0
+    # the authors' gait on the floor: its touching toes slide, and the ground brakes it
+    assert rec["ground"]["feet"]["left"]["toe_slip_median_m_s"] > 0.05
+    assert rec["ground"]["ground_push_m_s"] < 0.0
     assert rec["without_residuals"]["periods_run"] > 0
     assert {p.name for p in out.iterdir()} == {"gait.json", "series.npz", "stance_grf.png"}
 

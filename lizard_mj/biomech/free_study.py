@@ -58,10 +58,33 @@ def residuals(sim: FreeSim, run: FreeRun, wrench: tuple | None = None) -> dict:
     return out
 
 
+def toe_velocity(sim: FreeSim, run: FreeRun) -> np.ndarray:
+    """Each hind toe's horizontal velocity at every step of a run (n, 2, 2; m/s)."""
+    toe = run.toe[:, :, :2]
+    return np.gradient(toe, sim.model.opt.timestep, axis=0) if len(toe) > 1 else 0.0 * toe
+
+
+def ground_push(sim: FreeSim, run: FreeRun, w: slice) -> float:
+    """The speed the ground gives the lizard over the steps ``w`` (m/s; negative: it brakes).
+
+    The feet's fore-aft impulse along the steps' mean horizontal velocity, over the body's
+    mass (tests/test_compliant.py: the centre of mass's speed changes by it within 3 %).
+    """
+    v = run.com_vel[w][:, :2].mean(axis=0)
+    ahead = v / max(float(np.linalg.norm(v)), 1e-12)
+    mass = float(sim.model.body_mass.sum())
+    return float((run.grf[w][:, :, :2] @ ahead).sum() * sim.model.opt.timestep / mass)
+
+
 def ground(sim: FreeSim, run: FreeRun) -> dict:
-    """Each foot's contact force over the last period: it pushes, within the friction cone."""
+    """Each foot's contact force over the last period: it pushes, within the friction cone.
+
+    Also the touching toe's slip over the floor (``toe_slip_median_m_s``: 0 for a foot that
+    stands) and the ground's push over the period (:func:`ground_push`).
+    """
     w = run.window
     bw = body_weight(sim)
+    slip = np.linalg.norm(toe_velocity(sim, run)[w], axis=2)
     feet = {}
     for i, side in enumerate(SIDES):
         s = run.stance[w][:, i]
@@ -80,6 +103,7 @@ def ground(sim: FreeSim, run: FreeRun) -> dict:
             "mu_used_median": float(np.median(tang[push] / g[push, 2])) if push.any() else 0.0,
             "mu_used_max": float((tang[push] / g[push, 2]).max()) if push.any() else 0.0,
             "yaw_moment_peak_Nm": float(np.abs(run.foot_moment[w][s, i, 2]).max()),
+            "toe_slip_median_m_s": float(np.median(slip[s, i])),
         }
     impulse, share = _feet_impulse(sim, run, w, bw)
     return {
@@ -88,6 +112,7 @@ def ground(sim: FreeSim, run: FreeRun) -> dict:
         "feet": feet,
         "vertical_impulse_N_s": impulse,
         "vertical_impulse_over_mgT": share,
+        "ground_push_m_s": ground_push(sim, run, w),
     }
 
 

@@ -74,15 +74,12 @@ def period_rows(sim, run) -> list[dict]:
     n, bw, m = sim.rail.n_period, body_weight(sim), sim.model
     cost = [m.actuator(j).id for j in COST_JOINTS]
     z, roll, pitch = sim.held_q
-    dt, mass = m.opt.timestep, float(m.body_mass.sum())
-    toe_v = np.gradient(run.toe[:, :, :2], dt, axis=0) if len(run.t) > 1 else run.toe[:, :, :2]
+    toe_v = free_study.toe_velocity(sim, run)
     rows = []
     for k in range(len(run.t) // n):
         w = slice(k * n, (k + 1) * n)
         fz = run.grf[w][:, :, 2].sum(axis=1)
         q = run.qpos[w]
-        v = run.com_vel[w][:, :2].mean(axis=0)
-        ahead = v / max(float(np.linalg.norm(v)), 1e-12)
         touch = run.stance[w]
         slip = np.linalg.norm(toe_v[w], axis=2)[touch]
         rows.append(
@@ -99,7 +96,7 @@ def period_rows(sim, run) -> list[dict]:
                 "contact_share": float(run.stance[w].mean()),
                 "fz_max_bw": float(fz.max() / bw),
                 "cost_eq21": float((run.act_force[w][:, cost] ** 2).sum(axis=1).mean()),
-                "ground_push_m_s": float((run.grf[w][:, :, :2] @ ahead).sum() * dt / mass),
+                "ground_push_m_s": free_study.ground_push(sim, run, w),
                 "toe_slip_m_s": float(np.median(slip)) if slip.size else None,
             }
         )
