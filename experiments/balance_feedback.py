@@ -5,15 +5,16 @@ with ``--compliant FILE``, the record of ``experiments/compliant_stance.py --jso
 searched gait and compliant stance), and searches the gains of a
 :class:`lizard_mj.biomech.balance.Balance` (CMA-ES in units of each gain's scale, bounded,
 seeded) with the residual servos taken away: ``--gains stance`` the stance leg's seven (the
-default), ``swing`` the swing leg's five (its foot placement), ``all`` the twelve. The score
-of a run of ``--periods`` periods: ``(periods - strides kept) + (1 - periods up / periods)``:
-0 when every stride is kept and the lizard never falls. The start (no feedback) and the best
+default), ``swing`` the swing leg's five (its foot placement), ``all`` the twelve, ``kp``
+the seven proportional ones of both legs. The score of a run of ``--periods`` periods:
+``(periods - strides kept) + (1 - periods up / periods)``: 0 when every stride is kept and
+the lizard never falls. The start (no feedback) and the best
 are each measured period by period (the feet's impulse, speed, contact, peak force, Eq 21
 with the feedback's torques in it) from the run the search scored. Writes one page
 (``--doc``) and the record (``--json``); every number on the page is from this run.
 
 Usage: python experiments/balance_feedback.py --optimum DIR [--compliant FILE] [--budget N]
-       [--periods N] [--tick S] [--seed N] [--sigma0 X] [--gains stance|swing|all]
+       [--periods N] [--tick S] [--seed N] [--sigma0 X] [--gains stance|swing|all|kp]
        [--doc FILE] [--json FILE]
        python experiments/balance_feedback.py --from-json FILE [--doc FILE]
 """
@@ -50,8 +51,13 @@ from lizard_mj.records import versions
 
 #: CMA-ES population, and its initial step's default (in units of each gain's scale).
 POPSIZE, SIGMA0 = 10, 0.5
-#: The gains ``--gains`` searches (the others stay zero).
-GAIN_SETS = {"stance": STANCE_GAINS, "swing": SWING_GAINS, "all": GAINS}
+#: The gains ``--gains`` searches (the others stay zero); ``kp``: the proportional ones.
+GAIN_SETS = {
+    "stance": STANCE_GAINS,
+    "swing": SWING_GAINS,
+    "all": GAINS,
+    "kp": tuple(g for g in GAINS if g.endswith("_kp")),
+}
 _COUNT = {5: "five", 7: "seven", 12: "twelve"}
 
 
@@ -184,13 +190,14 @@ def page(rec: dict, command: str) -> str:
     what = (
         "shifts the stance leg's hip and knee targets with the trunk's pitch, roll, height and "
         "speed every tick"
-        if names == STANCE_GAINS
+        if set(names) <= set(STANCE_GAINS)
+        else "shifts the swing leg's hip targets with the trunk's pitch, roll and speed every "
+        "tick, to place the foot for the next touch-down"
+        if set(names) <= set(SWING_GAINS)
         else "shifts the hind legs' hip and knee targets every tick: the stance leg's with the "
         "trunk's pitch, roll, height and speed, the swing leg's hips with its pitch, roll and "
         "speed, to place the foot for the next touch-down"
-        if names == GAINS
-        else "shifts the swing leg's hip targets with the trunk's pitch, roll and speed every "
-        "tick, to place the foot for the next touch-down"
+        + ("" if any(g.endswith("_kd") for g in names) else " (in proportion to them alone)")
     )
     return "\n".join(
         [

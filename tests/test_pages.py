@@ -18,6 +18,7 @@ ROOT = Path(__file__).resolve().parent.parent
         ("compliant_stance", "free_trunk_timed"),
         ("balance_feedback", "free_trunk_balance"),
         ("balance_feedback", "free_trunk_placement"),
+        ("balance_feedback", "free_trunk_timed_placement"),
     ],
 )
 def test_a_committed_page_is_its_record_rendered(script, name, monkeypatch):
