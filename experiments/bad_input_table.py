@@ -243,6 +243,21 @@ def cases(f: dict[str, Path], tmp: Path) -> list[tuple[str, list[str], dict]]:
             {},
         ),
         (
+            "free trunk, sweep phase 4 rad",
+            [
+                "gait",
+                "--preset",
+                "authors",
+                "--trunk",
+                "free",
+                "--stance-sweep-phase",
+                "4",
+                "--out",
+                o,
+            ],
+            {},
+        ),
+        (
             "rail gait given a stance depth",
             ["gait", "--preset", "authors", "--stance-depth", "1e-4", "--out", o],
             {},
