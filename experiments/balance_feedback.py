@@ -35,7 +35,7 @@ from pages import fmt as _f
 from lizard_mj.biomech import free_search, free_study, unaided_search
 from lizard_mj.biomech.balance import (
     GAIN_BOUND,
-    GAIN_SCALES,
+    GAIN_SETS,
     GAINS,
     STANCE_GAINS,
     SWING_GAINS,
@@ -51,24 +51,7 @@ from lizard_mj.records import versions
 
 #: CMA-ES population, and its initial step's default (in units of each gain's scale).
 POPSIZE, SIGMA0 = 10, 0.5
-#: The gains ``--gains`` searches (the others stay zero); ``kp``: the proportional ones.
-GAIN_SETS = {
-    "stance": STANCE_GAINS,
-    "swing": SWING_GAINS,
-    "all": GAINS,
-    "kp": tuple(g for g in GAINS if g.endswith("_kp")),
-}
 _COUNT = {5: "five", 7: "seven", 12: "twelve"}
-
-
-def balanced_run(sim: FreeSim, params, stance: Stance, balance: Balance | None, periods: int):
-    """``params`` with no residual servo, ``stance`` and ``balance`` on the hind legs."""
-    kept = sim.balance
-    sim.balance = balance
-    try:
-        return unaided_search.unaided_run(sim, params, stance, periods)
-    finally:
-        sim.balance = kept
 
 
 def score(unaided: dict) -> float:
@@ -95,7 +78,6 @@ def search(
     Returns the search's record and the records of the start's run (no feedback) and the
     best's, each run once.
     """
-    scales = np.array([GAIN_SCALES[GAINS.index(g)] for g in names])
     opts = {"bounds": [-GAIN_BOUND, GAIN_BOUND], "seed": seed, "popsize": POPSIZE}
     es = cma.CMAEvolutionStrategy(np.zeros(len(names)), sigma0, {**opts, "verbose": -9})
     # the start, no feedback, counts: the search reports no worse
@@ -106,7 +88,7 @@ def search(
         xs = es.ask()
         fs = []
         for u in xs:
-            bal = Balance.from_vector(np.asarray(u) * scales, tick_s=tick, names=names)
+            bal = Balance.from_scaled(u, names, tick)
             rec = summary(sim, run_with(bal), periods, bal)
             fs.append(score(rec))
             evals += 1
@@ -115,7 +97,7 @@ def search(
         es.tell(xs, fs)
         history.append([evals, best_f])
         print(f"{time.perf_counter() - t0:7.1f} s  {evals:4d} evaluations, best {best_f:.4g}")
-    balance = Balance.from_vector(best_u * scales, tick_s=tick, names=names)
+    balance = Balance.from_scaled(best_u, names, tick)
     if best is None:  # no candidate beat the start: its run is the best's, zero gains
         best = {**without, "balance": balance.as_dict()}
     res = {
@@ -289,7 +271,7 @@ def main() -> None:
     sim = FreeSim(**free_search.sim_options(best))
     res, without, best = search(
         sim,
-        lambda b: balanced_run(sim, params, stance, b, a.periods),
+        lambda b: unaided_search.unaided_run(sim, params, stance, a.periods, b),
         a.periods,
         a.budget,
         a.tick,

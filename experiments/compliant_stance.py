@@ -29,7 +29,7 @@ import pages
 from pages import fmt as _f
 
 from lizard_mj.biomech import free_search, free_study, unaided_search
-from lizard_mj.biomech.balance import GAINS, STANCE_GAINS, SWING_GAINS, Balance
+from lizard_mj.biomech.balance import GAIN_SETS, Balance
 from lizard_mj.biomech.compliant import Stance
 from lizard_mj.biomech.free import FreeSim
 from lizard_mj.biomech.gait import GaitParams
@@ -46,15 +46,6 @@ START = Stance(stiffness=0.1, depth_m=1e-4)
 SKIM_SHARE = 0.2
 #: Periods the best gait, and the start, run with no residual servo after the search.
 CHECK_PERIODS = 30
-#: The balance gains ``--balance`` searches with the gait; ``kp``: the proportional ones alone
-#: (a rate gain a tenth of its scale already makes a discrete loop at the 2.5e-4 s tick
-#: unstable on some gaits: the touch-downs' impacts spike the trunk's roll rate).
-GAIN_SETS = {
-    "stance": STANCE_GAINS,
-    "swing": SWING_GAINS,
-    "all": GAINS,
-    "kp": tuple(g for g in GAINS if g.endswith("_kp")),
-}
 
 
 def skim(sim: FreeSim, params: GaitParams) -> dict:
@@ -111,12 +102,8 @@ def run_summary(
     ``balance`` (a :class:`~lizard_mj.biomech.balance.Balance` mapping or None): the
     feedback it runs with.
     """
-    kept = sim.balance
-    sim.balance = None if balance is None else Balance(**balance)
-    try:
-        run = unaided_search.unaided_run(sim, params, stance, periods)
-    finally:
-        sim.balance = kept
+    fed = None if balance is None else Balance(**balance)
+    run = unaided_search.unaided_run(sim, params, stance, periods, fed)
     return {
         "stance": stance.as_dict(),
         **free_study.unaided_record(sim, run, periods),

@@ -51,6 +51,15 @@ SWING_GAINS = (
 )
 GAINS = (*STANCE_GAINS, *SWING_GAINS)
 GAIN_SCALES = (1.0, 0.1, 1.0, 0.1, 40.0, 0.4, 0.1, 0.1, 1.0, 0.1, 1.0, 0.1)
+#: The sets of gains a search may vary, by name: the stance leg's, the swing leg's, all, and
+#: the proportional ones of both legs (``kp``: a rate gain of a tenth of its scale already
+#: makes the 2.5e-4 s loop unstable on some gaits, the touch-downs spiking the roll rate).
+GAIN_SETS = {
+    "stance": STANCE_GAINS,
+    "swing": SWING_GAINS,
+    "all": GAINS,
+    "kp": tuple(g for g in GAINS if g.endswith("_kp")),
+}
 #: Each gain's bound, in units of its scale: a shift of about 0.5 rad for the typical error.
 GAIN_BOUND = 5.0
 #: The tick's bounds (s): at least 2 steps of 1e-5 s; at most a tenth of the 30 ms period.
@@ -81,6 +90,12 @@ class Balance:
         if len(x) != len(names):
             raise LizardInputError(f"need {len(names)} balance gains, got {len(x)}")
         return cls(**dict(zip(names, map(float, x), strict=True)), tick_s=tick_s)
+
+    @classmethod
+    def from_scaled(cls, u, names=GAINS, tick_s: float = 2.5e-4) -> Balance:
+        """The feedback whose gains ``names`` are ``u`` in units of each one's scale."""
+        scales = np.array([GAIN_SCALES[GAINS.index(g)] for g in names])
+        return cls.from_vector(np.asarray(u) * scales, tick_s=tick_s, names=names)
 
     def vector(self) -> np.ndarray:
         """The gains in :data:`GAINS` order (SI units)."""
@@ -162,4 +177,12 @@ class Feedback:
                 ctrl[a:b, hip_z] += sign * swing[2]
 
 
-__all__ = ["GAINS", "GAIN_SCALES", "STANCE_GAINS", "SWING_GAINS", "Balance", "Feedback"]
+__all__ = [
+    "GAINS",
+    "GAIN_SCALES",
+    "GAIN_SETS",
+    "STANCE_GAINS",
+    "SWING_GAINS",
+    "Balance",
+    "Feedback",
+]

@@ -20,7 +20,7 @@ paper's family on it:
   contact phase of the plan is its own rollout;
 * :attr:`FreeSim.balance` (:class:`~.balance.Balance`) closes a loop through the hind legs
   instead of the residuals: every tick the stance leg's targets shift with the trunk's height,
-  roll, pitch and speed.
+  roll, pitch and speed, the swing leg's hips with its roll, pitch and speed.
 
 A run that tips the trunk past :data:`~lizard_mj.defaults.FREE_FALL_TILT_DEG` in roll or
 pitch, or puts a trunk segment on the ground (or an end of one below it), has fallen; it stops

@@ -26,7 +26,7 @@ import numpy as np
 
 from lizard_mj import defaults
 from lizard_mj.biomech import free_study
-from lizard_mj.biomech.balance import GAIN_SCALES, GAINS, Balance
+from lizard_mj.biomech.balance import GAINS, Balance
 from lizard_mj.biomech.compliant import Stance
 from lizard_mj.biomech.gait import GaitParams
 from lizard_mj.biomech.loads import body_weight
@@ -81,7 +81,7 @@ def period_rows(sim, run) -> list[dict]:
         fz = run.grf[w][:, :, 2].sum(axis=1)
         q = run.qpos[w]
         touch = run.stance[w]
-        slip = np.linalg.norm(toe_v[w], axis=2)[touch]
+        slip = np.linalg.norm(toe_v[w], axis=2)[touch]  # a touching toe's, each step
         rows.append(
             {
                 "period": k + 1,
@@ -93,7 +93,7 @@ def period_rows(sim, run) -> list[dict]:
                 "height_range_mm": float(np.ptp(q[:, z]) * 1e3),
                 "roll_range_deg": float(np.degrees(np.ptp(q[:, roll]))),
                 "pitch_range_deg": float(np.degrees(np.ptp(q[:, pitch]))),
-                "contact_share": float(run.stance[w].mean()),
+                "contact_share": float(touch.mean()),
                 "fz_max_bw": float(fz.max() / bw),
                 "cost_eq21": float((run.act_force[w][:, cost] ** 2).sum(axis=1).mean()),
                 "ground_push_m_s": free_study.ground_push(sim, run, w),
@@ -120,14 +120,20 @@ def score(rows: list[dict], strides: int, periods: int, settings=UNAIDED_SEARCH)
     return (periods - min(strides, periods)) + (float(np.mean(pen)) if pen else FAIL_SCORE)
 
 
-def unaided_run(sim, params: GaitParams, stance: Stance, periods: int):
-    """``params`` run ``periods`` periods with no residual servo, the hind legs' ``stance``."""
-    kept = sim.stance
-    sim.stance = stance.validate()
+def unaided_run(
+    sim, params: GaitParams, stance: Stance, periods: int, balance: Balance | None = None
+):
+    """``params`` run ``periods`` periods with no residual servo, the hind legs' ``stance``.
+
+    ``balance``: the feedback through the hind legs it runs with (None: none); ``sim``'s own
+    stance and feedback are back after the run.
+    """
+    kept = sim.stance, sim.balance
+    sim.stance, sim.balance = stance.validate(), balance
     try:
         return sim.run(params, residual_scale=0.0, periods=periods)
     finally:
-        sim.stance = kept
+        sim.stance, sim.balance = kept
 
 
 def to_x(params: GaitParams, stance: Stance, sweep: bool = False) -> np.ndarray:
@@ -157,8 +163,7 @@ def balance_of(x: np.ndarray, balance: tuple[str, ...]) -> Balance | None:
     """The feedback whose gains ``balance`` end ``x`` (scale units); None for no names."""
     if not balance:
         return None
-    scales = np.array([GAIN_SCALES[GAINS.index(g)] for g in balance])
-    return Balance.from_vector(np.asarray(x[len(x) - len(balance) :]) * scales, names=balance)
+    return Balance.from_scaled(x[len(x) - len(balance) :], names=balance)
 
 
 def evaluate(
@@ -169,14 +174,10 @@ def evaluate(
     ``balance``: the names of the feedback gains that end ``x`` (:func:`balance_of`).
     """
     params, stance = from_x(x, period_s, balance)
-    kept = sim.balance
-    sim.balance = balance_of(x, balance)
     try:
-        run = unaided_run(sim, params, stance, periods)
+        run = unaided_run(sim, params, stance, periods, balance_of(x, balance))
     except LizardInputError as exc:
         return {"score": FAIL_SCORE, "periods_up": 0.0, "rows": [], "error": str(exc)}
-    finally:
-        sim.balance = kept
     if run.warnings:  # the step cannot follow this gait: no numbers from it
         raised = ", ".join(f"{k} x{v}" for k, v in run.warnings.items())
         return {"score": FAIL_SCORE, "periods_up": 0.0, "rows": [], "error": raised}

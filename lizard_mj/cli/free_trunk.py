@@ -30,14 +30,12 @@ def gait_free(args, params, morph, cfg) -> int:
         contact_timeconst=args.contact_timeconst,
         free_yaw=args.free_yaw,
     )
-    base = Stance()
-    sim.stance = Stance(
-        stiffness=base.stiffness if args.stance_stiffness is None else args.stance_stiffness,
-        depth_m=base.depth_m if args.stance_depth is None else args.stance_depth,
-        sweep_phase=base.sweep_phase
-        if args.stance_sweep_phase is None
-        else args.stance_sweep_phase,
-    ).validate()
+    given = {
+        "stiffness": args.stance_stiffness,
+        "depth_m": args.stance_depth,
+        "sweep_phase": args.stance_sweep_phase,
+    }
+    sim.stance = Stance(**{k: v for k, v in given.items() if v is not None}).validate()
     rec = free_study.run_free_gait(
         params,
         preset=args.preset,
@@ -55,7 +53,7 @@ def gait_free(args, params, morph, cfg) -> int:
             f"gait: {args.preset or args.params} on the free trunk, residuals x{args.residuals:g}"
             + (
                 ""
-                if sim.stance == base
+                if sim.stance == Stance()
                 else f", stance stiffness {sim.stance.stiffness:g}, depth {sim.stance.depth_m:g} m"
             )
             + (", the yaw free (no GRM servo)" if sim.free_yaw else "")
