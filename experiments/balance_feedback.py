@@ -253,9 +253,7 @@ def main() -> None:
         if not (math.isfinite(a.sigma0) and 0.0 < a.sigma0 <= GAIN_BOUND):
             raise LizardInputError(f"sigma0 must be in (0, {GAIN_BOUND:g}], got {a.sigma0:g}")
         Balance(tick_s=a.tick).validate()
-        best = read_json(a.optimum / "optimum.json", "the optimum")
-        if best.get("trunk") != "free":
-            raise LizardInputError(f"{a.optimum} is not a free-trunk search")
+        best = pages.free_optimum(a.optimum)
         params, stance = GaitParams.from_mapping(best["params"]), Stance()
         start = f"the optimum of {a.optimum}, braced"
         if a.compliant is not None:

@@ -36,7 +36,6 @@ from lizard_mj.biomech.gait import GaitParams
 from lizard_mj.biomech.model import compile_model
 from lizard_mj.biomech.optimize import param_bounds
 from lizard_mj.errors import LizardInputError
-from lizard_mj.jsonfile import read_json
 from lizard_mj.mjutil import quiet_mujoco
 from lizard_mj.records import versions
 
@@ -324,9 +323,7 @@ def main() -> None:
             raise LizardInputError("--optimum DIR is needed (or --from-json FILE)")
         if a.budget < 1 or not 2 <= a.periods <= 1000 or not 2 <= a.check_periods <= 1000:
             raise LizardInputError("budget must be >= 1 and periods in [2, 1000]")
-        best = read_json(a.optimum / "optimum.json", "the optimum")
-        if best.get("trunk") != "free":
-            raise LizardInputError(f"{a.optimum} is not a free-trunk search")
+        best = pages.free_optimum(a.optimum)
         params = GaitParams.from_mapping(best["params"])
     except LizardInputError as exc:
         print(f"compliant_stance: {exc}", file=sys.stderr)

@@ -43,6 +43,18 @@ def rerender(name: str, source: Path, doc: Path | None, page: Callable[[dict, st
     publish(rec, text, doc, None)
 
 
+def free_optimum(folder: Path) -> dict:
+    """The ``optimum.json`` of a ``lizard-mj optimize --trunk free --out DIR`` folder.
+
+    Raises:
+        LizardInputError: no record there, or a rail search's.
+    """
+    best = read_json(folder / "optimum.json", "the optimum")
+    if best.get("trunk") != "free":
+        raise LizardInputError(f"{folder} is not a free-trunk search")
+    return best
+
+
 def skid(rows: list[dict]) -> str | None:
     """Why a free run's speed falls, from its periods' rows; None where they lack the columns.
 
